@@ -1,0 +1,95 @@
+//! stickslip-core: a finite-element torsional model of a drill string whose
+//! bit is driven by a stick-slip friction law with white-noise bit-rock
+//! friction, integrated by the central difference method, with Monte Carlo
+//! statistics of the response.
+//!
+//! The model follows H. Qiu, J. Yang and S. Butt, "Stick-slip analysis of a
+//! drill string subjected to deterministic excitation and stochastic
+//! excitation", Shock and Vibration, 2016 (eqs. 1-15 are cited by number).
+//! All quantities are SI: m, kg, s, rad, N, N·m, Pa.
+//!
+//! * [`model`]: sections, element matrices, assembly, natural frequencies.
+//! * [`sim`]: the bit-rock law, the integrator and a single simulation.
+//! * [`montecarlo`]: many seeded samples in parallel and their statistics.
+
+pub mod model;
+pub mod montecarlo;
+pub mod sim;
+
+pub use model::{DrillString, Modes, Section, Tridiag};
+pub use montecarlo::{monte_carlo, McOptions, McResult, PdfGrid};
+pub use sim::{simulate, BitRock, Block, Events, Integrator, Params, SimOptions, StepOut, StickLaw, Trajectory};
+
+use std::fmt;
+
+/// Everything that can go wrong, with a message a user can act on.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Error {
+    /// A parameter outside its allowed range.
+    InvalidParameter { field: String, value: f64, allowed: String },
+    /// The time step is at or above the central-difference stability limit.
+    UnstableTimeStep { dt_s: f64, limit_s: f64, omega_max_rad_s: f64 },
+    /// The state became non-finite.
+    Diverged { time_s: f64, detail: String },
+    /// A numerical failure (factorisation, eigen-solution).
+    Numerical(String),
+    /// The caller asked to stop (e.g. Ctrl-C).
+    Cancelled,
+}
+
+impl Error {
+    pub fn invalid(field: &str, value: f64, allowed: impl Into<String>) -> Self {
+        Error::InvalidParameter { field: field.to_string(), value, allowed: allowed.into() }
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Error::InvalidParameter { field, value, allowed } => {
+                write!(f, "{field} = {value} is invalid: {allowed}")
+            }
+            Error::UnstableTimeStep { dt_s, limit_s, omega_max_rad_s } => write!(
+                f,
+                "dt_s = {dt_s} s is unstable: the central difference method needs \
+                 dt_s < 2/omega_max = {limit_s:.6e} s (omega_max = {omega_max_rad_s:.6e} rad/s, eq. 10)"
+            ),
+            Error::Diverged { time_s, detail } => {
+                write!(f, "the simulation diverged at t = {time_s} s: {detail}")
+            }
+            Error::Numerical(msg) => write!(f, "numerical failure: {msg}"),
+            Error::Cancelled => write!(f, "cancelled"),
+        }
+    }
+}
+
+impl std::error::Error for Error {}
+
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Range checks that produce [`Error::InvalidParameter`].
+pub(crate) mod check {
+    use super::{Error, Result};
+
+    pub fn finite(field: &str, v: f64) -> Result<()> {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(Error::invalid(field, v, "must be a finite number"))
+        }
+    }
+    pub fn positive(field: &str, v: f64, unit: &str) -> Result<()> {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(Error::invalid(field, v, format!("must be finite and > 0 ({unit})")))
+        }
+    }
+    pub fn non_negative(field: &str, v: f64, unit: &str) -> Result<()> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(())
+        } else {
+            Err(Error::invalid(field, v, format!("must be finite and >= 0 ({unit})")))
+        }
+    }
+}

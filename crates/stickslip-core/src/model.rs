@@ -1,0 +1,372 @@
+//! Drill-string geometry, finite-element matrices and modal analysis.
+//!
+//! The string is a chain of two-node torsional elements (eq. 1 of Qiu, Yang &
+//! Butt 2016): element stiffness `GJ/l [[1,-1],[-1,1]]` and consistent mass
+//! `ρJl/6 [[2,1],[1,2]]`. Assembled, both global matrices are symmetric
+//! tridiagonal; they are kept in that form ([`Tridiag`]) so that the time loop
+//! never touches a dense matrix.
+
+use std::f64::consts::PI;
+
+use nalgebra::{DMatrix, SymmetricEigen};
+
+use crate::{check, Error, Result};
+
+/// One uniform section of the string (drill pipe, collars, ...), all SI units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Section {
+    /// Length of the section, m.
+    pub length_m: f64,
+    /// Outer diameter, m.
+    pub outer_diameter_m: f64,
+    /// Inner (bore) diameter, m; 0 for a solid shaft.
+    pub inner_diameter_m: f64,
+    /// Density, kg/m³.
+    pub density_kg_m3: f64,
+    /// Shear modulus G, Pa.
+    pub shear_modulus_pa: f64,
+    /// Number of equal finite elements the section is divided into.
+    pub n_elements: usize,
+}
+
+impl Section {
+    /// Polar second moment of area J = π(D⁴ − d⁴)/32, m⁴.
+    pub fn polar_moment_m4(&self) -> f64 {
+        PI / 32.0 * (self.outer_diameter_m.powi(4) - self.inner_diameter_m.powi(4))
+    }
+    /// Torsional stiffness of the whole section GJ/L, N·m/rad.
+    pub fn stiffness_nm_per_rad(&self) -> f64 {
+        self.shear_modulus_pa * self.polar_moment_m4() / self.length_m
+    }
+    /// Mass moment of inertia of the whole section ρJL, kg·m².
+    pub fn inertia_kg_m2(&self) -> f64 {
+        self.density_kg_m3 * self.polar_moment_m4() * self.length_m
+    }
+    /// Torsional wave speed c = sqrt(G/ρ), m/s.
+    pub fn wave_speed_m_s(&self) -> f64 {
+        (self.shear_modulus_pa / self.density_kg_m3).sqrt()
+    }
+    /// Characteristic torsional impedance ζ = J·sqrt(Gρ), N·m·s/rad.
+    pub fn impedance_nms_per_rad(&self) -> f64 {
+        self.polar_moment_m4() * (self.shear_modulus_pa * self.density_kg_m3).sqrt()
+    }
+
+    fn validate(&self, i: usize) -> Result<()> {
+        let f = |name: &str| format!("string.sections[{i}].{name}");
+        check::positive(&f("length_m"), self.length_m, "m")?;
+        check::positive(&f("outer_diameter_m"), self.outer_diameter_m, "m")?;
+        check::finite(&f("inner_diameter_m"), self.inner_diameter_m)?;
+        if !(self.inner_diameter_m >= 0.0 && self.inner_diameter_m < self.outer_diameter_m) {
+            return Err(Error::invalid(
+                &f("inner_diameter_m"),
+                self.inner_diameter_m,
+                format!("must be in [0, outer_diameter_m = {}) m", self.outer_diameter_m),
+            ));
+        }
+        check::positive(&f("density_kg_m3"), self.density_kg_m3, "kg/m^3")?;
+        check::positive(&f("shear_modulus_pa"), self.shear_modulus_pa, "Pa")?;
+        if self.n_elements == 0 || self.n_elements > 100_000 {
+            return Err(Error::invalid(
+                &f("n_elements"),
+                self.n_elements as f64,
+                "must be an integer in [1, 100000]",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The drill string, sections listed from the top (surface) to the bit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DrillString {
+    pub sections: Vec<Section>,
+    /// A lumped inertia at the bit node (bit, stabilisers...), kg·m². 0 in the paper.
+    pub tip_inertia_kg_m2: f64,
+}
+
+/// Properties of one finite element: (length m, GJ N·m², ρJ kg·m).
+#[derive(Clone, Copy, Debug)]
+pub struct Element {
+    pub length_m: f64,
+    pub gj_nm2: f64,
+    pub rho_j_kg_m: f64,
+}
+
+impl DrillString {
+    /// Table 1 of the paper: 1000 m of 5" drill pipe in 20 elements over
+    /// 200 m of 9" x 3" collars in 10 elements, steel (ρ = 7850 kg/m³, G = 79 GPa).
+    pub fn paper() -> Self {
+        DrillString {
+            sections: vec![
+                Section {
+                    length_m: 1000.0,
+                    outer_diameter_m: 0.127,
+                    inner_diameter_m: 0.095,
+                    density_kg_m3: 7850.0,
+                    shear_modulus_pa: 7.9e10,
+                    n_elements: 20,
+                },
+                Section {
+                    length_m: 200.0,
+                    outer_diameter_m: 0.2286,
+                    inner_diameter_m: 0.0762,
+                    density_kg_m3: 7850.0,
+                    shear_modulus_pa: 7.9e10,
+                    n_elements: 10,
+                },
+            ],
+            tip_inertia_kg_m2: 0.0,
+        }
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        if self.sections.is_empty() {
+            return Err(Error::invalid("string.sections", 0.0, "needs at least one section"));
+        }
+        for (i, s) in self.sections.iter().enumerate() {
+            s.validate(i)?;
+        }
+        let total: usize = self.sections.iter().map(|s| s.n_elements).sum();
+        if total > 100_000 {
+            return Err(Error::invalid(
+                "string.sections[*].n_elements",
+                total as f64,
+                "the total must be at most 100000",
+            ));
+        }
+        check::non_negative("string.tip_inertia_kg_m2", self.tip_inertia_kg_m2, "kg*m^2")
+    }
+
+    /// The elements from the top to the bit.
+    pub fn elements(&self) -> Vec<Element> {
+        let mut out = Vec::new();
+        for s in &self.sections {
+            let l = s.length_m / s.n_elements as f64;
+            let j = s.polar_moment_m4();
+            for _ in 0..s.n_elements {
+                out.push(Element {
+                    length_m: l,
+                    gj_nm2: s.shear_modulus_pa * j,
+                    rho_j_kg_m: s.density_kg_m3 * j,
+                });
+            }
+        }
+        out
+    }
+
+    pub fn n_elements(&self) -> usize {
+        self.sections.iter().map(|s| s.n_elements).sum()
+    }
+
+    pub fn length_m(&self) -> f64 {
+        self.sections.iter().map(|s| s.length_m).sum()
+    }
+
+    /// Static torsional compliance from the top to the bit, Σ l/(GJ), rad/(N·m).
+    pub fn compliance_rad_per_nm(&self) -> f64 {
+        self.sections.iter().map(|s| 1.0 / s.stiffness_nm_per_rad()).sum()
+    }
+
+    /// Depth of every node below the top, m (node 0 is the top, the last the bit).
+    pub fn node_depths_m(&self) -> Vec<f64> {
+        let mut z = vec![0.0];
+        let mut acc = 0.0;
+        for e in self.elements() {
+            acc += e.length_m;
+            z.push(acc);
+        }
+        z
+    }
+
+    /// Global mass and stiffness matrices of all nodes (the top node free).
+    pub fn assemble_free(&self) -> FeMatrices {
+        let els = self.elements();
+        let n = els.len() + 1;
+        let mut m = Tridiag::zeros(n);
+        let mut k = Tridiag::zeros(n);
+        for (e, el) in els.iter().enumerate() {
+            let ke = el.gj_nm2 / el.length_m;
+            let me = el.rho_j_kg_m * el.length_m / 6.0;
+            k.diag[e] += ke;
+            k.diag[e + 1] += ke;
+            k.off[e] -= ke;
+            m.diag[e] += 2.0 * me;
+            m.diag[e + 1] += 2.0 * me;
+            m.off[e] += me;
+        }
+        m.diag[n - 1] += self.tip_inertia_kg_m2;
+        FeMatrices { mass: m, stiffness: k }
+    }
+
+    /// Global matrices with the top node clamped (removed): DOF 0 is the
+    /// first node below the top, the last DOF is the bit.
+    pub fn assemble_clamped(&self) -> FeMatrices {
+        let f = self.assemble_free();
+        FeMatrices { mass: f.mass.drop_first(), stiffness: f.stiffness.drop_first() }
+    }
+
+    /// Natural frequencies (rad/s, ascending) and mass-normalised mode shapes
+    /// of the string clamped at the top and free at the bit.
+    pub fn modes_clamped(&self) -> Result<Modes> {
+        self.validate()?;
+        let fe = self.assemble_clamped();
+        generalized_eigen(&fe.mass, &fe.stiffness)
+    }
+}
+
+/// A symmetric tridiagonal matrix: `diag[i] = A[i][i]`, `off[i] = A[i][i+1] = A[i+1][i]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tridiag {
+    pub diag: Vec<f64>,
+    pub off: Vec<f64>,
+}
+
+impl Tridiag {
+    pub fn zeros(n: usize) -> Self {
+        Tridiag { diag: vec![0.0; n], off: vec![0.0; n.saturating_sub(1)] }
+    }
+    pub fn len(&self) -> usize {
+        self.diag.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.diag.is_empty()
+    }
+    fn drop_first(&self) -> Self {
+        Tridiag { diag: self.diag[1..].to_vec(), off: self.off[1..].to_vec() }
+    }
+    /// `a·self + b·other`.
+    pub fn combine(&self, a: f64, other: &Tridiag, b: f64) -> Tridiag {
+        Tridiag {
+            diag: self.diag.iter().zip(&other.diag).map(|(x, y)| a * x + b * y).collect(),
+            off: self.off.iter().zip(&other.off).map(|(x, y)| a * x + b * y).collect(),
+        }
+    }
+    /// `y = A x`.
+    pub fn mul_vec(&self, x: &[f64]) -> Vec<f64> {
+        let n = self.len();
+        (0..n)
+            .map(|i| {
+                let mut s = self.diag[i] * x[i];
+                if i > 0 {
+                    s += self.off[i - 1] * x[i - 1];
+                }
+                if i + 1 < n {
+                    s += self.off[i] * x[i + 1];
+                }
+                s
+            })
+            .collect()
+    }
+    /// `xᵀ A y`.
+    pub fn quad(&self, x: &[f64], y: &[f64]) -> f64 {
+        self.mul_vec(y).iter().zip(x).map(|(a, b)| a * b).sum()
+    }
+    /// Solve `A x = b` by the Thomas algorithm (A must be diagonally dominant or SPD).
+    pub fn solve(&self, b: &[f64]) -> Vec<f64> {
+        let f = TridiagFactor::new(self);
+        f.solve(b)
+    }
+    pub fn to_dense(&self) -> DMatrix<f64> {
+        let n = self.len();
+        let mut d = DMatrix::zeros(n, n);
+        for i in 0..n {
+            d[(i, i)] = self.diag[i];
+            if i + 1 < n {
+                d[(i, i + 1)] = self.off[i];
+                d[(i + 1, i)] = self.off[i];
+            }
+        }
+        d
+    }
+}
+
+/// LDU factor of a symmetric tridiagonal matrix for repeated Thomas solves:
+/// forward `y_j = b_j − l_j y_{j−1}`, back `x_j = (y_j − off_j x_{j+1})·dinv_j`.
+#[derive(Clone, Debug)]
+pub struct TridiagFactor {
+    pub l: Vec<f64>,
+    pub off: Vec<f64>,
+    pub dinv: Vec<f64>,
+}
+
+impl TridiagFactor {
+    pub fn new(a: &Tridiag) -> Self {
+        let n = a.len();
+        let mut l = vec![0.0; n];
+        let mut dinv = vec![0.0; n];
+        let mut d = a.diag[0];
+        dinv[0] = 1.0 / d;
+        for j in 1..n {
+            l[j] = a.off[j - 1] / d;
+            d = a.diag[j] - l[j] * a.off[j - 1];
+            dinv[j] = 1.0 / d;
+        }
+        TridiagFactor { l, off: a.off.clone(), dinv }
+    }
+    pub fn solve(&self, b: &[f64]) -> Vec<f64> {
+        let n = b.len();
+        let mut y = b.to_vec();
+        for j in 1..n {
+            y[j] -= self.l[j] * y[j - 1];
+        }
+        y[n - 1] *= self.dinv[n - 1];
+        for j in (0..n - 1).rev() {
+            y[j] = (y[j] - self.off[j] * y[j + 1]) * self.dinv[j];
+        }
+        y
+    }
+}
+
+/// Mass and stiffness matrices.
+#[derive(Clone, Debug)]
+pub struct FeMatrices {
+    pub mass: Tridiag,
+    pub stiffness: Tridiag,
+}
+
+/// Modal data: natural frequencies (rad/s, ascending) and mass-normalised
+/// mode shapes (one column per mode, one row per DOF; the largest entry positive).
+#[derive(Clone, Debug)]
+pub struct Modes {
+    pub omega_rad_s: Vec<f64>,
+    pub shapes: DMatrix<f64>,
+}
+
+/// Solve `K φ = ω² M φ` for SPD tridiagonal M and symmetric semi-definite K
+/// (Cholesky reduction to a standard symmetric eigenproblem).
+pub fn generalized_eigen(m: &Tridiag, k: &Tridiag) -> Result<Modes> {
+    let n = m.len();
+    let chol = m
+        .to_dense()
+        .cholesky()
+        .ok_or_else(|| Error::Numerical("the mass matrix is not positive definite".into()))?;
+    let l = chol.l();
+    let linv = l
+        .clone()
+        .try_inverse()
+        .ok_or_else(|| Error::Numerical("the mass matrix is singular".into()))?;
+    let a = &linv * k.to_dense() * linv.transpose();
+    let a = (&a + a.transpose()) * 0.5;
+    let eig = SymmetricEigen::new(a);
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+    let linv_t = linv.transpose();
+    let mut omega = Vec::with_capacity(n);
+    let mut shapes = DMatrix::zeros(n, n);
+    for (c, &i) in order.iter().enumerate() {
+        omega.push(eig.eigenvalues[i].max(0.0).sqrt());
+        let mut phi = &linv_t * eig.eigenvectors.column(i);
+        let (imax, _) = phi.iter().enumerate().fold((0, 0.0), |acc, (r, v)| {
+            if v.abs() > acc.1 {
+                (r, v.abs())
+            } else {
+                acc
+            }
+        });
+        if phi[imax] < 0.0 {
+            phi = -phi;
+        }
+        shapes.set_column(c, &phi);
+    }
+    Ok(Modes { omega_rad_s: omega, shapes })
+}

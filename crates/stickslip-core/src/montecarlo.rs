@@ -1,0 +1,348 @@
+//! Monte Carlo simulation: many seeded sample paths run in parallel (rayon),
+//! reduced to the statistics of the paper's Section 3.2 and Figs. 5-9.
+//!
+//! Samples are grouped into fixed chunks of [`CHUNK`] samples; each chunk is
+//! one rayon task and its partial sums are combined in chunk order. Sample `s`
+//! always draws its noise from stream `(seed, s)`. The results are therefore
+//! bit-identical whatever the number of threads.
+
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use rayon::prelude::*;
+
+use crate::sim::{
+    check_record_every, diverged, min_steps, Block, Debounce, Events, Integrator, Params, StickIndicator,
+    PAPER_STICK_BAND_RAD_S,
+};
+use crate::{check, Error, Result};
+
+/// Samples stepped together in SIMD lanes.
+pub const LANES: usize = 8;
+/// Samples per parallel task (a multiple of [`LANES`]).
+pub const CHUNK: usize = 64;
+
+/// A (q, u) grid on which the probability densities of eqs. 14-15 are taken.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PdfGrid {
+    pub q_min_rad: f64,
+    pub q_max_rad: f64,
+    pub n_q: usize,
+    pub u_min_rad_s: f64,
+    pub u_max_rad_s: f64,
+    pub n_u: usize,
+}
+
+#[derive(Clone, Debug)]
+pub struct McOptions {
+    pub n_samples: usize,
+    pub seed: u64,
+    /// statistics every `record_every` steps
+    pub record_every: usize,
+    /// times (s, ascending) at which every sample's state is kept and densities taken
+    pub snapshot_times_s: Vec<f64>,
+    pub pdf_grid: Option<PdfGrid>,
+    /// keep every sample's path (at the `record_every` times) inside this window, s
+    pub path_window_s: Option<(f64, f64)>,
+    /// shortest stick or slip phase that counts, s
+    pub min_phase_s: f64,
+    /// the paper law's stick indicator band, rad/s (see `sim::StickIndicator`)
+    pub paper_stick_band_rad_s: f64,
+}
+
+impl Default for McOptions {
+    fn default() -> Self {
+        McOptions {
+            n_samples: 2000,
+            seed: 0,
+            record_every: 5,
+            snapshot_times_s: vec![],
+            pdf_grid: None,
+            path_window_s: None,
+            min_phase_s: 0.05,
+            paper_stick_band_rad_s: PAPER_STICK_BAND_RAD_S,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct McResult {
+    pub n_samples: usize,
+    pub t_s: Vec<f64>,
+    pub mean_displacement_rad: Vec<f64>,
+    pub std_displacement_rad: Vec<f64>,
+    pub mean_relative_velocity_rad_s: Vec<f64>,
+    pub std_relative_velocity_rad_s: Vec<f64>,
+    /// share of samples stuck at each time
+    pub stuck_fraction: Vec<f64>,
+    /// snapshot times actually used (multiples of Δt), s
+    pub snapshot_t_s: Vec<f64>,
+    /// `[n_snapshots][n_samples]`, row-major
+    pub snapshot_displacement_rad: Vec<f64>,
+    pub snapshot_relative_velocity_rad_s: Vec<f64>,
+    pub snapshot_stuck: Vec<bool>,
+    /// eq. 14: `[n_snapshots][n_q][n_u]`, 1/(rad·rad/s)
+    pub pdf_slip: Vec<f64>,
+    /// eq. 15: `[n_snapshots][n_q]`, 1/rad
+    pub pdf_stick: Vec<f64>,
+    /// every sample's stick-phase boundaries, ordered by sample then time
+    pub events: Events,
+    /// times of the kept paths, s
+    pub path_t_s: Vec<f64>,
+    /// `[n_samples][n_path_times]`, row-major
+    pub path_displacement_rad: Vec<f64>,
+    pub path_relative_velocity_rad_s: Vec<f64>,
+}
+
+struct ChunkOut {
+    s_q: Vec<f64>,
+    s_q2: Vec<f64>,
+    s_u: Vec<f64>,
+    s_u2: Vec<f64>,
+    n_stuck: Vec<u32>,
+    snap_q: Vec<Vec<f64>>, // [snap][sample in chunk]
+    snap_u: Vec<Vec<f64>>,
+    snap_stuck: Vec<Vec<bool>>,
+    events: Events,
+    path_q: Vec<f64>, // [sample in chunk][path time]
+    path_u: Vec<f64>,
+}
+
+/// Run the Monte Carlo. `progress` counts finished samples; setting `cancel`
+/// stops the run with [`Error::Cancelled`].
+pub fn monte_carlo(
+    p: &Params,
+    o: &McOptions,
+    progress: &AtomicUsize,
+    cancel: &AtomicBool,
+) -> Result<McResult> {
+    if o.n_samples == 0 || o.n_samples > 100_000_000 {
+        return Err(Error::invalid("n_samples", o.n_samples as f64, "must be an integer in [1, 1e8]"));
+    }
+    check_record_every(o.record_every)?;
+    check::non_negative("min_phase_s", o.min_phase_s, "s")?;
+    check::positive("paper_stick_band_rad_s", o.paper_stick_band_rad_s, "rad/s")?;
+    let it = Integrator::new(p)?;
+    let n_steps = p.n_steps();
+    let dt = it.dt;
+    let k = o.record_every;
+    let n_rec = n_steps / k + 1;
+
+    let mut snap_steps = Vec::with_capacity(o.snapshot_times_s.len());
+    let mut last = -1i64;
+    for (i, &t) in o.snapshot_times_s.iter().enumerate() {
+        let field = format!("snapshot_times_s[{i}]");
+        check::non_negative(&field, t, "s")?;
+        let s = (t / dt).round() as i64;
+        if s as usize > n_steps {
+            return Err(Error::invalid(&field, t, format!("must be <= duration_s = {}", p.duration_s)));
+        }
+        if s <= last {
+            return Err(Error::invalid(&field, t, "snapshot times must be strictly increasing (by at least dt_s)"));
+        }
+        last = s;
+        snap_steps.push(s as u64);
+    }
+    if let Some(g) = &o.pdf_grid {
+        for (name, lo, hi, n) in [
+            ("pdf_grid.q", g.q_min_rad, g.q_max_rad, g.n_q),
+            ("pdf_grid.u", g.u_min_rad_s, g.u_max_rad_s, g.n_u),
+        ] {
+            check::finite(&format!("{name}_min"), lo)?;
+            check::finite(&format!("{name}_max"), hi)?;
+            if hi <= lo {
+                return Err(Error::invalid(&format!("{name}_max"), hi, format!("must be > {name}_min = {lo}")));
+            }
+            if n == 0 || n > 100_000 {
+                return Err(Error::invalid(&format!("{name} bins"), n as f64, "must be an integer in [1, 100000]"));
+            }
+        }
+    }
+    // path window in record indices
+    let path_rec: Option<(usize, usize)> = match o.path_window_s {
+        None => None,
+        Some((t0, t1)) => {
+            check::non_negative("path_window_s[0]", t0, "s")?;
+            check::finite("path_window_s[1]", t1)?;
+            if t1 < t0 {
+                return Err(Error::invalid("path_window_s[1]", t1, format!("must be >= path_window_s[0] = {t0}")));
+            }
+            let r0 = ((t0 / dt / k as f64).ceil() as usize).min(n_rec);
+            let r1 = ((t1 / dt / k as f64).floor() as usize + 1).min(n_rec);
+            let count = r1.saturating_sub(r0);
+            if (count as f64) * (o.n_samples as f64) > 2.0e8 {
+                return Err(Error::invalid(
+                    "path_window_s",
+                    t1 - t0,
+                    "keeping these paths needs more than 2e8 values; narrow the window or raise record_every",
+                ));
+            }
+            Some((r0, r0 + count))
+        }
+    };
+    let min_st = min_steps(o.min_phase_s, dt);
+    let n = o.n_samples;
+    let n_chunks = n.div_ceil(CHUNK);
+
+    let run_chunk = |c: usize| -> Result<ChunkOut> {
+        let s0 = c * CHUNK;
+        let s1 = (s0 + CHUNK).min(n);
+        let m = s1 - s0;
+        let np = path_rec.map(|(a, b)| b - a).unwrap_or(0);
+        let mut out = ChunkOut {
+            s_q: vec![0.0; n_rec],
+            s_q2: vec![0.0; n_rec],
+            s_u: vec![0.0; n_rec],
+            s_u2: vec![0.0; n_rec],
+            n_stuck: vec![0; n_rec],
+            snap_q: vec![Vec::with_capacity(m); snap_steps.len()],
+            snap_u: vec![Vec::with_capacity(m); snap_steps.len()],
+            snap_stuck: vec![Vec::with_capacity(m); snap_steps.len()],
+            events: Events::default(),
+            path_q: vec![0.0; m * np],
+            path_u: vec![0.0; m * np],
+        };
+        for b0 in (s0..s1).step_by(LANES) {
+            let active = (s1 - b0).min(LANES);
+            let mut blk = Block::<LANES>::from_rest(&it, o.seed, b0 as u64);
+            let mut deb = [Debounce::new(min_st); LANES];
+            let mut ind: Vec<StickIndicator> =
+                (0..LANES).map(|_| StickIndicator::new(&it, min_st, o.paper_stick_band_rad_s)).collect();
+            let mut stuck = [false; LANES];
+            let mut next_snap = 0usize;
+            let mut block_events: Vec<Events> = vec![Events::default(); LANES];
+            for i in 0..=n_steps {
+                if i % 4096 == 0 && cancel.load(Ordering::Relaxed) {
+                    return Err(Error::Cancelled);
+                }
+                let q = blk.bit_q();
+                let st = blk.advance(&it);
+                for l in 0..active {
+                    stuck[l] = ind[l].update(q[l], st.stuck[l]);
+                    if let Some((ent, step, qe)) = deb[l].update(stuck[l], i as u64, q[l]) {
+                        block_events[l].push((b0 + l) as u32, ent, step as f64 * dt, qe);
+                    }
+                }
+                if i % k == 0 {
+                    let r = i / k;
+                    for l in 0..active {
+                        if !q[l].is_finite() {
+                            return Err(diverged(i as f64 * dt));
+                        }
+                        out.s_q[r] += q[l];
+                        out.s_q2[r] += q[l] * q[l];
+                        out.s_u[r] += st.u[l];
+                        out.s_u2[r] += st.u[l] * st.u[l];
+                        out.n_stuck[r] += stuck[l] as u32;
+                    }
+                    if let Some((ra, rb)) = path_rec {
+                        if r >= ra && r < rb {
+                            for l in 0..active {
+                                let idx = (b0 - s0 + l) * np + (r - ra);
+                                out.path_q[idx] = q[l];
+                                out.path_u[idx] = st.u[l];
+                            }
+                        }
+                    }
+                }
+                if next_snap < snap_steps.len() && snap_steps[next_snap] == i as u64 {
+                    for l in 0..active {
+                        out.snap_q[next_snap].push(q[l]);
+                        out.snap_u[next_snap].push(st.u[l]);
+                        out.snap_stuck[next_snap].push(stuck[l]);
+                    }
+                    next_snap += 1;
+                }
+            }
+            for e in block_events.into_iter().take(active) {
+                out.events.extend(e);
+            }
+            progress.fetch_add(active, Ordering::Relaxed);
+        }
+        Ok(out)
+    };
+
+    let chunks: Vec<ChunkOut> = (0..n_chunks).into_par_iter().map(run_chunk).collect::<Result<Vec<_>>>()?;
+
+    // Combine in chunk order.
+    let mut s_q = vec![0.0; n_rec];
+    let mut s_q2 = vec![0.0; n_rec];
+    let mut s_u = vec![0.0; n_rec];
+    let mut s_u2 = vec![0.0; n_rec];
+    let mut n_stuck = vec![0u64; n_rec];
+    let n_snap = snap_steps.len();
+    let mut res = McResult { n_samples: n, ..Default::default() };
+    res.snapshot_displacement_rad = vec![0.0; n_snap * n];
+    res.snapshot_relative_velocity_rad_s = vec![0.0; n_snap * n];
+    res.snapshot_stuck = vec![false; n_snap * n];
+    for (c, ch) in chunks.into_iter().enumerate() {
+        for r in 0..n_rec {
+            s_q[r] += ch.s_q[r];
+            s_q2[r] += ch.s_q2[r];
+            s_u[r] += ch.s_u[r];
+            s_u2[r] += ch.s_u2[r];
+            n_stuck[r] += ch.n_stuck[r] as u64;
+        }
+        let s0 = c * CHUNK;
+        for s in 0..n_snap {
+            let m = ch.snap_q[s].len();
+            res.snapshot_displacement_rad[s * n + s0..s * n + s0 + m].copy_from_slice(&ch.snap_q[s]);
+            res.snapshot_relative_velocity_rad_s[s * n + s0..s * n + s0 + m].copy_from_slice(&ch.snap_u[s]);
+            res.snapshot_stuck[s * n + s0..s * n + s0 + m].copy_from_slice(&ch.snap_stuck[s]);
+        }
+        res.events.extend(ch.events);
+        res.path_displacement_rad.extend(ch.path_q);
+        res.path_relative_velocity_rad_s.extend(ch.path_u);
+    }
+    let nf = n as f64;
+    let var = |s: f64, s2: f64| if n > 1 { ((s2 - s * s / nf) / (nf - 1.0)).max(0.0) } else { 0.0 };
+    res.t_s = (0..n_rec).map(|r| (r * k) as f64 * dt).collect();
+    res.mean_displacement_rad = s_q.iter().map(|s| s / nf).collect();
+    res.std_displacement_rad = s_q.iter().zip(&s_q2).map(|(&s, &s2)| var(s, s2).sqrt()).collect();
+    res.mean_relative_velocity_rad_s = s_u.iter().map(|s| s / nf).collect();
+    res.std_relative_velocity_rad_s = s_u.iter().zip(&s_u2).map(|(&s, &s2)| var(s, s2).sqrt()).collect();
+    res.stuck_fraction = n_stuck.iter().map(|&c| c as f64 / nf).collect();
+    res.snapshot_t_s = snap_steps.iter().map(|&s| s as f64 * dt).collect();
+    if let Some((ra, rb)) = path_rec {
+        res.path_t_s = (ra..rb).map(|r| (r * k) as f64 * dt).collect();
+    }
+    if let Some(g) = &o.pdf_grid {
+        let (pdf_slip, pdf_stick) = densities(&res, g);
+        res.pdf_slip = pdf_slip;
+        res.pdf_stick = pdf_stick;
+    }
+    Ok(res)
+}
+
+/// The densities of eqs. 14 (slip, per unit area of the (q, u) plane) and
+/// 15 (stick, per unit length of q) at every snapshot: counts divided by the
+/// number of samples and the cell size. Samples outside the grid are not counted.
+fn densities(res: &McResult, g: &PdfGrid) -> (Vec<f64>, Vec<f64>) {
+    let n = res.n_samples;
+    let n_snap = res.snapshot_t_s.len();
+    let dq = (g.q_max_rad - g.q_min_rad) / g.n_q as f64;
+    let du = (g.u_max_rad_s - g.u_min_rad_s) / g.n_u as f64;
+    let mut slip = vec![0.0; n_snap * g.n_q * g.n_u];
+    let mut stick = vec![0.0; n_snap * g.n_q];
+    let w1 = 1.0 / (n as f64 * dq * du);
+    let w2 = 1.0 / (n as f64 * dq);
+    for s in 0..n_snap {
+        for i in 0..n {
+            let q = res.snapshot_displacement_rad[s * n + i];
+            let u = res.snapshot_relative_velocity_rad_s[s * n + i];
+            let iq = ((q - g.q_min_rad) / dq).floor();
+            if !(iq >= 0.0 && iq < g.n_q as f64) {
+                continue;
+            }
+            let iq = iq as usize;
+            if res.snapshot_stuck[s * n + i] {
+                stick[s * g.n_q + iq] += w2;
+            } else {
+                let iu = ((u - g.u_min_rad_s) / du).floor();
+                if iu >= 0.0 && iu < g.n_u as f64 {
+                    slip[(s * g.n_q + iq) * g.n_u + iu as usize] += w1;
+                }
+            }
+        }
+    }
+    (slip, stick)
+}
