@@ -51,8 +51,9 @@ impl Section {
         self.polar_moment_m4() * (self.shear_modulus_pa * self.density_kg_m3).sqrt()
     }
 
-    fn validate(&self, i: usize) -> Result<()> {
-        let f = |name: &str| format!("string.sections[{i}].{name}");
+    /// Checks every field; error messages name fields as `{prefix}{field}`.
+    pub fn validate_with(&self, prefix: &str) -> Result<()> {
+        let f = |name: &str| format!("{prefix}{name}");
         check::positive(&f("length_m"), self.length_m, "m")?;
         check::positive(&f("outer_diameter_m"), self.outer_diameter_m, "m")?;
         check::finite(&f("inner_diameter_m"), self.inner_diameter_m)?;
@@ -120,21 +121,26 @@ impl DrillString {
     }
 
     pub fn validate(&self) -> Result<()> {
+        self.validate_with("string.")
+    }
+
+    /// Checks every field; error messages name fields as `{prefix}{field}`.
+    pub fn validate_with(&self, prefix: &str) -> Result<()> {
         if self.sections.is_empty() {
-            return Err(Error::invalid("string.sections", 0.0, "needs at least one section"));
+            return Err(Error::invalid(&format!("{prefix}sections"), 0.0, "needs at least one section"));
         }
         for (i, s) in self.sections.iter().enumerate() {
-            s.validate(i)?;
+            s.validate_with(&format!("{prefix}sections[{i}]."))?;
         }
         let total: usize = self.sections.iter().map(|s| s.n_elements).sum();
         if total > 100_000 {
             return Err(Error::invalid(
-                "string.sections[*].n_elements",
+                &format!("{prefix}sections[*].n_elements"),
                 total as f64,
                 "the total must be at most 100000",
             ));
         }
-        check::non_negative("string.tip_inertia_kg_m2", self.tip_inertia_kg_m2, "kg*m^2")
+        check::non_negative(&format!("{prefix}tip_inertia_kg_m2"), self.tip_inertia_kg_m2, "kg*m^2")
     }
 
     /// The elements from the top to the bit.

@@ -112,17 +112,23 @@ impl BitRock {
     }
 
     pub fn validate(&self) -> Result<()> {
-        check::finite("bit.cutting_torque_nm", self.cutting_torque_nm)?;
-        check::non_negative("bit.cutting_ripple_nm", self.cutting_ripple_nm, "N*m")?;
-        check::non_negative("bit.n_cutters", self.n_cutters, "-")?;
-        check::non_negative("bit.wob_n", self.wob_n, "N")?;
-        check::positive("bit.bit_radius_m", self.bit_radius_m, "m")?;
-        check::non_negative("bit.mu_static", self.mu_static, "-")?;
-        check::non_negative("bit.mu_sb", self.mu_sb, "-")?;
-        check::non_negative("bit.mu_cb", self.mu_cb, "-")?;
-        check::non_negative("bit.gamma_b_s_per_rad", self.gamma_b_s_per_rad, "s/rad")?;
-        check::positive("bit.stick_band_rad_s", self.stick_band_rad_s, "rad/s")?;
-        check::non_negative("bit.noise_intensity", self.noise_intensity, "(N*m)^2*s/rad")
+        self.validate_with("bit.")
+    }
+
+    /// Checks every field; error messages name fields as `{prefix}{field}`.
+    pub fn validate_with(&self, prefix: &str) -> Result<()> {
+        let f = |name: &str| format!("{prefix}{name}");
+        check::finite(&f("cutting_torque_nm"), self.cutting_torque_nm)?;
+        check::non_negative(&f("cutting_ripple_nm"), self.cutting_ripple_nm, "N*m")?;
+        check::non_negative(&f("n_cutters"), self.n_cutters, "-")?;
+        check::non_negative(&f("wob_n"), self.wob_n, "N")?;
+        check::positive(&f("bit_radius_m"), self.bit_radius_m, "m")?;
+        check::non_negative(&f("mu_static"), self.mu_static, "-")?;
+        check::non_negative(&f("mu_sb"), self.mu_sb, "-")?;
+        check::non_negative(&f("mu_cb"), self.mu_cb, "-")?;
+        check::non_negative(&f("gamma_b_s_per_rad"), self.gamma_b_s_per_rad, "s/rad")?;
+        check::positive(&f("stick_band_rad_s"), self.stick_band_rad_s, "rad/s")?;
+        check::non_negative(&f("noise_intensity"), self.noise_intensity, "(N*m)^2*s/rad")
     }
 
     /// Kinetic friction coefficient μ2 of eq. 7 at relative speed `u`, rad/s.

@@ -1,0 +1,503 @@
+"""Parameters and simulations of the paper's stochastic finite-element drill string.
+
+The model is that of Qiu, Yang & Butt, "Stick-slip analysis of a drill string
+subjected to deterministic excitation and stochastic excitation", Shock and
+Vibration (2016): two-node torsional finite elements (eq. 1), Rayleigh damping
+(eq. 3), a bit-rock torque of cutting, friction and Gaussian white noise
+(eqs. 4-8, 13), the central difference method (eqs. 9-12) and Monte Carlo
+statistics (eqs. 14-15). Everything is SI: m, kg, s, rad, N, N·m, Pa.
+
+**Frame.** As in the paper, the top of the string is clamped and the rock turns
+at the constant speed ``rock_speed_rad_s`` (ω). The bit *displacement* ``q`` is
+the twist of the string at the bit (rad) and the bit *relative velocity*
+``u = ω − q̇_bit`` is its speed relative to the rock (rad/s), which is the bit's
+rotary speed in the earth frame: ``u = 0`` means the bit is stuck.
+
+The parameter classes are frozen dataclasses validated on construction: a bad
+value raises :class:`ValueError` naming the field, the value and the allowed
+range. Change a field with :func:`dataclasses.replace` (which validates again).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Callable, Literal, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import _native
+
+__all__ = [
+    "Section",
+    "DrillString",
+    "BitRock",
+    "Params",
+    "PdfGrid",
+    "Events",
+    "Trajectory",
+    "MonteCarloResult",
+    "Modes",
+    "simulate",
+    "monte_carlo",
+    "natural_frequencies",
+    "stability_limit",
+    "SimulationDiverged",
+    "PAPER_STICK_BAND_RAD_S",
+]
+
+SimulationDiverged = _native.SimulationDiverged
+StickLaw = Literal["paper", "karnopp"]
+
+#: Default band of the paper law's stick indicator (mean |u| over ``min_phase_s``), rad/s.
+PAPER_STICK_BAND_RAD_S = 2.0
+
+
+@dataclass(frozen=True)
+class Section:
+    """A uniform section of the string. Defaults: steel (ρ = 7850 kg/m³, G = 79 GPa)."""
+
+    length_m: float
+    """Length, m."""
+    outer_diameter_m: float
+    """Outer diameter, m."""
+    inner_diameter_m: float
+    """Inner (bore) diameter, m (0 for a solid shaft); must be below the outer diameter."""
+    density_kg_m3: float = 7850.0
+    """Density, kg/m³."""
+    shear_modulus_pa: float = 7.9e10
+    """Shear modulus G, Pa."""
+    n_elements: int = 10
+    """Number of equal two-node finite elements."""
+
+    def __post_init__(self) -> None:
+        _native.check_section(self)
+
+    @property
+    def polar_moment_m4(self) -> float:
+        """J = π(D⁴ − d⁴)/32, m⁴."""
+        return float(np.pi / 32.0 * (self.outer_diameter_m**4 - self.inner_diameter_m**4))
+
+    @property
+    def stiffness_nm_per_rad(self) -> float:
+        """Torsional stiffness of the whole section GJ/L, N·m/rad."""
+        return self.shear_modulus_pa * self.polar_moment_m4 / self.length_m
+
+    @property
+    def inertia_kg_m2(self) -> float:
+        """Mass moment of inertia of the whole section ρJL, kg·m²."""
+        return self.density_kg_m3 * self.polar_moment_m4 * self.length_m
+
+    @property
+    def wave_speed_m_s(self) -> float:
+        """Torsional wave speed sqrt(G/ρ), m/s."""
+        return float(np.sqrt(self.shear_modulus_pa / self.density_kg_m3))
+
+    @property
+    def impedance_nms_per_rad(self) -> float:
+        """Characteristic torsional impedance J·sqrt(Gρ), N·m·s/rad."""
+        return self.polar_moment_m4 * float(np.sqrt(self.shear_modulus_pa * self.density_kg_m3))
+
+
+#: Table 1: 1000 m of 5" drill pipe (3.74" bore) in 20 elements.
+PAPER_PIPE = Section(length_m=1000.0, outer_diameter_m=0.127, inner_diameter_m=0.095, n_elements=20)
+#: Table 1: 200 m of 9" drill collars (3" bore) in 10 elements.
+PAPER_COLLAR = Section(length_m=200.0, outer_diameter_m=0.2286, inner_diameter_m=0.0762, n_elements=10)
+
+
+@dataclass(frozen=True)
+class DrillString:
+    """The string, sections listed from the top to the bit. Default: Table 1 of the paper."""
+
+    sections: tuple[Section, ...] = (PAPER_PIPE, PAPER_COLLAR)
+    tip_inertia_kg_m2: float = 0.0
+    """A lumped inertia at the bit node, kg·m² (0 in the paper)."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "sections", tuple(self.sections))
+        for i, s in enumerate(self.sections):
+            if not isinstance(s, Section):
+                raise ValueError(f"sections[{i}] = {s!r} is invalid: must be a stickslip.Section")
+        _native.check_string(self)
+
+    @property
+    def length_m(self) -> float:
+        return float(sum(s.length_m for s in self.sections))
+
+    @property
+    def n_elements(self) -> int:
+        return sum(s.n_elements for s in self.sections)
+
+    @property
+    def compliance_rad_per_nm(self) -> float:
+        """Static torsional compliance from top to bit, Σ L/(GJ), rad/(N·m)."""
+        return float(sum(1.0 / s.stiffness_nm_per_rad for s in self.sections))
+
+
+@dataclass(frozen=True)
+class BitRock:
+    """The bit-rock interaction, eqs. 4-7 and 13. Defaults: Table 2 as reconstructed.
+
+    Bit torque ``T = a + b sin(Nωt) + T1 + ξ``; ``T1 = W r_b μ`` is the friction
+    torque with the kinetic law ``μ2 = μ_cb + (μ_sb − μ_cb) exp(−γ_b |u|)`` and
+    the static coefficient ``μ1`` in the stick band ``|u| ≤ e``;
+    ``ξ_i = sqrt(2πS/Δt) U_i``, ``U_i`` standard normal.
+
+    ``stick_law`` chooses what happens inside the band:
+
+    * ``"paper"``: eqs. 5-6 as written, a constant torque ``W r_b μ1``. One step of
+      that torque moves the bit by more than ``e``, so the paper's "stick" is a
+      step-scale chatter of ``u`` between 0 and a few rad/s that creeps; compare
+      it with other runs only statistically.
+    * ``"karnopp"``: the bit is held at the rock's speed (``u = 0`` exactly) by
+      whatever torque that takes, as long as it is within ``W r_b μ1``; beyond
+      that it slips. Converges with Δt; the physical choice.
+    """
+
+    cutting_torque_nm: float = 5.0e3
+    """a: mean cutting torque, N·m."""
+    cutting_ripple_nm: float = 1.0e3
+    """b: amplitude of the cutting ripple, N·m."""
+    n_cutters: float = 3.0
+    """N: number of cutters (ripple frequency Nω)."""
+    wob_n: float = 4.0e5
+    """W: weight on bit, N."""
+    bit_radius_m: float = 0.22
+    """r_b: effective bit radius, m."""
+    mu_static: float = 0.3
+    """μ1: static friction coefficient."""
+    mu_sb: float = 0.3
+    """μ_sb of eq. 7 (μ2 at u = 0)."""
+    mu_cb: float = 0.21
+    """μ_cb of eq. 7 (Coulomb level)."""
+    gamma_b_s_per_rad: float = 0.9
+    """γ_b of eq. 7, s/rad."""
+    stick_band_rad_s: float = 0.1
+    """e of eq. 6: half-width of the stick band, rad/s."""
+    noise_intensity: float = 15.0
+    """S of eq. 13: spectral intensity of the white-noise torque, (N·m)²·s/rad."""
+    stick_law: StickLaw = "paper"
+    """"paper" or "karnopp" (see the class docstring)."""
+
+    def __post_init__(self) -> None:
+        _native.check_bit(self)
+
+    def mu_kinetic(self, u_rad_s: float | NDArray[np.float64]) -> float | NDArray[np.float64]:
+        """Kinetic friction coefficient μ2 of eq. 7 at relative speed ``u_rad_s``."""
+        return self.mu_cb + (self.mu_sb - self.mu_cb) * np.exp(-self.gamma_b_s_per_rad * np.abs(u_rad_s))
+
+
+@dataclass(frozen=True)
+class Params:
+    """Everything a simulation needs. Defaults: the paper's Tables 1-2 (as reconstructed)."""
+
+    string: DrillString = field(default_factory=DrillString)
+    bit: BitRock = field(default_factory=BitRock)
+    rock_speed_rad_s: float = 10.0
+    """ω: the rock's rotary speed in the paper's frame, rad/s (10 rad/s = 95.5 rpm)."""
+    alpha_per_s: float = 0.03
+    """α of C = αM + βK, 1/s."""
+    beta_s: float = 0.03
+    """β of C = αM + βK, s."""
+    dt_s: float = 0.002
+    """Time step Δt, s; must be below the stability limit 2/ω_max (see :func:`stability_limit`)."""
+    duration_s: float = 200.0
+    """Simulated time, s."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.string, DrillString):
+            raise ValueError(f"string = {self.string!r} is invalid: must be a stickslip.DrillString")
+        if not isinstance(self.bit, BitRock):
+            raise ValueError(f"bit = {self.bit!r} is invalid: must be a stickslip.BitRock")
+        _native.check_params(self)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of time steps, round(duration_s / dt_s)."""
+        return max(1, int(round(self.duration_s / self.dt_s)))
+
+    def with_bit(self, **changes: object) -> "Params":
+        """A copy with fields of :attr:`bit` changed, e.g. ``p.with_bit(stick_law="karnopp")``."""
+        return dataclasses.replace(self, bit=dataclasses.replace(self.bit, **changes))  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class PdfGrid:
+    """The (q, u) grid of the densities of eqs. 14-15."""
+
+    q_min_rad: float
+    q_max_rad: float
+    n_q: int
+    u_min_rad_s: float
+    u_max_rad_s: float
+    n_u: int
+
+    @property
+    def q_edges_rad(self) -> NDArray[np.float64]:
+        return np.linspace(self.q_min_rad, self.q_max_rad, self.n_q + 1)
+
+    @property
+    def u_edges_rad_s(self) -> NDArray[np.float64]:
+        return np.linspace(self.u_min_rad_s, self.u_max_rad_s, self.n_u + 1)
+
+
+@dataclass(frozen=True)
+class Events:
+    """Stick-phase boundaries, ordered by sample then time.
+
+    A phase change counts once it has lasted ``min_phase_s`` and is dated at
+    its first step. ``entering`` is True where the bit enters stick (slip → stick).
+    """
+
+    sample: NDArray[np.uint32]
+    entering: NDArray[np.bool_]
+    time_s: NDArray[np.float64]
+    displacement_rad: NDArray[np.float64]
+    """Bit displacement q at the event, rad."""
+
+    def __len__(self) -> int:
+        return int(self.time_s.shape[0])
+
+    def of_sample(self, i: int) -> "Events":
+        m = self.sample == i
+        return Events(self.sample[m], self.entering[m], self.time_s[m], self.displacement_rad[m])
+
+
+def _events(d: dict) -> Events:
+    return Events(d["event_sample"], d["event_entering"], d["event_time_s"], d["event_displacement_rad"])
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """One sample path, recorded at ``t_s = i·Δt`` for every ``record_every``-th step."""
+
+    t_s: NDArray[np.float64]
+    bit_displacement_rad: NDArray[np.float64]
+    """q_bit: twist of the string at the bit, rad."""
+    bit_relative_velocity_rad_s: NDArray[np.float64]
+    """u = ω − q̇_bit (backward difference, as the friction law reads it), rad/s."""
+    stuck: NDArray[np.bool_]
+    """The stick indicator: Karnopp's stick decision, or for the paper law a mean |u|
+    over ``min_phase_s`` of at most ``paper_stick_band_rad_s``."""
+    bit_torque_nm: NDArray[np.float64]
+    """Total bit torque T applied over the step, N·m."""
+    surface_torque_nm: NDArray[np.float64]
+    """Elastic torque in the top element (what a surface sensor reads), N·m."""
+    events: Events
+    """Stick-phase boundaries detected at every step (not only the recorded ones)."""
+    params: Params
+    seed: int
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    """Statistics of ``n_samples`` independent sample paths (Figs. 5-9 of the paper)."""
+
+    n_samples: int
+    t_s: NDArray[np.float64]
+    mean_displacement_rad: NDArray[np.float64]
+    std_displacement_rad: NDArray[np.float64]
+    mean_relative_velocity_rad_s: NDArray[np.float64]
+    std_relative_velocity_rad_s: NDArray[np.float64]
+    stuck_fraction: NDArray[np.float64]
+    """Share of samples stuck at each time."""
+    snapshot_t_s: NDArray[np.float64]
+    snapshot_displacement_rad: NDArray[np.float64]
+    """[snapshot, sample]."""
+    snapshot_relative_velocity_rad_s: NDArray[np.float64]
+    snapshot_stuck: NDArray[np.bool_]
+    pdf_grid: PdfGrid | None
+    pdf_slip: NDArray[np.float64] | None
+    """Eq. 14: [snapshot, q bin, u bin], density per rad·(rad/s)."""
+    pdf_stick: NDArray[np.float64] | None
+    """Eq. 15: [snapshot, q bin], density per rad."""
+    events: Events
+    path_t_s: NDArray[np.float64]
+    path_displacement_rad: NDArray[np.float64]
+    """[sample, path time] (empty unless ``path_window_s`` was given)."""
+    path_relative_velocity_rad_s: NDArray[np.float64]
+    params: Params
+    seed: int
+
+
+@dataclass(frozen=True)
+class Modes:
+    """Natural frequencies and mass-normalised mode shapes of the string clamped at the top."""
+
+    omega_rad_s: NDArray[np.float64]
+    shapes: NDArray[np.float64]
+    """[node below the top, mode]; the largest entry of each mode is positive."""
+    node_depth_m: NDArray[np.float64]
+    """Depth of every node including the top (0) m; shapes start at the second node."""
+
+    @property
+    def frequency_hz(self) -> NDArray[np.float64]:
+        return self.omega_rad_s / (2.0 * np.pi)
+
+
+def _check_int(name: str, v: object, lo: int, hi: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+        raise ValueError(f"{name} = {v!r} is invalid: must be an integer in [{lo}, {hi}]")
+    iv = int(v)
+    if not lo <= iv <= hi:
+        raise ValueError(f"{name} = {iv} is invalid: must be an integer in [{lo}, {hi}]")
+    return iv
+
+
+def _check_float(name: str, v: object, lo: float = 0.0) -> float:
+    try:
+        fv = float(v)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {v!r} is invalid: must be a real number >= {lo}") from None
+    if not np.isfinite(fv) or fv < lo:
+        raise ValueError(f"{name} = {fv} is invalid: must be a finite number >= {lo}")
+    return fv
+
+
+_SEED_MAX = 2**64 - 1
+
+
+def simulate(
+    params: Params | None = None,
+    *,
+    seed: int = 0,
+    record_every: int = 1,
+    min_phase_s: float = 0.05,
+    paper_stick_band_rad_s: float = PAPER_STICK_BAND_RAD_S,
+) -> Trajectory:
+    """Simulate one sample path from rest (q = 0, q̇ = 0: the bit first slides at ω).
+
+    ``seed`` selects the noise stream: the path equals sample 0 of
+    :func:`monte_carlo` with the same seed, bit for bit. Set
+    ``params.bit.noise_intensity = 0`` for the deterministic case. The GIL is
+    released while it runs.
+    """
+    p = params if params is not None else Params()
+    seed = _check_int("seed", seed, 0, _SEED_MAX)
+    record_every = _check_int("record_every", record_every, 1, 10**9)
+    min_phase_s = _check_float("min_phase_s", min_phase_s)
+    band = _check_float("paper_stick_band_rad_s", paper_stick_band_rad_s)
+    d = _native.simulate(p, seed, record_every, min_phase_s, band)
+    return Trajectory(
+        t_s=d["t_s"],
+        bit_displacement_rad=d["bit_displacement_rad"],
+        bit_relative_velocity_rad_s=d["bit_relative_velocity_rad_s"],
+        stuck=d["stuck"],
+        bit_torque_nm=d["bit_torque_nm"],
+        surface_torque_nm=d["surface_torque_nm"],
+        events=_events(d),
+        params=p,
+        seed=seed,
+    )
+
+
+def monte_carlo(
+    params: Params | None = None,
+    *,
+    n_samples: int = 2000,
+    seed: int = 0,
+    record_every: int = 5,
+    snapshot_times_s: Sequence[float] = (),
+    pdf_grid: PdfGrid | None = None,
+    path_window_s: tuple[float, float] | None = None,
+    min_phase_s: float = 0.05,
+    paper_stick_band_rad_s: float = PAPER_STICK_BAND_RAD_S,
+    progress: bool | Callable[[int], object] = False,
+) -> MonteCarloResult:
+    """Run ``n_samples`` independent sample paths in parallel and reduce them.
+
+    Sample ``s`` draws its noise from its own stream ``(seed, s)``; the results
+    are bit-identical whatever the number of threads (set ``RAYON_NUM_THREADS``
+    to choose it). Statistics are taken every ``record_every`` steps; every
+    sample's state is kept at ``snapshot_times_s`` (s, increasing) and, with a
+    ``pdf_grid``, turned into the densities of eqs. 14-15; with
+    ``path_window_s = (t0, t1)`` every sample's path inside that window is kept.
+    ``progress=True`` shows a progress bar; a callable receives the number of
+    finished samples. Ctrl-C cancels the run (KeyboardInterrupt).
+    """
+    p = params if params is not None else Params()
+    n_samples = _check_int("n_samples", n_samples, 1, 10**8)
+    seed = _check_int("seed", seed, 0, _SEED_MAX)
+    record_every = _check_int("record_every", record_every, 1, 10**9)
+    snaps = [_check_float(f"snapshot_times_s[{i}]", t) for i, t in enumerate(snapshot_times_s)]
+    grid = None
+    if pdf_grid is not None:
+        if not isinstance(pdf_grid, PdfGrid):
+            raise ValueError(f"pdf_grid = {pdf_grid!r} is invalid: must be a stickslip.PdfGrid")
+        grid = (
+            float(pdf_grid.q_min_rad),
+            float(pdf_grid.q_max_rad),
+            _check_int("pdf_grid.n_q", pdf_grid.n_q, 1, 100_000),
+            float(pdf_grid.u_min_rad_s),
+            float(pdf_grid.u_max_rad_s),
+            _check_int("pdf_grid.n_u", pdf_grid.n_u, 1, 100_000),
+        )
+    window = None
+    if path_window_s is not None:
+        t0, t1 = path_window_s
+        window = (_check_float("path_window_s[0]", t0), _check_float("path_window_s[1]", t1))
+    min_phase_s = _check_float("min_phase_s", min_phase_s)
+    band = _check_float("paper_stick_band_rad_s", paper_stick_band_rad_s)
+
+    bar = None
+    callback: Callable[[int], object] | None
+    if progress is True:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n_samples, unit="sample", desc=f"Monte Carlo ω={p.rock_speed_rad_s:g} rad/s")
+
+        def callback(done: int) -> None:
+            bar.n = done
+            bar.refresh()
+
+    elif callable(progress):
+        callback = progress
+    else:
+        callback = None
+    try:
+        d = _native.monte_carlo(
+            p, n_samples, seed, record_every, snaps, grid, window, min_phase_s, band, callback
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+    return MonteCarloResult(
+        n_samples=int(d["n_samples"]),
+        t_s=d["t_s"],
+        mean_displacement_rad=d["mean_displacement_rad"],
+        std_displacement_rad=d["std_displacement_rad"],
+        mean_relative_velocity_rad_s=d["mean_relative_velocity_rad_s"],
+        std_relative_velocity_rad_s=d["std_relative_velocity_rad_s"],
+        stuck_fraction=d["stuck_fraction"],
+        snapshot_t_s=d["snapshot_t_s"],
+        snapshot_displacement_rad=d["snapshot_displacement_rad"],
+        snapshot_relative_velocity_rad_s=d["snapshot_relative_velocity_rad_s"],
+        snapshot_stuck=d["snapshot_stuck"],
+        pdf_grid=pdf_grid,
+        pdf_slip=d.get("pdf_slip"),
+        pdf_stick=d.get("pdf_stick"),
+        events=_events(d),
+        path_t_s=d["path_t_s"],
+        path_displacement_rad=d["path_displacement_rad"],
+        path_relative_velocity_rad_s=d["path_relative_velocity_rad_s"],
+        params=p,
+        seed=seed,
+    )
+
+
+def natural_frequencies(string: DrillString | None = None) -> Modes:
+    """Natural frequencies (rad/s, ascending) and mode shapes of the string clamped at the top
+    and free at the bit: the generalised eigenproblem K φ = ω² M φ of the FE model."""
+    s = string if string is not None else DrillString()
+    d = _native.modes(s)
+    return Modes(omega_rad_s=d["omega_rad_s"], shapes=d["shapes"], node_depth_m=d["node_depth_m"])
+
+
+def stability_limit(params: Params | DrillString | None = None) -> float:
+    """The central-difference stability limit 2/ω_max of eq. 10, s (Δt must be below it)."""
+    if isinstance(params, DrillString):
+        omega_max = float(natural_frequencies(params).omega_rad_s[-1])
+        return 2.0 / omega_max
+    p = params if params is not None else Params()
+    return float(_native.stability_limit(p)[0])
