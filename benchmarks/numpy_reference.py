@@ -127,87 +127,182 @@ def simulate_batch(model: Model, n_samples: int, n_steps: int, seed: int, law: s
     """n_samples paths from rest, stepped like sim.rs `simulate`: n_steps + 1 advances
     (step i at t_i = i dt), recorded at i = 0, k, 2k, ... <= n_steps.
     Returns t [n_rec], q_bit, u, torque [n_rec, n_samples] (q_i, u_i = omega - v_{i-1/2},
-    T_i), and the final state q, v [n_dofs, n_samples] (q_{n+1}, v_{n+1/2})."""
+    T_i), and the final state q, v [n_dofs, n_samples] (q_{n+1}, v_{n+1/2}).
+    Speed notes (NumPy 2.x): every operand is a full-shape array (a Python scalar or a
+    broadcast costs ~2x per call), out= is positional, and no call writes into one of its
+    own inputs (with one sample, an in-place ufunc call is ~3x slower)."""
     if law not in ("paper", "karnopp") or record_every < 1 or n_samples < 1 or n_steps < 0:
         raise ValueError("law must be 'paper' or 'karnopp'; record_every, n_samples >= 1")
     m, c, ns, k = model, model.c, int(n_samples), int(record_every)
     n, nb, dt, karnopp = m.n, m.n - 1, m.dt, law == "karnopp"
-    mul, add, sub, cpy = np.multiply, np.add, np.subtract, np.copyto
-    full = lambda x: np.full(ns, float(x))               # array operands beat Python scalars
-    rows = lambda x: [r for r in np.repeat(np.asarray(x, float)[:, None], ns, axis=1)]
-    q, v, y, s, w = (np.zeros((n, ns)) for _ in range(5))
-    lo, up, w1 = (np.zeros((max(n - 1, 0), ns)) for _ in range(3))
-    z, oth, u, au, ex, sg, t1, tq, vf, hold, vk, tmp = (np.zeros(ns) for _ in range(12))
-    stick, stuck, cross = (np.zeros(ns, bool) for _ in range(3))
-    om, neg_gam, wr_d, wr_cb, band, g_, wr_mu1, zero = map(full, (
-        c["omega"], -c["gamma"], c["wr_d"], c["wr_cb"], c["band"], m.g, c["wr_mu1"], 0.0))
-    bmd, bkd = m.bm[0][:, None], m.bk[0][:, None]
-    bmo, bko = m.bm[1][:, None], m.bk[1][:, None]
-    fwd = list(zip(y[:-1], rows(m.fl[1:]), lo, s[1:], y[1:], list(up[1:]) + [None]))
-    back = list(zip(v[nb - 1::-1] if nb else [], v[:0:-1], rows(m.foff[::-1]),
-                    y[nb - 1::-1] if nb else [], rows(m.fdinv[-2::-1])))
-    dinv_b, dt_a = full(m.fdinv[-1]), full(dt)
+    mul, add, sub, cpy, sign, le = np.multiply, np.add, np.subtract, np.copyto, np.sign, np.less_equal
+    full = lambda x: np.full(ns, float(x))
+    cols = lambda x: np.repeat(np.asarray(x, float)[:, None], ns, axis=1)   # [len(x), ns]
+    q, v, y, s, s0, w = (np.zeros((n, ns)) for _ in range(6))
+    lo, up, l0, w1 = (np.zeros((n - 1, ns)) for _ in range(4))
+    z, oth, u, au, sg, t1, tq, vf, hold, vk, ta, tb, ex, e2 = (np.zeros(ns) for _ in range(14))
+    stick, stuck, cross, cr2, hok = (np.zeros(ns, bool) for _ in range(5))
+    om, neg_gam, wr_d, wr_cb, band, g_, wr_mu1, zero, amp_a, dinv_b = map(full, (
+        c["omega"], -c["gamma"], c["wr_d"], c["wr_cb"], c["band"], m.g, c["wr_mu1"], 0.0,
+        c["noise_amp"], m.fdinv[-1]))
+    bmd, bkd, bmo, bko = cols(m.bm[0]), cols(m.bk[0]), cols(m.bm[1]), cols(m.bk[1])
+    dt_a = cols(np.full(n, dt))
+    fwd = list(zip(y[:-1], cols(m.fl[1:]), lo, s[1:], y[1:], list(up[1:]) + [None]))
+    last = fwd.pop() if fwd else None                     # j = nb has no upper term
+    back = list(zip(v[-2::-1], v[:0:-1], cols(m.foff[::-1]), y[-2::-1], cols(m.fdinv[-2::-1])))
+    qb, vb, yb = q[nb], v[nb], y[nb]                      # bit rows (views)
     rng = np.random.default_rng(seed)
     amp, a, b, n_om = c["noise_amp"], c["a"], c["b"], c["n_omega"]
     n_rec = n_steps // k + 1
     rq, ru, rt = (np.empty((n_rec, ns)) for _ in range(3))
 
     def kinetic(dirn: Arr, out: Arr) -> None:             # dir * (wr_cb + wr_d exp(-gamma |u|))
-        mul(au, neg_gam, out=ex)
+        mul(au, neg_gam, ex)
         if libm_exp:
-            ex[:] = [math.exp(x) for x in ex.tolist()]
+            e2[:] = [math.exp(x) for x in ex.tolist()]
         else:
-            np.exp(ex, out=ex)
-        mul(ex, wr_d, out=ex); add(ex, wr_cb, out=ex); mul(dirn, ex, out=out)
+            np.exp(ex, e2)
+        mul(e2, wr_d, ex); add(ex, wr_cb, e2); mul(dirn, e2, out)
 
     for i in range(n_steps + 1):
         rec = i % k == 0
         if rec:
-            cpy(rq[i // k], q[nb])
-        oth.fill(a + b * math.sin(n_om * (i * dt)))       # a + b sin(N omega t_i)
+            cpy(rq[i // k], qb)
+        t0 = a + b * math.sin(n_om * (i * dt))           # a + b sin(N omega t_i)
         if amp > 0.0:
-            rng.standard_normal(out=z); mul(z, amp, out=z); add(oth, z, out=oth)
-        sub(om, v[nb], out=u); np.abs(u, out=au)
+            rng.standard_normal(out=z); mul(z, amp_a, ta); tb.fill(t0); add(tb, ta, oth)
+        else:
+            oth.fill(t0)
+        sub(om, vb, u); np.abs(u, au)
         if i == 0:  # v_{-1/2} = v0 - dt/2 M^-1 (T_0 e_bit - C v0 - K q0), T_0 kinetic at u_0
-            np.sign(u, out=sg); kinetic(sg, t1); add(oth, t1, out=vk)   # vk = forced
+            sign(u, sg); kinetic(sg, t1); add(oth, t1, vk)   # vk = forced
             rhs = -_tri_mul(*m.stiff, q) - _tri_mul(*m.damp, v)
             rhs[nb] += vk
-            v -= 0.5 * dt * _solve(*_factor(*m.mass), m.mass[1], rhs)
+            ml, mdinv = _factor(*m.mass)
+            v -= 0.5 * dt * _solve(ml, m.mass[1], mdinv, rhs)
         # right-hand side (M - dt/2 C) v + (-dt K) q fused with the forward sweep, top to bit
-        mul(v, bmd, out=s); mul(q, bkd, out=w); add(s, w, out=s)
+        mul(v, bmd, s0); mul(q, bkd, w); add(s0, w, s)
         if n > 1:
-            mul(v[:-1], bmo, out=lo); mul(q[:-1], bko, out=w1); add(lo, w1, out=lo)
-            mul(v[1:], bmo, out=up); mul(q[1:], bko, out=w1); add(up, w1, out=up)
-            add(s[0], up[0], out=y[0])
+            mul(v[:-1], bmo, l0); mul(q[:-1], bko, w1); add(l0, w1, lo)
+            mul(v[1:], bmo, l0); mul(q[1:], bko, w1); add(l0, w1, up)
+            add(s[0], up[0], y[0])
         else:
             cpy(y[0], s[0])
         for yp, lj, loj, sj, yj, upj in fwd:              # y_j = (s_j + (lo_j - l_j y_{j-1})) + up_j
-            mul(yp, lj, out=yj); sub(loj, yj, out=yj); add(sj, yj, out=yj)
-            if upj is not None:
-                add(yj, upj, out=yj)
-        mul(y[nb], dinv_b, out=vf)                        # bit velocity with zero bit torque
+            mul(yp, lj, ta); sub(loj, ta, tb); add(sj, tb, ta); add(ta, upj, yj)
+        if last:
+            yp, lj, loj, sj, yj, _ = last
+            mul(yp, lj, ta); sub(loj, ta, tb); add(sj, tb, yj)
+        mul(yb, dinv_b, vf)                               # bit velocity with zero bit torque
         if i == 0:                                        # t1 = forced - other, as in Rust
-            sub(vk, oth, out=t1); mul(vk, g_, out=tmp); add(vf, tmp, out=v[nb]); stick.fill(False)
+            sub(vk, oth, t1); mul(vk, g_, ta); add(vf, ta, vb); stick.fill(False)
         elif not karnopp:                                 # paper: static W r mu1 inside |u| <= e
-            np.less_equal(au, band, out=stick); np.sign(u, out=sg); kinetic(sg, t1)
-            cpy(t1, wr_mu1, where=stick); add(oth, t1, out=tmp); mul(tmp, g_, out=tmp)
-            add(vf, tmp, out=v[nb])
+            le(au, band, stick); sign(u, sg); kinetic(sg, t1)
+            cpy(t1, wr_mu1, where=stick); add(oth, t1, ta); mul(ta, g_, tb); add(vf, tb, vb)
         else:                                             # Karnopp: hold torque for u_{i+1/2} = 0
-            sub(om, vf, out=hold); np.divide(hold, g_, out=hold); sub(hold, oth, out=hold)
-            np.sign(u, out=sg); np.sign(hold, out=tmp); cpy(sg, tmp, where=np.equal(u, zero))
-            kinetic(sg, t1); add(oth, t1, out=tmp); mul(tmp, g_, out=tmp); add(vf, tmp, out=vk)
-            sub(om, vk, out=tmp); mul(tmp, u, out=tmp); np.less_equal(tmp, zero, out=cross)
-            np.abs(hold, out=tmp); np.less_equal(tmp, wr_mu1, out=stick)
-            np.logical_or(stuck, cross, out=cross); np.logical_and(stick, cross, out=stick)
-            cpy(t1, hold, where=stick); cpy(vk, om, where=stick); cpy(v[nb], vk)
-        add(oth, t1, out=tq)
+            sub(om, vf, ta); np.divide(ta, g_, tb); sub(tb, oth, hold)
+            sign(u, sg); sign(hold, ta); np.equal(u, zero, cross); cpy(sg, ta, where=cross)
+            kinetic(sg, t1); add(oth, t1, ta); mul(ta, g_, tb); add(vf, tb, vk)
+            sub(om, vk, ta); mul(ta, u, tb); le(tb, zero, cross)          # u would cross 0
+            np.abs(hold, ta); le(ta, wr_mu1, hok)
+            np.logical_or(stuck, cross, cr2); np.logical_and(hok, cr2, stick)
+            cpy(t1, hold, where=stick); cpy(vk, om, where=stick); cpy(vb, vk)
+        add(oth, t1, tq)
         cpy(stuck, stick)
         for vj, vn, oj, yj, dj in back:                   # v_j = (y_j - off_j v_{j+1}) dinv_j
-            mul(vn, oj, out=vj); sub(yj, vj, out=vj); mul(vj, dj, out=vj)
-        mul(v, dt_a, out=w); add(q, w, out=q)
+            mul(vn, oj, ta); sub(yj, ta, tb); mul(tb, dj, vj)
+        mul(v, dt_a, w); add(q, w, q)                     # q_{i+1} = q_i + dt v_{i+1/2}
         if rec:
             cpy(ru[i // k], u); cpy(rt[i // k], tq)
     bad = ~np.isfinite(rq).all(axis=1)
     if bad.any():
         raise FloatingPointError(f"diverged at t = {np.argmax(bad) * k * dt} s")
     return dict(t=np.arange(n_rec) * k * dt, q_bit=rq, u=ru, torque=rt, q=q, v=v)
+
+
+def compare_with_deterministic(ref_q_bit: Arr, ref_u: Arr, params: dict[str, Any] | None = None,
+                               law: str = "paper", record_every: int = 1,
+                               ref_torque: Arr | None = None, rtol: float = 1e-9,
+                               libm_exp: bool = True) -> dict[str, Any]:
+    """Compare Rust `simulate` output (noise_intensity = 0, recorded every `record_every`
+    steps from t = 0) with this model run on 2 identical samples. Errors are scaled by
+    max|ref|; `first_bad_t` is the first time any scaled error exceeds rtol (None if none)."""
+    m = build({**(params or {}), "noise_intensity": 0.0})
+    refs = [np.asarray(x, float).ravel() for x in (ref_q_bit, ref_u)]
+    n_steps = (len(refs[0]) - 1) * record_every
+    r = simulate_batch(m, 2, n_steps, 0, law, record_every, libm_exp)
+    out: dict[str, Any] = dict(samples_identical=bool(np.array_equal(r["u"][:, 0], r["u"][:, 1])))
+    pairs = [("q_bit", refs[0]), ("u", refs[1])] + ([] if ref_torque is None else [("torque", ref_torque)])
+    bad = np.zeros(len(refs[0]), bool)
+    for name, ref in pairs:
+        err = np.abs(r[name][:, 0] - np.asarray(ref, float).ravel()) / max(np.abs(ref).max(), 1e-300)
+        out[f"max_rel_err_{name}"] = float(err.max())
+        bad |= ~(err <= rtol)
+    out["first_bad_t"] = float(r["t"][np.argmax(bad)]) if bad.any() else None
+    out["ok"] = out["samples_identical"] and not bad.any()
+    return out
+
+
+def self_check() -> dict[str, Any]:
+    """Sanity checks without Rust; raises AssertionError on failure, returns the figures."""
+    res: dict[str, Any] = {}
+    for law in ("paper", "karnopp"):
+        m10 = build(dict(noise_intensity=0.0))
+        r = simulate_batch(m10, 3, 15000, 7, law)          # 30 s at omega = 10
+        u = r["u"][5000:]
+        assert (u == u[:, :1]).all(), "noise off: samples must be identical"
+        ubar = 10.0 - np.diff(r["q_bit"][5000::25, 0]) / (25 * m10.dt)  # sim.rs indicator, m = 25
+        stuck = np.mean(u[:, 0] == 0.0) if law == "karnopp" else np.mean(np.abs(ubar) <= 2.0)
+        res[f"{law}_w10_stuck_fraction"], res[f"{law}_w10_max_u"] = float(stuck), float(u.max())
+        assert stuck > 0.1 and u.max() > 15.0, f"{law}: no stick-slip at omega = 10"
+        r = simulate_batch(build(dict(noise_intensity=0.0, rock_speed_rad_s=35.0)), 1, 30000, 7, law)
+        u = r["u"][:, 0]
+        res[f"{law}_w35_min_u"], res[f"{law}_w35_late_mean_u"] = float(u.min()), float(u[-5000:].mean())
+        assert u.min() > 1.0 and abs(u[-5000:].mean() - 35.0) < 0.5, f"{law}: stick at omega = 35"
+    # Undamped, frictionless, constant bit torque a: the central difference conserves exactly
+    # H_i = v-'M v-/2 + q_{i-1}'K q_i/2 - a (q_{i-1} + q_i)_bit/2, v- = v_{i-1/2}.
+    a = 5e3
+    me = build(dict(alpha_per_s=0.0, beta_s=0.0, wob_n=0.0, cutting_ripple_nm=0.0,
+                    noise_intensity=0.0, cutting_torque_nm=a))
+    dense = lambda t: np.diag(t[0]) + np.diag(t[1], 1) + np.diag(t[1], -1)
+    M, K = dense(me.mass), dense(me.stiff)
+    H = lambda qm, qi, vm: 0.5 * vm @ M @ vm + 0.5 * qm @ K @ qi - 0.5 * a * (qm[-1] + qi[-1])
+    v0 = -0.5 * me.dt * np.linalg.solve(M, np.eye(me.n)[-1] * a)
+    h0 = H(-me.dt * v0, np.zeros(me.n), v0)
+    r = simulate_batch(me, 1, 20000, 0)
+    q1, v1 = r["q"][:, 0], r["v"][:, 0]
+    drift = abs(H(q1 - me.dt * v1, q1, v1) - h0) / (a * np.abs(r["q_bit"]).max())
+    res["energy_rel_drift"] = float(drift)
+    assert drift < 1e-9 and np.isfinite(r["q_bit"]).all(), "discrete energy not conserved"
+    try:
+        build(dict(dt_s=0.004))
+        raise AssertionError("dt = 0.004 > 2/omega_max must be rejected")
+    except ValueError:
+        res["stability_limit_s"] = 2.0 / me.omega_max
+    return res
+
+
+def _rate(model: Model, ns: int, steps: int, law: str) -> tuple[float, float]:
+    """Best-of-3 (wall, CPU) advances per second."""
+    best = [0.0, 0.0]
+    for _ in range(3):
+        w0, c0 = time.perf_counter(), time.process_time()
+        simulate_batch(model, ns, steps - 1, 1, law)       # `steps` advances
+        best = [max(best[0], steps / (time.perf_counter() - w0)),
+                max(best[1], steps / max(time.process_time() - c0, 1e-9))]
+    return best[0], best[1]
+
+
+if __name__ == "__main__":
+    mdl = build()
+    print(f"numpy {np.__version__}, python {sys.version.split()[0]}, {mdl.n} DOFs, "
+          f"dt = {mdl.dt} s < 2/omega_max = {2 / mdl.omega_max:.6f} s")
+    for lw in ("paper", "karnopp"):
+        w1, _ = _rate(mdl, 1, 2000, lw)
+        n1 = max(int(2.0 * w1), 1000)                        # ~2 s worth of steps
+        for ns, steps in ((1, n1), (200, 400)):
+            wr, cr = _rate(mdl, ns, steps, lw)
+            print(f"{lw:8s} {ns:4d} samples x {steps:6d} steps: {wr:9.0f} steps/s "
+                  f"{wr * ns / 1e6:6.3f} M sample-steps/s (wall; CPU-time rate {cr * ns / 1e6:6.3f} M)")
+    if "--no-check" not in sys.argv:
+        print("self_check:", self_check())

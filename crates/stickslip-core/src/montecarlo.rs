@@ -11,13 +11,12 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use rayon::prelude::*;
 
 use crate::sim::{
-    check_record_every, diverged, min_steps, Block, Debounce, Events, Integrator, Params, StickIndicator,
-    PAPER_STICK_BAND_RAD_S,
+    check_record_every, diverged, min_steps, Block, Events, Integrator, Params, Tracker, PAPER_STICK_BAND_RAD_S,
 };
 use crate::{check, Error, Result};
 
 /// Samples stepped together in SIMD lanes.
-pub const LANES: usize = 8;
+pub const LANES: usize = 16;
 /// Samples per parallel task (a multiple of [`LANES`]).
 pub const CHUNK: usize = 64;
 
@@ -45,7 +44,7 @@ pub struct McOptions {
     pub path_window_s: Option<(f64, f64)>,
     /// shortest stick or slip phase that counts, s
     pub min_phase_s: f64,
-    /// the paper law's stick indicator band, rad/s (see `sim::StickIndicator`)
+    /// the paper law's stick indicator band, rad/s (see `sim::Tracker`)
     pub paper_stick_band_rad_s: f64,
 }
 
@@ -204,10 +203,7 @@ pub fn monte_carlo(
         for b0 in (s0..s1).step_by(LANES) {
             let active = (s1 - b0).min(LANES);
             let mut blk = Block::<LANES>::from_rest(&it, o.seed, b0 as u64);
-            let mut deb = [Debounce::new(min_st); LANES];
-            let mut ind: Vec<StickIndicator> =
-                (0..LANES).map(|_| StickIndicator::new(&it, min_st, o.paper_stick_band_rad_s)).collect();
-            let mut stuck = [false; LANES];
+            let mut tracker = Tracker::<LANES>::new(&it, min_st, o.paper_stick_band_rad_s);
             let mut next_snap = 0usize;
             let mut block_events: Vec<Events> = vec![Events::default(); LANES];
             for i in 0..=n_steps {
@@ -216,12 +212,9 @@ pub fn monte_carlo(
                 }
                 let q = blk.bit_q();
                 let st = blk.advance(&it);
-                for l in 0..active {
-                    stuck[l] = ind[l].update(q[l], st.stuck[l]);
-                    if let Some((ent, step, qe)) = deb[l].update(stuck[l], i as u64, q[l]) {
-                        block_events[l].push((b0 + l) as u32, ent, step as f64 * dt, qe);
-                    }
-                }
+                let stuck = tracker.update(&q, &st.stuck, i as u64, active, |l, ent, step, qe| {
+                    block_events[l].push((b0 + l) as u32, ent, step as f64 * dt, qe)
+                });
                 if i % k == 0 {
                     let r = i / k;
                     for l in 0..active {

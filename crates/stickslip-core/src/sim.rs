@@ -220,21 +220,30 @@ pub fn sample_rng(seed: u64, sample: u64) -> Xoshiro256PlusPlus {
     Xoshiro256PlusPlus::seed_from_u64(splitmix(splitmix(seed) ^ sample.wrapping_mul(0xD1B5_4A32_D192_ED03)))
 }
 
+/// One row of the fused step: the coefficients of row `j` of (M − Δt/2 C) and
+/// (−Δt K) (previous, diagonal, next), the Thomas multiplier and the factor of
+/// A = M + Δt/2 C (off-diagonal to the next row, inverse pivot).
+#[derive(Clone, Copy, Debug, Default)]
+struct Row {
+    bm_p: f64,
+    bk_p: f64,
+    bm_d: f64,
+    bk_d: f64,
+    bm_n: f64,
+    bk_n: f64,
+    l: f64,
+    off: f64,
+    dinv: f64,
+}
+
 /// Precomputed matrices and constants of one parameter set, shared by all samples.
 /// The low-level stepping API: most users want [`simulate`] or [`crate::monte_carlo`].
 #[derive(Clone, Debug)]
 pub struct Integrator {
     pub n: usize,
     pub dt: f64,
-    // (M − Δt/2 C): diagonal and off-diagonal
-    bm_d: Vec<f64>,
-    bm_o: Vec<f64>,
-    // (−Δt K)
-    bk_d: Vec<f64>,
-    bk_o: Vec<f64>,
-    // factor of A = M + Δt/2 C
-    fa: TridiagFactor,
-    // matrices for the start
+    rows: Vec<Row>,
+    // matrices for the start and for users
     mass: Tridiag,
     stiff: Tridiag,
     damp: Tridiag,
@@ -267,6 +276,19 @@ impl Integrator {
         let bm = fe.mass.combine(1.0, &damp, -0.5 * dt);
         let bk = fe.stiffness.combine(-dt, &fe.stiffness, 0.0);
         let fa = TridiagFactor::new(&a);
+        let rows = (0..n)
+            .map(|j| Row {
+                bm_p: if j > 0 { bm.off[j - 1] } else { 0.0 },
+                bk_p: if j > 0 { bk.off[j - 1] } else { 0.0 },
+                bm_d: bm.diag[j],
+                bk_d: bk.diag[j],
+                bm_n: if j + 1 < n { bm.off[j] } else { 0.0 },
+                bk_n: if j + 1 < n { bk.off[j] } else { 0.0 },
+                l: fa.l[j],
+                off: if j + 1 < n { fa.off[j] } else { 0.0 },
+                dinv: fa.dinv[j],
+            })
+            .collect();
         let g = dt * fa.dinv[n - 1];
         let els = p.string.elements();
         let b = &p.bit;
@@ -274,11 +296,7 @@ impl Integrator {
         Ok(Integrator {
             n,
             dt,
-            bm_d: bm.diag,
-            bm_o: bm.off,
-            bk_d: bk.diag,
-            bk_o: bk.off,
-            fa,
+            rows,
             mass: fe.mass,
             stiff: fe.stiffness,
             damp,
@@ -311,11 +329,10 @@ impl Integrator {
         &self.damp
     }
 
-    /// The friction torque of the kinetic law at relative speed `u` in the
-    /// direction `dir` (±1 or 0).
+    /// The kinetic friction torque magnitude W r_b μ2(|u|), eq. 7.
     #[inline(always)]
-    fn kinetic(&self, u: f64, dir: f64) -> f64 {
-        dir * (self.wr_cb + self.wr_d * (-self.gamma * u.abs()).exp())
+    fn kinetic_mag(&self, u: f64) -> f64 {
+        self.wr_d.mul_add(exp_neg(self.gamma * u.abs()), self.wr_cb)
     }
 }
 
@@ -325,6 +342,47 @@ fn sgn(x: f64) -> f64 {
         1.0
     } else if x < 0.0 {
         -1.0
+    } else {
+        0.0
+    }
+}
+
+/// `exp(-x)` for `x >= 0`, in plain IEEE arithmetic so that it vectorises and
+/// gives the same bits on every machine (unlike the platform's libm).
+/// Range reduction `exp(-x) = 2^k e^r`, `|r| ≤ ln2/2`, and a degree-13 Taylor
+/// polynomial: relative error below 1e-15. Returns 0 beyond x = 700.
+#[inline(always)]
+pub fn exp_neg(x: f64) -> f64 {
+    const LOG2E: f64 = std::f64::consts::LOG2_E;
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    let xc = if x < 700.0 { -x } else { -700.0 };
+    let kf = (xc * LOG2E).round_ties_even();
+    let r = kf.mul_add(-LN2_LO, kf.mul_add(-LN2_HI, xc));
+    const C: [f64; 14] = [
+        1.0,
+        1.0,
+        1.0 / 2.0,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5040.0,
+        1.0 / 40320.0,
+        1.0 / 362880.0,
+        1.0 / 3628800.0,
+        1.0 / 39916800.0,
+        1.0 / 479001600.0,
+        1.0 / 6227020800.0,
+    ];
+    let mut p = C[13];
+    for c in C[..13].iter().rev() {
+        p = p.mul_add(r, *c);
+    }
+    let scale = f64::from_bits(((kf as i64 + 1023) as u64) << 52);
+    let y = p * scale;
+    if x < 700.0 {
+        y
     } else {
         0.0
     }
@@ -346,18 +404,21 @@ pub struct StepOut<const L: usize> {
 /// point operations a one-lane block would do, so a sample's path does not
 /// depend on which block, or how wide a block, it ran in.
 pub struct Block<const L: usize> {
+    /// q_i of every DOF (top to bit), rad
     pub q: Vec<[f64; L]>,
-    /// v_{i−½}; before the first step, the initial velocity q̇_0
+    /// v_{i−½} of every DOF, rad/s; before the first step, the initial velocity q̇_0
     pub v: Vec<[f64; L]>,
     y: Vec<[f64; L]>,
     pub stuck: [bool; L],
     rngs: Vec<Xoshiro256PlusPlus>,
+    /// index i of the next step (its start time is i·Δt)
     pub step: u64,
 }
 
 impl<const L: usize> Block<L> {
     /// All lanes at rest in the paper frame (q = 0, q̇ = 0), so the bit first
-    /// slides at the full speed ω relative to the rock.
+    /// slides at the full speed ω relative to the rock. Lane `k` draws its
+    /// noise from stream `(seed, first_sample + k)`.
     pub fn from_rest(it: &Integrator, seed: u64, first_sample: u64) -> Self {
         Block {
             q: vec![[0.0; L]; it.n],
@@ -374,122 +435,141 @@ impl<const L: usize> Block<L> {
         self.q[self.q.len() - 1]
     }
 
+    /// The start: T_0 from the kinetic law at u_0 = ω − q̇_0, then
+    /// q_{−1} = q_0 − Δt q̇_0 + Δt²/2 q̈_0 ⇔ v_{−½} = q̇_0 − Δt/2 q̈_0 with
+    /// q̈_0 = M⁻¹(T_0 e_bit − C q̇_0 − K q_0). Returns T_0 per lane.
+    #[cold]
+    fn start(&mut self, it: &Integrator, other: &[f64; L], u: &[f64; L]) -> [f64; L] {
+        let n = it.n;
+        let mut t0 = [0.0; L];
+        for k in 0..L {
+            let q0: Vec<f64> = self.q.iter().map(|x| x[k]).collect();
+            let v0: Vec<f64> = self.v.iter().map(|x| x[k]).collect();
+            t0[k] = other[k] + sgn(u[k]) * it.kinetic_mag(u[k]);
+            let kq = it.stiff.mul_vec(&q0);
+            let cv = it.damp.mul_vec(&v0);
+            let mut rhs: Vec<f64> = kq.iter().zip(&cv).map(|(a, b)| -a - b).collect();
+            rhs[n - 1] += t0[k];
+            let acc = it.mass.solve(&rhs);
+            for j in 0..n {
+                self.v[j][k] = v0[j] - 0.5 * it.dt * acc[j];
+            }
+        }
+        t0
+    }
+
     /// Advance every lane by one time step.
     #[inline]
     pub fn advance(&mut self, it: &Integrator) -> StepOut<L> {
         let n = it.n;
         let nb = n - 1;
         let t = self.step as f64 * it.dt;
-        let t0 = it.a + it.b * (it.n_omega * t).sin();
+        let t0 = it.b.mul_add((it.n_omega * t).sin(), it.a);
         let mut other = [t0; L];
         if it.noise_amp > 0.0 {
             for (o, r) in other.iter_mut().zip(self.rngs.iter_mut()) {
                 let z: f64 = r.sample(StandardNormal);
-                *o += it.noise_amp * z;
+                *o = it.noise_amp.mul_add(z, *o);
             }
         }
         let mut u = [0.0; L];
         for k in 0..L {
             u[k] = it.omega - self.v[nb][k];
         }
+        let forced = if self.step == 0 { Some(self.start(it, &other, &u)) } else { None };
 
-        let first = self.step == 0;
-        let mut forced = [0.0; L];
-        if first {
-            // q_{-1} = q_0 − Δt q̇_0 + Δt²/2 q̈_0  ⇔  v_{-½} = q̇_0 − Δt/2 q̈_0,
-            // with q̈_0 = M⁻¹(T_0 e_bit − C q̇_0 − K q_0) and T_0 from the kinetic law at u_0.
-            for k in 0..L {
-                let q0: Vec<f64> = self.q.iter().map(|x| x[k]).collect();
-                let v0: Vec<f64> = self.v.iter().map(|x| x[k]).collect();
-                let t1 = if u[k] == 0.0 { 0.0 } else { it.kinetic(u[k], sgn(u[k])) };
-                forced[k] = other[k] + t1;
-                let kq = it.stiff.mul_vec(&q0);
-                let cv = it.damp.mul_vec(&v0);
-                let mut rhs: Vec<f64> = kq.iter().zip(&cv).map(|(a, b)| -a - b).collect();
-                rhs[nb] += forced[k];
-                let acc = it.mass.solve(&rhs);
-                for j in 0..n {
-                    self.v[j][k] = v0[j] - 0.5 * it.dt * acc[j];
-                }
-            }
-        }
-
-        // Fused right-hand side and forward sweep, top to bit.
+        // Fused right-hand side and forward sweep, top to bit:
+        // y_j = (Bm v)_j + (Bk q)_j − l_j y_{j−1}.
         {
             let (q, v, y) = (&self.q, &self.v, &mut self.y);
+            let zero = [0.0; L];
+            let mut ym = zero;
             for j in 0..n {
+                let c = &it.rows[j];
+                let (qm, vm) = if j > 0 { (&q[j - 1], &v[j - 1]) } else { (&zero, &zero) };
+                let (qp, vp) = if j + 1 < n { (&q[j + 1], &v[j + 1]) } else { (&zero, &zero) };
+                let (q0, v0) = (&q[j], &v[j]);
                 let mut r = [0.0; L];
                 for k in 0..L {
-                    r[k] = it.bm_d[j] * v[j][k] + it.bk_d[j] * q[j][k];
-                }
-                if j > 0 {
-                    let (mo, ko, l) = (it.bm_o[j - 1], it.bk_o[j - 1], it.fa.l[j]);
-                    for k in 0..L {
-                        r[k] += mo * v[j - 1][k] + ko * q[j - 1][k] - l * y[j - 1][k];
-                    }
-                }
-                if j + 1 < n {
-                    let (mo, ko) = (it.bm_o[j], it.bk_o[j]);
-                    for k in 0..L {
-                        r[k] += mo * v[j + 1][k] + ko * q[j + 1][k];
-                    }
+                    let mut s = c.bm_d * v0[k];
+                    s = c.bk_d.mul_add(q0[k], s);
+                    s = c.bm_p.mul_add(vm[k], s);
+                    s = c.bk_p.mul_add(qm[k], s);
+                    s = c.bm_n.mul_add(vp[k], s);
+                    s = c.bk_n.mul_add(qp[k], s);
+                    r[k] = (-c.l).mul_add(ym[k], s);
                 }
                 y[j] = r;
+                ym = r;
             }
         }
 
-        // The bit-rock law at the bit.
-        let dinv_b = it.fa.dinv[nb];
+        // The bit-rock law at the bit, the last unknown of the sweep:
+        // v_bit = v_free + g·T with v_free the bit velocity under zero bit torque.
+        let dinv_b = it.rows[nb].dinv;
         let mut torque = [0.0; L];
         let mut vbit = [0.0; L];
         let mut stuck = [false; L];
-        for k in 0..L {
-            let v_free = self.y[nb][k] * dinv_b;
-            let uk = u[k];
-            let (t1, stick, vb) = if first {
-                (forced[k] - other[k], false, v_free + it.g * forced[k])
-            } else {
-                match it.law {
-                    StickLaw::Paper => {
+        let yb = self.y[nb];
+        if let Some(f0) = forced {
+            for k in 0..L {
+                torque[k] = f0[k];
+                vbit[k] = it.g.mul_add(f0[k], yb[k] * dinv_b);
+            }
+        } else {
+            match it.law {
+                StickLaw::Paper => {
+                    for k in 0..L {
+                        let v_free = yb[k] * dinv_b;
+                        let uk = u[k];
                         let stick = uk.abs() <= it.band;
-                        let t1 = if stick { it.wr_mu1 } else { it.kinetic(uk, sgn(uk)) };
-                        (t1, stick, v_free + it.g * (other[k] + t1))
-                    }
-                    StickLaw::Karnopp => {
-                        let hold = (it.omega - v_free) / it.g - other[k];
-                        let dir = if uk != 0.0 { sgn(uk) } else { sgn(hold) };
-                        let kin = it.kinetic(uk, dir);
-                        let v_kin = v_free + it.g * (other[k] + kin);
-                        let crossing = (it.omega - v_kin) * uk <= 0.0;
-                        let stick = hold.abs() <= it.wr_mu1 && (self.stuck[k] || crossing);
-                        if stick {
-                            (hold, true, it.omega)
-                        } else {
-                            (kin, false, v_kin)
-                        }
+                        let t1 = if stick { it.wr_mu1 } else { sgn(uk) * it.kinetic_mag(uk) };
+                        let f = other[k] + t1;
+                        torque[k] = f;
+                        stuck[k] = stick;
+                        vbit[k] = it.g.mul_add(f, v_free);
                     }
                 }
-            };
-            torque[k] = other[k] + t1;
-            stuck[k] = stick;
-            vbit[k] = vb;
+                StickLaw::Karnopp => {
+                    for k in 0..L {
+                        let v_free = yb[k] * dinv_b;
+                        let uk = u[k];
+                        let hold = (it.omega - v_free) / it.g - other[k];
+                        let dir = if uk != 0.0 { sgn(uk) } else { sgn(hold) };
+                        let kin = dir * it.kinetic_mag(uk);
+                        let v_kin = it.g.mul_add(other[k] + kin, v_free);
+                        let crossing = (it.omega - v_kin) * uk <= 0.0;
+                        let stick = hold.abs() <= it.wr_mu1 && (self.stuck[k] || crossing);
+                        torque[k] = other[k] + if stick { hold } else { kin };
+                        stuck[k] = stick;
+                        vbit[k] = if stick { it.omega } else { v_kin };
+                    }
+                }
+            }
         }
 
-        // Back substitution, bit to top; update q and v.
+        // Back substitution, bit to top: v_j = (y_j − off_j v_{j+1})·dinv_j; q += Δt v.
         {
             let dt = it.dt;
             let (q, v, y) = (&mut self.q, &mut self.v, &self.y);
             v[nb] = vbit;
             for k in 0..L {
-                q[nb][k] += dt * vbit[k];
+                q[nb][k] = dt.mul_add(vbit[k], q[nb][k]);
             }
+            let mut xp = vbit;
             for j in (0..nb).rev() {
-                let (o, di) = (it.fa.off[j], it.fa.dinv[j]);
+                let c = &it.rows[j];
+                let yj = &y[j];
+                let mut x = [0.0; L];
                 for k in 0..L {
-                    let x = (y[j][k] - o * v[j + 1][k]) * di;
-                    v[j][k] = x;
-                    q[j][k] += dt * x;
+                    x[k] = (-c.off).mul_add(xp[k], yj[k]) * c.dinv;
                 }
+                let qj = &mut q[j];
+                for k in 0..L {
+                    qj[k] = dt.mul_add(x[k], qj[k]);
+                }
+                v[j] = x;
+                xp = x;
             }
         }
         self.stuck = stuck;
@@ -498,85 +578,110 @@ impl<const L: usize> Block<L> {
     }
 }
 
-/// Turns a raw per-step stick flag into stick phases: a change of state
-/// counts only once it has lasted `min_steps` steps, and is dated at its
-/// first step. This removes the step-scale chatter of the paper's law.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Debounce {
-    pub state: bool,
-    run: u32,
-    min_steps: u32,
-    cand_step: u64,
-    cand_q: f64,
-}
-
-impl Debounce {
-    pub fn new(min_steps: u32) -> Self {
-        Debounce { state: false, run: 0, min_steps: min_steps.max(1), cand_step: 0, cand_q: 0.0 }
-    }
-    /// Returns `(entering stick?, step, bit displacement)` when a phase change is confirmed.
-    #[inline(always)]
-    pub fn update(&mut self, raw: bool, step: u64, q: f64) -> Option<(bool, u64, f64)> {
-        if raw == self.state {
-            self.run = 0;
-            return None;
-        }
-        if self.run == 0 {
-            self.cand_step = step;
-            self.cand_q = q;
-        }
-        self.run += 1;
-        if self.run >= self.min_steps {
-            self.state = raw;
-            self.run = 0;
-            Some((raw, self.cand_step, self.cand_q))
-        } else {
-            None
-        }
-    }
-}
-
-/// The per-step stick indicator used for events and statistics.
+/// Follows the stick state of the `L` lanes of a block, step by step.
 ///
-/// * Karnopp law: the law's own stick decision (exact: `u = 0` while stuck).
-/// * Paper law: its stick is a step-scale chatter of `u` between the band and
-///   a few rad/s (one step of static torque moves the bit by more than `e`),
-///   so the indicator is the mean relative speed over the last `m` steps,
-///   `ū_i = ω − (q_i − q_{i−m})/(mΔt)`, being at most `paper_stick_band_rad_s`.
-#[derive(Clone, Debug)]
-pub(crate) struct StickIndicator {
-    ring: Vec<f64>,
-    pos: usize,
-    filled: usize,
+/// **Indicator.** With the Karnopp law, the law's own stick decision (exact:
+/// `u = 0` while stuck). The paper law's stick is a step-scale chatter of `u`
+/// between the band and a few rad/s (one step of static torque moves the bit
+/// by more than `e`), so its indicator is the mean relative speed over the
+/// last `m` steps, `ū_i = ω − (q_i − q_{i−m})/(mΔt)`, being at most
+/// `paper_stick_band_rad_s` in magnitude.
+///
+/// **Phases.** A change of the indicator counts once it has lasted `m` steps
+/// (`m = round(min_phase_s/Δt)`), and is dated at its first step; shorter
+/// flickers are ignored.
+pub(crate) struct Tracker<const L: usize> {
+    paper: bool,
     band: f64,
     omega: f64,
     dt: f64,
-    paper: bool,
+    ring: Vec<[f64; L]>,
+    pos: usize,
+    filled: usize,
+    min_steps: u32,
+    state: [bool; L],
+    run: [u32; L],
+    cand_step: [u64; L],
+    cand_q: [f64; L],
 }
 
-impl StickIndicator {
-    pub fn new(it: &Integrator, m: u32, band: f64) -> Self {
+impl<const L: usize> Tracker<L> {
+    pub fn new(it: &Integrator, min_steps: u32, band: f64) -> Self {
         let paper = it.law == StickLaw::Paper;
-        let len = if paper { m as usize + 1 } else { 0 };
-        StickIndicator { ring: vec![0.0; len], pos: 0, filled: 0, band, omega: it.omega, dt: it.dt, paper }
+        let m = min_steps.max(1) as usize;
+        Tracker {
+            paper,
+            band,
+            omega: it.omega,
+            dt: it.dt,
+            ring: vec![[0.0; L]; if paper { m } else { 0 }],
+            pos: 0,
+            filled: 0,
+            min_steps: min_steps.max(1),
+            state: [false; L],
+            run: [0; L],
+            cand_step: [0; L],
+            cand_q: [0.0; L],
+        }
     }
-    /// `q` is the bit displacement at the step's start, `law_stuck` the law's decision.
-    #[inline(always)]
-    pub fn update(&mut self, q: f64, law_stuck: bool) -> bool {
-        if !self.paper {
-            return law_stuck;
+
+    /// Feed step `step` (bit displacement `q` at its start and the law's stick
+    /// decision); returns the indicator and calls `event(lane, entering, step, q)`
+    /// for every confirmed phase change of the first `active` lanes.
+    #[inline]
+    pub fn update(
+        &mut self,
+        q: &[f64; L],
+        law_stuck: &[bool; L],
+        step: u64,
+        active: usize,
+        mut event: impl FnMut(usize, bool, u64, f64),
+    ) -> [bool; L] {
+        let mut s = *law_stuck;
+        if self.paper {
+            // the ring holds the last `len` displacements; ring[pos] is the oldest once full
+            let len = self.ring.len();
+            let (oldest, span) = if self.filled == len {
+                (self.ring[self.pos], len)
+            } else {
+                (self.ring[0], self.filled)
+            };
+            self.ring[self.pos] = *q;
+            self.pos = if self.pos + 1 == len { 0 } else { self.pos + 1 };
+            self.filled = (self.filled + 1).min(len);
+            if span == 0 {
+                s = [false; L];
+            } else {
+                let inv = 1.0 / (span as f64 * self.dt);
+                for k in 0..L {
+                    let mean_u = self.omega - (q[k] - oldest[k]) * inv;
+                    s[k] = mean_u.abs() <= self.band;
+                }
+            }
         }
-        let len = self.ring.len();
-        self.ring[self.pos] = q;
-        self.filled = (self.filled + 1).min(len);
-        let oldest = self.ring[(self.pos + len + 1 - self.filled) % len];
-        self.pos = (self.pos + 1) % len;
-        let span = (self.filled - 1) as f64;
-        if span == 0.0 {
-            return false;
+        let mut quiet = true;
+        for k in 0..L {
+            quiet &= (s[k] == self.state[k]) & (self.run[k] == 0);
         }
-        let mean_u = self.omega - (q - oldest) / (span * self.dt);
-        mean_u.abs() <= self.band
+        if !quiet {
+            for k in 0..active {
+                if s[k] == self.state[k] {
+                    self.run[k] = 0;
+                    continue;
+                }
+                if self.run[k] == 0 {
+                    self.cand_step[k] = step;
+                    self.cand_q[k] = q[k];
+                }
+                self.run[k] += 1;
+                if self.run[k] >= self.min_steps {
+                    self.state[k] = s[k];
+                    self.run[k] = 0;
+                    event(k, s[k], self.cand_step[k], self.cand_q[k]);
+                }
+            }
+        }
+        s
     }
 }
 
@@ -625,7 +730,7 @@ pub struct Trajectory {
     pub bit_displacement_rad: Vec<f64>,
     /// u = ω − q̇_bit (backward difference): the bit's speed relative to the rock, rad/s.
     pub bit_relative_velocity_rad_s: Vec<f64>,
-    /// the stick indicator at that step (see [`StickIndicator`])
+    /// the stick indicator at that step (see `Tracker`)
     pub stuck: Vec<bool>,
     /// total bit torque T, N·m
     pub bit_torque_nm: Vec<f64>,
@@ -642,7 +747,7 @@ pub struct SimOptions {
     /// shortest stick or slip phase that counts, s (see [`Events`]); also
     /// the averaging window of the paper law's stick indicator
     pub min_phase_s: f64,
-    /// the paper law's stick indicator: mean |u| at most this, rad/s (see [`StickIndicator`])
+    /// the paper law's stick indicator: mean |u| at most this, rad/s (see `Tracker`)
     pub paper_stick_band_rad_s: f64,
 }
 
@@ -680,25 +785,24 @@ pub fn simulate(p: &Params, seed: u64, opts: &SimOptions) -> Result<Trajectory> 
     let k = opts.record_every;
     let m = min_steps(opts.min_phase_s, it.dt);
     let mut blk = Block::<1>::from_rest(&it, seed, 0);
-    let mut deb = Debounce::new(m);
-    let mut ind = StickIndicator::new(&it, m, opts.paper_stick_band_rad_s);
+    let mut tracker = Tracker::<1>::new(&it, m, opts.paper_stick_band_rad_s);
     let mut tr = Trajectory::default();
     let cap = n_steps / k + 1;
     tr.t_s.reserve(cap);
     for i in 0..=n_steps {
-        let q = blk.bit_q()[0];
+        let q = blk.bit_q();
         let surface = it.top_k * blk.q[0][0];
         let out = blk.advance(&it);
-        let stuck = ind.update(q, out.stuck[0]);
-        if let Some((ent, step, qe)) = deb.update(stuck, i as u64, q) {
-            tr.events.push(0, ent, step as f64 * it.dt, qe);
-        }
+        let events = &mut tr.events;
+        let stuck = tracker.update(&q, &out.stuck, i as u64, 1, |_, ent, step, qe| {
+            events.push(0, ent, step as f64 * it.dt, qe)
+        })[0];
         if i % k == 0 {
-            if !q.is_finite() {
+            if !q[0].is_finite() {
                 return Err(diverged(i as f64 * it.dt));
             }
             tr.t_s.push(i as f64 * it.dt);
-            tr.bit_displacement_rad.push(q);
+            tr.bit_displacement_rad.push(q[0]);
             tr.bit_relative_velocity_rad_s.push(out.u[0]);
             tr.stuck.push(stuck);
             tr.bit_torque_nm.push(out.torque[0]);
