@@ -1,0 +1,352 @@
+"""Reproduce Qiu, Yang & Butt (2016): ``python -m stickslip.paper --out DIR``.
+
+Writes Figs. 3-9 as PNG files and ``summary.json`` with the key figures:
+whether stick-slip occurs at 10 and 35 rad/s, the stick-slip period, stick and
+slip durations, the maximum bit speed, the deterministic switching times
+nearest the paper's 184.2 s (leaving stick) and 186.7 s (entering stick), and
+the Monte Carlo distributions of the switching times and displacements (mean,
+σ, skewness, excess kurtosis, normality-test p-value). Both stick laws are run;
+the figures show the paper's law with the Karnopp law beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import metrics
+from .model import MonteCarloResult, Params, PdfGrid, Trajectory, monte_carlo, natural_frequencies, simulate, stability_limit
+
+PAPER_LEAVE_S = 184.2
+PAPER_ENTER_S = 186.7
+LAWS = ("paper", "karnopp")
+SPEEDS = (10.0, 35.0)
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _say(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _window(tr: Trajectory, t0: float, t1: float) -> np.ndarray:
+    return (tr.t_s >= t0) & (tr.t_s <= t1)
+
+
+def deterministic_summary(tr: Trajectory, tail_s: float = 50.0) -> dict[str, Any]:
+    """Key figures of a noise-free path over its last ``tail_s`` seconds."""
+    t_end = float(tr.t_s[-1])
+    t0 = t_end - tail_s
+    cyc = metrics.cycle_statistics(tr.events, t0, t_end)
+    w = _window(tr, t0, t_end)
+    u = tr.bit_relative_velocity_rad_s[w]
+    leave_t, leave_q = metrics.nearest_event(tr.events, PAPER_LEAVE_S, entering=False)
+    enter_t, enter_q = metrics.nearest_event(tr.events, PAPER_ENTER_S, entering=True)
+    ssi = metrics.severity(u)
+    return {
+        "stick_slip": bool(cyc.n_cycles >= 1),
+        "n_cycles_in_window": cyc.n_cycles,
+        "period_s": cyc.period_s,
+        "stick_s": cyc.stick_s,
+        "slip_s": cyc.slip_s,
+        "max_bit_speed_rad_s": float(u.max()),
+        "min_bit_speed_rad_s": float(u.min()),
+        "stick_fraction": metrics.stick_fraction(tr.stuck[w]),
+        "severity_half_range_over_mean": ssi[0],
+        "severity_range_over_mean": ssi[1],
+        "leave_stick_nearest_184.2_s": leave_t,
+        "leave_stick_displacement_rad": leave_q,
+        "enter_stick_nearest_186.7_s": enter_t,
+        "enter_stick_displacement_rad": enter_q,
+        "window_s": [t0, t_end],
+    }
+
+
+def _dist(x: np.ndarray) -> dict[str, Any]:
+    try:
+        return dataclasses.asdict(metrics.distribution(x))
+    except ValueError as e:
+        return {"error": str(e)}
+
+
+def _fig_det(trs: dict[str, Trajectory], omega: float, path: Path, window_s: float = 25.0) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(len(trs), 2, figsize=(12, 4.2 * len(trs)), squeeze=False)
+    for r, (law, tr) in enumerate(trs.items()):
+        t_end = float(tr.t_s[-1])
+        w = _window(tr, t_end - window_s, t_end)
+        t, q, u = tr.t_s[w], tr.bit_displacement_rad[w], tr.bit_relative_velocity_rad_s[w]
+        ax[r, 0].plot(t, u, lw=0.8)
+        ax[r, 0].set_xlabel("Time (s)")
+        ax[r, 0].set_ylabel("Relative velocity of the bit (rad/s)")
+        ax[r, 0].set_title(f"ω = {omega:g} rad/s, {law} stick law: time history")
+        ax[r, 1].plot(q, u, lw=0.6)
+        ax[r, 1].set_xlabel("Displacement of the bit (rad)")
+        ax[r, 1].set_ylabel("Relative velocity of the bit (rad/s)")
+        ax[r, 1].set_title("phase plane")
+        e = tr.events
+        m = (e.time_s >= t_end - window_s)
+        for ent, mk, lab in ((False, "o", "leaving stick"), (True, "s", "entering stick")):
+            mm = m & (e.entering == ent)
+            if np.any(mm):
+                ax[r, 0].plot(e.time_s[mm], np.zeros(mm.sum()), mk, ms=5, mfc="none", label=lab)
+                ax[r, 1].plot(e.displacement_rad[mm], np.zeros(mm.sum()), mk, ms=5, mfc="none", label=lab)
+        if np.any(m):
+            ax[r, 0].legend(loc="upper right", fontsize=8)
+        for a in ax[r]:
+            a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _fig_mean(mc: MonteCarloResult, omega: float, law: str, path: Path, window_s: float = 25.0) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.2))
+    t_end = float(mc.t_s[-1])
+    w = mc.t_s >= t_end - window_s
+    t, mu, sd = mc.t_s[w], mc.mean_relative_velocity_rad_s[w], mc.std_relative_velocity_rad_s[w]
+    ax[0].fill_between(t, mu - sd, mu + sd, alpha=0.3, label="± 1 σ")
+    ax[0].plot(t, mu, lw=0.9, label="mean")
+    ax[0].set_xlabel("Time (s)")
+    ax[0].set_ylabel("Mean relative velocity of the bit (rad/s)")
+    ax[0].set_title(f"Mean response, ω = {omega:g} rad/s, {law} law, {mc.n_samples} samples")
+    ax[0].legend(fontsize=8)
+    ax[1].plot(mc.mean_displacement_rad[w], mu, lw=0.8)
+    ax[1].set_xlabel("Mean displacement of the bit (rad)")
+    ax[1].set_ylabel("Mean relative velocity of the bit (rad/s)")
+    ax[1].set_title("phase plane of the mean")
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _fig_all_samples(mc: MonteCarloResult, det: Trajectory, law: str, path: Path) -> None:
+    plt = _plt()
+    from matplotlib.collections import LineCollection
+
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    q, u = mc.path_displacement_rad, mc.path_relative_velocity_rad_s
+    segs = np.stack([q, u], axis=-1)
+    ax.add_collection(LineCollection(list(segs), linewidths=0.3, alpha=0.08, colors="tab:blue"))
+    w = (det.t_s >= mc.path_t_s[0]) & (det.t_s <= mc.path_t_s[-1])
+    ax.plot(det.bit_displacement_rad[w], det.bit_relative_velocity_rad_s[w], "k", lw=1.2, label="deterministic")
+    ax.autoscale()
+    ax.set_xlabel("Displacement of the bit for all MC samples (rad)")
+    ax.set_ylabel("Relative velocity of the bit for all MC samples (rad/s)")
+    ax.set_title(
+        f"All {mc.n_samples} samples, t = {mc.path_t_s[0]:.1f}–{mc.path_t_s[-1]:.1f} s ({law} law, ω = 10 rad/s)"
+    )
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _fig_density(mc: MonteCarloResult, law: str, path: Path) -> None:
+    plt = _plt()
+    from matplotlib.colors import LogNorm
+
+    g = mc.pdf_grid
+    assert g is not None and mc.pdf_slip is not None and mc.pdf_stick is not None
+    ns = len(mc.snapshot_t_s)
+    cols = 3
+    rows = int(np.ceil(ns / cols))
+    fig, axs = plt.subplots(rows, cols, figsize=(5 * cols, 4 * rows), squeeze=False)
+    qe, ue = g.q_edges_rad, g.u_edges_rad_s
+    pos = mc.pdf_slip[mc.pdf_slip > 0]
+    vmin, vmax = (pos.min(), pos.max()) if pos.size else (1e-6, 1.0)
+    for i in range(rows * cols):
+        a = axs[i // cols, i % cols]
+        if i >= ns:
+            a.axis("off")
+            continue
+        d = np.ma.masked_equal(mc.pdf_slip[i].T, 0.0)
+        im = a.pcolormesh(qe, ue, d, norm=LogNorm(vmin=vmin, vmax=vmax), cmap="viridis", shading="flat")
+        a.set_xlabel("Bit displacement (rad)")
+        a.set_ylabel("Bit relative speed (rad/s)")
+        stuck = float(mc.snapshot_stuck[i].mean())
+        a.set_title(f"t = {mc.snapshot_t_s[i]:.2f} s, stuck share {stuck:.2f}")
+        if np.any(mc.pdf_stick[i] > 0):
+            b = a.twinx()
+            qc = 0.5 * (qe[1:] + qe[:-1])
+            b.plot(qc, mc.pdf_stick[i], "r-", lw=1.0)
+            b.set_ylabel("stick density eq. 15 (1/rad)", color="r")
+        fig.colorbar(im, ax=a, label="slip density eq. 14 (1/(rad·rad/s))", pad=0.15)
+    fig.suptitle(f"Probability density evolution in stick-slip ({law} law, ω = 10 rad/s, {mc.n_samples} samples)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _fig_switching(sw: dict[str, np.ndarray], det: dict[str, Any], law: str, n: int, path: Path) -> None:
+    plt = _plt()
+    from scipy import stats
+
+    fig, axs = plt.subplots(2, 2, figsize=(12, 8))
+    items = [
+        ("leave_time_s", "Time of leaving stick (s)", "leave_stick_nearest_184.2_s"),
+        ("enter_time_s", "Time of entering stick (s)", "enter_stick_nearest_186.7_s"),
+        ("leave_displacement_rad", "Bit displacement when leaving stick (rad)", "leave_stick_displacement_rad"),
+        ("enter_displacement_rad", "Bit displacement when entering stick (rad)", "enter_stick_displacement_rad"),
+    ]
+    for a, (key, label, dkey) in zip(axs.ravel(), items):
+        x = sw[key][np.isfinite(sw[key])]
+        if x.size < 8:
+            a.text(0.5, 0.5, "too few events", ha="center", transform=a.transAxes)
+            continue
+        mu, sd = x.mean(), x.std(ddof=1)
+        a.hist(x, bins=40, density=True, alpha=0.6, label="Monte Carlo")
+        xs = np.linspace(x.min(), x.max(), 300)
+        if sd > 0:
+            a.plot(xs, stats.norm.pdf(xs, mu, sd), "k--", lw=1, label="normal, same μ and σ")
+            a.plot(xs, stats.gaussian_kde(x)(xs), "C1", lw=1.2, label="kernel density")
+        a.axvline(det[dkey], color="r", lw=1, label="deterministic")
+        a.set_xlabel(label)
+        a.set_ylabel("Probability density")
+        p = stats.normaltest(x).pvalue
+        a.set_title(f"μ = {mu:.3f}, σ = {sd:.3f}, normality p = {p:.2g} ({x.size}/{n} samples)", fontsize=9)
+        a.legend(fontsize=7)
+        a.grid(alpha=0.3)
+    fig.suptitle(f"Switching points of the stick-slip cycle nearest 184.2 s ({law} law, ω = 10 rad/s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def reproduce(out: Path, n_samples: int = 2000, duration_s: float = 200.0, seed: int = 2016) -> dict[str, Any]:
+    """Run everything and write the figures and ``summary.json`` into ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    base = Params(duration_s=duration_s)
+    summary: dict[str, Any] = {
+        "paper": "Qiu, Yang & Butt, Shock and Vibration 2016",
+        "paper_reported": {"leave_stick_s": PAPER_LEAVE_S, "enter_stick_s": PAPER_ENTER_S, "slip_s": 2.5},
+        "parameters": dataclasses.asdict(base),
+        "natural_frequencies_rad_s": natural_frequencies(base.string).omega_rad_s[:5].tolist(),
+        "stability_limit_s": stability_limit(base),
+        "monte_carlo": {"n_samples": n_samples, "seed": seed},
+        "deterministic": {},
+        "random": {},
+    }
+
+    _say("Deterministic runs (S = 0) at 10 and 35 rad/s, both stick laws ...")
+    det: dict[str, dict[float, Trajectory]] = {law: {} for law in LAWS}
+    for law in LAWS:
+        summary["deterministic"][law] = {}
+        for w in SPEEDS:
+            p = dataclasses.replace(base, rock_speed_rad_s=w).with_bit(noise_intensity=0.0, stick_law=law)
+            det[law][w] = simulate(p, record_every=1)
+            summary["deterministic"][law][f"{w:g}_rad_s"] = deterministic_summary(det[law][w])
+    _fig_det({law: det[law][10.0] for law in LAWS}, 10.0, out / "fig3_stick_slip_10rad_s.png")
+    _fig_det({law: det[law][35.0] for law in LAWS}, 35.0, out / "fig4_no_stick_slip_35rad_s.png")
+
+    for law in LAWS:
+        d10 = summary["deterministic"][law]["10_rad_s"]
+        t_leave, t_enter = d10["leave_stick_nearest_184.2_s"], d10["enter_stick_nearest_186.7_s"]
+        period = d10["period_s"]
+        tr = det[law][10.0]
+        _say(f"Monte Carlo, {law} law: {n_samples} samples x {duration_s:g} s at 35 and 10 rad/s ...")
+        p35 = dataclasses.replace(base, rock_speed_rad_s=35.0).with_bit(stick_law=law)
+        mc35 = monte_carlo(p35, n_samples=n_samples, seed=seed, progress=True)
+        tail = mc35.t_s >= duration_s - 50.0
+        rand: dict[str, Any] = {
+            "35_rad_s": {
+                "stick_slip": bool(mc35.stuck_fraction[tail].max() > 0.0),
+                "max_stuck_fraction_last_50_s": float(mc35.stuck_fraction[tail].max()),
+                "min_mean_bit_speed_rad_s": float(mc35.mean_relative_velocity_rad_s[tail].min()),
+                "max_std_bit_speed_rad_s": float(mc35.std_relative_velocity_rad_s[tail].max()),
+            }
+        }
+        _fig_mean(mc35, 35.0, law, out / f"fig5_mean_35rad_s_{law}.png")
+
+        w = (tr.t_s >= t_leave - 1.0) & (tr.t_s <= t_enter + 1.0)
+        qmin, qmax = tr.bit_displacement_rad[w].min(), tr.bit_displacement_rad[w].max()
+        umax = tr.bit_relative_velocity_rad_s[w].max()
+        pad = 0.15 * (qmax - qmin)
+        grid = PdfGrid(qmin - pad, qmax + pad, 90, -1.0, umax * 1.25 + 1.0, 90)
+        snaps = np.round(np.linspace(t_leave - 0.5, t_enter + 0.5, 6), 3)
+        p10 = base.with_bit(stick_law=law)
+        mc10 = monte_carlo(
+            p10,
+            n_samples=n_samples,
+            seed=seed,
+            snapshot_times_s=list(snaps),
+            pdf_grid=grid,
+            path_window_s=(t_leave, t_enter),
+            progress=True,
+        )
+        _fig_mean(mc10, 10.0, law, out / f"fig6_mean_10rad_s_{law}.png")
+        _fig_all_samples(mc10, tr, law, out / f"fig7_all_samples_phase_plane_{law}.png")
+        _fig_density(mc10, law, out / f"fig8_density_evolution_{law}.png")
+        sw = metrics.switching_times(mc10.events, n_samples, t_leave, period)
+        _fig_switching(sw, d10, law, n_samples, out / f"fig9_switching_pdfs_{law}.png")
+        tail10 = mc10.t_s >= duration_s - 50.0
+        rand["10_rad_s"] = {
+            "stick_slip": bool(mc10.stuck_fraction[tail10].max() > 0.5),
+            "mean_stuck_fraction_last_50_s": float(mc10.stuck_fraction[tail10].mean()),
+            "max_std_bit_speed_rad_s": float(mc10.std_relative_velocity_rad_s[tail10].max()),
+            "leave_stick_time_s": _dist(sw["leave_time_s"]),
+            "enter_stick_time_s": _dist(sw["enter_time_s"]),
+            "leave_stick_displacement_rad": _dist(sw["leave_displacement_rad"]),
+            "enter_stick_displacement_rad": _dist(sw["enter_displacement_rad"]),
+            "slip_duration_s": _dist(sw["enter_time_s"] - sw["leave_time_s"]),
+        }
+        summary["random"][law] = rand
+    summary["elapsed_s"] = time.perf_counter() - t_start
+    with open(out / "summary.json", "w") as f:
+        json.dump(summary, f, indent=2, default=float)
+    return summary
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m stickslip.paper", description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, required=True, help="output folder for the PNG files and summary.json")
+    ap.add_argument("--samples", type=int, default=2000, help="Monte Carlo samples (default 2000)")
+    ap.add_argument("--duration", type=float, default=200.0, help="simulated time, s (default 200)")
+    ap.add_argument("--seed", type=int, default=2016, help="Monte Carlo seed (default 2016)")
+    a = ap.parse_args(argv)
+    if a.samples < 8:
+        ap.error(f"--samples = {a.samples} is invalid: must be at least 8")
+    if a.duration < 190.0:
+        ap.error(f"--duration = {a.duration} is invalid: must be at least 190 s (the switching points are near 184-187 s)")
+    s = reproduce(a.out, a.samples, a.duration, a.seed)
+    for law in LAWS:
+        for w in ("10_rad_s", "35_rad_s"):
+            d = s["deterministic"][law][w]
+            print(
+                f"{law:8s} {w:9s} stick-slip={d['stick_slip']!s:5s} period={d['period_s']:.3f} s "
+                f"stick={d['stick_s']:.3f} s slip={d['slip_s']:.3f} s max bit speed={d['max_bit_speed_rad_s']:.2f} rad/s "
+                f"leave={d['leave_stick_nearest_184.2_s']:.3f} s enter={d['enter_stick_nearest_186.7_s']:.3f} s"
+            )
+        r = s["random"][law]["10_rad_s"]
+        for k in ("leave_stick_time_s", "enter_stick_time_s"):
+            v = r[k]
+            if "mean" in v:
+                print(
+                    f"{law:8s} MC {k}: mean={v['mean']:.3f} σ={v['std']:.3f} skew={v['skewness']:.3f} "
+                    f"ex.kurtosis={v['excess_kurtosis']:.3f} normality p={v['normality_p_value']:.3g}"
+                )
+    print(f"wrote {a.out}/summary.json and the figures in {s['elapsed_s']:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
