@@ -1,13 +1,16 @@
-"""Plain-NumPy reference of one drill-string Monte Carlo time step (benchmark baseline).
+"""Plain-NumPy reference of the drill-string Monte Carlo time step (benchmark baseline).
 
-Mirrors crates/stickslip-core/src/{model,sim}.rs (the Rust is the spec), including
-the order of every floating-point operation, so that with the noise off a sample
-reproduces Rust's `simulate` to round-off. Two sources of 1-ulp differences remain:
-`np.exp` (NumPy's SIMD exp, not libm's; `libm_exp=True` uses `math.exp`) and
-Rust's `powi(4)`, mirrored as (x*x)*(x*x). Frame: top clamped, rock at omega,
-u = omega - v_bit (backward difference); the bit is the last DOF.
-State arrays are [n_dofs, n_samples]; each step loops over the DOFs in Python
-(the Thomas recurrences are sequential) with NumPy operations over the samples.
+Mirrors crates/stickslip-core/src/{model,sim}.rs: clamped torsional FE string, velocity
+form of the central difference, Thomas sweep top -> bit with the bit-rock law at the bit
+(v_bit = v_free + g T), paper and Karnopp stick laws, the special first step from rest.
+Every floating-point operation is done in the order of the unfused kernel of commit
+1730f91, and with `libm_exp=True` (math.exp, glibc) the noise-free paths are bit-identical
+to its `simulate` (checked: 60 s, both laws, omega = 10 and 35); np.exp differs by 1 ulp
+at times. The FMA kernel (f1e688d on: mul_add, exp_neg) cannot be matched bit for bit,
+as NumPy has no fused multiply-add: the Karnopp law and omega = 35 agree to ~1e-13, but
+the paper law's stick chatter doubles a 1-ulp difference every ~0.1 s and the paths part
+after ~2 s at omega = 10. State arrays are [n_dofs, n_samples]; each step loops over the
+DOFs in Python (the Thomas recurrences are sequential) with NumPy ops over the samples.
 """
 from __future__ import annotations
 
@@ -75,9 +78,8 @@ class Model:
     foff: Arr
     fdinv: Arr
     g: float                       # bit velocity change per unit bit torque in one step
-    top_k: float
+    top_k: float                   # stiffness of the top element (surface torque = top_k q_0)
     omega_max: float               # highest natural frequency, rad/s (limit dt < 2/omega_max)
-    compliance: float              # static compliance top to bit, sum l/GJ, rad/(N m)
     c: dict[str, float]            # bit-rock constants
 
 
@@ -119,7 +121,7 @@ def build(params: dict[str, Any] | None = None) -> Model:
              gamma=p["gamma_b_s_per_rad"], band=p["stick_band_rad_s"],
              noise_amp=math.sqrt(2.0 * math.pi * S / dt))
     return Model(n, dt, M, K, C, Bm, Bk, fl, A[1].copy(), fdinv, dt * fdinv[-1],
-                 els[0][1] / els[0][0], w_max, sum(l / gj for l, gj, _ in els), c)
+                 els[0][1] / els[0][0], w_max, c)
 
 
 def simulate_batch(model: Model, n_samples: int, n_steps: int, seed: int, law: str = "paper",
@@ -224,9 +226,9 @@ def compare_with_deterministic(ref_q_bit: Arr, ref_u: Arr, params: dict[str, Any
                                law: str = "paper", record_every: int = 1,
                                ref_torque: Arr | None = None, rtol: float = 1e-9,
                                libm_exp: bool = True) -> dict[str, Any]:
-    """Compare Rust `simulate` output (noise_intensity = 0, recorded every `record_every`
-    steps from t = 0) with this model run on 2 identical samples. Errors are scaled by
-    max|ref|; `first_bad_t` is the first time any scaled error exceeds rtol (None if none)."""
+    """Compare Rust `simulate` output (noise_intensity = 0 forced here, recorded every
+    `record_every` steps from t = 0) with this model run on 2 samples. Errors are scaled
+    by max|ref|; `first_bad_t`: first time a scaled error exceeds rtol (None: never)."""
     m = build({**(params or {}), "noise_intensity": 0.0})
     refs = [np.asarray(x, float).ravel() for x in (ref_q_bit, ref_u)]
     n_steps = (len(refs[0]) - 1) * record_every
@@ -238,6 +240,7 @@ def compare_with_deterministic(ref_q_bit: Arr, ref_u: Arr, params: dict[str, Any
         err = np.abs(r[name][:, 0] - np.asarray(ref, float).ravel()) / max(np.abs(ref).max(), 1e-300)
         out[f"max_rel_err_{name}"] = float(err.max())
         bad |= ~(err <= rtol)
+    out["bitwise_identical"] = all(np.array_equal(r[k][:, 0], np.ravel(x)) for k, x in pairs)
     out["first_bad_t"] = float(r["t"][np.argmax(bad)]) if bad.any() else None
     out["ok"] = out["samples_identical"] and not bad.any()
     return out

@@ -52,7 +52,7 @@ impl fmt::Display for Error {
             Error::UnstableTimeStep { dt_s, limit_s, omega_max_rad_s } => write!(
                 f,
                 "dt_s = {dt_s} s is unstable: the central difference method needs \
-                 dt_s < 2/omega_max = {limit_s:.6e} s (omega_max = {omega_max_rad_s:.6e} rad/s, eq. 10)"
+                 dt_s < 2/omega_max = {limit_s} s (omega_max = {omega_max_rad_s} rad/s, eq. 10)"
             ),
             Error::Diverged { time_s, detail } => {
                 write!(f, "the simulation diverged at t = {time_s} s: {detail}")

@@ -92,11 +92,45 @@ pub struct McResult {
     pub path_relative_velocity_rad_s: Vec<f64>,
 }
 
+/// Running mean and sum of squared deviations (Welford; Chan et al. to combine):
+/// exact zero spread for identical samples, no cancellation.
+#[derive(Clone, Default)]
+struct Moments {
+    mean: Vec<f64>,
+    m2: Vec<f64>,
+}
+
+impl Moments {
+    fn new(n: usize) -> Self {
+        Moments { mean: vec![0.0; n], m2: vec![0.0; n] }
+    }
+    /// Add `x` at index `r` as the `count`-th value (1-based).
+    #[inline(always)]
+    fn push(&mut self, r: usize, x: f64, count: f64) {
+        let d = x - self.mean[r];
+        self.mean[r] += d / count;
+        self.m2[r] += d * (x - self.mean[r]);
+    }
+    /// Combine with `o` (n_a, n_b values each).
+    fn merge(&mut self, na: f64, o: &Moments, nb: f64) {
+        if na == 0.0 {
+            self.mean.clone_from(&o.mean);
+            self.m2.clone_from(&o.m2);
+            return;
+        }
+        let n = na + nb;
+        for r in 0..self.mean.len() {
+            let d = o.mean[r] - self.mean[r];
+            self.mean[r] += d * (nb / n);
+            self.m2[r] += o.m2[r] + d * d * (na * nb / n);
+        }
+    }
+}
+
 struct ChunkOut {
-    s_q: Vec<f64>,
-    s_q2: Vec<f64>,
-    s_u: Vec<f64>,
-    s_u2: Vec<f64>,
+    n: usize,
+    q: Moments,
+    u: Moments,
     n_stuck: Vec<u32>,
     snap_q: Vec<Vec<f64>>, // [snap][sample in chunk]
     snap_u: Vec<Vec<f64>>,
@@ -188,10 +222,9 @@ pub fn monte_carlo(
         let m = s1 - s0;
         let np = path_rec.map(|(a, b)| b - a).unwrap_or(0);
         let mut out = ChunkOut {
-            s_q: vec![0.0; n_rec],
-            s_q2: vec![0.0; n_rec],
-            s_u: vec![0.0; n_rec],
-            s_u2: vec![0.0; n_rec],
+            n: m,
+            q: Moments::new(n_rec),
+            u: Moments::new(n_rec),
             n_stuck: vec![0; n_rec],
             snap_q: vec![Vec::with_capacity(m); snap_steps.len()],
             snap_u: vec![Vec::with_capacity(m); snap_steps.len()],
@@ -221,10 +254,9 @@ pub fn monte_carlo(
                         if !q[l].is_finite() {
                             return Err(diverged(i as f64 * dt));
                         }
-                        out.s_q[r] += q[l];
-                        out.s_q2[r] += q[l] * q[l];
-                        out.s_u[r] += st.u[l];
-                        out.s_u2[r] += st.u[l] * st.u[l];
+                        let count = (b0 - s0 + l + 1) as f64;
+                        out.q.push(r, q[l], count);
+                        out.u.push(r, st.u[l], count);
                         out.n_stuck[r] += stuck[l] as u32;
                     }
                     if let Some((ra, rb)) = path_rec {
@@ -257,10 +289,9 @@ pub fn monte_carlo(
     let chunks: Vec<ChunkOut> = (0..n_chunks).into_par_iter().map(run_chunk).collect::<Result<Vec<_>>>()?;
 
     // Combine in chunk order.
-    let mut s_q = vec![0.0; n_rec];
-    let mut s_q2 = vec![0.0; n_rec];
-    let mut s_u = vec![0.0; n_rec];
-    let mut s_u2 = vec![0.0; n_rec];
+    let mut mq = Moments::new(n_rec);
+    let mut mu = Moments::new(n_rec);
+    let mut n_done = 0.0;
     let mut n_stuck = vec![0u64; n_rec];
     let n_snap = snap_steps.len();
     let mut res = McResult { n_samples: n, ..Default::default() };
@@ -268,11 +299,10 @@ pub fn monte_carlo(
     res.snapshot_relative_velocity_rad_s = vec![0.0; n_snap * n];
     res.snapshot_stuck = vec![false; n_snap * n];
     for (c, ch) in chunks.into_iter().enumerate() {
+        mq.merge(n_done, &ch.q, ch.n as f64);
+        mu.merge(n_done, &ch.u, ch.n as f64);
+        n_done += ch.n as f64;
         for r in 0..n_rec {
-            s_q[r] += ch.s_q[r];
-            s_q2[r] += ch.s_q2[r];
-            s_u[r] += ch.s_u[r];
-            s_u2[r] += ch.s_u2[r];
             n_stuck[r] += ch.n_stuck[r] as u64;
         }
         let s0 = c * CHUNK;
@@ -287,12 +317,12 @@ pub fn monte_carlo(
         res.path_relative_velocity_rad_s.extend(ch.path_u);
     }
     let nf = n as f64;
-    let var = |s: f64, s2: f64| if n > 1 { ((s2 - s * s / nf) / (nf - 1.0)).max(0.0) } else { 0.0 };
+    let sd = |m2: &f64| if n > 1 { (m2.max(0.0) / (nf - 1.0)).sqrt() } else { 0.0 };
     res.t_s = (0..n_rec).map(|r| (r * k) as f64 * dt).collect();
-    res.mean_displacement_rad = s_q.iter().map(|s| s / nf).collect();
-    res.std_displacement_rad = s_q.iter().zip(&s_q2).map(|(&s, &s2)| var(s, s2).sqrt()).collect();
-    res.mean_relative_velocity_rad_s = s_u.iter().map(|s| s / nf).collect();
-    res.std_relative_velocity_rad_s = s_u.iter().zip(&s_u2).map(|(&s, &s2)| var(s, s2).sqrt()).collect();
+    res.std_displacement_rad = mq.m2.iter().map(sd).collect();
+    res.std_relative_velocity_rad_s = mu.m2.iter().map(sd).collect();
+    res.mean_displacement_rad = mq.mean;
+    res.mean_relative_velocity_rad_s = mu.mean;
     res.stuck_fraction = n_stuck.iter().map(|&c| c as f64 / nf).collect();
     res.snapshot_t_s = snap_steps.iter().map(|&s| s as f64 * dt).collect();
     if let Some((ra, rb)) = path_rec {

@@ -573,10 +573,20 @@ fn stick_slip_converges_with_time_step() {
             let spread = (v[0] - v[v.len() - 1]).abs() / v[v.len() - 1];
             let ds: Vec<String> = d.iter().map(|x| format!("{x:.3e}")).collect();
             println!("{label}: {name}: successive differences {ds:?}, ratios {ratios:.3?}, coarsest vs finest {spread:.2e}");
-            for w in d.windows(2) {
-                assert!(w[1] < w[0], "{label}: {name}: differences do not shrink: {d:?}");
-            }
             assert!(spread < 0.03, "{label}: {name}: {} vs {}", v[0], v[v.len() - 1]);
+            // With the cutting ripple the limit cycle is only quasi-periodic
+            // (the ripple phase at stick differs from cycle to cycle), so the
+            // cycle-mean peak speed carries an O(1e-3) sampling jitter that a
+            // 0.1 % change of any parameter reshuffles; its differences need
+            // not shrink strictly. The period (a mean over ~14 cycles) does.
+            if ripple == 0.0 || name == "period" {
+                for w in d.windows(2) {
+                    assert!(w[1] < w[0], "{label}: {name}: differences do not shrink: {d:?}");
+                }
+            } else {
+                let fine = d[d.len() - 1] / v[v.len() - 1];
+                assert!(fine < 3e-3, "{label}: {name}: dt 0.001 vs 0.0005 differ by {fine:e}");
+            }
             if ripple == 0.0 {
                 // a clean limit cycle converges at a steady rate (first order:
                 // the stick/slip switching is resolved to one step)
@@ -915,6 +925,96 @@ fn monte_carlo_statistics_without_noise_are_the_deterministic_path() {
             assert!(mc.std_displacement_rad[r] <= 1e-6 * mq, "t = {}: std q {} for identical samples", mc.t_s[r], mc.std_displacement_rad[r]);
             assert!(mc.std_relative_velocity_rad_s[r] <= 1e-6 * mu, "t = {}: std u {} for identical samples", mc.t_s[r], mc.std_relative_velocity_rad_s[r]);
         }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// 11. white-noise intensity: linear response at 35 rad/s
+// ---------------------------------------------------------------------------
+
+/// Response of the bit of the discrete scheme (built here from the public
+/// matrices, independently of the integrator) to a unit bit torque applied
+/// over step 0 from rest, including the special start: returns
+/// (bit velocity v_{m+1/2}, bit displacement q_{m+1}) for m = 0..n.
+fn impulse_response(it: &Integrator, n: usize) -> (Vec<f64>, Vec<f64>) {
+    let (m, k, c) = (it.mass(), it.stiffness(), it.damping());
+    let dt = it.dt;
+    let nd = it.n;
+    let a = m.combine(1.0, c, 0.5 * dt);
+    let b = m.combine(1.0, c, -0.5 * dt);
+    let mut e = vec![0.0; nd];
+    e[nd - 1] = 1.0;
+    // start: v_{-1/2} = -dt/2 M^{-1} e (q_0 = 0, qdot_0 = 0)
+    let mut v: Vec<f64> = m.solve(&e).iter().map(|x| -0.5 * dt * x).collect();
+    let mut q = vec![0.0; nd];
+    let (mut hv, mut hq) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for step in 0..n {
+        let bv = b.mul_vec(&v);
+        let kq = k.mul_vec(&q);
+        let mut rhs: Vec<f64> = bv.iter().zip(&kq).map(|(x, y)| x - dt * y).collect();
+        if step == 0 {
+            rhs[nd - 1] += dt;
+        }
+        v = a.solve(&rhs);
+        for j in 0..nd {
+            q[j] += dt * v[j];
+        }
+        hv.push(v[nd - 1]);
+        hq.push(q[nd - 1]);
+    }
+    (hv, hq)
+}
+
+#[test]
+fn noise_intensity_gives_the_linear_response_variance() {
+    // At 35 rad/s the bit always slides with u ~ 35 rad/s, where the kinetic
+    // friction is constant (exp(-gamma u) ~ 2e-14): the system is linear and
+    // the spread across samples is the linear response to the white torque
+    // xi_i = sqrt(2 pi S / dt) U_i: var u_i = (2 pi S/dt) sum_{m<i} h_m^2.
+    let mut prev_pred = None;
+    for dt in [0.002, 0.001] {
+        let mut p = Params::paper();
+        p.rock_speed_rad_s = 35.0;
+        p.dt_s = dt;
+        p.duration_s = 12.0;
+        let o = McOptions { n_samples: 256, seed: 21, record_every: 10, ..Default::default() };
+        let mc = run_mc(&p, &o);
+        let it = Integrator::new(&p).unwrap();
+        let n_steps = p.n_steps();
+        let (hv, hq) = impulse_response(&it, n_steps);
+        let sigma2 = 2.0 * PI * p.bit.noise_intensity / dt;
+        let mut cv = vec![0.0; n_steps + 1]; // cumulative sums of h^2
+        let mut cq = vec![0.0; n_steps + 1];
+        for m in 0..n_steps {
+            cv[m + 1] = cv[m] + hv[m] * hv[m];
+            cq[m + 1] = cq[m] + hq[m] * hq[m];
+        }
+        let (mut rv, mut rq, mut cnt) = (0.0, 0.0, 0.0);
+        for (r, &t) in mc.t_s.iter().enumerate() {
+            if t < 4.0 {
+                continue;
+            }
+            let i = r * o.record_every;
+            // u_i reads v_{i-1/2} (noise of steps 0..i-1); q_i likewise
+            rv += mc.std_relative_velocity_rad_s[r].powi(2) / (sigma2 * cv[i]);
+            rq += mc.std_displacement_rad[r].powi(2) / (sigma2 * cq[i]);
+            cnt += 1.0;
+        }
+        let (rv, rq) = (rv / cnt, rq / cnt);
+        let i_end = n_steps;
+        let pred = ((sigma2 * cv[i_end]).sqrt(), (sigma2 * cq[i_end]).sqrt());
+        println!(
+            "dt = {dt}: S = {}: predicted std at 12 s: u {:.5} rad/s, q {:.5} rad; MC(256) var / predicted var over 4-12 s: u {rv:.4}, q {rq:.4}",
+            p.bit.noise_intensity, pred.0, pred.1
+        );
+        assert!((rv - 1.0).abs() < 0.1, "dt = {dt}: velocity variance ratio {rv}");
+        assert!((rq - 1.0).abs() < 0.1, "dt = {dt}: displacement variance ratio {rq}");
+        // white noise: the response spread does not depend on the time step
+        if let Some((pu, pq)) = prev_pred {
+            println!("predicted std, dt 0.002 vs 0.001: u {:.3e}, q {:.3e} relative", rel(pu, pred.0), rel(pq, pred.1));
+            assert!(rel(pu, pred.0) < 0.02 && rel(pq, pred.1) < 0.02);
+        }
+        prev_pred = Some(pred);
     }
 }
 
