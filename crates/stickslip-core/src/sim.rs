@@ -232,7 +232,7 @@ struct Row {
     bm_n: f64,
     bk_n: f64,
     l: f64,
-    off: f64,
+    off_dinv: f64,
     dinv: f64,
 }
 
@@ -285,7 +285,7 @@ impl Integrator {
                 bm_n: if j + 1 < n { bm.off[j] } else { 0.0 },
                 bk_n: if j + 1 < n { bk.off[j] } else { 0.0 },
                 l: fa.l[j],
-                off: if j + 1 < n { fa.off[j] } else { 0.0 },
+                off_dinv: if j + 1 < n { fa.off[j] * fa.dinv[j] } else { 0.0 },
                 dinv: fa.dinv[j],
             })
             .collect();
@@ -479,16 +479,17 @@ impl<const L: usize> Block<L> {
         let forced = if self.step == 0 { Some(self.start(it, &other, &u)) } else { None };
 
         // Fused right-hand side and forward sweep, top to bit:
-        // y_j = (Bm v)_j + (Bk q)_j − l_j y_{j−1}.
+        // y_j = (Bm v)_j + (Bk q)_j − l_j y_{j−1}. The neighbours roll through
+        // registers, so each row loads one new q and one new v.
         {
             let (q, v, y) = (&self.q, &self.v, &mut self.y);
             let zero = [0.0; L];
             let mut ym = zero;
+            let (mut qm, mut vm) = (zero, zero);
+            let (mut q0, mut v0) = (q[0], v[0]);
             for j in 0..n {
                 let c = &it.rows[j];
-                let (qm, vm) = if j > 0 { (&q[j - 1], &v[j - 1]) } else { (&zero, &zero) };
-                let (qp, vp) = if j + 1 < n { (&q[j + 1], &v[j + 1]) } else { (&zero, &zero) };
-                let (q0, v0) = (&q[j], &v[j]);
+                let (qp, vp) = if j + 1 < n { (q[j + 1], v[j + 1]) } else { (zero, zero) };
                 let mut r = [0.0; L];
                 for k in 0..L {
                     let mut s = c.bm_d * v0[k];
@@ -501,6 +502,7 @@ impl<const L: usize> Block<L> {
                 }
                 y[j] = r;
                 ym = r;
+                (qm, vm, q0, v0) = (q0, v0, qp, vp);
             }
         }
 
@@ -562,7 +564,8 @@ impl<const L: usize> Block<L> {
                 let yj = &y[j];
                 let mut x = [0.0; L];
                 for k in 0..L {
-                    x[k] = (-c.off).mul_add(xp[k], yj[k]) * c.dinv;
+                    // (y_j − off_j x_{j+1})·dinv_j, with the product by dinv off the serial chain
+                    x[k] = (-c.off_dinv).mul_add(xp[k], yj[k] * c.dinv);
                 }
                 let qj = &mut q[j];
                 for k in 0..L {

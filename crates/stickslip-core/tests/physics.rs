@@ -934,9 +934,10 @@ fn monte_carlo_statistics_without_noise_are_the_deterministic_path() {
 
 /// Response of the bit of the discrete scheme (built here from the public
 /// matrices, independently of the integrator) to a unit bit torque applied
-/// over step 0 from rest, including the special start: returns
-/// (bit velocity v_{m+1/2}, bit displacement q_{m+1}) for m = 0..n.
-fn impulse_response(it: &Integrator, n: usize) -> (Vec<f64>, Vec<f64>) {
+/// over one step from rest: returns (bit velocity v_{m+1/2}, bit displacement
+/// q_{m+1}) for m = 0..n after the pulse. `start`: the pulse is at step 0 and
+/// also enters the special start v_{-1/2} = qdot_0 - dt/2 M^{-1}(T_0 e_bit ...).
+fn impulse_response(it: &Integrator, n: usize, start: bool) -> (Vec<f64>, Vec<f64>) {
     let (m, k, c) = (it.mass(), it.stiffness(), it.damping());
     let dt = it.dt;
     let nd = it.n;
@@ -944,8 +945,7 @@ fn impulse_response(it: &Integrator, n: usize) -> (Vec<f64>, Vec<f64>) {
     let b = m.combine(1.0, c, -0.5 * dt);
     let mut e = vec![0.0; nd];
     e[nd - 1] = 1.0;
-    // start: v_{-1/2} = -dt/2 M^{-1} e (q_0 = 0, qdot_0 = 0)
-    let mut v: Vec<f64> = m.solve(&e).iter().map(|x| -0.5 * dt * x).collect();
+    let mut v: Vec<f64> = if start { m.solve(&e).iter().map(|x| -0.5 * dt * x).collect() } else { vec![0.0; nd] };
     let mut q = vec![0.0; nd];
     let (mut hv, mut hq) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for step in 0..n {
@@ -977,21 +977,27 @@ fn noise_intensity_gives_the_linear_response_variance() {
         p.rock_speed_rad_s = 35.0;
         p.dt_s = dt;
         p.duration_s = 12.0;
-        let o = McOptions { n_samples: 256, seed: 21, record_every: 10, ..Default::default() };
+        let o = McOptions { n_samples: 1024, seed: 21, record_every: 10, ..Default::default() };
         let mc = run_mc(&p, &o);
         let it = Integrator::new(&p).unwrap();
         let n_steps = p.n_steps();
-        let (hv, hq) = impulse_response(&it, n_steps);
+        let (hv0, hq0) = impulse_response(&it, n_steps, true);
+        let (hv, hq) = impulse_response(&it, n_steps, false);
         let sigma2 = 2.0 * PI * p.bit.noise_intensity / dt;
-        let mut cv = vec![0.0; n_steps + 1]; // cumulative sums of h^2
+        // cv[i] = sum of the squared responses at v_{i-1/2} (and q_i) to the
+        // pulses of steps 0..i-1: step 0 through the start, the others plain
+        let mut cv = vec![0.0; n_steps + 1];
         let mut cq = vec![0.0; n_steps + 1];
-        for m in 0..n_steps {
-            cv[m + 1] = cv[m] + hv[m] * hv[m];
-            cq[m + 1] = cq[m] + hq[m] * hq[m];
+        let (mut sv, mut sq) = (0.0, 0.0);
+        for i in 1..=n_steps {
+            cv[i] = sv + hv0[i - 1] * hv0[i - 1];
+            cq[i] = sq + hq0[i - 1] * hq0[i - 1];
+            sv += hv[i - 1] * hv[i - 1];
+            sq += hq[i - 1] * hq[i - 1];
         }
         let (mut rv, mut rq, mut cnt) = (0.0, 0.0, 0.0);
         for (r, &t) in mc.t_s.iter().enumerate() {
-            if t < 4.0 {
+            if t < 1.0 {
                 continue;
             }
             let i = r * o.record_every;
@@ -1004,7 +1010,7 @@ fn noise_intensity_gives_the_linear_response_variance() {
         let i_end = n_steps;
         let pred = ((sigma2 * cv[i_end]).sqrt(), (sigma2 * cq[i_end]).sqrt());
         println!(
-            "dt = {dt}: S = {}: predicted std at 12 s: u {:.5} rad/s, q {:.5} rad; MC(256) var / predicted var over 4-12 s: u {rv:.4}, q {rq:.4}",
+            "dt = {dt}: S = {}: predicted std at 12 s: u {:.5} rad/s, q {:.5} rad; MC(1024) var / predicted var over 1-12 s: u {rv:.4}, q {rq:.4}",
             p.bit.noise_intensity, pred.0, pred.1
         );
         assert!((rv - 1.0).abs() < 0.1, "dt = {dt}: velocity variance ratio {rv}");
