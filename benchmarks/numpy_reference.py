@@ -69,9 +69,9 @@ def _solve(a: Tri, b: Arr) -> Arr:
 class Model:
     """sim.rs `Integrator`: M, K, C; Bm = M - dt/2 C, Bk = -dt K; Thomas factor (fl, foff,
     fdinv) of A = M + dt/2 C; g = dt dinv_bit; top-element stiffness; omega_max; constants c."""
-    n: int; dt: float; g: float; top_k: float; omega_max: float  # noqa: E702
-    mass: Tri; stiff: Tri; damp: Tri; bm: Tri; bk: Tri  # noqa: E702
-    fl: Arr; foff: Arr; fdinv: Arr  # noqa: E702
+    n: int; dt: float; g: float; top_k: float; omega_max: float
+    mass: Tri; stiff: Tri; damp: Tri; bm: Tri; bk: Tri
+    fl: Arr; foff: Arr; fdinv: Arr
     c: dict[str, float]
 
 
@@ -241,7 +241,8 @@ def self_check() -> dict[str, Any]:
         stuck = np.mean(u[:, 0] == 0.0) if law == "karnopp" else np.mean(np.abs(ubar) <= 2.0)
         res[f"{law}_w10_stuck_fraction"], res[f"{law}_w10_max_u"] = float(stuck), float(u.max())
         assert stuck > 0.1 and u.max() > 15.0, f"{law}: no stick-slip at omega = 10"
-        u = simulate_batch(build(dict(noise_intensity=0.0, rock_speed_rad_s=35.0)), 1, 30000, 7, law)["u"][:, 0]
+        m35 = build(dict(noise_intensity=0.0, rock_speed_rad_s=35.0))
+        u = simulate_batch(m35, 1, 30000, 7, law)["u"][:, 0]                # 60 s at omega = 35
         res[f"{law}_w35_min_u"], res[f"{law}_w35_late_mean_u"] = float(u.min()), float(u[-5000:].mean())
         assert u.min() > 1.0 and abs(u[-5000:].mean() - 35.0) < 0.5, f"{law}: stick at omega = 35"
     # Undamped, frictionless, constant bit torque a: the central difference conserves exactly

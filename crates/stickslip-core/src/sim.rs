@@ -350,13 +350,14 @@ fn sgn(x: f64) -> f64 {
 /// `exp(-x)` for `x >= 0`, in plain IEEE arithmetic so that it vectorises and
 /// gives the same bits on every machine (unlike the platform's libm).
 /// Range reduction `exp(-x) = 2^k e^r`, `|r| ≤ ln2/2`, and a degree-13 Taylor
-/// polynomial: relative error below 1e-15. Returns 0 beyond x = 700.
+/// polynomial: relative error below 1e-15. Returns 0 beyond x = 700, NaN for NaN.
 #[inline(always)]
 pub fn exp_neg(x: f64) -> f64 {
     const LOG2E: f64 = std::f64::consts::LOG2_E;
     const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
     const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
-    let xc = if x < 700.0 { -x } else { -700.0 };
+    // NaN passes through (both selects keep it), so a non-finite state is never hidden
+    let xc = if x >= 700.0 { -700.0 } else { -x };
     let kf = (xc * LOG2E).round_ties_even();
     let r = kf.mul_add(-LN2_LO, kf.mul_add(-LN2_HI, xc));
     const C: [f64; 14] = [
@@ -381,10 +382,10 @@ pub fn exp_neg(x: f64) -> f64 {
     }
     let scale = f64::from_bits(((kf as i64 + 1023) as u64) << 52);
     let y = p * scale;
-    if x < 700.0 {
-        y
-    } else {
+    if x >= 700.0 {
         0.0
+    } else {
+        y
     }
 }
 
@@ -813,4 +814,25 @@ pub fn simulate(p: &Params, seed: u64, opts: &SimOptions) -> Result<Trajectory> 
         }
     }
     Ok(tr)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::exp_neg;
+
+    #[test]
+    fn exp_neg_matches_libm() {
+        let mut worst = 0.0f64;
+        for i in 0..200_000 {
+            let x = i as f64 * 3.5e-3;
+            let e = (-x).exp();
+            if e > 0.0 {
+                worst = worst.max(((exp_neg(x) - e) / e).abs());
+            }
+        }
+        assert!(worst < 4e-16, "worst relative error {worst}");
+        assert_eq!(exp_neg(0.0), 1.0);
+        assert_eq!(exp_neg(800.0), 0.0);
+        assert!(exp_neg(f64::NAN).is_nan());
+    }
 }

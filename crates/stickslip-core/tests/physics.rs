@@ -505,6 +505,41 @@ fn karnopp_stick_is_flat_and_static_friction_bounded() {
     assert!(zeros as f64 > 0.1 * (tr.t_s.len() - i0) as f64, "a flat stick line u = 0");
 }
 
+#[test]
+fn paper_law_torque_follows_eqs_5_to_7() {
+    // eqs. 5-7 as written: inside the band |u| <= e the friction torque is the
+    // constant W r mu1; outside it is W r mu2(|u|) sgn(u)
+    let mut p = Params::paper();
+    p.bit.stick_law = StickLaw::Paper;
+    p.bit.noise_intensity = 0.0;
+    p.duration_s = 60.0;
+    let tr = simulate(&p, 0, &SimOptions::default()).unwrap();
+    let b = &p.bit;
+    let wr = b.wob_n * b.bit_radius_m;
+    let n_omega = b.n_cutters * p.rock_speed_rad_s;
+    let (mut n_band, mut n_out, mut n_neg) = (0usize, 0usize, 0usize);
+    for i in 1..tr.t_s.len() {
+        let t0 = b.cutting_torque_nm + b.cutting_ripple_nm * (n_omega * tr.t_s[i]).sin();
+        let friction = tr.bit_torque_nm[i] - t0;
+        let u = tr.bit_relative_velocity_rad_s[i];
+        let expected = if u.abs() <= b.stick_band_rad_s {
+            n_band += 1;
+            wr * b.mu_static
+        } else {
+            n_out += 1;
+            n_neg += (u < 0.0) as usize;
+            u.signum() * wr * b.mu_kinetic(u)
+        };
+        assert!((friction - expected).abs() <= 1e-9 * wr, "t = {}: u = {u}: friction {friction} vs {expected}", tr.t_s[i]);
+    }
+    // the stick indicator (mean |u| over min_phase_s within 2 rad/s) marks stick phases
+    let i0 = idx_from(&tr, 30.0);
+    let frac = tr.stuck[i0..].iter().filter(|&&s| s).count() as f64 / (tr.t_s.len() - i0) as f64;
+    println!("Paper law: {n_band} steps in the band, {n_out} outside ({n_neg} with u < 0: the bit briefly turns backwards); stick indicator on {frac:.3} of the last 30 s");
+    assert!(n_band > 100, "the bit enters the stick band");
+    assert!(frac > 0.1);
+}
+
 // ---------------------------------------------------------------------------
 // 7. convergence with the time step
 // ---------------------------------------------------------------------------
@@ -699,9 +734,10 @@ fn monte_carlo_sample_equals_simulate() {
             assert_eq!(bits(&mc.path_relative_velocity_rad_s[..np]), bits(&dec));
         }
     }
-    // a sample in a later lane block (sample 13 = block 2, lane 5) equals a one-lane block of that sample
+    // a sample deep in a lane block (sample 17: not in the first block of
+    // 8 or 16 lanes) equals a one-lane block of that sample
     let it = Integrator::new(&p).unwrap();
-    let mut b = Block::<1>::from_rest(&it, 11, 13);
+    let mut b = Block::<1>::from_rest(&it, 11, 17);
     let mut u = vec![];
     for i in 0..=p.n_steps() {
         let out = b.advance(&it);
@@ -709,8 +745,8 @@ fn monte_carlo_sample_equals_simulate() {
             u.push(out.u[0]);
         }
     }
-    assert_eq!(bits(&mc.path_relative_velocity_rad_s[13 * np..14 * np]), bits(&u), "sample 13");
-    println!("MC samples 0 and 13 equal simulate / Block<1> bit for bit over {np} records");
+    assert_eq!(bits(&mc.path_relative_velocity_rad_s[17 * np..18 * np]), bits(&u), "sample 17");
+    println!("MC samples 0 and 17 equal simulate / Block<1> bit for bit over {np} records");
 }
 
 // ---------------------------------------------------------------------------
@@ -812,7 +848,8 @@ fn bad_input_is_an_error_not_a_panic() {
                 assert_eq!(limit_s, limit);
                 assert_eq!(omega_max_rad_s, wmax);
                 let msg = e.to_string();
-                assert!(msg.contains(&format!("{limit:.6e}")) && msg.contains("dt_s"), "message '{msg}' must state the limit");
+                let states_limit = msg.contains(&format!("{limit}")) || msg.contains(&format!("{limit:.6e}"));
+                assert!(states_limit && msg.contains("dt_s"), "message '{msg}' must state the limit {limit}");
             }
             other => panic!("dt = {dt}: expected UnstableTimeStep, got {other:?}"),
         }
@@ -917,14 +954,10 @@ fn monte_carlo_statistics_without_noise_are_the_deterministic_path() {
             assert_eq!(*f, if *s { 1.0 } else { 0.0 });
         }
         assert!(max_mean_err_q <= 1e-13 * 40.0 && max_mean_err_u <= 1e-13 * 30.0, "the mean is the deterministic path");
-        // identical samples: the standard deviation vanishes up to the
-        // rounding floor of the library's one-pass variance, ~sqrt(eps)|mean|
-        // (it should be exactly 0: see library_bug_* below)
-        for r in 0..mc.t_s.len() {
-            let (mq, mu) = (mc.mean_displacement_rad[r].abs(), mc.mean_relative_velocity_rad_s[r].abs());
-            assert!(mc.std_displacement_rad[r] <= 1e-6 * mq, "t = {}: std q {} for identical samples", mc.t_s[r], mc.std_displacement_rad[r]);
-            assert!(mc.std_relative_velocity_rad_s[r] <= 1e-6 * mu, "t = {}: std u {} for identical samples", mc.t_s[r], mc.std_relative_velocity_rad_s[r]);
-        }
+        // identical samples: the standard deviation is exactly 0 (a one-pass
+        // sum-of-squares variance gave ~3 sqrt(eps)|mean| here, 1.5e-6 rad)
+        assert_eq!(max_std_q, 0.0, "identical samples, std of q must be 0");
+        assert_eq!(max_std_u, 0.0, "identical samples, std of u must be 0");
     }
 }
 
@@ -1025,35 +1058,15 @@ fn noise_intensity_gives_the_linear_response_variance() {
 }
 
 // ---------------------------------------------------------------------------
-// LIBRARY BUG (not fixed here): the Monte Carlo standard deviation is formed
-// by the one-pass formula var = (sum x^2 - (sum x)^2/n)/(n-1)
-// (montecarlo.rs, `let var = |s, s2| ...`). It cancels catastrophically when
-// the spread is small against the mean: identical samples get std ~ 3 sqrt(eps)
-// |mean| instead of 0 (1.6e-6 rad at q ~ 30 rad), and any true spread below
-// that floor is lost. The two tests below fail on the current library; they
-// are #[ignore]d so the suite passes. Run them with
-//   cargo test --release -p stickslip-core --test physics -- --ignored
-// A fix: accumulate sums of deviations from a per-record reference (e.g.
-// the first sample's value) or merge per-chunk Welford/Chan (n, mean, M2).
+// Regression: the Monte Carlo standard deviation was formed by the one-pass
+// formula (sum x^2 - (sum x)^2/n)/(n-1), which cancels catastrophically when
+// the spread is small against the mean (identical samples got 1.5e-6 rad; a
+// true spread of 2.6e-10 rad was reported as 3.2e-8 rad, 120x too large).
+// Fixed in the library by Welford/Chan moments; this guards it.
 // ---------------------------------------------------------------------------
 
 #[test]
-#[ignore = "LIBRARY BUG: one-pass MC variance; std of identical samples is not 0"]
-fn library_bug_mc_std_of_identical_samples_is_not_zero() {
-    let (mut p, mut o) = small_mc(5, 70);
-    p.bit.noise_intensity = 0.0;
-    o.path_window_s = None;
-    let mc = run_mc(&p, &o);
-    let max_std_q = mc.std_displacement_rad.iter().cloned().fold(0.0, f64::max);
-    let max_std_u = mc.std_relative_velocity_rad_s.iter().cloned().fold(0.0, f64::max);
-    println!("identical samples: max std q {max_std_q:e} rad, max std u {max_std_u:e} rad/s (must be 0)");
-    assert_eq!(max_std_q, 0.0, "identical samples, std of q must be 0");
-    assert_eq!(max_std_u, 0.0, "identical samples, std of u must be 0");
-}
-
-#[test]
-#[ignore = "LIBRARY BUG: one-pass MC variance loses a small true spread"]
-fn library_bug_mc_std_of_small_spread_is_wrong() {
+fn mc_std_of_a_small_spread_matches_two_pass() {
     // weak noise: a real but small spread of the paths
     let (mut p, o) = small_mc(5, 70);
     p.bit.noise_intensity = 1e-12;
@@ -1073,7 +1086,7 @@ fn library_bug_mc_std_of_small_spread_is_wrong() {
         "S = 1e-12: worst std q: MC {:.4e} rad vs two-pass {:.4e} rad at t = {} s (relative error {:.3e})",
         worst.2, worst.3, worst.1, worst.0
     );
-    assert!(worst.0 < 1e-3, "MC std of q is off by {:.1}% at t = {}", 100.0 * worst.0, worst.1);
+    assert!(worst.0 < 1e-5, "MC std of q is off by {:.1}% at t = {}", 100.0 * worst.0, worst.1);
 }
 
 #[test]
