@@ -160,39 +160,49 @@ def _fig_all_samples(mc: MonteCarloResult, det: Trajectory, law: str, path: Path
     plt.close(fig)
 
 
-def _fig_density(mc: MonteCarloResult, law: str, path: Path) -> None:
+def _fig_density(mc: MonteCarloResult, det: Trajectory, law: str, path: Path) -> None:
     plt = _plt()
     from matplotlib.colors import LogNorm
 
     g = mc.pdf_grid
     assert g is not None and mc.pdf_slip is not None and mc.pdf_stick is not None
-    ns = len(mc.snapshot_t_s)
-    cols = 3
-    rows = int(np.ceil(ns / cols))
-    fig, axs = plt.subplots(rows, cols, figsize=(5 * cols, 4 * rows), squeeze=False)
+    fig, (a, b) = plt.subplots(2, 1, figsize=(10, 9), gridspec_kw={"height_ratios": [2, 1]})
     qe, ue = g.q_edges_rad, g.u_edges_rad_s
+    qc, uc = 0.5 * (qe[1:] + qe[:-1]), 0.5 * (ue[1:] + ue[:-1])
+    w = (det.t_s >= mc.snapshot_t_s[0] - 2.0) & (det.t_s <= mc.snapshot_t_s[-1] + 2.0)
+    a.plot(det.bit_displacement_rad[w], det.bit_relative_velocity_rad_s[w], color="0.8", lw=0.8,
+           label="deterministic path")
     pos = mc.pdf_slip[mc.pdf_slip > 0]
-    vmin, vmax = (pos.min(), pos.max()) if pos.size else (1e-6, 1.0)
-    for i in range(rows * cols):
-        a = axs[i // cols, i % cols]
-        if i >= ns:
-            a.axis("off")
+    norm = LogNorm(vmin=pos.min(), vmax=pos.max()) if pos.size else None
+    im = None
+    for i, t in enumerate(mc.snapshot_t_s):
+        d = mc.pdf_slip[i]
+        if d.sum() == 0:
             continue
-        d = np.ma.masked_equal(mc.pdf_slip[i].T, 0.0)
-        im = a.pcolormesh(qe, ue, d, norm=LogNorm(vmin=vmin, vmax=vmax), cmap="viridis", shading="flat")
-        a.set_xlabel("Bit displacement (rad)")
-        a.set_ylabel("Bit relative speed (rad/s)")
-        stuck = float(mc.snapshot_stuck[i].mean())
-        a.set_title(f"t = {mc.snapshot_t_s[i]:.2f} s, stuck share {stuck:.2f}")
-        if np.any(mc.pdf_stick[i] > 0):
-            b = a.twinx()
-            qc = 0.5 * (qe[1:] + qe[:-1])
-            b.plot(qc, mc.pdf_stick[i], "r-", lw=1.0)
-            b.set_ylabel("stick density eq. 15 (1/rad)", color="r")
-        fig.colorbar(im, ax=a, label="slip density eq. 14 (1/(rad·rad/s))", pad=0.15)
-    fig.suptitle(f"Probability density evolution in stick-slip ({law} law, ω = 10 rad/s, {mc.n_samples} samples)")
+        im = a.pcolormesh(qe, ue, np.ma.masked_equal(d.T, 0.0), norm=norm, cmap="viridis", shading="flat")
+        wq, wu = d.sum(axis=1), d.sum(axis=0)
+        a.annotate(f"{t:.2f} s", (float(qc @ wq / wq.sum()), float(uc @ wu / wu.sum())),
+                   xytext=(8, 8), textcoords="offset points", fontsize=8)
+    if im is not None:
+        fig.colorbar(im, ax=a, label="slip density, eq. 14 (1/(rad·rad/s))")
+    a.set_xlabel("Bit displacement (rad)")
+    a.set_ylabel("Bit relative speed (rad/s)")
+    a.set_title(f"Probability density evolution in stick-slip ({law} law, ω = 10 rad/s, {mc.n_samples} samples)")
+    a.legend(fontsize=8, loc="upper left")
+    for i, t in enumerate(mc.snapshot_t_s):
+        share = float(mc.snapshot_stuck[i].mean())
+        if share > 0:
+            b.plot(qc, mc.pdf_stick[i], lw=1.2, label=f"t = {t:.2f} s (stuck share {share:.2f})")
+    b.set_xlim(qe[0], qe[-1])
+    b.set_xlabel("Bit displacement (rad)")
+    b.set_ylabel("stick density, eq. 15 (1/rad)")
+    b.set_title("Samples in the stick phase (u = 0)")
+    if b.lines:
+        b.legend(fontsize=7)
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
@@ -256,7 +266,7 @@ def reproduce(out: Path, n_samples: int = 2000, duration_s: float = 200.0, seed:
             det[law][w] = simulate(p, record_every=1)
             summary["deterministic"][law][f"{w:g}_rad_s"] = deterministic_summary(det[law][w])
     _fig_det({law: det[law][10.0] for law in LAWS}, 10.0, out / "fig3_stick_slip_10rad_s.png")
-    _fig_det({law: det[law][35.0] for law in LAWS}, 35.0, out / "fig4_no_stick_slip_35rad_s.png")
+    _fig_det({law: det[law][35.0] for law in LAWS}, 35.0, out / "fig4_no_stick_slip_35rad_s.png", window_s=1.0)
 
     for law in LAWS:
         d10 = summary["deterministic"][law]["10_rad_s"]
@@ -265,7 +275,7 @@ def reproduce(out: Path, n_samples: int = 2000, duration_s: float = 200.0, seed:
         tr = det[law][10.0]
         _say(f"Monte Carlo, {law} law: {n_samples} samples x {duration_s:g} s at 35 and 10 rad/s ...")
         p35 = dataclasses.replace(base, rock_speed_rad_s=35.0).with_bit(stick_law=law)
-        mc35 = monte_carlo(p35, n_samples=n_samples, seed=seed, progress=True)
+        mc35 = monte_carlo(p35, n_samples=n_samples, seed=seed, record_every=1, progress=True)
         tail = mc35.t_s >= duration_s - 50.0
         rand: dict[str, Any] = {
             "35_rad_s": {
@@ -275,14 +285,14 @@ def reproduce(out: Path, n_samples: int = 2000, duration_s: float = 200.0, seed:
                 "max_std_bit_speed_rad_s": float(mc35.std_relative_velocity_rad_s[tail].max()),
             }
         }
-        _fig_mean(mc35, 35.0, law, out / f"fig5_mean_35rad_s_{law}.png")
+        _fig_mean(mc35, 35.0, law, out / f"fig5_mean_35rad_s_{law}.png", window_s=1.0)
 
         w = (tr.t_s >= t_leave - 1.0) & (tr.t_s <= t_enter + 1.0)
         qmin, qmax = tr.bit_displacement_rad[w].min(), tr.bit_displacement_rad[w].max()
         umax = tr.bit_relative_velocity_rad_s[w].max()
         pad = 0.15 * (qmax - qmin)
         grid = PdfGrid(qmin - pad, qmax + pad, 90, -1.0, umax * 1.25 + 1.0, 90)
-        snaps = np.round(np.linspace(t_leave - 0.5, t_enter + 0.5, 6), 3)
+        snaps = np.round(np.linspace(t_leave - 0.6, t_enter + 0.6, 10), 3)
         p10 = base.with_bit(stick_law=law)
         mc10 = monte_carlo(
             p10,
@@ -295,7 +305,7 @@ def reproduce(out: Path, n_samples: int = 2000, duration_s: float = 200.0, seed:
         )
         _fig_mean(mc10, 10.0, law, out / f"fig6_mean_10rad_s_{law}.png")
         _fig_all_samples(mc10, tr, law, out / f"fig7_all_samples_phase_plane_{law}.png")
-        _fig_density(mc10, law, out / f"fig8_density_evolution_{law}.png")
+        _fig_density(mc10, tr, law, out / f"fig8_density_evolution_{law}.png")
         sw = metrics.switching_times(mc10.events, n_samples, t_leave, period)
         _fig_switching(sw, d10, law, n_samples, out / f"fig9_switching_pdfs_{law}.png")
         tail10 = mc10.t_s >= duration_s - 50.0
