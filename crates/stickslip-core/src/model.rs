@@ -211,6 +211,19 @@ impl DrillString {
         FeMatrices { mass: f.mass.drop_first(), stiffness: f.stiffness.drop_first() }
     }
 
+    /// The highest natural frequency ω_max of the clamped string, rad/s, in O(n)
+    /// (see [`max_eigenvalue`]).
+    pub fn omega_max_clamped(&self) -> Result<f64> {
+        self.validate()?;
+        let fe = self.assemble_clamped();
+        let bound = self
+            .elements()
+            .iter()
+            .map(|e| 12.0 * e.gj_nm2 / (e.rho_j_kg_m * e.length_m * e.length_m))
+            .fold(0.0, f64::max);
+        Ok(max_eigenvalue(&fe.mass, &fe.stiffness, bound * 1.01).sqrt())
+    }
+
     /// Natural frequencies (rad/s, ascending) and mass-normalised mode shapes
     /// of the string clamped at the top and free at the bit.
     pub fn modes_clamped(&self) -> Result<Modes> {
@@ -336,6 +349,52 @@ pub struct FeMatrices {
 pub struct Modes {
     pub omega_rad_s: Vec<f64>,
     pub shapes: DMatrix<f64>,
+}
+
+/// The largest eigenvalue λ = ω² of `K φ = λ M φ` for symmetric tridiagonal K
+/// and SPD tridiagonal M, in O(n) memory and O(n log) time: bisection on the
+/// inertia of `K − λM` (by Sylvester's law, the number of negative pivots of
+/// its LDLᵀ factor is the number of eigenvalues below λ). The start bracket
+/// is the element bound `max 12 GJ/(ρJ l²)` for two-node consistent elements,
+/// which any added lumped inertia only lowers; `upper` must bound λ_max.
+pub fn max_eigenvalue(m: &Tridiag, k: &Tridiag, upper: f64) -> f64 {
+    let n = m.len();
+    let below = |lam: f64| -> usize {
+        let mut count = 0;
+        let mut d = 0.0f64;
+        for j in 0..n {
+            let a = k.diag[j] - lam * m.diag[j];
+            d = if j == 0 {
+                a
+            } else {
+                let b = k.off[j - 1] - lam * m.off[j - 1];
+                a - b * b / d
+            };
+            if d == 0.0 {
+                d = -f64::EPSILON * a.abs().max(f64::MIN_POSITIVE);
+            }
+            if d < 0.0 {
+                count += 1;
+            }
+        }
+        count
+    };
+    let (mut lo, mut hi) = (0.0, upper);
+    while below(hi) < n {
+        hi *= 2.0;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if below(mid) == n {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+        if hi - lo <= 4.0 * f64::EPSILON * hi {
+            break;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// Solve `K φ = ω² M φ` for SPD tridiagonal M and symmetric semi-definite K

@@ -196,9 +196,7 @@ impl Params {
 
     /// The central-difference stability limit 2/ω_max (s) and ω_max (rad/s), eq. 10.
     pub fn stability_limit(&self) -> Result<(f64, f64)> {
-        self.string.validate()?;
-        let modes = self.string.modes_clamped()?;
-        let w = *modes.omega_rad_s.last().unwrap_or(&0.0);
+        let w = self.string.omega_max_clamped()?;
         Ok((2.0 / w, w))
     }
 

@@ -836,7 +836,8 @@ fn bad_input_is_an_error_not_a_panic() {
     let p0 = Params::paper();
     let (limit, wmax) = p0.stability_limit().unwrap();
     let modes = p0.string.modes_clamped().unwrap();
-    assert_eq!(wmax, *modes.omega_rad_s.last().unwrap());
+    let dense = *modes.omega_rad_s.last().unwrap();
+    assert!((wmax / dense - 1.0).abs() < 1e-12, "bisection {wmax} vs dense {dense}");
     assert_eq!(limit, 2.0 / wmax);
     println!("paper string: omega_max = {wmax:.6} rad/s, dt limit = {limit:.6e} s");
     for dt in [limit * (1.0 + 1e-9), limit, 2.0 * limit] {
@@ -1162,25 +1163,27 @@ fn monte_carlo_statistics_with_noise() {
     assert!(max_stick > 0.2, "some snapshot must catch samples stuck");
 }
 
-// ---------------------------------------------------------------------------
-// LIBRARY LIMITATION (not fixed here): every validation (Params::validate,
-// hence Integrator::new, simulate, monte_carlo) computes the stability limit
-// from a dense generalized eigen-decomposition of the whole string
-// (model.rs generalized_eigen: to_dense, Cholesky, inverse, SymmetricEigen),
-// O(n^2) memory and O(n^3) time, while n_elements up to 100000 is accepted.
-// Measured: 1000 elements 2.2 s, 2000 elements 22 s per call; 100000 elements
-// would need a 1e5 x 1e5 dense matrix (80 GB). Only the largest eigenvalue
-// of a tridiagonal pencil is needed (Sturm bisection / Lanczos, O(n)).
-// ---------------------------------------------------------------------------
-
+// The stability limit needs only the largest eigenvalue of the tridiagonal
+// pencil (K, M): Sturm bisection on the inertia of K − λM, O(n). It must agree
+// with the dense eigen-solution, and work for meshes far beyond what a dense
+// solve could take (20000 elements: a dense matrix would be 3.2 GB).
 #[test]
-#[ignore = "LIBRARY LIMITATION: O(n^3) dense eigen-solve in every validation (takes ~20 s to fail)"]
-fn library_bug_stability_limit_is_cubic_in_the_mesh() {
+fn stability_limit_by_bisection_matches_dense_and_scales() {
+    for (n_pipe, tip) in [(20, 0.0), (290, 0.0), (290, 50.0)] {
+        let mut s = DrillString::paper();
+        s.sections[0].n_elements = n_pipe;
+        s.tip_inertia_kg_m2 = tip;
+        let dense = *s.modes_clamped().unwrap().omega_rad_s.last().unwrap();
+        let fast = s.omega_max_clamped().unwrap();
+        assert!((fast / dense - 1.0).abs() < 1e-12, "{n_pipe} pipe elements: {fast} vs {dense}");
+    }
     let mut p = Params::paper();
-    p.string.sections[0].n_elements = 1990; // 2000 elements in all, well inside the accepted 100000
-    let t = std::time::Instant::now();
-    let (limit, _) = p.stability_limit().unwrap();
-    let el = t.elapsed().as_secs_f64();
-    println!("2000 elements: stability limit {limit:.4e} s computed in {el:.2} s");
-    assert!(el < 2.0, "the stability limit of a 2000-element string took {el:.1} s");
+    p.string.sections[0].n_elements = 19_990;
+    p.string.sections[1].n_elements = 10;
+    let (limit, wmax) = p.stability_limit().unwrap();
+    // the pipe elements are now 5 cm long: the bound 2*sqrt(3)*c/l of the shortest element
+    let c = (7.9e10f64 / 7850.0).sqrt();
+    let bound = 2.0 * 3f64.sqrt() * c / (1000.0 / 19_990.0);
+    assert!(wmax < bound && wmax > 0.5 * bound, "omega_max {wmax} vs element bound {bound}");
+    assert_eq!(limit, 2.0 / wmax);
 }
