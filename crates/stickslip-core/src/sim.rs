@@ -32,10 +32,12 @@
 //!   sign of `u` (of the holding torque at break-away).
 
 use rand::rngs::Xoshiro256PlusPlus;
-use rand::{RngExt, SeedableRng};
+use rand::RngExt;
 use rand_distr::StandardNormal;
 
-use crate::model::{DrillString, Tridiag, TridiagFactor};
+pub use crate::kernel::sample_rng;
+use crate::kernel::{bit_law, exp_neg, sgn, Friction, Sweep};
+use crate::model::{DrillString, Tridiag};
 use crate::{check, Error, Result};
 
 /// How the bit behaves inside the stick band. See the module docs.
@@ -131,6 +133,16 @@ impl BitRock {
         check::non_negative(&f("noise_intensity"), self.noise_intensity, "(N*m)^2*s/rad")
     }
 
+    /// The coefficients in the kernel's form.
+    pub fn friction(&self) -> Friction {
+        Friction {
+            mu1: self.mu_static,
+            mu_cb: self.mu_cb,
+            mu_d: self.mu_sb - self.mu_cb,
+            gamma: self.gamma_b_s_per_rad,
+        }
+    }
+
     /// Kinetic friction coefficient μ2 of eq. 7 at relative speed `u`, rad/s.
     pub fn mu_kinetic(&self, u: f64) -> f64 {
         self.mu_cb + (self.mu_sb - self.mu_cb) * (-self.gamma_b_s_per_rad * u.abs()).exp()
@@ -206,60 +218,28 @@ impl Params {
     }
 }
 
-/// A per-sample random stream: independent of every other sample's and of the
-/// order in which samples run.
-pub fn sample_rng(seed: u64, sample: u64) -> Xoshiro256PlusPlus {
-    fn splitmix(mut z: u64) -> u64 {
-        z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    Xoshiro256PlusPlus::seed_from_u64(splitmix(splitmix(seed) ^ sample.wrapping_mul(0xD1B5_4A32_D192_ED03)))
-}
-
-/// One row of the fused step: the coefficients of row `j` of (M − Δt/2 C) and
-/// (−Δt K) (previous, diagonal, next), the Thomas multiplier and the factor of
-/// A = M + Δt/2 C (off-diagonal to the next row, inverse pivot).
-#[derive(Clone, Copy, Debug, Default)]
-struct Row {
-    bm_p: f64,
-    bk_p: f64,
-    bm_d: f64,
-    bk_d: f64,
-    bm_n: f64,
-    bk_n: f64,
-    l: f64,
-    off_dinv: f64,
-    dinv: f64,
-}
-
 /// Precomputed matrices and constants of one parameter set, shared by all samples.
 /// The low-level stepping API: most users want [`simulate`] or [`crate::monte_carlo`].
 #[derive(Clone, Debug)]
 pub struct Integrator {
     pub n: usize,
     pub dt: f64,
-    rows: Vec<Row>,
+    sweep: Sweep,
     // matrices for the start and for users
     mass: Tridiag,
     stiff: Tridiag,
     damp: Tridiag,
-    /// bit velocity change per unit bit torque in one step, (rad/s)/(N·m)
-    g: f64,
     /// stiffness of the top element, N·m/rad
     pub top_k: f64,
     omega: f64,
     a: f64,
     b: f64,
     n_omega: f64,
-    wr_mu1: f64,
-    wr_cb: f64,
-    wr_d: f64,
-    gamma: f64,
+    wr: f64,
+    fr: Friction,
     band: f64,
     noise_amp: f64,
-    law: StickLaw,
+    pub(crate) law: StickLaw,
 }
 
 impl Integrator {
@@ -270,44 +250,23 @@ impl Integrator {
         let n = fe.mass.len();
         let dt = p.dt_s;
         let damp = fe.mass.combine(p.alpha_per_s, &fe.stiffness, p.beta_s);
-        let a = fe.mass.combine(1.0, &damp, 0.5 * dt);
-        let bm = fe.mass.combine(1.0, &damp, -0.5 * dt);
-        let bk = fe.stiffness.combine(-dt, &fe.stiffness, 0.0);
-        let fa = TridiagFactor::new(&a);
-        let rows = (0..n)
-            .map(|j| Row {
-                bm_p: if j > 0 { bm.off[j - 1] } else { 0.0 },
-                bk_p: if j > 0 { bk.off[j - 1] } else { 0.0 },
-                bm_d: bm.diag[j],
-                bk_d: bk.diag[j],
-                bm_n: if j + 1 < n { bm.off[j] } else { 0.0 },
-                bk_n: if j + 1 < n { bk.off[j] } else { 0.0 },
-                l: fa.l[j],
-                off_dinv: if j + 1 < n { fa.off[j] * fa.dinv[j] } else { 0.0 },
-                dinv: fa.dinv[j],
-            })
-            .collect();
-        let g = dt * fa.dinv[n - 1];
+        let sweep = Sweep::new(&fe.mass, &fe.stiffness, &damp, dt);
         let els = p.string.elements();
         let b = &p.bit;
-        let wr = b.wob_n * b.bit_radius_m;
         Ok(Integrator {
             n,
             dt,
-            rows,
+            sweep,
             mass: fe.mass,
             stiff: fe.stiffness,
             damp,
-            g,
             top_k: els[0].gj_nm2 / els[0].length_m,
             omega: p.rock_speed_rad_s,
             a: b.cutting_torque_nm,
             b: b.cutting_ripple_nm,
             n_omega: b.n_cutters * p.rock_speed_rad_s,
-            wr_mu1: wr * b.mu_static,
-            wr_cb: wr * b.mu_cb,
-            wr_d: wr * (b.mu_sb - b.mu_cb),
-            gamma: b.gamma_b_s_per_rad,
+            wr: b.wob_n * b.bit_radius_m,
+            fr: b.friction(),
             band: b.stick_band_rad_s,
             noise_amp: (2.0 * std::f64::consts::PI * b.noise_intensity / dt).sqrt(),
             law: b.stick_law,
@@ -326,65 +285,6 @@ impl Integrator {
     pub fn damping(&self) -> &Tridiag {
         &self.damp
     }
-
-    /// The kinetic friction torque magnitude W r_b μ2(|u|), eq. 7.
-    #[inline(always)]
-    fn kinetic_mag(&self, u: f64) -> f64 {
-        self.wr_d.mul_add(exp_neg(self.gamma * u.abs()), self.wr_cb)
-    }
-}
-
-#[inline(always)]
-fn sgn(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
-}
-
-/// `exp(-x)` for `x >= 0`, in plain IEEE arithmetic so that it vectorises and
-/// gives the same bits on every machine (unlike the platform's libm).
-/// Range reduction `exp(-x) = 2^k e^r`, `|r| ≤ ln2/2`, and a degree-13 Taylor
-/// polynomial: relative error below 1e-15. Returns 0 beyond x = 700, NaN for NaN.
-#[inline(always)]
-pub fn exp_neg(x: f64) -> f64 {
-    const LOG2E: f64 = std::f64::consts::LOG2_E;
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
-    // NaN passes through (both selects keep it), so a non-finite state is never hidden
-    let xc = if x >= 700.0 { -700.0 } else { -x };
-    let kf = (xc * LOG2E).round_ties_even();
-    let r = kf.mul_add(-LN2_LO, kf.mul_add(-LN2_HI, xc));
-    const C: [f64; 14] = [
-        1.0,
-        1.0,
-        1.0 / 2.0,
-        1.0 / 6.0,
-        1.0 / 24.0,
-        1.0 / 120.0,
-        1.0 / 720.0,
-        1.0 / 5040.0,
-        1.0 / 40320.0,
-        1.0 / 362880.0,
-        1.0 / 3628800.0,
-        1.0 / 39916800.0,
-        1.0 / 479001600.0,
-        1.0 / 6227020800.0,
-    ];
-    let mut p = C[13];
-    for c in C[..13].iter().rev() {
-        p = p.mul_add(r, *c);
-    }
-    let scale = f64::from_bits(((kf as i64 + 1023) as u64) << 52);
-    let y = p * scale;
-    if x >= 700.0 {
-        0.0
-    } else {
-        y
-    }
 }
 
 /// What one step reports per lane, at the time `t_i` of the step's start.
@@ -398,10 +298,7 @@ pub struct StepOut<const L: usize> {
     pub torque: [f64; L],
 }
 
-/// `L` independent samples stepped together, laid out lane-innermost so that
-/// every loop over lanes is a SIMD loop. Each lane does exactly the floating
-/// point operations a one-lane block would do, so a sample's path does not
-/// depend on which block, or how wide a block, it ran in.
+/// `L` independent samples of the paper model stepped together (see [`crate::kernel`]).
 pub struct Block<const L: usize> {
     /// q_i of every DOF (top to bit), rad
     pub q: Vec<[f64; L]>,
@@ -444,7 +341,9 @@ impl<const L: usize> Block<L> {
         for k in 0..L {
             let q0: Vec<f64> = self.q.iter().map(|x| x[k]).collect();
             let v0: Vec<f64> = self.v.iter().map(|x| x[k]).collect();
-            t0[k] = other[k] + sgn(u[k]) * it.kinetic_mag(u[k]);
+            let fr = &it.fr;
+            let mag = it.wr * fr.mu_d.mul_add(exp_neg(fr.gamma * u[k].abs()), fr.mu_cb);
+            t0[k] = other[k] + sgn(u[k]) * mag;
             let kq = it.stiff.mul_vec(&q0);
             let cv = it.damp.mul_vec(&v0);
             let mut rhs: Vec<f64> = kq.iter().zip(&cv).map(|(a, b)| -a - b).collect();
@@ -460,8 +359,7 @@ impl<const L: usize> Block<L> {
     /// Advance every lane by one time step.
     #[inline]
     pub fn advance(&mut self, it: &Integrator) -> StepOut<L> {
-        let n = it.n;
-        let nb = n - 1;
+        let nb = it.n - 1;
         let t = self.step as f64 * it.dt;
         let t0 = it.b.mul_add((it.n_omega * t).sin(), it.a);
         let mut other = [t0; L];
@@ -477,103 +375,29 @@ impl<const L: usize> Block<L> {
         }
         let forced = if self.step == 0 { Some(self.start(it, &other, &u)) } else { None };
 
-        // Fused right-hand side and forward sweep, top to bit:
-        // y_j = (Bm v)_j + (Bk q)_j − l_j y_{j−1}. The neighbours roll through
-        // registers, so each row loads one new q and one new v.
-        {
-            let (q, v, y) = (&self.q, &self.v, &mut self.y);
-            let zero = [0.0; L];
-            let mut ym = zero;
-            let (mut qm, mut vm) = (zero, zero);
-            let (mut q0, mut v0) = (q[0], v[0]);
-            for j in 0..n {
-                let c = &it.rows[j];
-                let (qp, vp) = if j + 1 < n { (q[j + 1], v[j + 1]) } else { (zero, zero) };
-                let mut r = [0.0; L];
-                for k in 0..L {
-                    let mut s = c.bm_d * v0[k];
-                    s = c.bk_d.mul_add(q0[k], s);
-                    s = c.bm_p.mul_add(vm[k], s);
-                    s = c.bk_p.mul_add(qm[k], s);
-                    s = c.bm_n.mul_add(vp[k], s);
-                    s = c.bk_n.mul_add(qp[k], s);
-                    r[k] = (-c.l).mul_add(ym[k], s);
-                }
-                y[j] = r;
-                ym = r;
-                (qm, vm, q0, v0) = (q0, v0, qp, vp);
-            }
-        }
+        let v_free = it.sweep.forward(&self.q, &self.v, &mut self.y, None);
 
-        // The bit-rock law at the bit, the last unknown of the sweep:
-        // v_bit = v_free + g·T with v_free the bit velocity under zero bit torque.
-        let dinv_b = it.rows[nb].dinv;
+        // The bit-rock law at the bit, the last unknown of the sweep. In this
+        // frame the bit torque T raises q̇_bit: u_next = (ω − v_free) − g T.
+        let g = it.sweep.g;
         let mut torque = [0.0; L];
         let mut vbit = [0.0; L];
         let mut stuck = [false; L];
-        let yb = self.y[nb];
         if let Some(f0) = forced {
             for k in 0..L {
                 torque[k] = f0[k];
-                vbit[k] = it.g.mul_add(f0[k], yb[k] * dinv_b);
+                vbit[k] = it.omega - (-g).mul_add(f0[k], it.omega - v_free[k]);
             }
         } else {
-            match it.law {
-                StickLaw::Paper => {
-                    for k in 0..L {
-                        let v_free = yb[k] * dinv_b;
-                        let uk = u[k];
-                        let stick = uk.abs() <= it.band;
-                        let t1 = if stick { it.wr_mu1 } else { sgn(uk) * it.kinetic_mag(uk) };
-                        let f = other[k] + t1;
-                        torque[k] = f;
-                        stuck[k] = stick;
-                        vbit[k] = it.g.mul_add(f, v_free);
-                    }
-                }
-                StickLaw::Karnopp => {
-                    for k in 0..L {
-                        let v_free = yb[k] * dinv_b;
-                        let uk = u[k];
-                        let hold = (it.omega - v_free) / it.g - other[k];
-                        let dir = if uk != 0.0 { sgn(uk) } else { sgn(hold) };
-                        let kin = dir * it.kinetic_mag(uk);
-                        let v_kin = it.g.mul_add(other[k] + kin, v_free);
-                        let crossing = (it.omega - v_kin) * uk <= 0.0;
-                        let stick = hold.abs() <= it.wr_mu1 && (self.stuck[k] || crossing);
-                        torque[k] = other[k] + if stick { hold } else { kin };
-                        stuck[k] = stick;
-                        vbit[k] = if stick { it.omega } else { v_kin };
-                    }
-                }
-            }
-        }
-
-        // Back substitution, bit to top: v_j = (y_j − off_j v_{j+1})·dinv_j; q += Δt v.
-        {
-            let dt = it.dt;
-            let (q, v, y) = (&mut self.q, &mut self.v, &self.y);
-            v[nb] = vbit;
             for k in 0..L {
-                q[nb][k] = dt.mul_add(vbit[k], q[nb][k]);
-            }
-            let mut xp = vbit;
-            for j in (0..nb).rev() {
-                let c = &it.rows[j];
-                let yj = &y[j];
-                let mut x = [0.0; L];
-                for k in 0..L {
-                    // (y_j − off_j x_{j+1})·dinv_j, with the product by dinv off the serial chain
-                    x[k] = (-c.off_dinv).mul_add(xp[k], yj[k] * c.dinv);
-                }
-                let qj = &mut q[j];
-                for k in 0..L {
-                    qj[k] = dt.mul_add(x[k], qj[k]);
-                }
-                v[j] = x;
-                xp = x;
+                let (t, u_next, st) =
+                    bit_law(it.law, &it.fr, it.band, u[k], it.omega - v_free[k], g, other[k], it.wr, self.stuck[k]);
+                torque[k] = t;
+                stuck[k] = st;
+                vbit[k] = it.omega - u_next;
             }
         }
+        it.sweep.back(&mut self.q, &mut self.v, &self.y, vbit);
         self.stuck = stuck;
         self.step += 1;
         StepOut { u, stuck, torque }
@@ -814,23 +638,3 @@ pub fn simulate(p: &Params, seed: u64, opts: &SimOptions) -> Result<Trajectory> 
     Ok(tr)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::exp_neg;
-
-    #[test]
-    fn exp_neg_matches_libm() {
-        let mut worst = 0.0f64;
-        for i in 0..200_000 {
-            let x = i as f64 * 3.5e-3;
-            let e = (-x).exp();
-            if e > 0.0 {
-                worst = worst.max(((exp_neg(x) - e) / e).abs());
-            }
-        }
-        assert!(worst < 4e-16, "worst relative error {worst}");
-        assert_eq!(exp_neg(0.0), 1.0);
-        assert_eq!(exp_neg(800.0), 0.0);
-        assert!(exp_neg(f64::NAN).is_nan());
-    }
-}
