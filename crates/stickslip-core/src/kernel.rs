@@ -206,6 +206,49 @@ pub fn exp_neg(x: f64) -> f64 {
     }
 }
 
+/// `sin(x)` in plain IEEE arithmetic (vectorisable, the same bits on every
+/// machine): Cody–Waite reduction by π/2 with fused multiply-adds and fdlibm's
+/// kernel polynomials; about 1 ulp for |x| up to 1e6.
+#[inline(always)]
+pub fn sin_portable(x: f64) -> f64 {
+    const TWO_OVER_PI: f64 = std::f64::consts::FRAC_2_PI;
+    const P1: f64 = 1.570_796_326_794_896_6;
+    const P2: f64 = 6.123_233_995_736_766e-17;
+    const P3: f64 = -1.497_384_904_859_169_8e-33;
+    let kf = (x * TWO_OVER_PI).round_ties_even();
+    let r = (-kf).mul_add(P3, (-kf).mul_add(P2, (-kf).mul_add(P1, x)));
+    let z = r * r;
+    let sp = z.mul_add(
+        z.mul_add(
+            z.mul_add(
+                z.mul_add(z.mul_add(1.589_690_995_211_550_1e-10, -2.505_076_025_340_686_3e-8), 2.755_731_370_707_006_8e-6),
+                -1.984_126_982_985_795e-4,
+            ),
+            8.333_333_333_322_49e-3,
+        ),
+        -1.666_666_666_666_663_2e-1,
+    );
+    let s = (r * z).mul_add(sp, r);
+    let cp = z.mul_add(
+        z.mul_add(
+            z.mul_add(
+                z.mul_add(z.mul_add(-1.135_964_755_778_819_5e-11, 2.087_572_321_298_175e-9), -2.755_731_435_139_066_3e-7),
+                2.480_158_728_947_673e-5,
+            ),
+            -1.388_888_888_887_411e-3,
+        ),
+        4.166_666_666_666_660_2e-2,
+    );
+    let c = (z * z).mul_add(cp, (-0.5f64).mul_add(z, 1.0));
+    let q = (kf as i64) & 3;
+    let v = if q & 1 == 0 { s } else { c };
+    if q & 2 == 0 {
+        v
+    } else {
+        -v
+    }
+}
+
 /// Friction coefficients of one lane: static `mu1`, and the kinetic law
 /// `μ2(u) = mu_cb + mu_d exp(−gamma |u|)` (eq. 7, `mu_d = μ_sb − μ_cb`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -262,7 +305,19 @@ pub fn bit_law(
 
 #[cfg(test)]
 mod tests {
-    use super::exp_neg;
+    use super::{exp_neg, sin_portable};
+
+    #[test]
+    fn sin_portable_matches_libm() {
+        let mut worst = 0.0f64;
+        for i in 0..400_000 {
+            let x = (i as f64 - 200_000.0) * 0.0173;
+            worst = worst.max((sin_portable(x) - x.sin()).abs());
+        }
+        assert!(worst < 4e-16, "worst absolute error {worst}");
+        assert_eq!(sin_portable(0.0), 0.0);
+        assert!(sin_portable(f64::NAN).is_nan());
+    }
 
     #[test]
     fn exp_neg_matches_libm() {

@@ -12,6 +12,7 @@
 //! * [`sim`]: the bit-rock law, the integrator and a single simulation.
 //! * [`montecarlo`]: many seeded samples in parallel and their statistics.
 
+pub mod env;
 pub mod kernel;
 pub mod model;
 pub mod montecarlo;

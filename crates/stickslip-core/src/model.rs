@@ -216,12 +216,17 @@ impl DrillString {
     pub fn omega_max_clamped(&self) -> Result<f64> {
         self.validate()?;
         let fe = self.assemble_clamped();
-        let bound = self
+        Ok(max_eigenvalue(&fe.mass, &fe.stiffness, self.eigenvalue_bound()).sqrt())
+    }
+
+    /// An upper bound of ω_max² for any support and added lumped inertia: the
+    /// largest element eigenvalue 12 GJ/(ρJ l²) of two-node consistent elements.
+    pub fn eigenvalue_bound(&self) -> f64 {
+        1.01 * self
             .elements()
             .iter()
             .map(|e| 12.0 * e.gj_nm2 / (e.rho_j_kg_m * e.length_m * e.length_m))
-            .fold(0.0, f64::max);
-        Ok(max_eigenvalue(&fe.mass, &fe.stiffness, bound * 1.01).sqrt())
+            .fold(0.0, f64::max)
     }
 
     /// Natural frequencies (rad/s, ascending) and mass-normalised mode shapes

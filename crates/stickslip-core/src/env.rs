@@ -1,0 +1,1094 @@
+//! The control environment's physics: the drill string in the earth frame,
+//! driven at the top by a top drive under a speed controller, with weight on
+//! bit (WOB) and surface speed as the controls.
+//!
+//! # Model
+//! * All nodes of the FE string are free; the top node carries the top drive's
+//!   inertia `J_td`. `M φ̈ + C φ̇ + K φ = T_m e_top − T_bit e_bit`, `C = αM_s + βK`
+//!   with `M_s` the string's own mass (no artificial drag on the drive). The
+//!   integrator is the paper's central difference, started at rest.
+//! * The motor torque `T_m` comes from the drive's controller, evaluated every
+//!   FE step from what the drive measures (its speed `Ω_td` and, for torque
+//!   feedback, the torque in the top element), saturated at `±torque_limit_nm`:
+//!   - `stiff_pi`: `T_m = K_p e + K_i ∫e`, `e = Ω_set − Ω_td`, `K_p = 50 ζ`,
+//!     `K_i = 5 J_td` (the stiff defaults of NORCE's Simulator4nDOF); ζ = J√(Gρ)
+//!     is the top section's torsional impedance.
+//!   - `soft_speed`: the same PI tuned as SoftSpeed/SoftTorque (Kyllingstad &
+//!     Nessjøen, SPE-119660, 2009): `K_p = k ζ` (k = 1: no reflection at the
+//!     top), `K_i = (2π f_t)² J_td`, so the drive's inertia is cancelled at the
+//!     stick-slip frequency `f_t` (default: the string's first natural frequency).
+//!   - `z_torque` (Dwars, SPE/IADC-173037-MS, 2015): the pipe torque is estimated
+//!     as `T̂ = T_m − J_td dΩ_td/dt`, high-pass filtered (20 s), and the stiff PI
+//!     follows `Ω_set − κ T̂_hp/ζ` (κ = 1: impedance matching).
+//!   - `torque_feedback` (Shell's STRS; Halsey, Kyllingstad & Kylling, SPE-18049,
+//!     1988): the stiff PI follows `Ω_set − k (T − T̄)/ζ` with `T` the measured
+//!     torque in the top element and `T̄` its 5 s low-pass mean.
+//!   Anti-windup: the integral stops while the output saturates in its direction.
+//! * WOB follows its command through a first-order lag (1 s).
+//! * The bit torque is the paper's bit-rock law — static friction, the kinetic
+//!   law of eq. 7, the cutting ripple `a + b sin(Nφ_bit)` (in the earth frame the
+//!   ripple follows the bit's own angle), the white noise of eq. 13 — scaled by
+//!   `W/W_0` with `W_0 = bit.wob_n`, so at the paper's WOB it is the paper's
+//!   torque. The stick law is Karnopp's by default. Optionally the noise is
+//!   coloured (Ornstein–Uhlenbeck with correlation time τ and the same
+//!   low-frequency spectral intensity S: variance πS/τ).
+//! * Rate of penetration: a Detournay-type bit law — the depth of cut per
+//!   revolution grows linearly with WOB beyond a threshold,
+//!   `d = d_ref (W − W_th)/(W_ref − W_th)`, and ROP = d × bit revolutions per
+//!   second (no penetration while stuck or turning backwards). Mechanical
+//!   specific energy (Teale 1965): `MSE = W/A + E_rot/(A Δz)`, with `E_rot` the
+//!   rotary work done by the bit torque and `Δz` the depth drilled.
+
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::RngExt;
+use rand_distr::StandardNormal;
+
+use crate::kernel::{bit_law, sample_rng, sin_portable, Friction, Sweep};
+use crate::model::{max_eigenvalue, DrillString};
+use crate::sim::{BitRock, StickLaw};
+use crate::{check, Error, Result};
+
+/// How the top drive's motor torque is computed. See the module docs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DriveMode {
+    StiffPi,
+    SoftSpeed,
+    ZTorque,
+    TorqueFeedback,
+}
+
+impl DriveMode {
+    pub const NAMES: [&'static str; 4] = ["stiff_pi", "soft_speed", "z_torque", "torque_feedback"];
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "stiff_pi" => Ok(DriveMode::StiffPi),
+            "soft_speed" => Ok(DriveMode::SoftSpeed),
+            "z_torque" => Ok(DriveMode::ZTorque),
+            "torque_feedback" => Ok(DriveMode::TorqueFeedback),
+            _ => Err(Error::InvalidParameter {
+                field: "drive.mode".into(),
+                value: f64::NAN,
+                allowed: format!("'{name}' is not one of {:?}", Self::NAMES),
+            }),
+        }
+    }
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+}
+
+/// The top drive and its controller.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TopDrive {
+    pub mode: DriveMode,
+    /// J_td, kg·m² (about 2900 kg·m² measured on one rig).
+    pub inertia_kg_m2: f64,
+    /// Motor torque limit, N·m.
+    pub torque_limit_nm: f64,
+    /// Stiff PI: K_p = this · ζ.
+    pub stiff_kp_impedances: f64,
+    /// Stiff PI: K_i = this · J_td, 1/s².
+    pub stiff_ki_per_s2: f64,
+    /// SoftSpeed: K_p = this · ζ.
+    pub soft_kp_impedances: f64,
+    /// SoftSpeed tuning frequency f_t, Hz; 0 = the string's first natural frequency (top clamped).
+    pub soft_tuning_hz: f64,
+    /// Z-Torque: κ.
+    pub ztorque_kappa: f64,
+    /// Z-Torque: time constant of the high-pass filter, s.
+    pub ztorque_highpass_s: f64,
+    /// Torque feedback: k (speed change k·ΔT/ζ).
+    pub feedback_gain: f64,
+    /// Torque feedback: time constant of the low-pass mean torque, s.
+    pub feedback_lowpass_s: f64,
+}
+
+impl Default for TopDrive {
+    fn default() -> Self {
+        TopDrive {
+            mode: DriveMode::StiffPi,
+            inertia_kg_m2: 2900.0,
+            torque_limit_nm: 60.0e3,
+            stiff_kp_impedances: 50.0,
+            stiff_ki_per_s2: 5.0,
+            soft_kp_impedances: 1.0,
+            soft_tuning_hz: 0.0,
+            ztorque_kappa: 0.25,
+            ztorque_highpass_s: 20.0,
+            feedback_gain: 0.25,
+            feedback_lowpass_s: 5.0,
+        }
+    }
+}
+
+/// The bit's rate-of-penetration law and the bit size for MSE.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RateOfPenetration {
+    /// Bit diameter, m (8½" = 0.2159 m).
+    pub bit_diameter_m: f64,
+    /// Depth of cut per revolution at `wob_ref_n`, m.
+    pub depth_of_cut_ref_m: f64,
+    pub wob_ref_n: f64,
+    /// WOB below which the bit does not cut, N.
+    pub wob_threshold_n: f64,
+}
+
+impl Default for RateOfPenetration {
+    fn default() -> Self {
+        RateOfPenetration { bit_diameter_m: 0.2159, depth_of_cut_ref_m: 2.0e-3, wob_ref_n: 4.0e5, wob_threshold_n: 1.0e5 }
+    }
+}
+
+/// Weights of the reward terms (see [`EnvConfig`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RewardWeights {
+    pub rop: f64,
+    pub oscillation: f64,
+    pub stick: f64,
+    pub action_change: f64,
+}
+
+impl Default for RewardWeights {
+    fn default() -> Self {
+        RewardWeights { rop: 1.0, oscillation: 1.0, stick: 1.0, action_change: 0.1 }
+    }
+}
+
+/// Everything the environment's physics needs.
+///
+/// Reward per control interval:
+/// `rop·ROP/ROP_max − oscillation·mean|Ω_bit − Ω̄_surface|/Ω_max − stick·(stuck share)
+/// − action_change·|a − a_prev|²`, with `ROP_max` the ROP at the largest WOB and speed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvConfig {
+    pub string: DrillString,
+    pub bit: BitRock,
+    pub alpha_per_s: f64,
+    pub beta_s: f64,
+    pub dt_s: f64,
+    pub drive: TopDrive,
+    /// Time constant of the WOB lag, s (0: WOB follows its command at once).
+    pub wob_time_constant_s: f64,
+    pub rop: RateOfPenetration,
+    /// Simulated time per env step, s (a whole number of dt_s).
+    pub control_interval_s: f64,
+    /// action[0] = −1…1 maps linearly to this surface-speed range, rad/s.
+    pub speed_min_rad_s: f64,
+    pub speed_max_rad_s: f64,
+    /// action[1] = −1…1 maps linearly to this WOB range, N.
+    pub wob_min_n: f64,
+    pub wob_max_n: f64,
+    /// Correlation time of Ornstein–Uhlenbeck friction noise, s; 0 = white (eq. 13).
+    pub noise_correlation_s: f64,
+    /// Whether the observation has the downhole bit-speed channel.
+    pub downhole: bool,
+    /// Delay of the downhole channel, s (a whole number of control intervals).
+    pub downhole_delay_s: f64,
+    /// Update period of the downhole channel (mean bit speed over it), s.
+    pub downhole_period_s: f64,
+    pub reward: RewardWeights,
+    /// Warm-up from rest at the reset setting before an episode starts, s.
+    pub warmup_s: f64,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        let mut bit = BitRock::paper();
+        bit.stick_law = StickLaw::Karnopp;
+        EnvConfig {
+            string: DrillString::paper(),
+            bit,
+            alpha_per_s: 0.03,
+            beta_s: 0.03,
+            dt_s: 0.002,
+            drive: TopDrive::default(),
+            wob_time_constant_s: 1.0,
+            rop: RateOfPenetration::default(),
+            control_interval_s: 0.1,
+            speed_min_rad_s: 3.0,
+            speed_max_rad_s: 15.0,
+            wob_min_n: 1.0e5,
+            wob_max_n: 5.0e5,
+            noise_correlation_s: 0.0,
+            downhole: true,
+            downhole_delay_s: 0.0,
+            downhole_period_s: 0.1,
+            reward: RewardWeights::default(),
+            warmup_s: 30.0,
+        }
+    }
+}
+
+fn whole(field: &str, x: f64, unit: f64, unit_name: &str) -> Result<usize> {
+    let r = x / unit;
+    let k = r.round();
+    if (r - k).abs() > 1e-6 * r.abs().max(1.0) {
+        return Err(Error::invalid(field, x, format!("must be a whole multiple of {unit_name} = {unit} s")));
+    }
+    Ok(k as usize)
+}
+
+impl EnvConfig {
+    /// Checks every field, the time step against the stability limit of the
+    /// free string with its top drive, and the interval arithmetic.
+    pub fn validate(&self) -> Result<()> {
+        self.string.validate()?;
+        self.bit.validate()?;
+        check::non_negative("alpha_per_s", self.alpha_per_s, "1/s")?;
+        check::non_negative("beta_s", self.beta_s, "s")?;
+        check::positive("dt_s", self.dt_s, "s")?;
+        let d = &self.drive;
+        check::positive("drive.inertia_kg_m2", d.inertia_kg_m2, "kg*m^2")?;
+        check::positive("drive.torque_limit_nm", d.torque_limit_nm, "N*m")?;
+        check::non_negative("drive.stiff_kp_impedances", d.stiff_kp_impedances, "-")?;
+        check::non_negative("drive.stiff_ki_per_s2", d.stiff_ki_per_s2, "1/s^2")?;
+        check::non_negative("drive.soft_kp_impedances", d.soft_kp_impedances, "-")?;
+        check::non_negative("drive.soft_tuning_hz", d.soft_tuning_hz, "Hz")?;
+        check::non_negative("drive.ztorque_kappa", d.ztorque_kappa, "-")?;
+        check::positive("drive.ztorque_highpass_s", d.ztorque_highpass_s, "s")?;
+        check::non_negative("drive.feedback_gain", d.feedback_gain, "-")?;
+        check::positive("drive.feedback_lowpass_s", d.feedback_lowpass_s, "s")?;
+        check::non_negative("wob_time_constant_s", self.wob_time_constant_s, "s")?;
+        let r = &self.rop;
+        check::positive("rop.bit_diameter_m", r.bit_diameter_m, "m")?;
+        check::non_negative("rop.depth_of_cut_ref_m", r.depth_of_cut_ref_m, "m")?;
+        check::non_negative("rop.wob_threshold_n", r.wob_threshold_n, "N")?;
+        check::positive("rop.wob_ref_n", r.wob_ref_n, "N")?;
+        if r.wob_ref_n <= r.wob_threshold_n {
+            return Err(Error::invalid(
+                "rop.wob_ref_n",
+                r.wob_ref_n,
+                format!("must be > rop.wob_threshold_n = {}", r.wob_threshold_n),
+            ));
+        }
+        check::positive("control_interval_s", self.control_interval_s, "s")?;
+        let m = whole("control_interval_s", self.control_interval_s, self.dt_s, "dt_s")?;
+        if m == 0 || m > 1_000_000 {
+            return Err(Error::invalid("control_interval_s", self.control_interval_s, "must be 1 to 1e6 time steps"));
+        }
+        check::non_negative("speed_min_rad_s", self.speed_min_rad_s, "rad/s")?;
+        check::positive("speed_max_rad_s", self.speed_max_rad_s, "rad/s")?;
+        if self.speed_max_rad_s <= self.speed_min_rad_s {
+            return Err(Error::invalid(
+                "speed_max_rad_s",
+                self.speed_max_rad_s,
+                format!("must be > speed_min_rad_s = {}", self.speed_min_rad_s),
+            ));
+        }
+        check::non_negative("wob_min_n", self.wob_min_n, "N")?;
+        check::positive("wob_max_n", self.wob_max_n, "N")?;
+        if self.wob_max_n <= self.wob_min_n {
+            return Err(Error::invalid("wob_max_n", self.wob_max_n, format!("must be > wob_min_n = {}", self.wob_min_n)));
+        }
+        if self.bit.wob_n <= 0.0 {
+            return Err(Error::invalid("bit.wob_n", self.bit.wob_n, "the reference WOB W_0 must be > 0 (N)"));
+        }
+        check::non_negative("noise_correlation_s", self.noise_correlation_s, "s")?;
+        check::non_negative("downhole_delay_s", self.downhole_delay_s, "s")?;
+        whole("downhole_delay_s", self.downhole_delay_s, self.control_interval_s, "control_interval_s")?;
+        check::positive("downhole_period_s", self.downhole_period_s, "s")?;
+        let p = whole("downhole_period_s", self.downhole_period_s, self.control_interval_s, "control_interval_s")?;
+        if p == 0 {
+            return Err(Error::invalid("downhole_period_s", self.downhole_period_s, "must be at least one control interval"));
+        }
+        for (name, w) in [
+            ("reward.rop", self.reward.rop),
+            ("reward.oscillation", self.reward.oscillation),
+            ("reward.stick", self.reward.stick),
+            ("reward.action_change", self.reward.action_change),
+        ] {
+            check::finite(name, w)?;
+        }
+        check::non_negative("warmup_s", self.warmup_s, "s")?;
+        whole("warmup_s", self.warmup_s, self.control_interval_s, "control_interval_s")?;
+        if self.warmup_s > 1.0e4 {
+            return Err(Error::invalid("warmup_s", self.warmup_s, "must be at most 1e4 s"));
+        }
+        let (limit, wmax) = self.stability_limit()?;
+        if self.dt_s >= limit {
+            return Err(Error::UnstableTimeStep { dt_s: self.dt_s, limit_s: limit, omega_max_rad_s: wmax });
+        }
+        Ok(())
+    }
+
+    /// 2/ω_max (s) and ω_max (rad/s) of the free string with the top drive.
+    pub fn stability_limit(&self) -> Result<(f64, f64)> {
+        self.string.validate()?;
+        let mut fe = self.string.assemble_free();
+        fe.mass.diag[0] += self.drive.inertia_kg_m2.max(0.0);
+        let w = max_eigenvalue(&fe.mass, &fe.stiffness, self.string.eigenvalue_bound()).sqrt();
+        Ok((2.0 / w, w))
+    }
+
+    /// Length of the observation vector.
+    pub fn obs_dim(&self) -> usize {
+        OBS_BASE + self.downhole as usize
+    }
+}
+
+/// Observation entries without the downhole channel.
+pub const OBS_BASE: usize = 9;
+/// Observations are clipped to ±this.
+pub const OBS_BOUND: f64 = 10.0;
+
+/// How one environment starts an episode; drawn by the caller from its seeded RNG.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ResetSpec {
+    /// Seed of the friction-noise stream.
+    pub seed: u64,
+    /// The fixed action of the warm-up (and the episode's "last action").
+    pub warm_action: [f64; 2],
+    /// This episode's friction coefficients (domain randomisation), or the config's.
+    pub friction: Friction,
+}
+
+/// Precomputed constants shared by all environments of a configuration.
+#[derive(Clone, Debug)]
+pub struct EnvModel {
+    pub cfg: EnvConfig,
+    sweep: Sweep,
+    n: usize,
+    /// FE steps per control interval
+    pub steps_per_interval: usize,
+    pub warmup_intervals: usize,
+    top_k: f64,
+    zeta: f64,
+    j_td: f64,
+    kp: f64,
+    ki: f64,
+    kp_inner: f64,
+    ki_inner: f64,
+    hp_a: f64,
+    lp_b: f64,
+    t_lim: f64,
+    a: f64,
+    b: f64,
+    n_cut: f64,
+    inv_w0: f64,
+    r_b: f64,
+    band: f64,
+    law: StickLaw,
+    white_amp: f64,
+    ou_rho: f64,
+    ou_innov: f64,
+    wob_lam: f64,
+    d_slope: f64,
+    wob_th: f64,
+    area: f64,
+    rop_max: f64,
+    dh_delay: usize,
+    dh_period: usize,
+}
+
+fn map(a: f64, lo: f64, hi: f64) -> f64 {
+    lo + 0.5 * (a + 1.0) * (hi - lo)
+}
+
+impl EnvModel {
+    pub fn new(cfg: &EnvConfig) -> Result<Self> {
+        cfg.validate()?;
+        let c = cfg.clone();
+        let fe = c.string.assemble_free();
+        let damp = fe.mass.combine(c.alpha_per_s, &fe.stiffness, c.beta_s);
+        let mut mass = fe.mass.clone();
+        mass.diag[0] += c.drive.inertia_kg_m2;
+        let sweep = Sweep::new(&mass, &fe.stiffness, &damp, c.dt_s);
+        let els = c.string.elements();
+        let top = &c.string.sections[0];
+        let zeta = top.impedance_nms_per_rad();
+        let j_td = c.drive.inertia_kg_m2;
+        let d = &c.drive;
+        let f1 = if d.soft_tuning_hz > 0.0 {
+            d.soft_tuning_hz
+        } else {
+            c.string.modes_clamped()?.omega_rad_s[0] / (2.0 * std::f64::consts::PI)
+        };
+        let (kp, ki) = match d.mode {
+            DriveMode::SoftSpeed => {
+                (d.soft_kp_impedances * zeta, (2.0 * std::f64::consts::PI * f1).powi(2) * j_td)
+            }
+            _ => (d.stiff_kp_impedances * zeta, d.stiff_ki_per_s2 * j_td),
+        };
+        let dt = c.dt_s;
+        let m = (c.control_interval_s / dt).round() as usize;
+        let s = c.bit.noise_intensity;
+        let (white_amp, ou_rho, ou_innov) = if c.noise_correlation_s > 0.0 {
+            let tau = c.noise_correlation_s;
+            let rho = (-dt / tau).exp();
+            let sigma = (std::f64::consts::PI * s / tau).sqrt();
+            (0.0, rho, sigma * (1.0 - rho * rho).sqrt())
+        } else {
+            ((2.0 * std::f64::consts::PI * s / dt).sqrt(), 0.0, 0.0)
+        };
+        let r = &c.rop;
+        let d_slope = r.depth_of_cut_ref_m / (r.wob_ref_n - r.wob_threshold_n);
+        let area = std::f64::consts::PI * r.bit_diameter_m * r.bit_diameter_m / 4.0;
+        let rop_max = d_slope * (c.wob_max_n - r.wob_threshold_n).max(0.0) * c.speed_max_rad_s
+            / (2.0 * std::f64::consts::PI);
+        let iv = c.control_interval_s;
+        Ok(EnvModel {
+            n: mass.len(),
+            sweep,
+            steps_per_interval: m,
+            warmup_intervals: (c.warmup_s / iv).round() as usize,
+            top_k: els[0].gj_nm2 / els[0].length_m,
+            zeta,
+            j_td,
+            kp,
+            ki,
+            kp_inner: d.stiff_kp_impedances * zeta,
+            ki_inner: d.stiff_ki_per_s2 * j_td,
+            hp_a: d.ztorque_highpass_s / (d.ztorque_highpass_s + dt),
+            lp_b: dt / (d.feedback_lowpass_s + dt),
+            t_lim: d.torque_limit_nm,
+            a: c.bit.cutting_torque_nm,
+            b: c.bit.cutting_ripple_nm,
+            n_cut: c.bit.n_cutters,
+            inv_w0: 1.0 / c.bit.wob_n,
+            r_b: c.bit.bit_radius_m,
+            band: c.bit.stick_band_rad_s,
+            law: c.bit.stick_law,
+            white_amp,
+            ou_rho,
+            ou_innov,
+            wob_lam: if c.wob_time_constant_s > 0.0 { (-dt / c.wob_time_constant_s).exp() } else { 0.0 },
+            d_slope,
+            wob_th: r.wob_threshold_n,
+            area,
+            rop_max: rop_max.max(f64::MIN_POSITIVE),
+            dh_delay: (c.downhole_delay_s / iv).round() as usize,
+            dh_period: (c.downhole_period_s / iv).round() as usize,
+            cfg: c,
+        })
+    }
+
+    /// The surface speed (rad/s) and WOB (N) an action in [−1, 1]² commands.
+    pub fn setpoints(&self, a: [f64; 2]) -> (f64, f64) {
+        let c = &self.cfg;
+        (map(a[0], c.speed_min_rad_s, c.speed_max_rad_s), map(a[1], c.wob_min_n, c.wob_max_n))
+    }
+
+    /// The configuration's own friction coefficients.
+    pub fn friction(&self) -> Friction {
+        self.cfg.bit.friction()
+    }
+
+    fn history_len(&self) -> usize {
+        self.dh_delay + self.dh_period
+    }
+}
+
+/// What one control interval reports for one environment (all SI).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct IntervalOut {
+    pub surface_speed_mean: f64,
+    pub surface_speed_min: f64,
+    pub surface_speed_max: f64,
+    pub surface_torque_mean: f64,
+    pub surface_torque_min: f64,
+    pub surface_torque_max: f64,
+    pub motor_torque_mean: f64,
+    pub bit_speed_mean: f64,
+    pub bit_speed_min: f64,
+    pub bit_speed_max: f64,
+    pub bit_torque_mean: f64,
+    pub stuck_fraction: f64,
+    pub wob: f64,
+    pub rop_m_s: f64,
+    /// Pa; infinite when the bit did not advance.
+    pub mse_pa: f64,
+    pub reward: f64,
+}
+
+/// The whole-episode metrics of one environment.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EpisodeOut {
+    pub steps: u64,
+    pub bit_speed_mean: f64,
+    pub bit_speed_min: f64,
+    pub bit_speed_max: f64,
+    pub stick_fraction: f64,
+    pub mean_rop_m_s: f64,
+    pub depth_m: f64,
+}
+
+/// `L` environments stepped together in SIMD lanes (see [`crate::kernel`]).
+#[derive(Clone)]
+pub struct EnvBlock<const L: usize> {
+    q: Vec<[f64; L]>,
+    v: Vec<[f64; L]>,
+    y: Vec<[f64; L]>,
+    stuck: [bool; L],
+    rngs: Vec<Xoshiro256PlusPlus>,
+    fr: [Friction; L],
+    omega_set: [f64; L],
+    wob_cmd: [f64; L],
+    integ: [f64; L],
+    integ_inner: [f64; L],
+    hp_out: [f64; L],
+    hp_in_prev: [f64; L],
+    lp: [f64; L],
+    tm_prev: [f64; L],
+    vtop_prev: [f64; L],
+    wob: [f64; L],
+    ou: [f64; L],
+    action: [[f64; 2]; L],
+    // episode accumulators
+    ep_steps: [u64; L],
+    ep_stuck: [u64; L],
+    ep_sum: [f64; L],
+    ep_min: [f64; L],
+    ep_max: [f64; L],
+    ep_depth: [f64; L],
+    // downhole channel: ring of interval means, newest at `dh_pos - 1`
+    dh_hist: Vec<[f64; L]>,
+    dh_pos: usize,
+    intervals: [u64; L],
+    dh_value: [f64; L],
+}
+
+impl<const L: usize> EnvBlock<L> {
+    pub fn new(m: &EnvModel) -> Self {
+        let f = m.friction();
+        EnvBlock {
+            q: vec![[0.0; L]; m.n],
+            v: vec![[0.0; L]; m.n],
+            y: vec![[0.0; L]; m.n],
+            stuck: [false; L],
+            rngs: (0..L as u64).map(|k| sample_rng(0, k)).collect(),
+            fr: [f; L],
+            omega_set: [0.0; L],
+            wob_cmd: [0.0; L],
+            integ: [0.0; L],
+            integ_inner: [0.0; L],
+            hp_out: [0.0; L],
+            hp_in_prev: [0.0; L],
+            lp: [0.0; L],
+            tm_prev: [0.0; L],
+            vtop_prev: [0.0; L],
+            wob: [0.0; L],
+            ou: [0.0; L],
+            action: [[0.0; 2]; L],
+            ep_steps: [0; L],
+            ep_stuck: [0; L],
+            ep_sum: [0.0; L],
+            ep_min: [f64::INFINITY; L],
+            ep_max: [f64::NEG_INFINITY; L],
+            ep_depth: [0.0; L],
+            dh_hist: vec![[0.0; L]; m.history_len().max(1)],
+            dh_pos: 0,
+            intervals: [0; L],
+            dh_value: [0.0; L],
+        }
+    }
+
+    /// Put lane `k` at rest with the reset's parameters (no warm-up yet).
+    fn rest_lane(&mut self, m: &EnvModel, k: usize, r: &ResetSpec) {
+        for j in 0..m.n {
+            self.q[j][k] = 0.0;
+            self.v[j][k] = 0.0;
+        }
+        self.stuck[k] = false;
+        self.rngs[k] = sample_rng(r.seed, 0);
+        self.fr[k] = r.friction;
+        let (w, wob) = m.setpoints(r.warm_action);
+        self.omega_set[k] = w;
+        self.wob_cmd[k] = wob;
+        self.wob[k] = wob;
+        self.action[k] = r.warm_action;
+        for x in [
+            &mut self.integ,
+            &mut self.integ_inner,
+            &mut self.hp_out,
+            &mut self.hp_in_prev,
+            &mut self.lp,
+            &mut self.tm_prev,
+            &mut self.vtop_prev,
+            &mut self.ou,
+            &mut self.dh_value,
+        ] {
+            x[k] = 0.0;
+        }
+        for h in self.dh_hist.iter_mut() {
+            h[k] = 0.0;
+        }
+        self.intervals[k] = 0;
+        self.clear_episode(k);
+    }
+
+    fn clear_episode(&mut self, k: usize) {
+        self.ep_steps[k] = 0;
+        self.ep_stuck[k] = 0;
+        self.ep_sum[k] = 0.0;
+        self.ep_min[k] = f64::INFINITY;
+        self.ep_max[k] = f64::NEG_INFINITY;
+        self.ep_depth[k] = 0.0;
+    }
+
+    /// Set every lane's commands from its action (already clipped to [−1, 1]).
+    fn command(&mut self, m: &EnvModel, actions: &[[f64; 2]; L]) {
+        for k in 0..L {
+            let (w, wob) = m.setpoints(actions[k]);
+            self.omega_set[k] = w;
+            self.wob_cmd[k] = wob;
+        }
+    }
+
+    /// One FE step of all lanes; accumulates into `acc`.
+    #[inline]
+    fn fe_step(&mut self, m: &EnvModel, acc: &mut Acc<L>) {
+        let nb = m.n - 1;
+        let dt = m.sweep.dt;
+        // measurements at the step's start
+        let mut omega_td = [0.0; L];
+        let mut t_pipe = [0.0; L];
+        for k in 0..L {
+            omega_td[k] = self.v[0][k];
+            t_pipe[k] = m.top_k * (self.q[0][k] - self.q[1][k]);
+        }
+        // the drive's controller
+        let mut tm = [0.0; L];
+        match m.cfg.drive.mode {
+            DriveMode::StiffPi | DriveMode::SoftSpeed => {
+                for k in 0..L {
+                    let e = self.omega_set[k] - omega_td[k];
+                    tm[k] = pi_step(&mut self.integ[k], e, m.kp, m.ki, m.t_lim, dt);
+                }
+            }
+            DriveMode::ZTorque => {
+                for k in 0..L {
+                    let est = self.tm_prev[k] - m.j_td * (omega_td[k] - self.vtop_prev[k]) / dt;
+                    self.hp_out[k] = m.hp_a * (self.hp_out[k] + est - self.hp_in_prev[k]);
+                    self.hp_in_prev[k] = est;
+                    let e = self.omega_set[k] - omega_td[k] - m.cfg.drive.ztorque_kappa * self.hp_out[k] / m.zeta;
+                    tm[k] = pi_step(&mut self.integ[k], e, m.kp_inner, m.ki_inner, m.t_lim, dt);
+                }
+            }
+            DriveMode::TorqueFeedback => {
+                for k in 0..L {
+                    self.lp[k] += m.lp_b * (t_pipe[k] - self.lp[k]);
+                    let e = self.omega_set[k]
+                        - omega_td[k]
+                        - m.cfg.drive.feedback_gain * (t_pipe[k] - self.lp[k]) / m.zeta;
+                    tm[k] = pi_step(&mut self.integ[k], e, m.kp_inner, m.ki_inner, m.t_lim, dt);
+                }
+            }
+        }
+        // the bit torque besides friction, scaled by W/W_0
+        let mut other = [0.0; L];
+        for k in 0..L {
+            let z: f64 = if m.white_amp > 0.0 || m.ou_innov > 0.0 { self.rngs[k].sample(StandardNormal) } else { 0.0 };
+            let xi = if m.ou_innov > 0.0 {
+                self.ou[k] = m.ou_rho.mul_add(self.ou[k], m.ou_innov * z);
+                self.ou[k]
+            } else {
+                m.white_amp * z
+            };
+            let s = self.wob[k] * m.inv_w0;
+            other[k] = s * (m.b.mul_add(sin_portable(m.n_cut * self.q[nb][k]), m.a) + xi);
+        }
+        let v_free = m.sweep.forward(&self.q, &self.v, &mut self.y, Some(&tm));
+        let g = m.sweep.g;
+        let mut vbit = [0.0; L];
+        let mut torque = [0.0; L];
+        for k in 0..L {
+            let u = self.v[nb][k];
+            let (t, u_next, st) =
+                bit_law(m.law, &self.fr[k], m.band, u, v_free[k], g, other[k], self.wob[k] * m.r_b, self.stuck[k]);
+            vbit[k] = u_next;
+            torque[k] = t;
+            self.stuck[k] = st;
+        }
+        m.sweep.back(&mut self.q, &mut self.v, &self.y, vbit);
+        for k in 0..L {
+            acc.add(k, omega_td[k], t_pipe[k], tm[k], vbit[k], torque[k], self.stuck[k], vbit[k] * dt, self.wob[k], m);
+            self.tm_prev[k] = tm[k];
+            self.vtop_prev[k] = omega_td[k];
+            self.wob[k] = m.wob_lam.mul_add(self.wob[k] - self.wob_cmd[k], self.wob_cmd[k]);
+        }
+    }
+
+    /// One control interval of all lanes; `actions` are clipped to [−1, 1].
+    /// Returns each lane's interval report (with its reward).
+    pub fn interval(&mut self, m: &EnvModel, actions: &[[f64; 2]; L]) -> [IntervalOut; L] {
+        self.command(m, actions);
+        let mut acc = Acc::<L>::new();
+        for _ in 0..m.steps_per_interval {
+            self.fe_step(m, &mut acc);
+        }
+        let mut out = acc.finish(m);
+        let w = &m.cfg.reward;
+        for k in 0..L {
+            let o = &mut out[k];
+            let da = (actions[k][0] - self.action[k][0]).powi(2) + (actions[k][1] - self.action[k][1]).powi(2);
+            o.reward = w.rop * o.rop_m_s / m.rop_max
+                - w.oscillation * acc.dev[k] / (m.steps_per_interval as f64 * m.cfg.speed_max_rad_s)
+                - w.stick * o.stuck_fraction
+                - w.action_change * da;
+            self.action[k] = actions[k];
+            // episode accumulators
+            self.ep_steps[k] += m.steps_per_interval as u64;
+            self.ep_stuck[k] += acc.n_stuck[k];
+            self.ep_sum[k] += acc.bit_sum[k];
+            self.ep_min[k] = self.ep_min[k].min(o.bit_speed_min);
+            self.ep_max[k] = self.ep_max[k].max(o.bit_speed_max);
+            self.ep_depth[k] += acc.depth[k];
+        }
+        // downhole channel
+        let h = self.dh_hist.len();
+        for k in 0..L {
+            self.dh_hist[self.dh_pos][k] = out[k].bit_speed_mean;
+        }
+        self.dh_pos = (self.dh_pos + 1) % h;
+        for k in 0..L {
+            self.intervals[k] += 1;
+            if self.intervals[k] % m.dh_period as u64 == 0 {
+                // mean of the `period` interval means that ended `delay` intervals ago
+                let avail = (self.intervals[k] as usize).min(h);
+                let mut s = 0.0;
+                let mut cnt = 0.0;
+                for i in m.dh_delay..m.dh_delay + m.dh_period {
+                    if i < avail {
+                        s += self.dh_hist[(self.dh_pos + h - 1 - i) % h][k];
+                        cnt += 1.0;
+                    }
+                }
+                if cnt > 0.0 {
+                    self.dh_value[k] = s / cnt;
+                }
+            }
+        }
+        out
+    }
+
+    /// The observation of lane `k` after the interval `o` (see the Python docs).
+    pub fn observe(&self, m: &EnvModel, k: usize, o: &IntervalOut, obs: &mut [f32]) {
+        let c = &m.cfg;
+        let ws = 1.0 / c.speed_max_rad_s;
+        let ts = 1.0 / c.drive.torque_limit_nm;
+        let vals = [
+            o.surface_speed_mean * ws,
+            o.surface_speed_min * ws,
+            o.surface_speed_max * ws,
+            o.surface_torque_mean * ts,
+            o.surface_torque_min * ts,
+            o.surface_torque_max * ts,
+            o.wob / c.wob_max_n,
+            self.action[k][0],
+            self.action[k][1],
+            self.dh_value[k] * ws,
+        ];
+        for (dst, v) in obs.iter_mut().zip(vals.iter()) {
+            *dst = v.clamp(-OBS_BOUND, OBS_BOUND) as f32;
+        }
+    }
+
+    pub fn episode(&self, m: &EnvModel, k: usize) -> EpisodeOut {
+        let steps = self.ep_steps[k];
+        let t = steps as f64 * m.sweep.dt;
+        EpisodeOut {
+            steps,
+            bit_speed_mean: if steps > 0 { self.ep_sum[k] / steps as f64 } else { 0.0 },
+            bit_speed_min: self.ep_min[k],
+            bit_speed_max: self.ep_max[k],
+            stick_fraction: if steps > 0 { self.ep_stuck[k] as f64 / steps as f64 } else { 0.0 },
+            mean_rop_m_s: if t > 0.0 { self.ep_depth[k] / t } else { 0.0 },
+            depth_m: self.ep_depth[k],
+        }
+    }
+
+    /// Whether every lane's state is finite.
+    pub fn finite(&self, k: usize) -> bool {
+        self.q.iter().chain(self.v.iter()).all(|x| x[k].is_finite()) && self.integ[k].is_finite()
+    }
+
+    /// Copy lane `src_k` of `src` into lane `k` of `self`.
+    pub fn copy_lane_from<const M: usize>(&mut self, k: usize, src: &EnvBlock<M>, sk: usize) {
+        for j in 0..self.q.len() {
+            self.q[j][k] = src.q[j][sk];
+            self.v[j][k] = src.v[j][sk];
+        }
+        self.stuck[k] = src.stuck[sk];
+        self.rngs[k] = src.rngs[sk].clone();
+        self.fr[k] = src.fr[sk];
+        macro_rules! cp {
+            ($($f:ident),*) => { $( self.$f[k] = src.$f[sk]; )* };
+        }
+        cp!(
+            omega_set, wob_cmd, integ, integ_inner, hp_out, hp_in_prev, lp, tm_prev, vtop_prev, wob, ou, action,
+            ep_steps, ep_stuck, ep_sum, ep_min, ep_max, ep_depth, intervals, dh_value
+        );
+        // the downhole history is stored newest-last relative to each block's ring position
+        let h = self.dh_hist.len();
+        for i in 0..h {
+            self.dh_hist[(self.dh_pos + h - 1 - i) % h][k] = src.dh_hist[(src.dh_pos + h - 1 - i) % h][sk];
+        }
+    }
+}
+
+/// The PI law with conditional integration (no wind-up while saturated in the
+/// direction of the error): returns the saturated torque.
+#[inline(always)]
+fn pi_step(integ: &mut f64, e: f64, kp: f64, ki: f64, lim: f64, dt: f64) -> f64 {
+    let raw = kp.mul_add(e, ki * *integ);
+    let sat = raw.clamp(-lim, lim);
+    if sat == raw || (raw > lim && e < 0.0) || (raw < -lim && e > 0.0) {
+        *integ = e.mul_add(dt, *integ);
+    }
+    sat
+}
+
+/// Per-interval accumulators of a block.
+struct Acc<const L: usize> {
+    n: f64,
+    s_sum: [f64; L],
+    s_min: [f64; L],
+    s_max: [f64; L],
+    t_sum: [f64; L],
+    t_min: [f64; L],
+    t_max: [f64; L],
+    tm_sum: [f64; L],
+    bit_sum: [f64; L],
+    b_min: [f64; L],
+    b_max: [f64; L],
+    bt_sum: [f64; L],
+    dev: [f64; L],
+    n_stuck: [u64; L],
+    depth: [f64; L],
+    e_rot: [f64; L],
+    wob: [f64; L],
+}
+
+impl<const L: usize> Acc<L> {
+    fn new() -> Self {
+        Acc {
+            n: 0.0,
+            s_sum: [0.0; L],
+            s_min: [f64::INFINITY; L],
+            s_max: [f64::NEG_INFINITY; L],
+            t_sum: [0.0; L],
+            t_min: [f64::INFINITY; L],
+            t_max: [f64::NEG_INFINITY; L],
+            tm_sum: [0.0; L],
+            bit_sum: [0.0; L],
+            b_min: [f64::INFINITY; L],
+            b_max: [f64::NEG_INFINITY; L],
+            bt_sum: [0.0; L],
+            dev: [0.0; L],
+            n_stuck: [0; L],
+            depth: [0.0; L],
+            e_rot: [0.0; L],
+            wob: [0.0; L],
+        }
+    }
+
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn add(
+        &mut self,
+        k: usize,
+        surface: f64,
+        t_pipe: f64,
+        tm: f64,
+        bit: f64,
+        bit_torque: f64,
+        stuck: bool,
+        dphi: f64,
+        wob: f64,
+        m: &EnvModel,
+    ) {
+        if k == 0 {
+            self.n += 1.0;
+        }
+        self.s_sum[k] += surface;
+        self.s_min[k] = self.s_min[k].min(surface);
+        self.s_max[k] = self.s_max[k].max(surface);
+        self.t_sum[k] += t_pipe;
+        self.t_min[k] = self.t_min[k].min(t_pipe);
+        self.t_max[k] = self.t_max[k].max(t_pipe);
+        self.tm_sum[k] += tm;
+        self.bit_sum[k] += bit;
+        self.b_min[k] = self.b_min[k].min(bit);
+        self.b_max[k] = self.b_max[k].max(bit);
+        self.bt_sum[k] += bit_torque;
+        self.dev[k] += (bit - surface).abs();
+        self.n_stuck[k] += stuck as u64;
+        let d = m.d_slope * (wob - m.wob_th).max(0.0);
+        self.depth[k] += d * dphi.max(0.0) / (2.0 * std::f64::consts::PI);
+        self.e_rot[k] += bit_torque * dphi;
+        self.wob[k] = wob;
+    }
+
+    fn finish(&self, m: &EnvModel) -> [IntervalOut; L] {
+        let n = self.n;
+        let t = n * m.sweep.dt;
+        let mut out = [IntervalOut::default(); L];
+        for k in 0..L {
+            let depth = self.depth[k];
+            out[k] = IntervalOut {
+                surface_speed_mean: self.s_sum[k] / n,
+                surface_speed_min: self.s_min[k],
+                surface_speed_max: self.s_max[k],
+                surface_torque_mean: self.t_sum[k] / n,
+                surface_torque_min: self.t_min[k],
+                surface_torque_max: self.t_max[k],
+                motor_torque_mean: self.tm_sum[k] / n,
+                bit_speed_mean: self.bit_sum[k] / n,
+                bit_speed_min: self.b_min[k],
+                bit_speed_max: self.b_max[k],
+                bit_torque_mean: self.bt_sum[k] / n,
+                stuck_fraction: self.n_stuck[k] as f64 / n,
+                wob: self.wob[k],
+                rop_m_s: depth / t,
+                mse_pa: if depth > 0.0 {
+                    self.wob[k] / m.area + self.e_rot[k] / (m.area * depth)
+                } else {
+                    f64::INFINITY
+                },
+                reward: 0.0,
+            };
+        }
+        out
+    }
+}
+
+/// Reset one environment: at rest, then `warmup_intervals` control intervals
+/// at the fixed warm-up action, in a one-lane block. The episode's accumulators
+/// start after the warm-up.
+pub fn warm_up(m: &EnvModel, r: &ResetSpec) -> Result<(EnvBlock<1>, IntervalOut)> {
+    let mut b = EnvBlock::<1>::new(m);
+    b.rest_lane(m, 0, r);
+    let a = [r.warm_action];
+    let mut last = IntervalOut::default();
+    for _ in 0..m.warmup_intervals.max(1) {
+        last = b.interval(m, &a)[0];
+    }
+    if !b.finite(0) {
+        return Err(Error::Diverged { time_s: m.cfg.warmup_s, detail: "non-finite state in the warm-up".into() });
+    }
+    b.clear_episode(0);
+    Ok((b, last))
+}
+
+/// Lanes per block of a [`EnvBatch`] with more than one environment.
+pub const ENV_LANES: usize = 8;
+
+/// `n` environments: one-lane for a single env, blocks of [`ENV_LANES`] lanes
+/// otherwise. Environment `i` is lane `i % L` of block `i / L`.
+pub enum EnvBatch {
+    One(EnvModel, Vec<EnvBlock<1>>),
+    Wide(EnvModel, Vec<EnvBlock<ENV_LANES>>),
+}
+
+impl EnvBatch {
+    pub fn new(cfg: &EnvConfig, n: usize) -> Result<Self> {
+        if n == 0 || n > 1_000_000 {
+            return Err(Error::invalid("num_envs", n as f64, "must be an integer in [1, 1e6]"));
+        }
+        let m = EnvModel::new(cfg)?;
+        Ok(if n == 1 {
+            let b = vec![EnvBlock::<1>::new(&m)];
+            EnvBatch::One(m, b)
+        } else {
+            let b = (0..n.div_ceil(ENV_LANES)).map(|_| EnvBlock::<ENV_LANES>::new(&m)).collect();
+            EnvBatch::Wide(m, b)
+        })
+    }
+
+    pub fn model(&self) -> &EnvModel {
+        match self {
+            EnvBatch::One(m, _) | EnvBatch::Wide(m, _) => m,
+        }
+    }
+}
+
+impl EnvBatch {
+    pub fn num_envs_capacity(&self) -> usize {
+        match self {
+            EnvBatch::One(_, _) => 1,
+            EnvBatch::Wide(_, b) => b.len() * ENV_LANES,
+        }
+    }
+
+    /// Reset environments `idx[j]` with `specs[j]` (warm-ups run in parallel).
+    /// Returns the last warm-up interval of each, for its first observation.
+    pub fn reset(&mut self, idx: &[usize], specs: &[ResetSpec]) -> Result<Vec<IntervalOut>> {
+        use rayon::prelude::*;
+        let cap = self.num_envs_capacity();
+        for &i in idx {
+            if i >= cap {
+                return Err(Error::invalid("env index", i as f64, format!("must be < {cap}")));
+            }
+        }
+        let m = self.model();
+        let warm: Vec<(EnvBlock<1>, IntervalOut)> = if idx.len() > 1 {
+            specs.par_iter().map(|r| warm_up(m, r)).collect::<Result<Vec<_>>>()?
+        } else {
+            specs.iter().map(|r| warm_up(m, r)).collect::<Result<Vec<_>>>()?
+        };
+        let mut outs = Vec::with_capacity(idx.len());
+        for (&i, (b1, last)) in idx.iter().zip(warm) {
+            match self {
+                EnvBatch::One(_, b) => b[0] = b1,
+                EnvBatch::Wide(_, b) => b[i / ENV_LANES].copy_lane_from(i % ENV_LANES, &b1, 0),
+            }
+            outs.push(last);
+        }
+        Ok(outs)
+    }
+
+    /// One control interval of the first `actions.len()` environments (actions
+    /// already clipped to [−1, 1]), in parallel over blocks.
+    pub fn step(&mut self, actions: &[[f64; 2]], out: &mut [IntervalOut]) -> Result<()> {
+        use rayon::prelude::*;
+        let n = actions.len();
+        match self {
+            EnvBatch::One(m, b) => {
+                out[0] = b[0].interval(m, &[actions[0]])[0];
+                if !b[0].finite(0) {
+                    return Err(Error::Diverged { time_s: f64::NAN, detail: "environment 0".into() });
+                }
+            }
+            EnvBatch::Wide(m, blocks) => {
+                let m = &*m;
+                let res: Vec<Option<usize>> = blocks
+                    .par_iter_mut()
+                    .zip(out.par_chunks_mut(ENV_LANES))
+                    .enumerate()
+                    .map(|(bi, (blk, o))| {
+                        let mut a = [[0.0; 2]; ENV_LANES];
+                        for k in 0..ENV_LANES {
+                            if let Some(x) = actions.get(bi * ENV_LANES + k) {
+                                a[k] = *x;
+                            }
+                        }
+                        let r = blk.interval(m, &a);
+                        let active = o.len();
+                        o.copy_from_slice(&r[..active]);
+                        (0..active).find(|&k| !blk.finite(k)).map(|k| bi * ENV_LANES + k)
+                    })
+                    .collect();
+                if let Some(i) = res.into_iter().flatten().next() {
+                    if i < n {
+                        return Err(Error::Diverged { time_s: f64::NAN, detail: format!("environment {i}") });
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    pub fn observe(&self, i: usize, o: &IntervalOut, obs: &mut [f32]) {
+        match self {
+            EnvBatch::One(m, b) => b[0].observe(m, 0, o, obs),
+            EnvBatch::Wide(m, b) => b[i / ENV_LANES].observe(m, i % ENV_LANES, o, obs),
+        }
+    }
+
+    pub fn episode(&self, i: usize) -> EpisodeOut {
+        match self {
+            EnvBatch::One(m, b) => b[0].episode(m, 0),
+            EnvBatch::Wide(m, b) => b[i / ENV_LANES].episode(m, i % ENV_LANES),
+        }
+    }
+}
