@@ -9,9 +9,15 @@ The physics runs in Rust (``stickslip._native``); this package is its Python API
 * :mod:`stickslip.metrics`: stick-slip statistics of paths and events.
 * :mod:`stickslip.paper`: ``python -m stickslip.paper --out DIR`` reproduces the
   figures of Qiu, Yang & Butt (2016).
+* :mod:`stickslip.env`: the Gymnasium environment ``stickslip/DrillString-v0``
+  (registered on import) and its :class:`EnvConfig`; :mod:`stickslip.vector`:
+  the native vector env; :mod:`stickslip.sb3`: its stable-baselines3 adapter.
 """
 
+import gymnasium as _gym
+
 from ._native import __version__
+from .env import DrillStringEnv, EnvConfig, RateOfPenetration, RewardWeights, TopDrive
 from .model import (
     PAPER_STICK_BAND_RAD_S,
     BitRock,
@@ -30,8 +36,24 @@ from .model import (
     stability_limit,
 )
 
+ENV_ID = "stickslip/DrillString-v0"
+
+if ENV_ID not in _gym.registry:
+    _gym.register(
+        id=ENV_ID,
+        entry_point="stickslip.env:DrillStringEnv",
+        vector_entry_point="stickslip.vector:DrillStringVectorEnv",
+        max_episode_steps=EnvConfig().max_episode_steps,
+    )
+
 __all__ = [
     "__version__",
+    "ENV_ID",
+    "DrillStringEnv",
+    "EnvConfig",
+    "RateOfPenetration",
+    "RewardWeights",
+    "TopDrive",
     "PAPER_STICK_BAND_RAD_S",
     "BitRock",
     "DrillString",

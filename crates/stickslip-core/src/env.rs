@@ -181,7 +181,7 @@ pub struct EnvConfig {
     /// Correlation time of Ornstein–Uhlenbeck friction noise, s; 0 = white (eq. 13).
     pub noise_correlation_s: f64,
     /// Whether the observation has the downhole bit-speed channel.
-    pub downhole: bool,
+    pub observation: Observation,
     /// Delay of the downhole channel, s (a whole number of control intervals).
     pub downhole_delay_s: f64,
     /// Update period of the downhole channel (mean bit speed over it), s.
@@ -210,7 +210,7 @@ impl Default for EnvConfig {
             wob_min_n: 1.0e5,
             wob_max_n: 5.0e5,
             noise_correlation_s: 0.0,
-            downhole: true,
+            observation: Observation::Full,
             downhole_delay_s: 0.0,
             downhole_period_s: 0.1,
             reward: RewardWeights::default(),
@@ -322,7 +322,29 @@ impl EnvConfig {
 
     /// Length of the observation vector.
     pub fn obs_dim(&self) -> usize {
-        OBS_BASE + self.downhole as usize
+        OBS_BASE + (self.observation == Observation::Full) as usize
+    }
+}
+
+/// What the agent observes: surface measurements only, or also the downhole
+/// bit-speed channel (delayed, at a lower rate).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Observation {
+    Full,
+    Surface,
+}
+
+impl Observation {
+    pub fn from_name(name: &str) -> Result<Self> {
+        match name {
+            "full" => Ok(Observation::Full),
+            "surface" => Ok(Observation::Surface),
+            _ => Err(Error::InvalidParameter {
+                field: "observation".into(),
+                value: f64::NAN,
+                allowed: format!("'{name}' is not one of 'full', 'surface'"),
+            }),
+        }
     }
 }
 
@@ -616,6 +638,27 @@ impl<const L: usize> EnvBlock<L> {
         self.clear_episode(k);
     }
 
+    /// Hand lane `k` over from the warm-up's stiff PI to the configured drive
+    /// without a bump: the integral torque, the Z-Torque filter input and the
+    /// torque-feedback mean start from their current values.
+    fn switch_on(&mut self, m: &EnvModel, k: usize) {
+        match m.cfg.drive.mode {
+            DriveMode::StiffPi => {}
+            DriveMode::SoftSpeed => {
+                if m.ki > 0.0 {
+                    self.integ[k] *= m.ki_inner / m.ki;
+                }
+            }
+            DriveMode::ZTorque => {
+                self.hp_in_prev[k] = self.tm_prev[k];
+                self.hp_out[k] = 0.0;
+            }
+            DriveMode::TorqueFeedback => {
+                self.lp[k] = m.top_k * (self.q[0][k] - self.q[1][k]);
+            }
+        }
+    }
+
     fn clear_episode(&mut self, k: usize) {
         self.ep_steps[k] = 0;
         self.ep_stuck[k] = 0;
@@ -636,7 +679,7 @@ impl<const L: usize> EnvBlock<L> {
 
     /// One FE step of all lanes; accumulates into `acc`.
     #[inline]
-    fn fe_step(&mut self, m: &EnvModel, acc: &mut Acc<L>) {
+    fn fe_step(&mut self, m: &EnvModel, acc: &mut Acc<L>, warm: bool) {
         let nb = m.n - 1;
         let dt = m.sweep.dt;
         // measurements at the step's start
@@ -648,8 +691,15 @@ impl<const L: usize> EnvBlock<L> {
         }
         // the drive's controller
         let mut tm = [0.0; L];
-        match m.cfg.drive.mode {
-            DriveMode::StiffPi | DriveMode::SoftSpeed => {
+        let mode = if warm { DriveMode::StiffPi } else { m.cfg.drive.mode };
+        match mode {
+            DriveMode::StiffPi => {
+                for k in 0..L {
+                    let e = self.omega_set[k] - omega_td[k];
+                    tm[k] = pi_step(&mut self.integ[k], e, m.kp_inner, m.ki_inner, m.t_lim, dt);
+                }
+            }
+            DriveMode::SoftSpeed => {
                 for k in 0..L {
                     let e = self.omega_set[k] - omega_td[k];
                     tm[k] = pi_step(&mut self.integ[k], e, m.kp, m.ki, m.t_lim, dt);
@@ -711,10 +761,14 @@ impl<const L: usize> EnvBlock<L> {
     /// One control interval of all lanes; `actions` are clipped to [−1, 1].
     /// Returns each lane's interval report (with its reward).
     pub fn interval(&mut self, m: &EnvModel, actions: &[[f64; 2]; L]) -> [IntervalOut; L] {
+        self.interval_with(m, actions, false)
+    }
+
+    fn interval_with(&mut self, m: &EnvModel, actions: &[[f64; 2]; L], warm: bool) -> [IntervalOut; L] {
         self.command(m, actions);
         let mut acc = Acc::<L>::new();
         for _ in 0..m.steps_per_interval {
-            self.fe_step(m, &mut acc);
+            self.fe_step(m, &mut acc, warm);
         }
         let mut out = acc.finish(m);
         let w = &m.cfg.reward;
@@ -953,16 +1007,18 @@ impl<const L: usize> Acc<L> {
 }
 
 /// Reset one environment: at rest, then `warmup_intervals` control intervals
-/// at the fixed warm-up action, in a one-lane block. The episode's accumulators
-/// start after the warm-up.
+/// at the fixed warm-up action under the stiff PI drive (the rig before any
+/// mitigation is switched on), in a one-lane block; then the configured drive
+/// takes over without a bump. The episode's accumulators start after the warm-up.
 pub fn warm_up(m: &EnvModel, r: &ResetSpec) -> Result<(EnvBlock<1>, IntervalOut)> {
     let mut b = EnvBlock::<1>::new(m);
     b.rest_lane(m, 0, r);
     let a = [r.warm_action];
     let mut last = IntervalOut::default();
     for _ in 0..m.warmup_intervals.max(1) {
-        last = b.interval(m, &a)[0];
+        last = b.interval_with(m, &a, true)[0];
     }
+    b.switch_on(m, 0);
     if !b.finite(0) {
         return Err(Error::Diverged { time_s: m.cfg.warmup_s, detail: "non-finite state in the warm-up".into() });
     }

@@ -10,12 +10,16 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Duration;
 
-use numpy::{IntoPyArray, PyArrayMethods};
+use numpy::{IntoPyArray, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use stickslip_core as core;
+use stickslip_core::env::{
+    DriveMode, EnvConfig, IntervalOut, Observation, RateOfPenetration, ResetSpec, RewardWeights, TopDrive,
+};
+use stickslip_core::kernel::Friction;
 use stickslip_core::{BitRock, DrillString, Error, Params, Section, StickLaw};
 
 pyo3::create_exception!(_native, SimulationDiverged, PyRuntimeError, "The simulation state became non-finite.");
@@ -314,6 +318,320 @@ fn monte_carlo<'py>(
     Ok(d)
 }
 
+
+fn str_attr(o: &Bound<'_, PyAny>, name: &str, field: &str) -> PyResult<String> {
+    o.getattr(name)?
+        .extract::<String>()
+        .map_err(|_| PyValueError::new_err(format!("{field} must be a string")))
+}
+
+fn drive_from(o: &Bound<'_, PyAny>, prefix: &str) -> PyResult<TopDrive> {
+    let f = |n: &str| format!("{prefix}{n}");
+    let mode = str_attr(o, "mode", &f("mode"))?;
+    Ok(TopDrive {
+        mode: DriveMode::from_name(&mode).map_err(|_| {
+            PyValueError::new_err(format!("{} = {mode:?} is invalid: must be one of {:?}", f("mode"), DriveMode::NAMES))
+        })?,
+        inertia_kg_m2: f64_attr(o, "inertia_kg_m2", &f("inertia_kg_m2"))?,
+        torque_limit_nm: f64_attr(o, "torque_limit_nm", &f("torque_limit_nm"))?,
+        stiff_kp_impedances: f64_attr(o, "stiff_kp_impedances", &f("stiff_kp_impedances"))?,
+        stiff_ki_per_s2: f64_attr(o, "stiff_ki_per_s2", &f("stiff_ki_per_s2"))?,
+        soft_kp_impedances: f64_attr(o, "soft_kp_impedances", &f("soft_kp_impedances"))?,
+        soft_tuning_hz: f64_attr(o, "soft_tuning_hz", &f("soft_tuning_hz"))?,
+        ztorque_kappa: f64_attr(o, "ztorque_kappa", &f("ztorque_kappa"))?,
+        ztorque_highpass_s: f64_attr(o, "ztorque_highpass_s", &f("ztorque_highpass_s"))?,
+        feedback_gain: f64_attr(o, "feedback_gain", &f("feedback_gain"))?,
+        feedback_lowpass_s: f64_attr(o, "feedback_lowpass_s", &f("feedback_lowpass_s"))?,
+    })
+}
+
+fn env_config_from(o: &Bound<'_, PyAny>) -> PyResult<EnvConfig> {
+    let rop = o.getattr("rop")?;
+    let rw = o.getattr("reward")?;
+    let obs = str_attr(o, "observation", "observation")?;
+    Ok(EnvConfig {
+        string: string_from(&o.getattr("string")?, "string.")?,
+        bit: bit_from(&o.getattr("bit")?, "bit.")?,
+        alpha_per_s: f64_attr(o, "alpha_per_s", "alpha_per_s")?,
+        beta_s: f64_attr(o, "beta_s", "beta_s")?,
+        dt_s: f64_attr(o, "dt_s", "dt_s")?,
+        drive: drive_from(&o.getattr("drive")?, "drive.")?,
+        wob_time_constant_s: f64_attr(o, "wob_time_constant_s", "wob_time_constant_s")?,
+        rop: RateOfPenetration {
+            bit_diameter_m: f64_attr(&rop, "bit_diameter_m", "rop.bit_diameter_m")?,
+            depth_of_cut_ref_m: f64_attr(&rop, "depth_of_cut_ref_m", "rop.depth_of_cut_ref_m")?,
+            wob_ref_n: f64_attr(&rop, "wob_ref_n", "rop.wob_ref_n")?,
+            wob_threshold_n: f64_attr(&rop, "wob_threshold_n", "rop.wob_threshold_n")?,
+        },
+        control_interval_s: f64_attr(o, "control_interval_s", "control_interval_s")?,
+        speed_min_rad_s: f64_attr(o, "speed_min_rad_s", "speed_min_rad_s")?,
+        speed_max_rad_s: f64_attr(o, "speed_max_rad_s", "speed_max_rad_s")?,
+        wob_min_n: f64_attr(o, "wob_min_n", "wob_min_n")?,
+        wob_max_n: f64_attr(o, "wob_max_n", "wob_max_n")?,
+        noise_correlation_s: f64_attr(o, "noise_correlation_s", "noise_correlation_s")?,
+        observation: Observation::from_name(&obs).map_err(|_| {
+            PyValueError::new_err(format!("observation = {obs:?} is invalid: must be 'full' or 'surface'"))
+        })?,
+        downhole_delay_s: f64_attr(o, "downhole_delay_s", "downhole_delay_s")?,
+        downhole_period_s: f64_attr(o, "downhole_period_s", "downhole_period_s")?,
+        reward: RewardWeights {
+            rop: f64_attr(&rw, "rop", "reward.rop")?,
+            oscillation: f64_attr(&rw, "oscillation", "reward.oscillation")?,
+            stick: f64_attr(&rw, "stick", "reward.stick")?,
+            action_change: f64_attr(&rw, "action_change", "reward.action_change")?,
+        },
+        warmup_s: f64_attr(o, "warmup_s", "warmup_s")?,
+    })
+}
+
+/// Validate an `EnvConfig` completely, including the time step's stability.
+#[pyfunction]
+fn check_env_config(py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<()> {
+    let c = env_config_from(o)?;
+    run_detached(py, move || c.validate())
+}
+
+/// The names of the per-step info columns written by `EnvBatch.step`.
+const INFO_KEYS: [&str; 12] = [
+    "surface_speed_rad_s",
+    "surface_torque_nm",
+    "motor_torque_nm",
+    "bit_speed_rad_s",
+    "bit_speed_min_rad_s",
+    "bit_speed_max_rad_s",
+    "bit_torque_nm",
+    "stuck_fraction",
+    "wob_n",
+    "rop_m_s",
+    "mse_pa",
+    "surface_torque_max_nm",
+];
+
+fn info_row(o: &IntervalOut) -> [f64; 12] {
+    [
+        o.surface_speed_mean,
+        o.surface_torque_mean,
+        o.motor_torque_mean,
+        o.bit_speed_mean,
+        o.bit_speed_min,
+        o.bit_speed_max,
+        o.bit_torque_mean,
+        o.stuck_fraction,
+        o.wob,
+        o.rop_m_s,
+        o.mse_pa,
+        o.surface_torque_max,
+    ]
+}
+
+/// The names of the episode metrics written by `EnvBatch.episode`.
+const EPISODE_KEYS: [&str; 8] = [
+    "severity_index",
+    "severity_index_range",
+    "stick_fraction",
+    "mean_rop_m_s",
+    "bit_speed_mean_rad_s",
+    "bit_speed_min_rad_s",
+    "bit_speed_max_rad_s",
+    "depth_m",
+];
+
+/// `num_envs` drilling environments stepped in Rust (one control interval per
+/// `step`, all environments in parallel, the GIL released). The Python classes
+/// of `stickslip.env` and `stickslip.vector` wrap it.
+#[pyclass(module = "stickslip._native")]
+struct EnvBatch {
+    inner: core::env::EnvBatch,
+    num_envs: usize,
+    obs_dim: usize,
+    outs: Vec<IntervalOut>,
+    actions: Vec<[f64; 2]>,
+}
+
+#[pymethods]
+impl EnvBatch {
+    #[new]
+    fn new(py: Python<'_>, config: &Bound<'_, PyAny>, num_envs: i64) -> PyResult<Self> {
+        let c = env_config_from(config)?;
+        if !(1..=1_000_000).contains(&num_envs) {
+            return Err(PyValueError::new_err(format!(
+                "num_envs = {num_envs} is invalid: must be an integer in [1, 1000000]"
+            )));
+        }
+        let n = num_envs as usize;
+        let obs_dim = c.obs_dim();
+        let inner = run_detached(py, move || core::env::EnvBatch::new(&c, n))?;
+        Ok(EnvBatch { inner, num_envs: n, obs_dim, outs: vec![IntervalOut::default(); n], actions: vec![[0.0; 2]; n] })
+    }
+
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.num_envs
+    }
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+    #[getter]
+    fn steps_per_interval(&self) -> usize {
+        self.inner.model().steps_per_interval
+    }
+    #[getter]
+    fn info_keys(&self) -> Vec<&'static str> {
+        INFO_KEYS.to_vec()
+    }
+    #[getter]
+    fn episode_keys(&self) -> Vec<&'static str> {
+        EPISODE_KEYS.to_vec()
+    }
+    /// (speed rad/s, WOB N) commanded by an action.
+    fn setpoints(&self, a0: f64, a1: f64) -> (f64, f64) {
+        self.inner.model().setpoints([a0, a1])
+    }
+
+    /// Reset environments `idx` (warm-ups in parallel, GIL released).
+    /// `friction` rows are (mu_static, mu_sb, mu_cb, gamma_b); writes the
+    /// first observations into rows `idx` of `obs` and info into rows of `info`.
+    #[allow(clippy::too_many_arguments)]
+    fn reset(
+        &mut self,
+        py: Python<'_>,
+        idx: PyReadonlyArray1<'_, i64>,
+        seeds: PyReadonlyArray1<'_, u64>,
+        warm_actions: PyReadonlyArray2<'_, f64>,
+        friction: PyReadonlyArray2<'_, f64>,
+        mut obs: PyReadwriteArray2<'_, f32>,
+        mut info: PyReadwriteArray2<'_, f64>,
+    ) -> PyResult<()> {
+        let idx = idx.as_slice()?.to_vec();
+        let seeds = seeds.as_slice()?;
+        let wa = warm_actions.as_array();
+        let fr = friction.as_array();
+        let k = idx.len();
+        if seeds.len() != k || wa.shape() != [k, 2] || fr.shape() != [k, 4] {
+            return Err(PyValueError::new_err("reset: idx, seeds, warm_actions (k, 2) and friction (k, 4) must agree"));
+        }
+        let mut specs = Vec::with_capacity(k);
+        let mut uidx = Vec::with_capacity(k);
+        for j in 0..k {
+            let i = idx[j];
+            if i < 0 || i as usize >= self.num_envs {
+                return Err(PyValueError::new_err(format!("env index {i} is out of range [0, {})", self.num_envs)));
+            }
+            uidx.push(i as usize);
+            let a = [wa[[j, 0]], wa[[j, 1]]];
+            if !a.iter().all(|x| x.is_finite() && x.abs() <= 1.0) {
+                return Err(PyValueError::new_err(format!("warm action {a:?} must be finite and in [-1, 1]")));
+            }
+            let (mu1, mu_sb, mu_cb, gamma) = (fr[[j, 0]], fr[[j, 1]], fr[[j, 2]], fr[[j, 3]]);
+            for (name, v) in [("mu_static", mu1), ("mu_sb", mu_sb), ("mu_cb", mu_cb), ("gamma_b_s_per_rad", gamma)] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(PyValueError::new_err(format!("friction {name} = {v} is invalid: must be finite and >= 0")));
+                }
+            }
+            specs.push(ResetSpec {
+                seed: seeds[j],
+                warm_action: a,
+                friction: Friction { mu1, mu_cb, mu_d: mu_sb - mu_cb, gamma },
+            });
+        }
+        let inner = &mut self.inner;
+        let outs = run_detached(py, || inner.reset(&uidx, &specs))?;
+        let mut obs = obs.as_array_mut();
+        let mut info = info.as_array_mut();
+        if obs.shape()[1] != self.obs_dim || info.shape()[1] != INFO_KEYS.len() {
+            return Err(PyValueError::new_err("reset: obs or info buffer has the wrong width"));
+        }
+        let mut row = vec![0f32; self.obs_dim];
+        for (j, &i) in uidx.iter().enumerate() {
+            self.inner.observe(i, &outs[j], &mut row);
+            for (c, v) in row.iter().enumerate() {
+                obs[[i, c]] = *v;
+            }
+            for (c, v) in info_row(&outs[j]).iter().enumerate() {
+                info[[i, c]] = *v;
+            }
+            self.outs[i] = outs[j];
+        }
+        Ok(())
+    }
+
+    /// One control interval of every environment with `actions` (num_envs, 2),
+    /// which must be finite (they are clipped to [-1, 1] here). Writes the
+    /// observations, rewards and info columns in place; returns how many
+    /// action entries were clipped per environment (written into `clipped`).
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        actions: PyReadonlyArray2<'_, f64>,
+        mut obs: PyReadwriteArray2<'_, f32>,
+        mut reward: PyReadwriteArray1<'_, f64>,
+        mut info: PyReadwriteArray2<'_, f64>,
+        mut clipped: PyReadwriteArray1<'_, u8>,
+    ) -> PyResult<()> {
+        let n = self.num_envs;
+        let a = actions.as_array();
+        if a.shape() != [n, 2] {
+            return Err(PyValueError::new_err(format!("actions must have shape ({n}, 2), got {:?}", a.shape())));
+        }
+        let mut clipped = clipped.as_array_mut();
+        for i in 0..n {
+            let mut c = 0u8;
+            for j in 0..2 {
+                let x = a[[i, j]];
+                if !x.is_finite() {
+                    return Err(PyValueError::new_err(format!("action[{i}] = [{}, {}] is not finite", a[[i, 0]], a[[i, 1]])));
+                }
+                let y = x.clamp(-1.0, 1.0);
+                c += (y != x) as u8;
+                self.actions[i][j] = y;
+            }
+            clipped[i] = c;
+        }
+        let (inner, acts, outs) = (&mut self.inner, &self.actions, &mut self.outs);
+        run_detached(py, || inner.step(acts, outs))?;
+        let mut obs = obs.as_array_mut();
+        let mut reward = reward.as_array_mut();
+        let mut info = info.as_array_mut();
+        let mut row = vec![0f32; self.obs_dim];
+        for i in 0..n {
+            self.inner.observe(i, &self.outs[i], &mut row);
+            for (c, v) in row.iter().enumerate() {
+                obs[[i, c]] = *v;
+            }
+            reward[i] = self.outs[i].reward;
+            for (c, v) in info_row(&self.outs[i]).iter().enumerate() {
+                info[[i, c]] = *v;
+            }
+        }
+        Ok(())
+    }
+
+    /// The episode metrics of environment `i` so far (see `episode_keys`).
+    fn episode(&self, i: usize) -> PyResult<Vec<f64>> {
+        if i >= self.num_envs {
+            return Err(PyValueError::new_err(format!("env index {i} is out of range [0, {})", self.num_envs)));
+        }
+        let e = self.inner.episode(i);
+        let span = e.bit_speed_max - e.bit_speed_min;
+        let (ssi, ssi_r) = if e.bit_speed_mean > 0.0 {
+            (span / (2.0 * e.bit_speed_mean), span / e.bit_speed_mean)
+        } else {
+            (f64::INFINITY, f64::INFINITY)
+        };
+        Ok(vec![
+            ssi,
+            ssi_r,
+            e.stick_fraction,
+            e.mean_rop_m_s,
+            e.bit_speed_mean,
+            e.bit_speed_min,
+            e.bit_speed_max,
+            e.depth_m,
+        ])
+    }
+}
+
 /// The number of samples stepped together in SIMD lanes and per parallel task.
 #[pyfunction]
 fn layout() -> (usize, usize) {
@@ -333,5 +651,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(monte_carlo, m)?)?;
     m.add_function(wrap_pyfunction!(layout, m)?)?;
+    m.add_function(wrap_pyfunction!(check_env_config, m)?)?;
+    m.add_class::<EnvBatch>()?;
     Ok(())
 }

@@ -1,0 +1,440 @@
+"""The Gymnasium environment: suppress torsional stick-slip with surface speed and WOB.
+
+``gymnasium.make("stickslip/DrillString-v0")`` after ``import stickslip``.
+The physics runs in Rust (:class:`stickslip._native.EnvBatch`); see
+:class:`DrillStringEnv` for the observation, action, reward, start and end.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from . import _native
+from .model import BitRock, DrillString
+
+__all__ = [
+    "TopDrive",
+    "RateOfPenetration",
+    "RewardWeights",
+    "EnvConfig",
+    "DrillStringEnv",
+    "DRIVE_MODES",
+    "INFO_KEYS",
+    "EPISODE_KEYS",
+]
+
+DriveMode = Literal["stiff_pi", "soft_speed", "z_torque", "torque_feedback"]
+DRIVE_MODES: tuple[str, ...] = ("stiff_pi", "soft_speed", "z_torque", "torque_feedback")
+#: Observations are clipped to ±this.
+OBS_BOUND = 10.0
+
+
+@dataclass(frozen=True)
+class TopDrive:
+    """The top drive and its speed controller; every law runs at the FE rate.
+
+    ``mode``:
+
+    * ``"stiff_pi"``: ``T_m = K_p e + K_i ∫e``, ``e = Ω_set − Ω_td``, with
+      ``K_p = stiff_kp_impedances·ζ`` and ``K_i = stiff_ki_per_s2·J_td``
+      (defaults 50 and 5, as NORCE's Simulator4nDOF); ζ = J√(Gρ) is the top
+      section's torsional impedance (437 N·m·s/rad for the paper's 5" pipe).
+    * ``"soft_speed"``: SoftSpeed/SoftTorque tuning (Kyllingstad & Nessjøen,
+      SPE-119660, 2009): ``K_p = soft_kp_impedances·ζ``, ``K_i = (2π f_t)² J_td``
+      with ``f_t = soft_tuning_hz`` (0: the string's first natural frequency).
+    * ``"z_torque"``: Z-Torque (Dwars, SPE/IADC-173037-MS, 2015): the stiff PI
+      follows ``Ω_set − κ T̂_hp/ζ``, ``T̂ = T_m − J_td dΩ_td/dt`` high-passed
+      with ``ztorque_highpass_s``; κ = ``ztorque_kappa`` (0.25 as Simulator4nDOF).
+    * ``"torque_feedback"``: Shell's STRS (Halsey, Kyllingstad & Kylling,
+      SPE-18049, 1988): the stiff PI follows ``Ω_set − k (T − T̄)/ζ``, T the
+      measured top torque, T̄ its low-pass mean (``feedback_lowpass_s``).
+
+    The motor torque saturates at ``±torque_limit_nm``; the integral does not
+    wind up while saturated.
+    """
+
+    mode: DriveMode = "stiff_pi"
+    inertia_kg_m2: float = 2900.0
+    """J_td, kg·m²."""
+    torque_limit_nm: float = 60.0e3
+    stiff_kp_impedances: float = 50.0
+    stiff_ki_per_s2: float = 5.0
+    soft_kp_impedances: float = 1.0
+    soft_tuning_hz: float = 0.0
+    ztorque_kappa: float = 0.25
+    ztorque_highpass_s: float = 20.0
+    feedback_gain: float = 0.25
+    feedback_lowpass_s: float = 5.0
+
+
+@dataclass(frozen=True)
+class RateOfPenetration:
+    """Detournay-type bit law: depth of cut per revolution
+    ``d = depth_of_cut_ref_m·(W − wob_threshold_n)/(wob_ref_n − wob_threshold_n)``
+    (0 below the threshold); ROP = d × bit revolutions per second (none while
+    stuck). MSE (Teale) uses the bit area π D²/4."""
+
+    bit_diameter_m: float = 0.2159
+    depth_of_cut_ref_m: float = 2.0e-3
+    wob_ref_n: float = 4.0e5
+    wob_threshold_n: float = 1.0e5
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward terms (see :class:`DrillStringEnv`)."""
+
+    rop: float = 1.0
+    oscillation: float = 1.0
+    stick: float = 1.0
+    action_change: float = 0.1
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Configuration of the drilling environment (SI units). Validated on construction."""
+
+    string: DrillString = field(default_factory=DrillString)
+    bit: BitRock = field(default_factory=lambda: BitRock(stick_law="karnopp"))
+    """The paper's bit-rock law; ``bit.wob_n`` is the reference WOB W_0 by which the
+    bit torque is scaled (T × W/W_0)."""
+    alpha_per_s: float = 0.03
+    beta_s: float = 0.03
+    dt_s: float = 0.002
+    drive: TopDrive = field(default_factory=TopDrive)
+    wob_time_constant_s: float = 1.0
+    """First-order lag of the WOB behind its command, s."""
+    rop: RateOfPenetration = field(default_factory=RateOfPenetration)
+    control_interval_s: float = 0.1
+    """Simulated time per env step, s (a whole number of ``dt_s``)."""
+    episode_s: float = 60.0
+    """Episode length, s (``episode_s / control_interval_s`` steps, then ``truncated``)."""
+    speed_min_rad_s: float = 3.0
+    speed_max_rad_s: float = 15.0
+    """action[0] ∈ [−1, 1] maps linearly to [speed_min, speed_max] rad/s (29–143 rpm)."""
+    wob_min_n: float = 1.0e5
+    wob_max_n: float = 5.0e5
+    """action[1] ∈ [−1, 1] maps linearly to [wob_min, wob_max] N."""
+    noise_correlation_s: float = 0.0
+    """0: white friction noise (eq. 13); > 0: Ornstein–Uhlenbeck with this correlation time."""
+    observation: Literal["full", "surface"] = "full"
+    """"surface": rig measurements only; "full": also the downhole bit-speed channel."""
+    downhole_delay_s: float = 0.0
+    downhole_period_s: float = 0.1
+    """The downhole channel is the mean bit speed over each period, available after the delay."""
+    reward: RewardWeights = field(default_factory=RewardWeights)
+    warmup_s: float = 30.0
+    """Warm-up from rest at the reset setting under the stiff PI drive, s."""
+    warmup_speed_action: tuple[float, float] = (-1.0, 0.5)
+    warmup_wob_action: tuple[float, float] = (0.0, 1.0)
+    """The reset setting is drawn uniformly from these action ranges (where stick-slip develops)."""
+    randomize_friction: bool = False
+    """Draw the friction coefficients per episode from the ranges below (domain randomisation)."""
+    mu_static_range: tuple[float, float] = (0.25, 0.35)
+    """μ1 = μ_sb drawn from this range."""
+    mu_kinetic_ratio_range: tuple[float, float] = (0.6, 0.8)
+    """μ_cb = μ_sb × a ratio drawn from this range."""
+    gamma_range: tuple[float, float] = (0.5, 1.5)
+    """γ_b (s/rad) drawn from this range."""
+
+    def __post_init__(self) -> None:
+        for name, cls in (("string", DrillString), ("bit", BitRock), ("drive", TopDrive),
+                          ("rop", RateOfPenetration), ("reward", RewardWeights)):
+            v = getattr(self, name)
+            if not isinstance(v, cls):
+                raise ValueError(f"{name} = {v!r} is invalid: must be a stickslip.{cls.__name__}")
+        if self.drive.mode not in DRIVE_MODES:
+            raise ValueError(f"drive.mode = {self.drive.mode!r} is invalid: must be one of {DRIVE_MODES}")
+        for name, lo_ok, hi_ok in (
+            ("warmup_speed_action", -1.0, 1.0),
+            ("warmup_wob_action", -1.0, 1.0),
+            ("mu_static_range", 0.0, 10.0),
+            ("mu_kinetic_ratio_range", 0.0, 1.0),
+            ("gamma_range", 0.0, 100.0),
+        ):
+            r = getattr(self, name)
+            try:
+                lo, hi = (float(x) for x in r)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} = {r!r} is invalid: must be a pair (low, high)") from None
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo_ok <= lo <= hi <= hi_ok):
+                raise ValueError(f"{name} = {r!r} is invalid: must satisfy {lo_ok} <= low <= high <= {hi_ok}")
+            object.__setattr__(self, name, (lo, hi))
+        steps = self.episode_s / self.control_interval_s if self.control_interval_s > 0 else float("nan")
+        if not (np.isfinite(self.episode_s) and self.episode_s > 0 and abs(steps - round(steps)) < 1e-6 and steps >= 1):
+            raise ValueError(
+                f"episode_s = {self.episode_s} is invalid: must be a positive whole multiple of "
+                f"control_interval_s = {self.control_interval_s}"
+            )
+        _native.check_env_config(self)
+
+    @property
+    def max_episode_steps(self) -> int:
+        return int(round(self.episode_s / self.control_interval_s))
+
+    @property
+    def obs_dim(self) -> int:
+        return 10 if self.observation == "full" else 9
+
+    def setpoints(self, action: NDArray[np.floating] | tuple[float, float]) -> tuple[float, float]:
+        """(surface speed rad/s, WOB N) commanded by an action in [−1, 1]²."""
+        a0, a1 = (float(x) for x in np.clip(np.asarray(action, dtype=float), -1.0, 1.0))
+        s0, s1 = self.speed_min_rad_s, self.speed_max_rad_s
+        w0, w1 = self.wob_min_n, self.wob_max_n
+        return s0 + 0.5 * (a0 + 1) * (s1 - s0), w0 + 0.5 * (a1 + 1) * (w1 - w0)
+
+    def action_for(self, speed_rad_s: float, wob_n: float) -> NDArray[np.float32]:
+        """The action that commands a surface speed (rad/s) and WOB (N) inside the ranges."""
+        s0, s1 = self.speed_min_rad_s, self.speed_max_rad_s
+        w0, w1 = self.wob_min_n, self.wob_max_n
+        if not (s0 <= speed_rad_s <= s1):
+            raise ValueError(f"speed_rad_s = {speed_rad_s} is invalid: must be in [{s0}, {s1}]")
+        if not (w0 <= wob_n <= w1):
+            raise ValueError(f"wob_n = {wob_n} is invalid: must be in [{w0}, {w1}]")
+        return np.array([2 * (speed_rad_s - s0) / (s1 - s0) - 1, 2 * (wob_n - w0) / (w1 - w0) - 1], np.float32)
+
+
+#: Per-step info keys (SI units), plus ``action_clipped`` (number of clipped action entries).
+INFO_KEYS: tuple[str, ...] = (
+    "surface_speed_rad_s",
+    "surface_torque_nm",
+    "motor_torque_nm",
+    "bit_speed_rad_s",
+    "bit_speed_min_rad_s",
+    "bit_speed_max_rad_s",
+    "bit_torque_nm",
+    "stuck_fraction",
+    "wob_n",
+    "rop_m_s",
+    "mse_pa",
+    "surface_torque_max_nm",
+)
+#: Episode-end info keys (prefixed ``episode_`` in ``info``).
+EPISODE_KEYS: tuple[str, ...] = (
+    "severity_index",
+    "severity_index_range",
+    "stick_fraction",
+    "mean_rop_m_s",
+    "bit_speed_mean_rad_s",
+    "bit_speed_min_rad_s",
+    "bit_speed_max_rad_s",
+    "depth_m",
+)
+
+
+def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any] | None) -> tuple[int, NDArray, NDArray]:
+    """Draw one reset (noise seed, warm-up action, friction row) from ``rng``.
+
+    ``options`` may fix ``warm_action`` (a pair in [−1, 1]) and ``friction``
+    (mu_static, mu_sb, mu_cb, gamma_b_s_per_rad) or the noise ``noise_seed``.
+    """
+    opts = dict(options or {})
+    unknown = set(opts) - {"warm_action", "friction", "noise_seed"}
+    if unknown:
+        raise ValueError(f"unknown reset options {sorted(unknown)}: allowed are warm_action, friction, noise_seed")
+    seed = int(rng.integers(0, 2**63, dtype=np.int64))
+    lo0, hi0 = cfg.warmup_speed_action
+    lo1, hi1 = cfg.warmup_wob_action
+    warm = np.array([rng.uniform(lo0, hi0), rng.uniform(lo1, hi1)], dtype=float)
+    b = cfg.bit
+    if cfg.randomize_friction:
+        mu_sb = rng.uniform(*cfg.mu_static_range)
+        fr = np.array([mu_sb, mu_sb, mu_sb * rng.uniform(*cfg.mu_kinetic_ratio_range), rng.uniform(*cfg.gamma_range)])
+    else:
+        fr = np.array([b.mu_static, b.mu_sb, b.mu_cb, b.gamma_b_s_per_rad], dtype=float)
+    if "warm_action" in opts:
+        warm = np.asarray(opts["warm_action"], dtype=float).reshape(-1)
+        if warm.shape != (2,) or not np.all(np.isfinite(warm)) or np.any(np.abs(warm) > 1):
+            raise ValueError(f"options['warm_action'] = {opts['warm_action']!r} is invalid: must be 2 numbers in [-1, 1]")
+    if "friction" in opts:
+        fr = np.asarray(opts["friction"], dtype=float).reshape(-1)
+        if fr.shape != (4,) or not np.all(np.isfinite(fr)) or np.any(fr < 0):
+            raise ValueError(
+                f"options['friction'] = {opts['friction']!r} is invalid: must be 4 numbers >= 0 "
+                "(mu_static, mu_sb, mu_cb, gamma_b_s_per_rad)"
+            )
+    if "noise_seed" in opts:
+        s = opts["noise_seed"]
+        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or not 0 <= int(s) < 2**64:
+            raise ValueError(f"options['noise_seed'] = {s!r} is invalid: must be an integer in [0, 2**64)")
+        seed = int(s)
+    return seed, warm, fr
+
+
+def check_action(action: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """The action as float64 of ``shape``; ValueError for a wrong shape or a non-finite value."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != shape:
+        raise ValueError(f"action has shape {a.shape}, expected {shape}: {action!r}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action must be finite, got {action!r}")
+    return a
+
+
+class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    """Suppress torsional stick-slip of a drill string with surface speed and WOB.
+
+    A finite-element drill string (the paper's 1000 m of 5" pipe over 200 m of
+    collars) in the earth frame, driven by a top drive whose speed controller
+    (:class:`TopDrive`, stiff PI by default) follows the commanded surface
+    speed; the bit meets the rock through the paper's friction law with random
+    (white-noise) friction, the Karnopp stick law and WOB-scaled torque. One
+    step advances the Rust model one control interval (default 0.1 s = 50 FE steps).
+
+    ## Action space
+    ``Box(-1, 1, (2,), float32)``:
+
+    | index | meaning | maps to (default) |
+    |---|---|---|
+    | 0 | surface speed set-point | ``[speed_min_rad_s, speed_max_rad_s]`` = 3–15 rad/s |
+    | 1 | weight on bit command | ``[wob_min_n, wob_max_n]`` = 100–500 kN (1 s lag) |
+
+    Out-of-range actions are clipped (counted in ``info["action_clipped"]``); a
+    non-finite action or one of the wrong shape raises ValueError.
+
+    ## Observation space
+    ``Box(-10, 10, (10,), float32)`` (9 entries with ``observation="surface"``):
+
+    | index | observation | normalised by |
+    |---|---|---|
+    | 0–2 | surface (top-drive) speed: mean, min, max over the interval | ``speed_max_rad_s`` |
+    | 3–5 | surface torque (top element): mean, min, max | ``drive.torque_limit_nm`` |
+    | 6 | WOB (actual) | ``wob_max_n`` |
+    | 7–8 | the last action | – |
+    | 9 | downhole bit speed: mean over ``downhole_period_s``, ``downhole_delay_s`` old | ``speed_max_rad_s`` |
+
+    ## Rewards
+    Per step, with weights :class:`RewardWeights`:
+    ``rop·ROP/ROP_max − oscillation·mean|Ω_bit − Ω̄_surface|/speed_max − stick·(stuck share)
+    − action_change·|a − a_prev|²``; ``ROP_max`` is the ROP at the largest WOB and speed.
+
+    ## Starting state
+    A warm-up of ``warmup_s`` (30 s) from rest at a fixed setting drawn from the
+    env's ``np_random`` in ``warmup_speed_action × warmup_wob_action`` (the region
+    where stick-slip develops) under the stiff PI drive, so the episode begins in
+    developed stick-slip; then the configured drive takes over. With
+    ``randomize_friction`` the friction coefficients are drawn per episode too.
+    ``reset(options=...)`` may fix ``warm_action``, ``friction`` or ``noise_seed``.
+
+    ## Episode end
+    Never ``terminated``; ``truncated`` after ``episode_s`` (60 s = 600 steps).
+    The last step's ``info`` carries the episode's stick-slip severity index in
+    both forms (``episode_severity_index`` = (max−min)/(2·mean) and
+    ``episode_severity_index_range`` = (max−min)/mean of the bit speed), the stick
+    fraction, the mean ROP and more (:data:`EPISODE_KEYS`, prefixed ``episode_``).
+
+    ## Info
+    Every step: the raw physical metrics of the interval in SI units (:data:`INFO_KEYS`):
+    bit speed, stuck share, ROP (m/s), MSE (Pa; inf when the bit did not advance),
+    surface torque and speed, WOB, motor torque.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+
+    def __init__(self, config: EnvConfig | None = None, render_mode: str | None = None, **overrides: Any) -> None:
+        cfg = config if config is not None else EnvConfig()
+        if not isinstance(cfg, EnvConfig):
+            raise ValueError(f"config = {cfg!r} is invalid: must be a stickslip.EnvConfig")
+        if overrides:
+            cfg = dataclasses.replace(cfg, **overrides)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode = {render_mode!r} is invalid: must be None or one of {self.metadata['render_modes']}")
+        self.config = cfg
+        self.render_mode = render_mode
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (cfg.obs_dim,), np.float32)
+        self._build()
+
+    def _build(self) -> None:
+        cfg = self.config
+        self._batch = _native.EnvBatch(cfg, 1)
+        self._obs = np.zeros((1, cfg.obs_dim), np.float32)
+        self._reward = np.zeros(1)
+        self._info = np.zeros((1, len(INFO_KEYS)))
+        self._clipped = np.zeros(1, np.uint8)
+        self._t = 0
+        self._max_steps = cfg.max_episode_steps
+        self._needs_reset = True
+        self._history: list[NDArray[np.float64]] = []
+        self._fig = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The Rust state is not pickled: an unpickled env must be reset first.
+        return {"config": self.config, "render_mode": self.render_mode}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(state["config"], state["render_mode"])
+
+    def _info_dict(self, clipped: int) -> dict[str, Any]:
+        row = self._info[0]
+        info: dict[str, Any] = {k: float(row[i]) for i, k in enumerate(INFO_KEYS)}
+        info["action_clipped"] = clipped
+        return info
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        spec_steps = self.spec.max_episode_steps if self.spec is not None else None
+        self._max_steps = int(spec_steps) if spec_steps else self.config.max_episode_steps
+        s, warm, fr = draw_reset(self.np_random, self.config, options)
+        self._batch.reset(
+            np.zeros(1, np.int64), np.array([s], np.uint64), warm[None, :], fr[None, :], self._obs, self._info
+        )
+        self._t = 0
+        self._needs_reset = False
+        info = self._info_dict(0)
+        info["warm_action"] = warm.copy()
+        if self.render_mode is not None:
+            self._history = [self._record()]
+        if self.render_mode == "human":
+            self.render()
+        return self._obs[0].copy(), info
+
+    def step(self, action: Any):
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step() (and after the episode ends)")
+        a = check_action(action, (2,))
+        self._batch.step(a[None, :], self._obs, self._reward, self._info, self._clipped)
+        self._t += 1
+        truncated = self._t >= self._max_steps
+        info = self._info_dict(int(self._clipped[0]))
+        if truncated:
+            self._needs_reset = True
+            for k, v in zip(EPISODE_KEYS, self._batch.episode(0)):
+                info["episode_" + k] = v
+        if self.render_mode is not None:
+            self._history.append(self._record())
+            if self.render_mode == "human":
+                self.render()
+        return self._obs[0].copy(), float(self._reward[0]), False, truncated, info
+
+    def _record(self) -> NDArray[np.float64]:
+        r = self._info[0]
+        return np.array([self._t * self.config.control_interval_s, r[0], r[3], r[1]])
+
+    def render(self) -> NDArray[np.uint8] | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() was called without a render_mode")
+            return None
+        from .plotting import env_frame
+
+        frame = env_frame(np.array(self._history), self.config)
+        if self.render_mode == "human":
+            from .plotting import show_frame
+
+            self._fig = show_frame(frame, self._fig)
+            return None
+        return frame
+
+    def close(self) -> None:
+        if self._fig is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._fig)
+            self._fig = None

@@ -1,0 +1,104 @@
+"""stable-baselines3 adapter of the native vector environment.
+
+SB3 does not take a Gymnasium ``VectorEnv``; :class:`DrillStringVecEnv` is an
+SB3 ``VecEnv`` on the same Rust engine. Its semantics are SB3's: ``reset()``
+returns observations only (reset infos in ``reset_infos``); seeds and options
+set by ``seed()``/``set_options()`` apply at the next ``reset()``; a finished
+episode resets in the same step, its info carrying ``terminal_observation`` and
+``TimeLimit.truncated`` (so PPO bootstraps time-outs and SAC stores the true
+next observation). Wrap it in ``VecMonitor`` for episode statistics.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+
+from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig
+from .vector import NativeBatch
+
+__all__ = ["DrillStringVecEnv"]
+
+
+class DrillStringVecEnv(VecEnv):
+    """``num_envs`` drill-string environments for stable-baselines3, stepped natively."""
+
+    def __init__(self, num_envs: int = 16, config: EnvConfig | None = None, **overrides: Any) -> None:
+        self._b = NativeBatch(num_envs, config, None, overrides)
+        self.config = self._b.config
+        self.render_mode = None
+        obs_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (self.config.obs_dim,), np.float32)
+        act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        super().__init__(self._b.n, obs_space, act_space)
+        self._actions: np.ndarray | None = None
+
+    def _info(self, i: int) -> dict[str, Any]:
+        row = self._b.info[i]
+        d: dict[str, Any] = {k: float(row[c]) for c, k in enumerate(INFO_KEYS)}
+        d["action_clipped"] = int(self._b.clipped[i])
+        return d
+
+    def reset(self) -> np.ndarray:
+        n = self.num_envs
+        self._b.reset(np.arange(n), list(self._seeds), [dict(o) for o in self._options])
+        self.reset_infos = [self._info(i) for i in range(n)]
+        self._reset_seeds()
+        self._reset_options()
+        return self._b.obs.copy()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def step_wait(self):
+        if self._actions is None:
+            raise RuntimeError("step_async() must be called before step_wait()")
+        b = self._b
+        b.step(self._actions.reshape(self.num_envs, -1))
+        self._actions = None
+        obs = b.obs.copy()
+        rewards = b.reward.astype(np.float32)
+        dones = b.t >= b.max_steps
+        infos = [self._info(i) for i in range(self.num_envs)]
+        done_idx = np.flatnonzero(dones)
+        for i in done_idx:
+            infos[i]["terminal_observation"] = obs[i].copy()
+            infos[i]["TimeLimit.truncated"] = True
+            for k, v in zip(EPISODE_KEYS, b.episode(i)):
+                infos[i]["episode_" + k] = v
+        if done_idx.size:
+            b.reset(done_idx, [None] * done_idx.size, [None] * done_idx.size)
+            obs[done_idx] = b.obs[done_idx]
+            for i in done_idx:
+                self.reset_infos[i] = self._info(i)
+        return obs, rewards, dones.copy(), infos
+
+    def close(self) -> None:
+        pass
+
+    def _indices(self, indices: VecEnvIndices) -> Iterable[int]:
+        return self._get_indices(indices)
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        if attr_name == "render_mode":
+            return [None for _ in self._indices(indices)]
+        if not hasattr(self, attr_name) and not hasattr(self.config, attr_name):
+            raise AttributeError(f"DrillStringVecEnv has no attribute {attr_name!r}")
+        v = getattr(self, attr_name) if hasattr(self, attr_name) else getattr(self.config, attr_name)
+        return [v for _ in self._indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise AttributeError(
+            f"cannot set {attr_name!r} on the native environments: build a new DrillStringVecEnv with another EnvConfig"
+        )
+
+    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list[Any]:
+        raise AttributeError(f"the native environments have no per-env method {method_name!r}")
+
+    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [None for _ in range(self.num_envs)]

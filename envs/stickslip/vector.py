@@ -1,0 +1,176 @@
+"""The native vector environment: N drill strings stepped by one Rust call.
+
+:class:`DrillStringVectorEnv` is a Gymnasium 1.x ``VectorEnv`` (next-step
+autoreset); :class:`stickslip.sb3.DrillStringVecEnv` adapts the same engine to
+stable-baselines3. All N environments advance together in Rust (SIMD lanes and
+rayon threads, the GIL released), writing into preallocated numpy arrays; there
+is no Python object per environment. With the same seeds every sub-environment
+follows exactly the trajectory of a single :class:`~stickslip.env.DrillStringEnv`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Sequence
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+from . import _native
+from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, check_action, draw_reset
+
+__all__ = ["DrillStringVectorEnv", "NativeBatch"]
+
+
+class NativeBatch:
+    """The engine shared by both vector APIs: N environments, their seeded
+    generators and step counters, and the reset/step logic without autoreset."""
+
+    def __init__(self, num_envs: int, config: EnvConfig | None, max_episode_steps: int | None, overrides: dict[str, Any]):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or not 1 <= int(num_envs) <= 1_000_000:
+            raise ValueError(f"num_envs = {num_envs!r} is invalid: must be an integer in [1, 1000000]")
+        cfg = config if config is not None else EnvConfig()
+        if not isinstance(cfg, EnvConfig):
+            raise ValueError(f"config = {cfg!r} is invalid: must be a stickslip.EnvConfig")
+        if overrides:
+            cfg = dataclasses.replace(cfg, **overrides)
+        if max_episode_steps is not None:
+            if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer)) or max_episode_steps < 1:
+                raise ValueError(f"max_episode_steps = {max_episode_steps!r} is invalid: must be an integer >= 1")
+            cfg = dataclasses.replace(cfg, episode_s=int(max_episode_steps) * cfg.control_interval_s)
+        self.config = cfg
+        self.n = n = int(num_envs)
+        self.max_steps = cfg.max_episode_steps
+        self.engine = _native.EnvBatch(cfg, n)
+        self.obs = np.zeros((n, cfg.obs_dim), np.float32)
+        self.reward = np.zeros(n)
+        self.info = np.zeros((n, len(INFO_KEYS)))
+        self.clipped = np.zeros(n, np.uint8)
+        self.t = np.zeros(n, np.int64)
+        self.rngs: list[np.random.Generator | None] = [None] * n
+
+    def reset(self, idx: NDArray[np.int64], seeds: Sequence[int | None], options: Sequence[dict[str, Any] | None]) -> None:
+        """Reset environments ``idx`` (seeding a sub-env's generator where its seed is given)."""
+        k = len(idx)
+        seed_col = np.zeros(k, np.uint64)
+        warm = np.zeros((k, 2))
+        fric = np.zeros((k, 4))
+        for j, i in enumerate(idx):
+            s = seeds[j]
+            if s is not None or self.rngs[i] is None:
+                self.rngs[i], _ = seeding.np_random(s)
+            seed_col[j], warm[j], fric[j] = draw_reset(self.rngs[i], self.config, options[j])
+        self.engine.reset(np.asarray(idx, np.int64), seed_col, warm, fric, self.obs, self.info)
+        self.t[idx] = 0
+
+    def step(self, actions: Any) -> None:
+        a = check_action(actions, (self.n, 2))
+        self.engine.step(a, self.obs, self.reward, self.info, self.clipped)
+        self.t += 1
+
+    def episode(self, i: int) -> list[float]:
+        return self.engine.episode(int(i))
+
+
+def _seed_list(seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:
+    if seed is None:
+        return [None] * n
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+        return [int(seed) + i for i in range(n)]
+    seeds = list(seed)
+    if len(seeds) != n:
+        raise ValueError(f"seed list has length {len(seeds)}, expected num_envs = {n}")
+    return seeds
+
+
+class DrillStringVectorEnv(VectorEnv):
+    """N :class:`~stickslip.env.DrillStringEnv` in one native batch (Gymnasium ``VectorEnv``).
+
+    ``gymnasium.make_vec("stickslip/DrillString-v0", num_envs=16)`` gives one.
+    Spaces, rewards and infos are those of the single env, batched; infos are a
+    dict of arrays with a boolean ``_key`` mask beside each key. Autoreset is
+    ``NEXT_STEP``: the step after a sub-environment's episode ends resets it,
+    ignores its action and returns its first observation with reward 0 and both
+    flags False. ``reset(seed=s)`` seeds sub-env i with ``s + i``, exactly as
+    ``SyncVectorEnv`` does, so sub-env i equals ``DrillStringEnv`` reset with seed ``s + i``.
+    ``options["reset_mask"]`` resets only the masked sub-environments.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        num_envs: int = 16,
+        config: EnvConfig | None = None,
+        max_episode_steps: int | None = None,
+        **overrides: Any,
+    ) -> None:
+        self._b = NativeBatch(num_envs, config, max_episode_steps, overrides)
+        cfg = self._b.config
+        self.config = cfg
+        self.num_envs = self._b.n
+        self.single_action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.single_observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (cfg.obs_dim,), np.float32)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.render_mode = None
+        self._autoreset = np.zeros(self.num_envs, np.bool_)
+        self._ready = False
+
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
+        n = self.num_envs
+        seeds = _seed_list(seed, n)
+        opts = dict(options or {})
+        mask = opts.pop("reset_mask", None)
+        if mask is None:
+            idx = np.arange(n)
+        else:
+            mask = np.asarray(mask)
+            if mask.shape != (n,) or mask.dtype != np.bool_ or not mask.any():
+                raise ValueError(f"options['reset_mask'] must be a boolean array of shape ({n},) with a True value")
+            idx = np.flatnonzero(mask)
+        self._b.reset(idx, [seeds[i] for i in idx], [opts] * len(idx))
+        self._autoreset[idx] = False
+        self._ready = True
+        infos = self._infos(np.isin(np.arange(n), idx), np.zeros(n, np.bool_))
+        return self._b.obs.copy(), infos
+
+    def step(self, actions: Any):
+        if not self._ready:
+            raise RuntimeError("call reset() before step()")
+        b = self._b
+        b.step(actions)
+        restart = np.flatnonzero(self._autoreset)
+        if restart.size:
+            b.reset(restart, [None] * restart.size, [None] * restart.size)
+            b.reward[restart] = 0.0
+        truncated = b.t >= b.max_steps
+        truncated[restart] = False
+        self._autoreset = truncated.copy()
+        infos = self._infos(np.ones(self.num_envs, np.bool_), truncated)
+        terminated = np.zeros(self.num_envs, np.bool_)
+        return b.obs.copy(), b.reward.copy(), terminated, truncated, infos
+
+    def _infos(self, have: NDArray[np.bool_], ended: NDArray[np.bool_]) -> dict[str, Any]:
+        b = self._b
+        infos: dict[str, Any] = {}
+        for c, k in enumerate(INFO_KEYS):
+            infos[k] = b.info[:, c].copy()
+            infos["_" + k] = have.copy()
+        infos["action_clipped"] = b.clipped.astype(np.int64)
+        infos["_action_clipped"] = have.copy()
+        if ended.any():
+            ep = np.zeros((self.num_envs, len(EPISODE_KEYS)))
+            for i in np.flatnonzero(ended):
+                ep[i] = b.episode(i)
+            for c, k in enumerate(EPISODE_KEYS):
+                infos["episode_" + k] = ep[:, c]
+                infos["_episode_" + k] = ended.copy()
+        return infos
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._ready = False
