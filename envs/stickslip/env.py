@@ -399,20 +399,24 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def step(self, action: Any):
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (and after the episode ends)")
-        a = check_action(action, (2,))
-        self._batch.step(a[None, :], self._obs, self._reward, self._info, self._clipped)
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (2,):
+            raise ValueError(f"action has shape {a.shape}, expected (2,): {action!r}")
+        obs, reward, clipped, row = self._batch.step_one(a[0], a[1])  # ValueError if not finite
         self._t += 1
         truncated = self._t >= self._max_steps
-        info = self._info_dict(int(self._clipped[0]))
+        info = dict(zip(INFO_KEYS, row))
+        info["action_clipped"] = clipped
         if truncated:
             self._needs_reset = True
             for k, v in zip(EPISODE_KEYS, self._batch.episode(0)):
                 info["episode_" + k] = v
         if self.render_mode is not None:
+            self._info[0] = row
             self._history.append(self._record())
             if self.render_mode == "human":
                 self.render()
-        return self._obs[0].copy(), float(self._reward[0]), False, truncated, info
+        return obs, reward, False, truncated, info
 
     def _record(self) -> NDArray[np.float64]:
         r = self._info[0]

@@ -21,7 +21,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from . import _native
-from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, check_action, draw_reset
+from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset
 
 __all__ = ["DrillStringVectorEnv", "NativeBatch"]
 
@@ -68,8 +68,10 @@ class NativeBatch:
         self.t[idx] = 0
 
     def step(self, actions: Any) -> None:
-        a = check_action(actions, (self.n, 2))
-        self.engine.step(a, self.obs, self.reward, self.info, self.clipped)
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (self.n, 2):
+            raise ValueError(f"actions have shape {a.shape}, expected ({self.n}, 2)")
+        self.engine.step(a, self.obs, self.reward, self.info, self.clipped)  # ValueError if not finite
         self.t += 1
 
     def episode(self, i: int) -> list[float]:
@@ -156,13 +158,16 @@ class DrillStringVectorEnv(VectorEnv):
         return b.obs.copy(), b.reward.copy(), terminated, truncated, infos
 
     def _infos(self, have: NDArray[np.bool_], ended: NDArray[np.bool_]) -> dict[str, Any]:
+        # one copy of the info block; every key is a row of it, and all the
+        # per-step keys share one (fresh) mask array
         b = self._b
+        cols = b.info.T.copy()
         infos: dict[str, Any] = {}
         for c, k in enumerate(INFO_KEYS):
-            infos[k] = b.info[:, c].copy()
-            infos["_" + k] = have.copy()
+            infos[k] = cols[c]
+            infos["_" + k] = have
         infos["action_clipped"] = b.clipped.astype(np.int64)
-        infos["_action_clipped"] = have.copy()
+        infos["_action_clipped"] = have
         if ended.any():
             ep = np.zeros((self.num_envs, len(EPISODE_KEYS)))
             for i in np.flatnonzero(ended):

@@ -725,14 +725,20 @@ impl<const L: usize> EnvBlock<L> {
             }
         }
         // the bit torque besides friction, scaled by W/W_0
+        let mut z = [0.0; L];
+        if m.white_amp > 0.0 || m.ou_innov > 0.0 {
+            for (zk, r) in z.iter_mut().zip(self.rngs.iter_mut()) {
+                *zk = r.sample(StandardNormal);
+            }
+        }
         let mut other = [0.0; L];
+        let ou = m.ou_innov > 0.0;
         for k in 0..L {
-            let z: f64 = if m.white_amp > 0.0 || m.ou_innov > 0.0 { self.rngs[k].sample(StandardNormal) } else { 0.0 };
-            let xi = if m.ou_innov > 0.0 {
-                self.ou[k] = m.ou_rho.mul_add(self.ou[k], m.ou_innov * z);
+            let xi = if ou {
+                self.ou[k] = m.ou_rho.mul_add(self.ou[k], m.ou_innov * z[k]);
                 self.ou[k]
             } else {
-                m.white_amp * z
+                m.white_amp * z[k]
             };
             let s = self.wob[k] * m.inv_w0;
             other[k] = s * (m.b.mul_add(sin_portable(m.n_cut * self.q[nb][k]), m.a) + xi);
@@ -750,10 +756,10 @@ impl<const L: usize> EnvBlock<L> {
             self.stuck[k] = st;
         }
         m.sweep.back(&mut self.q, &mut self.v, &self.y, vbit);
+        acc.add(&omega_td, &t_pipe, &tm, &vbit, &torque, &self.stuck, &self.wob, dt, m);
+        self.tm_prev = tm;
+        self.vtop_prev = omega_td;
         for k in 0..L {
-            acc.add(k, omega_td[k], t_pipe[k], tm[k], vbit[k], torque[k], self.stuck[k], vbit[k] * dt, self.wob[k], m);
-            self.tm_prev[k] = tm[k];
-            self.vtop_prev[k] = omega_td[k];
             self.wob[k] = m.wob_lam.mul_add(self.wob[k] - self.wob_cmd[k], self.wob_cmd[k]);
         }
     }
@@ -936,41 +942,59 @@ impl<const L: usize> Acc<L> {
         }
     }
 
+    /// Accumulate one FE step of every lane (branch-free, so it vectorises).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn add(
         &mut self,
-        k: usize,
-        surface: f64,
-        t_pipe: f64,
-        tm: f64,
-        bit: f64,
-        bit_torque: f64,
-        stuck: bool,
-        dphi: f64,
-        wob: f64,
+        surface: &[f64; L],
+        t_pipe: &[f64; L],
+        tm: &[f64; L],
+        bit: &[f64; L],
+        bit_torque: &[f64; L],
+        stuck: &[bool; L],
+        wob: &[f64; L],
+        dt: f64,
         m: &EnvModel,
     ) {
-        if k == 0 {
-            self.n += 1.0;
+        #[inline(always)]
+        fn lo(a: f64, b: f64) -> f64 {
+            if b < a {
+                b
+            } else {
+                a
+            }
         }
-        self.s_sum[k] += surface;
-        self.s_min[k] = self.s_min[k].min(surface);
-        self.s_max[k] = self.s_max[k].max(surface);
-        self.t_sum[k] += t_pipe;
-        self.t_min[k] = self.t_min[k].min(t_pipe);
-        self.t_max[k] = self.t_max[k].max(t_pipe);
-        self.tm_sum[k] += tm;
-        self.bit_sum[k] += bit;
-        self.b_min[k] = self.b_min[k].min(bit);
-        self.b_max[k] = self.b_max[k].max(bit);
-        self.bt_sum[k] += bit_torque;
-        self.dev[k] += (bit - surface).abs();
-        self.n_stuck[k] += stuck as u64;
-        let d = m.d_slope * (wob - m.wob_th).max(0.0);
-        self.depth[k] += d * dphi.max(0.0) / (2.0 * std::f64::consts::PI);
-        self.e_rot[k] += bit_torque * dphi;
-        self.wob[k] = wob;
+        #[inline(always)]
+        fn hi(a: f64, b: f64) -> f64 {
+            if b > a {
+                b
+            } else {
+                a
+            }
+        }
+        self.n += 1.0;
+        let inv_2pi = 1.0 / (2.0 * std::f64::consts::PI);
+        for k in 0..L {
+            self.s_sum[k] += surface[k];
+            self.s_min[k] = lo(self.s_min[k], surface[k]);
+            self.s_max[k] = hi(self.s_max[k], surface[k]);
+            self.t_sum[k] += t_pipe[k];
+            self.t_min[k] = lo(self.t_min[k], t_pipe[k]);
+            self.t_max[k] = hi(self.t_max[k], t_pipe[k]);
+            self.tm_sum[k] += tm[k];
+            self.bit_sum[k] += bit[k];
+            self.b_min[k] = lo(self.b_min[k], bit[k]);
+            self.b_max[k] = hi(self.b_max[k], bit[k]);
+            self.bt_sum[k] += bit_torque[k];
+            self.dev[k] += (bit[k] - surface[k]).abs();
+            self.n_stuck[k] += stuck[k] as u64;
+            let dphi = bit[k] * dt;
+            let d = m.d_slope * hi(wob[k] - m.wob_th, 0.0);
+            self.depth[k] += d * hi(dphi, 0.0) * inv_2pi;
+            self.e_rot[k] += bit_torque[k] * dphi;
+            self.wob[k] = wob[k];
+        }
     }
 
     fn finish(&self, m: &EnvModel) -> [IntervalOut; L] {
@@ -1026,14 +1050,43 @@ pub fn warm_up(m: &EnvModel, r: &ResetSpec) -> Result<(EnvBlock<1>, IntervalOut)
     Ok((b, last))
 }
 
-/// Lanes per block of a [`EnvBatch`] with more than one environment.
-pub const ENV_LANES: usize = 8;
-
-/// `n` environments: one-lane for a single env, blocks of [`ENV_LANES`] lanes
-/// otherwise. Environment `i` is lane `i % L` of block `i / L`.
+/// `n` environments: a one-lane block for a single env, blocks of 8 lanes up
+/// to 32 envs (so that small batches still use both cores), of 16 beyond.
+/// Environment `i` is lane `i % L` of block `i / L`.
 pub enum EnvBatch {
     One(EnvModel, Vec<EnvBlock<1>>),
-    Wide(EnvModel, Vec<EnvBlock<ENV_LANES>>),
+    Wide8(EnvModel, Vec<EnvBlock<8>>),
+    Wide16(EnvModel, Vec<EnvBlock<16>>),
+}
+
+fn step_blocks<const L: usize>(
+    m: &EnvModel,
+    blocks: &mut [EnvBlock<L>],
+    actions: &[[f64; 2]],
+    out: &mut [IntervalOut],
+) -> Result<()> {
+    use rayon::prelude::*;
+    let bad: Option<usize> = blocks
+        .par_iter_mut()
+        .zip(out.par_chunks_mut(L))
+        .enumerate()
+        .map(|(bi, (blk, o))| {
+            let mut a = [[0.0; 2]; L];
+            for (k, ak) in a.iter_mut().enumerate() {
+                if let Some(x) = actions.get(bi * L + k) {
+                    *ak = *x;
+                }
+            }
+            let r = blk.interval(m, &a);
+            let active = o.len();
+            o.copy_from_slice(&r[..active]);
+            (0..active).find(|&k| !blk.finite(k)).map(|k| bi * L + k)
+        })
+        .reduce(|| None, |x, y| x.or(y));
+    match bad {
+        Some(i) => Err(Error::Diverged { time_s: f64::NAN, detail: format!("environment {i} has a non-finite state") }),
+        None => Ok(()),
+    }
 }
 
 impl EnvBatch {
@@ -1042,27 +1095,33 @@ impl EnvBatch {
             return Err(Error::invalid("num_envs", n as f64, "must be an integer in [1, 1e6]"));
         }
         let m = EnvModel::new(cfg)?;
-        Ok(if n == 1 {
-            let b = vec![EnvBlock::<1>::new(&m)];
-            EnvBatch::One(m, b)
-        } else {
-            let b = (0..n.div_ceil(ENV_LANES)).map(|_| EnvBlock::<ENV_LANES>::new(&m)).collect();
-            EnvBatch::Wide(m, b)
+        Ok(match n {
+            1 => {
+                let b = vec![EnvBlock::<1>::new(&m)];
+                EnvBatch::One(m, b)
+            }
+            2..=32 => {
+                let b = (0..n.div_ceil(8)).map(|_| EnvBlock::<8>::new(&m)).collect();
+                EnvBatch::Wide8(m, b)
+            }
+            _ => {
+                let b = (0..n.div_ceil(16)).map(|_| EnvBlock::<16>::new(&m)).collect();
+                EnvBatch::Wide16(m, b)
+            }
         })
     }
 
     pub fn model(&self) -> &EnvModel {
         match self {
-            EnvBatch::One(m, _) | EnvBatch::Wide(m, _) => m,
+            EnvBatch::One(m, _) | EnvBatch::Wide8(m, _) | EnvBatch::Wide16(m, _) => m,
         }
     }
-}
 
-impl EnvBatch {
-    pub fn num_envs_capacity(&self) -> usize {
+    fn capacity(&self) -> usize {
         match self {
             EnvBatch::One(_, _) => 1,
-            EnvBatch::Wide(_, b) => b.len() * ENV_LANES,
+            EnvBatch::Wide8(_, b) => b.len() * 8,
+            EnvBatch::Wide16(_, b) => b.len() * 16,
         }
     }
 
@@ -1070,11 +1129,9 @@ impl EnvBatch {
     /// Returns the last warm-up interval of each, for its first observation.
     pub fn reset(&mut self, idx: &[usize], specs: &[ResetSpec]) -> Result<Vec<IntervalOut>> {
         use rayon::prelude::*;
-        let cap = self.num_envs_capacity();
-        for &i in idx {
-            if i >= cap {
-                return Err(Error::invalid("env index", i as f64, format!("must be < {cap}")));
-            }
+        let cap = self.capacity();
+        if let Some(&i) = idx.iter().find(|&&i| i >= cap) {
+            return Err(Error::invalid("env index", i as f64, format!("must be < {cap}")));
         }
         let m = self.model();
         let warm: Vec<(EnvBlock<1>, IntervalOut)> = if idx.len() > 1 {
@@ -1086,7 +1143,8 @@ impl EnvBatch {
         for (&i, (b1, last)) in idx.iter().zip(warm) {
             match self {
                 EnvBatch::One(_, b) => b[0] = b1,
-                EnvBatch::Wide(_, b) => b[i / ENV_LANES].copy_lane_from(i % ENV_LANES, &b1, 0),
+                EnvBatch::Wide8(_, b) => b[i / 8].copy_lane_from(i % 8, &b1, 0),
+                EnvBatch::Wide16(_, b) => b[i / 16].copy_lane_from(i % 16, &b1, 0),
             }
             outs.push(last);
         }
@@ -1096,55 +1154,32 @@ impl EnvBatch {
     /// One control interval of the first `actions.len()` environments (actions
     /// already clipped to [−1, 1]), in parallel over blocks.
     pub fn step(&mut self, actions: &[[f64; 2]], out: &mut [IntervalOut]) -> Result<()> {
-        use rayon::prelude::*;
-        let n = actions.len();
         match self {
             EnvBatch::One(m, b) => {
                 out[0] = b[0].interval(m, &[actions[0]])[0];
                 if !b[0].finite(0) {
-                    return Err(Error::Diverged { time_s: f64::NAN, detail: "environment 0".into() });
+                    return Err(Error::Diverged { time_s: f64::NAN, detail: "environment 0 has a non-finite state".into() });
                 }
+                Ok(())
             }
-            EnvBatch::Wide(m, blocks) => {
-                let m = &*m;
-                let res: Vec<Option<usize>> = blocks
-                    .par_iter_mut()
-                    .zip(out.par_chunks_mut(ENV_LANES))
-                    .enumerate()
-                    .map(|(bi, (blk, o))| {
-                        let mut a = [[0.0; 2]; ENV_LANES];
-                        for k in 0..ENV_LANES {
-                            if let Some(x) = actions.get(bi * ENV_LANES + k) {
-                                a[k] = *x;
-                            }
-                        }
-                        let r = blk.interval(m, &a);
-                        let active = o.len();
-                        o.copy_from_slice(&r[..active]);
-                        (0..active).find(|&k| !blk.finite(k)).map(|k| bi * ENV_LANES + k)
-                    })
-                    .collect();
-                if let Some(i) = res.into_iter().flatten().next() {
-                    if i < n {
-                        return Err(Error::Diverged { time_s: f64::NAN, detail: format!("environment {i}") });
-                    }
-                }
-            }
+            EnvBatch::Wide8(m, b) => step_blocks(m, b, actions, out),
+            EnvBatch::Wide16(m, b) => step_blocks(m, b, actions, out),
         }
-        Ok(())
     }
 
     pub fn observe(&self, i: usize, o: &IntervalOut, obs: &mut [f32]) {
         match self {
             EnvBatch::One(m, b) => b[0].observe(m, 0, o, obs),
-            EnvBatch::Wide(m, b) => b[i / ENV_LANES].observe(m, i % ENV_LANES, o, obs),
+            EnvBatch::Wide8(m, b) => b[i / 8].observe(m, i % 8, o, obs),
+            EnvBatch::Wide16(m, b) => b[i / 16].observe(m, i % 16, o, obs),
         }
     }
 
     pub fn episode(&self, i: usize) -> EpisodeOut {
         match self {
             EnvBatch::One(m, b) => b[0].episode(m, 0),
-            EnvBatch::Wide(m, b) => b[i / ENV_LANES].episode(m, i % ENV_LANES),
+            EnvBatch::Wide8(m, b) => b[i / 8].episode(m, i % 8),
+            EnvBatch::Wide16(m, b) => b[i / 16].episode(m, i % 16),
         }
     }
 }

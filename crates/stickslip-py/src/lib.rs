@@ -607,6 +607,30 @@ impl EnvBatch {
         Ok(())
     }
 
+    /// One control interval of a single environment (num_envs == 1): the fast
+    /// path of `DrillStringEnv.step`. Returns (obs, reward, clipped entries, info row).
+    fn step_one<'py>(
+        &mut self,
+        py: Python<'py>,
+        a0: f64,
+        a1: f64,
+    ) -> PyResult<(Bound<'py, numpy::PyArray1<f32>>, f64, u8, [f64; 12])> {
+        if self.num_envs != 1 {
+            return Err(PyValueError::new_err("step_one needs num_envs == 1"));
+        }
+        if !(a0.is_finite() && a1.is_finite()) {
+            return Err(PyValueError::new_err(format!("action = [{a0}, {a1}] is not finite")));
+        }
+        let (b0, b1) = (a0.clamp(-1.0, 1.0), a1.clamp(-1.0, 1.0));
+        let clipped = (b0 != a0) as u8 + (b1 != a1) as u8;
+        self.actions[0] = [b0, b1];
+        let (inner, acts, outs) = (&mut self.inner, &self.actions, &mut self.outs);
+        run_detached(py, || inner.step(acts, outs))?;
+        let mut row = vec![0f32; self.obs_dim];
+        self.inner.observe(0, &self.outs[0], &mut row);
+        Ok((numpy::PyArray1::from_vec(py, row), self.outs[0].reward, clipped, info_row(&self.outs[0])))
+    }
+
     /// The episode metrics of environment `i` so far (see `episode_keys`).
     fn episode(&self, i: usize) -> PyResult<Vec<f64>> {
         if i >= self.num_envs {
