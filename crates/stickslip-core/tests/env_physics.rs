@@ -1,0 +1,216 @@
+//! Physics of the control environment (earth frame, top drive, WOB, ROP).
+
+use stickslip_core::env::*;
+use stickslip_core::kernel::Friction;
+use stickslip_core::Error;
+
+fn model(f: impl FnOnce(&mut EnvConfig)) -> EnvModel {
+    let mut c = EnvConfig::default();
+    f(&mut c);
+    EnvModel::new(&c).unwrap()
+}
+
+fn spec(m: &EnvModel, a: [f64; 2]) -> ResetSpec {
+    ResetSpec { seed: 7, warm_action: a, friction: m.friction() }
+}
+
+/// Run `n` intervals at a fixed action after the warm-up; return the last report.
+fn run(m: &EnvModel, warm: [f64; 2], a: [f64; 2], n: usize) -> (EnvBlock<1>, IntervalOut) {
+    let (mut b, mut o) = warm_up(m, &spec(m, warm)).unwrap();
+    for _ in 0..n {
+        o = b.interval(m, &[a])[0];
+    }
+    (b, o)
+}
+
+#[test]
+fn steady_rotation_torque_balance_and_rop() {
+    // fast and light: no stick-slip; without noise the string settles to steady rotation
+    let m = model(|c| c.bit.noise_intensity = 0.0);
+    let a = [1.0, -0.5];
+    let (speed, wob) = m.setpoints(a);
+    let (mut blk, _) = run(&m, a, a, 500);
+    // average over 10 s: the cutting ripple (period 2π/3Ω) does not average out in one interval
+    let mut o = IntervalOut::default();
+    let k = 100.0;
+    for _ in 0..100 {
+        let x = blk.interval(&m, &[a])[0];
+        assert_eq!(x.stuck_fraction, 0.0);
+        o.surface_speed_mean += x.surface_speed_mean / k;
+        o.bit_speed_mean += x.bit_speed_mean / k;
+        o.motor_torque_mean += x.motor_torque_mean / k;
+        o.bit_torque_mean += x.bit_torque_mean / k;
+        o.surface_torque_mean += x.surface_torque_mean / k;
+        o.rop_m_s += x.rop_m_s / k;
+        o.mse_pa += x.mse_pa / k;
+        o.wob = x.wob;
+    }
+    assert!((o.surface_speed_mean / speed - 1.0).abs() < 1e-3, "top speed {} vs set {speed}", o.surface_speed_mean);
+    assert!((o.bit_speed_mean / speed - 1.0).abs() < 1e-3, "bit speed {} vs {speed}", o.bit_speed_mean);
+    assert!((o.wob / wob - 1.0).abs() < 1e-9);
+    // torque balance: motor = bit torque + the mass-proportional (absolute) drag α·J_string·Ω
+    let c = &m.cfg;
+    let j_string: f64 = c.string.sections.iter().map(|s| s.inertia_kg_m2()).sum();
+    let drag = c.alpha_per_s * j_string * speed;
+    let expect = o.bit_torque_mean + drag;
+    assert!((o.motor_torque_mean / expect - 1.0).abs() < 2e-3, "motor {} vs {expect}", o.motor_torque_mean);
+    // the bit torque is the paper's kinetic law scaled by W/W0
+    let b = &c.bit;
+    let s = wob / b.wob_n;
+    let mu = b.mu_kinetic(speed);
+    let law = s * b.cutting_torque_nm + wob * b.bit_radius_m * mu;
+    assert!((o.bit_torque_mean / law - 1.0).abs() < 0.01, "bit torque {} vs law {law}", o.bit_torque_mean);
+    // the surface torque sensor (top element) carries bit torque + the drag below the top node
+    assert!(o.surface_torque_mean > o.bit_torque_mean && o.surface_torque_mean < expect);
+    // ROP = depth of cut x revolutions per second
+    let r = &c.rop;
+    let d = r.depth_of_cut_ref_m * (wob - r.wob_threshold_n) / (r.wob_ref_n - r.wob_threshold_n);
+    let rop = d * speed / (2.0 * std::f64::consts::PI);
+    assert!((o.rop_m_s / rop - 1.0).abs() < 1e-3, "rop {} vs {rop}", o.rop_m_s);
+    // MSE = W/A + T·Ω/(A·ROP)
+    let area = std::f64::consts::PI * r.bit_diameter_m.powi(2) / 4.0;
+    let mse = wob / area + o.bit_torque_mean * speed / (area * rop);
+    assert!((o.mse_pa / mse - 1.0).abs() < 5e-3, "mse {} vs {mse}", o.mse_pa);
+}
+
+#[test]
+fn wob_follows_its_command_through_a_first_order_lag() {
+    let m = model(|c| c.bit.noise_intensity = 0.0);
+    let (mut b, _) = warm_up(&m, &spec(&m, [1.0, -1.0])).unwrap();
+    let (_, w0) = m.setpoints([1.0, -1.0]);
+    let (_, w1) = m.setpoints([1.0, 1.0]);
+    // after one time constant (10 intervals of 0.1 s) 63.2 % of the step
+    let mut o = IntervalOut::default();
+    for _ in 0..10 {
+        o = b.interval(&m, &[[1.0, 1.0]])[0];
+    }
+    let frac = (o.wob - w0) / (w1 - w0);
+    // the discrete lag samples the WOB at the start of each FE step: e^{-1} up to one step
+    assert!((frac - (1.0 - (-1.0f64).exp())).abs() < 2e-3, "after 1 s the WOB covered {frac} of the step");
+}
+
+#[test]
+fn stick_slip_develops_in_the_warm_up_and_a_stiff_drive_keeps_it() {
+    let m = model(|_| {});
+    // low speed, high WOB: developed stick-slip
+    let (b, o) = run(&m, [-0.5, 0.8], [-0.5, 0.8], 300);
+    let e = b.episode(&m, 0);
+    assert!(e.stick_fraction > 0.2, "stick fraction {}", e.stick_fraction);
+    assert!(e.bit_speed_max > 1.8 * m.setpoints([-0.5, 0.8]).0);
+    assert!(o.surface_speed_max - o.surface_speed_min < 0.1 * m.setpoints([-0.5, 0.8]).0);
+    // high speed, low WOB: none
+    let (b, _) = run(&m, [1.0, -1.0], [1.0, -1.0], 300);
+    assert_eq!(b.episode(&m, 0).stick_fraction, 0.0);
+}
+
+#[test]
+fn every_drive_tracks_its_mean_set_point_and_the_soft_ones_cure_stick_slip() {
+    let warm = [-0.2, 0.6];
+    let (speed, _) = model(|_| {}).setpoints(warm);
+    let mut stick = vec![];
+    for mode in DriveMode::NAMES {
+        let m = model(|c| c.drive.mode = DriveMode::from_name(mode).unwrap());
+        let (mut b, _) = warm_up(&m, &spec(&m, warm)).unwrap();
+        let mut mean = 0.0;
+        let n = 600;
+        for i in 0..n {
+            let o = b.interval(&m, &[warm])[0];
+            assert!(o.motor_torque_mean.abs() <= m.cfg.drive.torque_limit_nm + 1e-6);
+            if i >= n - 200 {
+                mean += o.surface_speed_mean / 200.0;
+            }
+        }
+        let e = b.episode(&m, 0);
+        stick.push((mode, e.stick_fraction));
+        // the soft drives give way to torque peaks, so their mean speed sags while they cure the cycle
+        let tol = if mode == "stiff_pi" { 0.01 } else { 0.05 };
+        assert!((mean / speed - 1.0).abs() < tol, "{mode}: mean top speed {mean} vs set {speed}");
+        // over the episode the bit turns as fast as the top on average; Z-Torque's
+        // high-pass (torque feedback: the 5 s mean) lets the drive sag for a while after it is switched on
+        let tol = if mode == "z_torque" || mode == "torque_feedback" { 0.3 } else { 0.05 };
+        assert!((e.bit_speed_mean / speed - 1.0).abs() < tol, "{mode}: mean bit speed {}", e.bit_speed_mean);
+    }
+    println!("stick fraction per drive at {speed} rad/s: {stick:?}");
+    let s = |name: &str| stick.iter().find(|x| x.0 == name).unwrap().1;
+    assert!(s("stiff_pi") > 0.1);
+    for soft in ["z_torque", "torque_feedback"] {
+        assert!(s(soft) < 0.5 * s("stiff_pi"), "{soft} should reduce stick-slip: {stick:?}");
+    }
+}
+
+#[test]
+fn one_lane_and_wide_blocks_are_bit_identical() {
+    let m = model(|c| c.noise_correlation_s = 0.3);
+    let mut batch = EnvBatch::new(&m.cfg, 11).unwrap();
+    let specs: Vec<ResetSpec> = (0..11)
+        .map(|i| ResetSpec {
+            seed: 100 + i as u64,
+            warm_action: [-0.8 + 0.1 * i as f64, 0.5],
+            friction: Friction { mu1: 0.3, mu_cb: 0.2 + 0.005 * i as f64, mu_d: 0.1, gamma: 0.9 },
+        })
+        .collect();
+    let idx: Vec<usize> = (0..11).collect();
+    batch.reset(&idx, &specs).unwrap();
+    let mut singles: Vec<EnvBlock<1>> = specs.iter().map(|r| warm_up(&m, r).unwrap().0).collect();
+    let mut out = vec![IntervalOut::default(); 11];
+    for step in 0..200 {
+        let acts: Vec<[f64; 2]> = (0..11).map(|i| [((step * 7 + i) % 13) as f64 / 6.5 - 1.0, 0.3]).collect();
+        batch.step(&acts, &mut out).unwrap();
+        for i in 0..11 {
+            let o1 = singles[i].interval(&m, &[acts[i]])[0];
+            assert_eq!(o1, out[i], "env {i} differs at step {step}");
+        }
+    }
+}
+
+#[test]
+fn coloured_noise_has_the_white_noise_low_frequency_intensity() {
+    // OU noise with variance πS/τ: compare the bit-speed spread at a fixed
+    // no-stick setting for two correlation times much shorter than the string's
+    // period; both must be close to the white-noise spread.
+    let spread = |tau: f64| {
+        let m = model(|c| {
+            c.noise_correlation_s = tau;
+            c.bit.noise_intensity = 2000.0;
+        });
+        let (mut b, _) = warm_up(&m, &spec(&m, [1.0, -1.0])).unwrap();
+        let mut xs = vec![];
+        for _ in 0..3000 {
+            xs.push(b.interval(&m, &[[1.0, -1.0]])[0].bit_speed_mean);
+        }
+        let mean = xs.iter().sum::<f64>() / xs.len() as f64;
+        (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / xs.len() as f64).sqrt()
+    };
+    let white = spread(0.0);
+    let ou = spread(0.01);
+    println!("bit-speed spread: white {white}, OU(10 ms) {ou}");
+    assert!(white > 0.0);
+    assert!((ou / white - 1.0).abs() < 0.25, "white {white} vs OU {ou}");
+}
+
+#[test]
+fn bad_configs_are_errors() {
+    let bad: Vec<(&str, Box<dyn Fn(&mut EnvConfig)>)> = vec![
+        ("dt_s", Box::new(|c| c.dt_s = 0.01)),
+        ("speed_max_rad_s", Box::new(|c| c.speed_max_rad_s = 2.0)),
+        ("wob_max_n", Box::new(|c| c.wob_max_n = 5.0e4)),
+        ("control_interval_s", Box::new(|c| c.control_interval_s = 0.105)),
+        ("drive.inertia_kg_m2", Box::new(|c| c.drive.inertia_kg_m2 = f64::NAN)),
+        ("drive.torque_limit_nm", Box::new(|c| c.drive.torque_limit_nm = -1.0)),
+        ("rop.wob_ref_n", Box::new(|c| c.rop.wob_ref_n = 5.0e4)),
+        ("downhole_delay_s", Box::new(|c| c.downhole_delay_s = 0.05)),
+        ("warmup_s", Box::new(|c| c.warmup_s = -1.0)),
+        ("reward.rop", Box::new(|c| c.reward.rop = f64::INFINITY)),
+        ("wob_min_n", Box::new(|c| c.wob_min_n = -1.0)),
+    ];
+    for (field, f) in bad {
+        let mut c = EnvConfig::default();
+        f(&mut c);
+        match EnvModel::new(&c) {
+            Err(Error::InvalidParameter { field: got, .. }) => assert_eq!(got, field),
+            Err(Error::UnstableTimeStep { .. }) => assert_eq!(field, "dt_s"),
+            other => panic!("{field}: expected an error, got {:?}", other.map(|_| ())),
+        }
+    }
+    assert!(EnvBatch::new(&EnvConfig::default(), 0).is_err());
+}
