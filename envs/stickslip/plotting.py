@@ -59,3 +59,27 @@ def show_frame(frame: NDArray[np.uint8], fig: Any = None) -> Any:
     ax.imshow(frame)
     plt.pause(0.001)
     return fig
+
+
+def plot_stick_slip_maps(maps: list[Any], path: Any) -> None:
+    """Heat maps of the severity index over (WOB, speed), one panel per drive, stuck cells outlined."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axs = plt.subplots(1, len(maps), figsize=(4.6 * len(maps), 4.2), squeeze=False)
+    for ax, m in zip(axs[0], maps):
+        ssi = np.where(np.isfinite(m.severity_index), m.severity_index, 3.0)
+        im = ax.pcolormesh(m.wob_n / 1e3, m.speed_rad_s, ssi, vmin=0, vmax=2, cmap="magma_r", shading="nearest")
+        ys, xs = np.nonzero(m.stick_fraction > 0)
+        ax.plot(m.wob_n[xs] / 1e3, m.speed_rad_s[ys], "wx", ms=5, label="bit sticks")
+        ax.set_xlabel("WOB (kN)")
+        ax.set_ylabel("surface speed set-point (rad/s)")
+        ax.set_title(f"{m.drive_mode}: stick-slip in {m.stick_slip_share:.0%} of cells", fontsize=10)
+        fig.colorbar(im, ax=ax, label="severity (max−min)/(2·mean)")
+    axs[0][0].legend(loc="lower left", fontsize=7)
+    fig.suptitle("Fixed settings held for a 60 s episode after a 30 s warm-up at the same setting under the stiff PI drive")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

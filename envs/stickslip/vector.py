@@ -179,3 +179,94 @@ class DrillStringVectorEnv(VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         self._ready = False
+
+
+@dataclasses.dataclass(frozen=True)
+class StickSlipMap:
+    """Fixed-setting outcomes over the action box (one episode per cell, same seed)."""
+
+    drive_mode: str
+    speed_rad_s: NDArray[np.float64]
+    """[n_speed] surface-speed set-points, rad/s."""
+    wob_n: NDArray[np.float64]
+    """[n_wob] WOB commands, N."""
+    stick_fraction: NDArray[np.float64]
+    """[n_speed, n_wob] share of FE steps with the bit stuck over the episode."""
+    severity_index: NDArray[np.float64]
+    """[n_speed, n_wob] (max−min)/(2·mean) of the bit speed over the episode."""
+    mean_rop_m_s: NDArray[np.float64]
+
+    @property
+    def stick_slip_share(self) -> float:
+        """Share of the cells whose episode has any stuck time."""
+        return float(np.mean(self.stick_fraction > 0.0))
+
+
+def stick_slip_map(
+    config: EnvConfig | None = None, n_speed: int = 9, n_wob: int = 9, seed: int = 0, warm_from_setting: bool = True
+) -> StickSlipMap:
+    """Run every cell of an ``n_speed × n_wob`` grid of fixed actions for one
+    episode, all cells at once in the native vector env. With
+    ``warm_from_setting`` each cell's warm-up runs at its own setting (the
+    question "does this setting stick-slip?"); otherwise at the env's random
+    reset setting (the question "does holding this setting cure it?")."""
+    cfg = config if config is not None else EnvConfig()
+    sp = np.linspace(-1.0, 1.0, n_speed)
+    wb = np.linspace(-1.0, 1.0, n_wob)
+    grid = np.array([[a, b] for a in sp for b in wb])
+    v = DrillStringVectorEnv(len(grid), config=cfg)
+    b = v._b
+    opts = [{"warm_action": g} if warm_from_setting else None for g in grid]
+    b.reset(np.arange(len(grid)), [seed] * len(grid), opts)
+    for _ in range(b.max_steps):
+        b.step(grid)
+    ep = np.array([b.episode(i) for i in range(len(grid))])
+    col = {k: i for i, k in enumerate(EPISODE_KEYS)}
+    shape = (n_speed, n_wob)
+    return StickSlipMap(
+        drive_mode=cfg.drive.mode,
+        speed_rad_s=np.array([cfg.setpoints((a, 0.0))[0] for a in sp]),
+        wob_n=np.array([cfg.setpoints((0.0, x))[1] for x in wb]),
+        stick_fraction=ep[:, col["stick_fraction"]].reshape(shape),
+        severity_index=ep[:, col["severity_index"]].reshape(shape),
+        mean_rop_m_s=ep[:, col["mean_rop_m_s"]].reshape(shape),
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m stickslip.vector --out DIR``: the fixed-setting stick-slip map of every drive."""
+    import argparse
+    import json
+    from pathlib import Path
+
+    from .env import DRIVE_MODES, TopDrive
+    from .plotting import plot_stick_slip_maps
+
+    ap = argparse.ArgumentParser(prog="python -m stickslip.vector", description=main.__doc__)
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--n", type=int, default=9, help="grid points per axis (default 9)")
+    a = ap.parse_args(argv)
+    if a.n < 2:
+        ap.error(f"--n = {a.n} is invalid: must be at least 2")
+    a.out.mkdir(parents=True, exist_ok=True)
+    maps = [stick_slip_map(EnvConfig(drive=TopDrive(mode=m)), a.n, a.n) for m in DRIVE_MODES]  # type: ignore[arg-type]
+    plot_stick_slip_maps(maps, a.out / "stick_slip_map.png")
+    doc = {
+        m.drive_mode: {
+            "speed_rad_s": m.speed_rad_s.tolist(),
+            "wob_n": m.wob_n.tolist(),
+            "stick_fraction": m.stick_fraction.tolist(),
+            "severity_index": m.severity_index.tolist(),
+            "stick_slip_share": m.stick_slip_share,
+        }
+        for m in maps
+    }
+    (a.out / "stick_slip_map.json").write_text(json.dumps(doc, indent=1))
+    for m in maps:
+        print(f"{m.drive_mode:16s} cells with stick-slip: {m.stick_slip_share:.0%}")
+    print(f"wrote {a.out / 'stick_slip_map.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
