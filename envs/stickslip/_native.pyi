@@ -17,6 +17,9 @@ def check_params(params: Any, /) -> None: ...
 def stability_limit(params: Any, /) -> tuple[float, float]:
     """(2/omega_max in s, omega_max in rad/s)."""
 
+def omega_max(string: Any, /) -> float:
+    """omega_max (rad/s) of the string clamped at the top, O(n)."""
+
 def modes(string: Any, /) -> dict[str, NDArray[np.float64]]:
     """Keys: omega_rad_s [n], shapes [n, n] (dof, mode), node_depth_m [n + 1]."""
 
@@ -49,3 +52,40 @@ def monte_carlo(
 
 def layout() -> tuple[int, int]:
     """(SIMD lanes, samples per parallel task)."""
+
+def check_env_config(config: Any, /) -> None: ...
+
+class EnvBatch:
+    """`num_envs` drilling environments stepped in Rust (see stickslip.env / stickslip.vector)."""
+
+    num_envs: int
+    obs_dim: int
+    steps_per_interval: int
+    info_keys: list[str]
+    episode_keys: list[str]
+    def __init__(self, config: Any, num_envs: int) -> None: ...
+    def setpoints(self, a0: float, a1: float) -> tuple[float, float]:
+        """(speed rad/s, WOB N) commanded by an action."""
+    def reset(
+        self,
+        idx: NDArray[np.int64],
+        seeds: NDArray[np.uint64],
+        warm_actions: NDArray[np.float64],
+        friction: NDArray[np.float64],
+        obs: NDArray[np.float32],
+        info: NDArray[np.float64],
+    ) -> None:
+        """Reset envs `idx` (friction rows: mu_static, mu_sb, mu_cb, gamma_b); writes their obs and info rows."""
+    def step(
+        self,
+        actions: NDArray[np.float64],
+        obs: NDArray[np.float32],
+        reward: NDArray[np.float64],
+        info: NDArray[np.float64],
+        clipped: NDArray[np.uint8],
+    ) -> None:
+        """One control interval of every env; actions (num_envs, 2) finite, clipped to [-1, 1]; writes in place."""
+    def step_one(self, a0: float, a1: float) -> tuple[NDArray[np.float32], float, int, list[float]]:
+        """The single-env fast path: (obs, reward, clipped entries, info row)."""
+    def episode(self, i: int) -> list[float]:
+        """The episode metrics of env `i` (see `episode_keys`)."""

@@ -23,6 +23,7 @@ __all__ = [
     "stick_fraction",
     "CycleStatistics",
     "cycle_statistics",
+    "all_cycles",
     "switching_times",
     "Distribution",
     "distribution",
@@ -84,6 +85,39 @@ def cycle_statistics(events: Events, t_min_s: float = 0.0, t_max_s: float = np.i
         stick_s=float(np.mean(stick)) if stick else nan,
         slip_s=float(np.mean(slip)) if slip else nan,
     )
+
+
+def all_cycles(events: Events, t_min_s: float = 0.0, t_max_s: float = np.inf) -> dict[str, NDArray[np.float64]]:
+    """Every complete stick and slip phase of every sample inside a window.
+
+    Returns ``sample``, ``cycle`` (index within the sample's window), the phase
+    times ``enter_s``, ``leave_s`` (stick from enter to leave) and the next
+    ``enter_next_s``, with ``stick_s``, ``slip_s`` and ``period_s``: one row per
+    cycle enter → leave → enter, per sample.
+    """
+    m = (events.time_s >= t_min_s) & (events.time_s <= t_max_s)
+    smp, ent, t = events.sample[m], events.entering[m], events.time_s[m]
+    order = np.lexsort((t, smp))
+    smp, ent, t = smp[order], ent[order], t[order]
+    rows = []
+    cyc = 0
+    for i in range(len(t) - 2):
+        if i > 0 and smp[i] != smp[i - 1]:
+            cyc = 0
+        if ent[i] and not ent[i + 1] and ent[i + 2] and smp[i] == smp[i + 1] == smp[i + 2]:
+            rows.append((smp[i], cyc, t[i], t[i + 1], t[i + 2]))
+            cyc += 1
+    a = np.array(rows, dtype=float).reshape(-1, 5)
+    return {
+        "sample": a[:, 0].astype(np.int64),
+        "cycle": a[:, 1].astype(np.int64),
+        "enter_s": a[:, 2],
+        "leave_s": a[:, 3],
+        "enter_next_s": a[:, 4],
+        "stick_s": a[:, 3] - a[:, 2],
+        "slip_s": a[:, 4] - a[:, 3],
+        "period_s": a[:, 4] - a[:, 2],
+    }
 
 
 def nearest_event(events: Events, t_ref_s: float, entering: bool) -> tuple[float, float]:

@@ -21,6 +21,7 @@ range. Change a field with :func:`dataclasses.replace` (which validates again).
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Callable, Literal, Sequence
 
@@ -72,6 +73,8 @@ class Section:
     """Number of equal two-node finite elements."""
 
     def __post_init__(self) -> None:
+        if isinstance(self.n_elements, bool):
+            raise ValueError(f"n_elements = {self.n_elements!r} is invalid: must be an integer in [1, 100000]")
         _native.check_section(self)
 
     @property
@@ -215,7 +218,7 @@ class Params:
     @property
     def n_steps(self) -> int:
         """Number of time steps, round(duration_s / dt_s)."""
-        return max(1, int(round(self.duration_s / self.dt_s)))
+        return max(1, math.floor(self.duration_s / self.dt_s + 0.5))  # as the core: half away from zero
 
     def with_bit(self, **changes: object) -> "Params":
         """A copy with fields of :attr:`bit` changed, e.g. ``p.with_bit(stick_law="karnopp")``."""
@@ -420,22 +423,27 @@ def monte_carlo(
     n_samples = _check_int("n_samples", n_samples, 1, 10**8)
     seed = _check_int("seed", seed, 0, _SEED_MAX)
     record_every = _check_int("record_every", record_every, 1, 10**9)
+    if isinstance(snapshot_times_s, (str, bytes)) or not hasattr(snapshot_times_s, "__iter__"):
+        raise ValueError(f"snapshot_times_s = {snapshot_times_s!r} is invalid: must be a sequence of times in s")
     snaps = [_check_float(f"snapshot_times_s[{i}]", t) for i, t in enumerate(snapshot_times_s)]
     grid = None
     if pdf_grid is not None:
         if not isinstance(pdf_grid, PdfGrid):
             raise ValueError(f"pdf_grid = {pdf_grid!r} is invalid: must be a stickslip.PdfGrid")
         grid = (
-            float(pdf_grid.q_min_rad),
-            float(pdf_grid.q_max_rad),
+            _check_float("pdf_grid.q_min_rad", pdf_grid.q_min_rad, -math.inf),
+            _check_float("pdf_grid.q_max_rad", pdf_grid.q_max_rad, -math.inf),
             _check_int("pdf_grid.n_q", pdf_grid.n_q, 1, 100_000),
-            float(pdf_grid.u_min_rad_s),
-            float(pdf_grid.u_max_rad_s),
+            _check_float("pdf_grid.u_min_rad_s", pdf_grid.u_min_rad_s, -math.inf),
+            _check_float("pdf_grid.u_max_rad_s", pdf_grid.u_max_rad_s, -math.inf),
             _check_int("pdf_grid.n_u", pdf_grid.n_u, 1, 100_000),
         )
     window = None
     if path_window_s is not None:
-        t0, t1 = path_window_s
+        try:
+            t0, t1 = path_window_s
+        except (TypeError, ValueError):
+            raise ValueError(f"path_window_s = {path_window_s!r} is invalid: must be a pair (t0, t1) in s") from None
         window = (_check_float("path_window_s[0]", t0), _check_float("path_window_s[1]", t1))
     min_phase_s = _check_float("min_phase_s", min_phase_s)
     band = _check_float("paper_stick_band_rad_s", paper_stick_band_rad_s)
@@ -497,7 +505,6 @@ def natural_frequencies(string: DrillString | None = None) -> Modes:
 def stability_limit(params: Params | DrillString | None = None) -> float:
     """The central-difference stability limit 2/ω_max of eq. 10, s (Δt must be below it)."""
     if isinstance(params, DrillString):
-        omega_max = float(natural_frequencies(params).omega_rad_s[-1])
-        return 2.0 / omega_max
+        return 2.0 / float(_native.omega_max(params))
     p = params if params is not None else Params()
     return float(_native.stability_limit(p)[0])

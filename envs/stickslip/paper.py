@@ -319,11 +319,31 @@ def reproduce(out: Path, n_samples: int = 2000, duration_s: float = 200.0, seed:
             "enter_stick_displacement_rad": _dist(sw["enter_displacement_rad"]),
             "slip_duration_s": _dist(sw["enter_time_s"] - sw["leave_time_s"]),
         }
+        cyc = metrics.all_cycles(mc10.events, duration_s - 50.0, duration_s)
+        rand["10_rad_s"]["all_cycles_last_50_s"] = {
+            "n_cycles": int(len(cyc["stick_s"])),
+            "stick_s": _dist(cyc["stick_s"]),
+            "slip_s": _dist(cyc["slip_s"]),
+            "period_s": _dist(cyc["period_s"]),
+        }
         summary["random"][law] = rand
     summary["elapsed_s"] = time.perf_counter() - t_start
     with open(out / "summary.json", "w") as f:
-        json.dump(summary, f, indent=2, default=float)
+        json.dump(_json_safe(summary), f, indent=2, allow_nan=False)
     return summary
+
+
+def _json_safe(x: Any) -> Any:
+    """NaN and infinities become null (strict JSON)."""
+    if isinstance(x, dict):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_safe(v) for v in x]
+    if isinstance(x, (float, np.floating)):
+        return float(x) if np.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
 
 
 def main(argv: list[str] | None = None) -> int:

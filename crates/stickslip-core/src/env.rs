@@ -420,7 +420,7 @@ impl EnvModel {
         let zeta = top.impedance_nms_per_rad();
         let j_td = c.drive.inertia_kg_m2;
         let d = &c.drive;
-        let f1 = if d.soft_tuning_hz > 0.0 {
+        let f1 = if d.soft_tuning_hz > 0.0 || d.mode != DriveMode::SoftSpeed {
             d.soft_tuning_hz
         } else {
             c.string.modes_clamped()?.omega_rad_s[0] / (2.0 * std::f64::consts::PI)

@@ -49,7 +49,7 @@ impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Error::InvalidParameter { field, value, allowed } => {
-                write!(f, "{field} = {value} is invalid: {allowed}")
+                write!(f, "{field} = {} is invalid: {allowed}", num(*value))
             }
             Error::UnstableTimeStep { dt_s, limit_s, omega_max_rad_s } => write!(
                 f,
@@ -62,6 +62,16 @@ impl fmt::Display for Error {
             Error::Numerical(msg) => write!(f, "numerical failure: {msg}"),
             Error::Cancelled => write!(f, "cancelled"),
         }
+    }
+}
+
+/// A number as a person would write it: plain in [1e-4, 1e6), else in exponent form.
+fn num(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() || (1e-4..1e6).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
     }
 }
 

@@ -73,6 +73,23 @@ impl Section {
                 "must be an integer in [1, 100000]",
             ));
         }
+        // the element matrices must be representable: J, GJ/l and ρJl finite and non-zero
+        let l = self.length_m / self.n_elements as f64;
+        let j = self.polar_moment_m4();
+        let (k, m) = (self.shear_modulus_pa * j / l, self.density_kg_m3 * j * l);
+        let kmax = 12.0 * k / m;
+        for (what, v) in [("J", j), ("GJ/l", k), ("rho*J*l", m), ("12 GJ/(rho J l^2)", kmax)] {
+            if !(v.is_finite() && v > 1e-280 && v < 1e280) {
+                return Err(Error::invalid(
+                    &f("outer_diameter_m"),
+                    self.outer_diameter_m,
+                    format!(
+                        "the section's element {what} = {v:e} is out of the representable range \
+                         (check the diameters, length, density and shear modulus)"
+                    ),
+                ));
+            }
+        }
         Ok(())
     }
 }
@@ -385,8 +402,11 @@ pub fn max_eigenvalue(m: &Tridiag, k: &Tridiag, upper: f64) -> f64 {
         count
     };
     let (mut lo, mut hi) = (0.0, upper);
-    while below(hi) < n {
+    // `upper` bounds λ_max; doubling only guards against round-off in the bound
+    let mut tries = 0;
+    while below(hi) < n && tries < 64 && hi.is_finite() {
         hi *= 2.0;
+        tries += 1;
     }
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
@@ -402,10 +422,20 @@ pub fn max_eigenvalue(m: &Tridiag, k: &Tridiag, upper: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
+/// The most DOFs the dense modal analysis takes (3000 DOFs: about 0.2 GB and a minute).
+pub const MAX_DENSE_DOFS: usize = 3000;
+
 /// Solve `K φ = ω² M φ` for SPD tridiagonal M and symmetric semi-definite K
 /// (Cholesky reduction to a standard symmetric eigenproblem).
 pub fn generalized_eigen(m: &Tridiag, k: &Tridiag) -> Result<Modes> {
     let n = m.len();
+    if n > MAX_DENSE_DOFS {
+        return Err(Error::invalid(
+            "n_elements",
+            n as f64,
+            format!("the full modal analysis is dense (O(n^3)): at most {MAX_DENSE_DOFS} DOFs"),
+        ));
+    }
     let chol = m
         .to_dense()
         .cholesky()

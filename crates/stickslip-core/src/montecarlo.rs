@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use rayon::prelude::*;
 
 use crate::sim::{
-    check_record_every, diverged, min_steps, Block, Events, Integrator, Params, Tracker, PAPER_STICK_BAND_RAD_S,
+    check_min_phase, check_record_every, diverged, min_steps, Block, Events, Integrator, Params, Tracker, PAPER_STICK_BAND_RAD_S,
 };
 use crate::{check, Error, Result};
 
@@ -19,6 +19,9 @@ use crate::{check, Error, Result};
 pub const LANES: usize = 16;
 /// Samples per parallel task (a multiple of [`LANES`]).
 pub const CHUNK: usize = 64;
+
+/// The most stick-phase events one Monte Carlo keeps.
+pub const MAX_EVENTS: usize = 50_000_000;
 
 /// A (q, u) grid on which the probability densities of eqs. 14-15 are taken.
 #[derive(Clone, Debug, PartialEq)]
@@ -151,11 +154,11 @@ pub fn monte_carlo(
     if o.n_samples == 0 || o.n_samples > 100_000_000 {
         return Err(Error::invalid("n_samples", o.n_samples as f64, "must be an integer in [1, 1e8]"));
     }
-    check_record_every(o.record_every)?;
-    check::non_negative("min_phase_s", o.min_phase_s, "s")?;
-    check::positive("paper_stick_band_rad_s", o.paper_stick_band_rad_s, "rad/s")?;
     let it = Integrator::new(p)?;
     let n_steps = p.n_steps();
+    check_record_every(o.record_every, n_steps)?;
+    check_min_phase(o.min_phase_s, p)?;
+    check::positive("paper_stick_band_rad_s", o.paper_stick_band_rad_s, "rad/s")?;
     let dt = it.dt;
     let k = o.record_every;
     let n_rec = n_steps / k + 1;
@@ -199,9 +202,17 @@ pub fn monte_carlo(
             if t1 < t0 {
                 return Err(Error::invalid("path_window_s[1]", t1, format!("must be >= path_window_s[0] = {t0}")));
             }
-            let r0 = ((t0 / dt / k as f64).ceil() as usize).min(n_rec);
-            let r1 = ((t1 / dt / k as f64).floor() as usize + 1).min(n_rec);
+            let rec = |t: f64| (t / dt / k as f64).clamp(0.0, n_rec as f64);
+            let r0 = rec(t0).ceil() as usize;
+            let r1 = (rec(t1).floor() as usize + 1).min(n_rec);
             let count = r1.saturating_sub(r0);
+            if count == 0 {
+                return Err(Error::invalid(
+                    "path_window_s",
+                    t0,
+                    format!("the window [{t0}, {t1}] s holds no recorded time (records every {} s up to {} s)", k as f64 * dt, p.duration_s),
+                ));
+            }
             if (count as f64) * (o.n_samples as f64) > 2.0e8 {
                 return Err(Error::invalid(
                     "path_window_s",
@@ -215,6 +226,29 @@ pub fn monte_carlo(
     let min_st = min_steps(o.min_phase_s, dt);
     let n = o.n_samples;
     let n_chunks = n.div_ceil(CHUNK);
+    // memory: every chunk's statistics are kept until the ordered merge
+    let stats_bytes = n_chunks as f64 * n_rec as f64 * 36.0;
+    if stats_bytes > 4.0e9 {
+        return Err(Error::invalid(
+            "record_every",
+            k as f64,
+            format!("{n} samples x {n_rec} records need {:.1} GB of statistics: raise record_every or use fewer samples", stats_bytes / 1e9),
+        ));
+    }
+    if snap_steps.len() as f64 * n as f64 > 2.0e8 {
+        return Err(Error::invalid(
+            "snapshot_times_s",
+            snap_steps.len() as f64,
+            format!("{} snapshots x {n} samples is more than 2e8 values", snap_steps.len()),
+        ));
+    }
+    if let Some(g) = &o.pdf_grid {
+        let cells = snap_steps.len() as f64 * g.n_q as f64 * g.n_u as f64;
+        if cells > 5.0e7 {
+            return Err(Error::invalid("pdf_grid", cells, "snapshots x n_q x n_u must be at most 5e7 cells"));
+        }
+    }
+    let events_per_chunk = (MAX_EVENTS / n_chunks).max(1);
 
     let run_chunk = |c: usize| -> Result<ChunkOut> {
         let s0 = c * CHUNK;
@@ -278,8 +312,21 @@ pub fn monte_carlo(
                     next_snap += 1;
                 }
             }
+            // a non-finite state never becomes finite again: checking the end catches any step
+            for l in 0..active {
+                if !blk.q.iter().chain(blk.v.iter()).all(|x| x[l].is_finite()) {
+                    return Err(diverged(n_steps as f64 * dt));
+                }
+            }
             for e in block_events.into_iter().take(active) {
                 out.events.extend(e);
+            }
+            if out.events.len() > events_per_chunk {
+                return Err(Error::invalid(
+                    "min_phase_s",
+                    o.min_phase_s,
+                    format!("more than {MAX_EVENTS} stick events in all: raise min_phase_s"),
+                ));
             }
             progress.fetch_add(active, Ordering::Relaxed);
         }

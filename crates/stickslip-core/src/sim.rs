@@ -128,6 +128,13 @@ impl BitRock {
         check::non_negative(&f("mu_static"), self.mu_static, "-")?;
         check::non_negative(&f("mu_sb"), self.mu_sb, "-")?;
         check::non_negative(&f("mu_cb"), self.mu_cb, "-")?;
+        if self.mu_cb > self.mu_sb {
+            return Err(Error::invalid(
+                &f("mu_cb"),
+                self.mu_cb,
+                format!("the Coulomb level must not exceed mu_sb = {} (eq. 7 decays from mu_sb to mu_cb)", self.mu_sb),
+            ));
+        }
         check::non_negative(&f("gamma_b_s_per_rad"), self.gamma_b_s_per_rad, "s/rad")?;
         check::positive(&f("stick_band_rad_s"), self.stick_band_rad_s, "rad/s")?;
         check::non_negative(&f("noise_intensity"), self.noise_intensity, "(N*m)^2*s/rad")
@@ -586,9 +593,29 @@ impl Default for SimOptions {
     }
 }
 
-pub(crate) fn check_record_every(k: usize) -> Result<()> {
+/// The most values of one recorded series (about 0.4 GB of f64).
+pub const MAX_RECORDS: usize = 50_000_000;
+
+pub(crate) fn check_record_every(k: usize, n_steps: usize) -> Result<()> {
     if k == 0 || k > 1_000_000_000 {
         return Err(Error::invalid("record_every", k as f64, "must be an integer in [1, 1e9]"));
+    }
+    if n_steps / k + 1 > MAX_RECORDS {
+        return Err(Error::invalid(
+            "record_every",
+            k as f64,
+            format!("{} records per series is too many (at most {MAX_RECORDS}): raise record_every", n_steps / k + 1),
+        ));
+    }
+    Ok(())
+}
+
+/// `min_phase_s` must fit in the run (it sizes the stick indicator's window).
+pub(crate) fn check_min_phase(min_phase_s: f64, p: &Params) -> Result<()> {
+    check::non_negative("min_phase_s", min_phase_s, "s")?;
+    let max = p.duration_s.min(10.0);
+    if min_phase_s > max {
+        return Err(Error::invalid("min_phase_s", min_phase_s, format!("must be in [0, {max}] s (at most duration_s and 10 s)")));
     }
     Ok(())
 }
@@ -603,10 +630,10 @@ pub(crate) fn diverged(t: f64) -> Error {
 /// Simulate one sample path from rest. `seed` selects the noise stream
 /// (sample 0 of that seed, the same path as sample 0 of a Monte Carlo).
 pub fn simulate(p: &Params, seed: u64, opts: &SimOptions) -> Result<Trajectory> {
-    check_record_every(opts.record_every)?;
-    check::non_negative("min_phase_s", opts.min_phase_s, "s")?;
-    check::positive("paper_stick_band_rad_s", opts.paper_stick_band_rad_s, "rad/s")?;
     let it = Integrator::new(p)?;
+    check_record_every(opts.record_every, p.n_steps())?;
+    check_min_phase(opts.min_phase_s, p)?;
+    check::positive("paper_stick_band_rad_s", opts.paper_stick_band_rad_s, "rad/s")?;
     let n_steps = p.n_steps();
     let k = opts.record_every;
     let m = min_steps(opts.min_phase_s, it.dt);
@@ -634,6 +661,10 @@ pub fn simulate(p: &Params, seed: u64, opts: &SimOptions) -> Result<Trajectory> 
             tr.bit_torque_nm.push(out.torque[0]);
             tr.surface_torque_nm.push(surface);
         }
+    }
+    // a non-finite state never becomes finite again: checking the end catches any step
+    if !blk.q.iter().chain(blk.v.iter()).all(|x| x[0].is_finite()) {
+        return Err(diverged(n_steps as f64 * it.dt));
     }
     Ok(tr)
 }

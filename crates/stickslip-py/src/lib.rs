@@ -156,6 +156,13 @@ fn stability_limit(py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<(f64, f64)>
     run_detached(py, move || p.stability_limit())
 }
 
+/// ω_max (rad/s) of the string clamped at the top, in O(n) (Sturm bisection).
+#[pyfunction]
+fn omega_max(py: Python<'_>, o: &Bound<'_, PyAny>) -> PyResult<f64> {
+    let s = string_from(o, "")?;
+    run_detached(py, move || s.omega_max_clamped())
+}
+
 /// Natural frequencies (rad/s), mode shapes [dof, mode] and node depths (m) of
 /// the string clamped at the top.
 #[pyfunction]
@@ -672,6 +679,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check_params, m)?)?;
     m.add_function(wrap_pyfunction!(stability_limit, m)?)?;
     m.add_function(wrap_pyfunction!(modes, m)?)?;
+    m.add_function(wrap_pyfunction!(omega_max, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(monte_carlo, m)?)?;
     m.add_function(wrap_pyfunction!(layout, m)?)?;
