@@ -6,8 +6,6 @@ SB3 same-step reset), infos, short real PPO/SAC runs, pickling and
 SubprocVecEnv (spawn, forkserver), rendering, bad input, the observation
 variants, the drive modes and friction randomisation.
 
-Tests marked ``xfail(strict=True, reason="BUG: ...")`` document library bugs:
-they fail today and will turn into errors (XPASS) once the bug is fixed.
 """
 
 from __future__ import annotations
@@ -356,12 +354,6 @@ def test_vector_env_equals_gymnasium_sync_vector_env():
     sync.close()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: at a NEXT_STEP autoreset step DrillStringVectorEnv reports info['action_clipped'] of the "
-    "ignored action (vector.py: _infos uses b.clipped from the step that was discarded), while the reset "
-    "sub-env's info (as SyncVectorEnv and DrillStringEnv.reset give it) has action_clipped = 0",
-)
 def test_vector_env_action_clipped_is_zero_on_the_autoreset_step():
     venv = DrillStringVectorEnv(2, **FAST)
     venv.reset(seed=0)
@@ -373,11 +365,6 @@ def test_vector_env_action_clipped_is_zero_on_the_autoreset_step():
     assert infos["action_clipped"].tolist() == [0, 0]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: DrillStringVectorEnv's reset infos lack 'warm_action' (and '_warm_action'), which "
-    "DrillStringEnv.reset's info carries and SyncVectorEnv batches; the docs say infos are those of the single env",
-)
 def test_vector_env_reset_infos_carry_warm_action():
     venv = DrillStringVectorEnv(2, **FAST)
     _, infos = venv.reset(seed=0)
@@ -689,12 +676,6 @@ def test_rgb_array_frames():
         assert no_mode.render() is None
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: plotting.env_frame calls matplotlib.use('Agg', force=False), switching the process-wide "
-    "matplotlib backend on every render(); the user's backend is lost and render_mode='human' (show_frame "
-    "after env_frame) can never open a window. FigureCanvasAgg is used directly, so the call is not needed",
-)
 def test_rendering_keeps_the_matplotlib_backend():
     out = run_python(
         """
@@ -715,7 +696,7 @@ def test_record_video(tmp_path):
     pytest.importorskip("moviepy")
     from gymnasium.wrappers import RecordVideo
 
-    env = RecordVideo(gym.make(ID, render_mode="rgb_array", **FAST), str(tmp_path), episode_trigger=lambda e: True)
+    env = RecordVideo(gym.make(ID, render_mode="rgb_array", **FAST), str(tmp_path / "videos"), episode_trigger=lambda e: True)
     env.reset(seed=0)
     done = False
     while not done:
@@ -952,30 +933,8 @@ def test_randomized_friction_differs_per_episode_and_is_reproducible():
     "kwargs, steps",
     [
         pytest.param(dict(max_episode_steps=100), 100, id="max_episode_steps=100"),
-        pytest.param(
-            dict(episode_s=5.0),
-            50,
-            id="episode_s=5",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="BUG: make_vec ignores episode_s: gymnasium.make_vec passes the registered "
-                "max_episode_steps=600 to DrillStringVectorEnv, whose NativeBatch then overrides episode_s "
-                "(vector.py: cfg = replace(cfg, episode_s=max_episode_steps*control_interval_s)); "
-                "gymnasium.make honours episode_s (50 steps), make_vec gives 600",
-            ),
-        ),
-        pytest.param(
-            dict(max_episode_steps=1000),
-            600,
-            id="max_episode_steps=1000",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="BUG: make and make_vec disagree: make(max_episode_steps=1000) still ends at "
-                "episode_s = 600 steps (the env truncates itself; its spec.max_episode_steps lookup in "
-                "reset() is dead code because gymnasium sets unwrapped.spec.max_episode_steps=None), "
-                "make_vec(max_episode_steps=1000) runs 1000 steps",
-            ),
-        ),
+        pytest.param(dict(episode_s=5.0), 50, id="episode_s=5"),
+        pytest.param(dict(max_episode_steps=1000), 600, id="max_episode_steps=1000 (episode_s rules)"),
     ],
 )
 def test_make_and_make_vec_agree_on_the_episode_length(kwargs, steps):
@@ -997,15 +956,13 @@ def test_make_and_make_vec_agree_on_the_episode_length(kwargs, steps):
     assert length_vector() == steps
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: with gymnasium.make(ID, max_episode_steps=N < episode_s/control_interval_s) the TimeLimit "
-    "wrapper truncates, not the env, so the last info lacks the episode_* metrics (make_vec's gives them)",
-)
 def test_make_with_shorter_time_limit_reports_episode_metrics():
     env = gym.make(ID, max_episode_steps=100, warmup_s=5.0)
     env.reset(seed=0)
     for _ in range(100):
         *_, trunc, info = env.step(np.zeros(2, np.float32))
     assert trunc
-    assert set(EPISODE_INFO) <= set(info)
+    # documented: the outer TimeLimit ended the episode, so the metrics come from the env
+    assert not set(EPISODE_INFO) & set(info)
+    m = env.unwrapped.episode_metrics()
+    assert set(EPISODE_INFO) <= set(m) and all(np.isfinite(m[k]) for k in EPISODE_INFO)

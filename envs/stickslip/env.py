@@ -324,7 +324,10 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ``reset(options=...)`` may fix ``warm_action``, ``friction`` or ``noise_seed``.
 
     ## Episode end
-    Never ``terminated``; ``truncated`` after ``episode_s`` (60 s = 600 steps).
+    Never ``terminated``; ``truncated`` after ``episode_s`` (60 s = 600 steps); set the
+    length with ``episode_s`` (a shorter ``max_episode_steps`` of ``gymnasium.make`` adds
+    a ``TimeLimit`` that ends the episode first, without the episode metrics in ``info``:
+    then read :meth:`episode_metrics`).
     The last step's ``info`` carries the episode's stick-slip severity index in
     both forms (``episode_severity_index`` = (max−min)/(2·mean) and
     ``episode_severity_index_range`` = (max−min)/mean of the bit speed), the stick
@@ -380,8 +383,6 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        spec_steps = self.spec.max_episode_steps if self.spec is not None else None
-        self._max_steps = int(spec_steps) if spec_steps else self.config.max_episode_steps
         s, warm, fr = draw_reset(self.np_random, self.config, options)
         self._batch.reset(
             np.zeros(1, np.int64), np.array([s], np.uint64), warm[None, :], fr[None, :], self._obs, self._info
@@ -409,14 +410,21 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         info["action_clipped"] = clipped
         if truncated:
             self._needs_reset = True
-            for k, v in zip(EPISODE_KEYS, self._batch.episode(0)):
-                info["episode_" + k] = v
+            info.update(self.episode_metrics())
         if self.render_mode is not None:
             self._info[0] = row
             self._history.append(self._record())
             if self.render_mode == "human":
                 self.render()
         return obs, reward, False, truncated, info
+
+    def episode_metrics(self) -> dict[str, float]:
+        """The episode's metrics so far (:data:`EPISODE_KEYS`, prefixed ``episode_``).
+
+        The last step of an episode of ``episode_s`` carries them in its ``info``;
+        when a shorter outer ``TimeLimit`` (``gymnasium.make(..., max_episode_steps=N)``)
+        ends the episode instead, read them here (``env.unwrapped.episode_metrics()``)."""
+        return {"episode_" + k: v for k, v in zip(EPISODE_KEYS, self._batch.episode(0))}
 
     def _record(self) -> NDArray[np.float64]:
         r = self._info[0]

@@ -15,9 +15,7 @@ def env_frame(history: NDArray[np.float64], cfg: Any, size: tuple[int, int] = (9
     torque N·m) per control interval. Left: surface and bit speed traces; right:
     the (surface torque, bit speed) phase plane, in which stick-slip is a wide loop.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
+    # an off-screen canvas of its own: the process-wide matplotlib backend is left alone
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 

@@ -38,19 +38,22 @@ class NativeBatch:
             raise ValueError(f"config = {cfg!r} is invalid: must be a stickslip.EnvConfig")
         if overrides:
             cfg = dataclasses.replace(cfg, **overrides)
+        steps = cfg.max_episode_steps
         if max_episode_steps is not None:
             if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer)) or max_episode_steps < 1:
                 raise ValueError(f"max_episode_steps = {max_episode_steps!r} is invalid: must be an integer >= 1")
-            cfg = dataclasses.replace(cfg, episode_s=int(max_episode_steps) * cfg.control_interval_s)
+            # as gymnasium.make does: the env ends at episode_s, a TimeLimit may end it sooner
+            steps = min(steps, int(max_episode_steps))
         self.config = cfg
         self.n = n = int(num_envs)
-        self.max_steps = cfg.max_episode_steps
+        self.max_steps = steps
         self.engine = _native.EnvBatch(cfg, n)
         self.obs = np.zeros((n, cfg.obs_dim), np.float32)
         self.reward = np.zeros(n)
         self.info = np.zeros((n, len(INFO_KEYS)))
         self.clipped = np.zeros(n, np.uint8)
         self.t = np.zeros(n, np.int64)
+        self.warm = np.zeros((n, 2))
         self.rngs: list[np.random.Generator | None] = [None] * n
 
     def reset(self, idx: NDArray[np.int64], seeds: Sequence[int | None], options: Sequence[dict[str, Any] | None]) -> None:
@@ -66,6 +69,8 @@ class NativeBatch:
             seed_col[j], warm[j], fric[j] = draw_reset(self.rngs[i], self.config, options[j])
         self.engine.reset(np.asarray(idx, np.int64), seed_col, warm, fric, self.obs, self.info)
         self.t[idx] = 0
+        self.clipped[idx] = 0
+        self.warm[idx] = warm
 
     def step(self, actions: Any) -> None:
         a = np.asarray(actions, dtype=np.float64)
@@ -138,7 +143,10 @@ class DrillStringVectorEnv(VectorEnv):
         self._b.reset(idx, [seeds[i] for i in idx], [opts] * len(idx))
         self._autoreset[idx] = False
         self._ready = True
-        infos = self._infos(np.isin(np.arange(n), idx), np.zeros(n, np.bool_))
+        have = np.isin(np.arange(n), idx)
+        infos = self._infos(have, np.zeros(n, np.bool_))
+        infos["warm_action"] = self._b.warm.copy()
+        infos["_warm_action"] = have
         return self._b.obs.copy(), infos
 
     def step(self, actions: Any):
@@ -154,6 +162,11 @@ class DrillStringVectorEnv(VectorEnv):
         truncated[restart] = False
         self._autoreset = truncated.copy()
         infos = self._infos(np.ones(self.num_envs, np.bool_), truncated)
+        if restart.size:
+            mask = np.zeros(self.num_envs, np.bool_)
+            mask[restart] = True
+            infos["warm_action"] = b.warm.copy()
+            infos["_warm_action"] = mask
         terminated = np.zeros(self.num_envs, np.bool_)
         return b.obs.copy(), b.reward.copy(), terminated, truncated, infos
 
