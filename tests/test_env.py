@@ -703,7 +703,8 @@ def test_record_video(tmp_path):
         *_, term, trunc, _ = env.step(env.action_space.sample())
         done = term or trunc
     env.close()
-    assert list(tmp_path.glob("*.mp4"))
+    videos = list((tmp_path / "videos").glob("*.mp4"))
+    assert videos and videos[0].stat().st_size > 1000
 
 
 # ---------------------------------------------------------------- 11. bad input
