@@ -55,6 +55,9 @@ def layout() -> tuple[int, int]:
 
 def check_env_config(config: Any, /) -> None: ...
 
+INFO_KEYS: list[str]
+EPISODE_KEYS: list[str]
+
 class EnvBatch:
     """`num_envs` drilling environments stepped in Rust (see stickslip.env / stickslip.vector)."""
 

@@ -201,32 +201,16 @@ class EnvConfig:
         return np.array([2 * (speed_rad_s - s0) / (s1 - s0) - 1, 2 * (wob_n - w0) / (w1 - w0) - 1], np.float32)
 
 
-#: Per-step info keys (SI units), plus ``action_clipped`` (number of clipped action entries).
-INFO_KEYS: tuple[str, ...] = (
-    "surface_speed_rad_s",
-    "surface_torque_nm",
-    "motor_torque_nm",
-    "bit_speed_rad_s",
-    "bit_speed_min_rad_s",
-    "bit_speed_max_rad_s",
-    "bit_torque_nm",
-    "stuck_fraction",
-    "wob_n",
-    "rop_m_s",
-    "mse_pa",
-    "surface_torque_max_nm",
-)
-#: Episode-end info keys (prefixed ``episode_`` in ``info``).
-EPISODE_KEYS: tuple[str, ...] = (
-    "severity_index",
-    "severity_index_range",
-    "stick_fraction",
-    "mean_rop_m_s",
-    "bit_speed_mean_rad_s",
-    "bit_speed_min_rad_s",
-    "bit_speed_max_rad_s",
-    "depth_m",
-)
+#: Per-step info keys (SI units), plus ``action_clipped`` (number of clipped action entries):
+#: surface_speed_rad_s, surface_torque_nm, motor_torque_nm, bit_speed_rad_s (interval mean),
+#: bit_speed_min_rad_s, bit_speed_max_rad_s, bit_torque_nm, stuck_fraction, wob_n, rop_m_s,
+#: mse_pa, surface_torque_max_nm (defined once, in the bindings).
+INFO_KEYS: tuple[str, ...] = tuple(_native.INFO_KEYS)
+#: Episode-end info keys (prefixed ``episode_`` in ``info``): severity_index
+#: ((max−min)/(2·mean) of the bit speed), severity_index_range ((max−min)/mean),
+#: stick_fraction, mean_rop_m_s, bit_speed_mean/min/max_rad_s, depth_m, mse_pa (Teale,
+#: over the episode; inf if the bit did not advance), surface_torque_max_nm.
+EPISODE_KEYS: tuple[str, ...] = tuple(_native.EPISODE_KEYS)
 
 
 def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any] | None) -> tuple[int, NDArray, NDArray]:
@@ -266,16 +250,6 @@ def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any]
             raise ValueError(f"options['noise_seed'] = {s!r} is invalid: must be an integer in [0, 2**64)")
         seed = int(s)
     return seed, warm, fr
-
-
-def check_action(action: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:
-    """The action as float64 of ``shape``; ValueError for a wrong shape or a non-finite value."""
-    a = np.asarray(action, dtype=np.float64)
-    if a.shape != shape:
-        raise ValueError(f"action has shape {a.shape}, expected {shape}: {action!r}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"action must be finite, got {action!r}")
-    return a
 
 
 class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):

@@ -532,6 +532,10 @@ pub struct EpisodeOut {
     pub stick_fraction: f64,
     pub mean_rop_m_s: f64,
     pub depth_m: f64,
+    /// Teale's MSE over the episode, Pa (inf if the bit did not advance)
+    pub mse_pa: f64,
+    /// the largest surface (top-element) torque, N·m
+    pub surface_torque_max_nm: f64,
 }
 
 /// `L` environments stepped together in SIMD lanes (see [`crate::kernel`]).
@@ -562,6 +566,9 @@ pub struct EnvBlock<const L: usize> {
     ep_min: [f64; L],
     ep_max: [f64; L],
     ep_depth: [f64; L],
+    ep_erot: [f64; L],
+    ep_wob_sum: [f64; L],
+    ep_tmax: [f64; L],
     // downhole channel: ring of interval means, newest at `dh_pos - 1`
     dh_hist: Vec<[f64; L]>,
     dh_pos: usize,
@@ -597,6 +604,9 @@ impl<const L: usize> EnvBlock<L> {
             ep_min: [f64::INFINITY; L],
             ep_max: [f64::NEG_INFINITY; L],
             ep_depth: [0.0; L],
+            ep_erot: [0.0; L],
+            ep_wob_sum: [0.0; L],
+            ep_tmax: [f64::NEG_INFINITY; L],
             dh_hist: vec![[0.0; L]; m.history_len().max(1)],
             dh_pos: 0,
             intervals: [0; L],
@@ -666,6 +676,9 @@ impl<const L: usize> EnvBlock<L> {
         self.ep_min[k] = f64::INFINITY;
         self.ep_max[k] = f64::NEG_INFINITY;
         self.ep_depth[k] = 0.0;
+        self.ep_erot[k] = 0.0;
+        self.ep_wob_sum[k] = 0.0;
+        self.ep_tmax[k] = f64::NEG_INFINITY;
     }
 
     /// Set every lane's commands from its action (already clipped to [−1, 1]).
@@ -793,6 +806,9 @@ impl<const L: usize> EnvBlock<L> {
             self.ep_min[k] = self.ep_min[k].min(o.bit_speed_min);
             self.ep_max[k] = self.ep_max[k].max(o.bit_speed_max);
             self.ep_depth[k] += acc.depth[k];
+            self.ep_erot[k] += acc.e_rot[k];
+            self.ep_wob_sum[k] += acc.wob_sum[k];
+            self.ep_tmax[k] = self.ep_tmax[k].max(o.surface_torque_max);
         }
         // downhole channel
         let h = self.dh_hist.len();
@@ -854,6 +870,12 @@ impl<const L: usize> EnvBlock<L> {
             stick_fraction: if steps > 0 { self.ep_stuck[k] as f64 / steps as f64 } else { 0.0 },
             mean_rop_m_s: if t > 0.0 { self.ep_depth[k] / t } else { 0.0 },
             depth_m: self.ep_depth[k],
+            mse_pa: if self.ep_depth[k] > 0.0 {
+                (self.ep_wob_sum[k] / steps as f64) / m.area + self.ep_erot[k] / (m.area * self.ep_depth[k])
+            } else {
+                f64::INFINITY
+            },
+            surface_torque_max_nm: self.ep_tmax[k],
         }
     }
 
@@ -876,7 +898,7 @@ impl<const L: usize> EnvBlock<L> {
         }
         cp!(
             omega_set, wob_cmd, integ, integ_inner, hp_out, hp_in_prev, lp, tm_prev, vtop_prev, wob, ou, action,
-            ep_steps, ep_stuck, ep_sum, ep_min, ep_max, ep_depth, intervals, dh_value
+            ep_steps, ep_stuck, ep_sum, ep_min, ep_max, ep_depth, ep_erot, ep_wob_sum, ep_tmax, intervals, dh_value
         );
         // the downhole history is stored newest-last relative to each block's ring position
         let h = self.dh_hist.len();
@@ -917,6 +939,7 @@ struct Acc<const L: usize> {
     depth: [f64; L],
     e_rot: [f64; L],
     wob: [f64; L],
+    wob_sum: [f64; L],
 }
 
 impl<const L: usize> Acc<L> {
@@ -939,6 +962,7 @@ impl<const L: usize> Acc<L> {
             depth: [0.0; L],
             e_rot: [0.0; L],
             wob: [0.0; L],
+            wob_sum: [0.0; L],
         }
     }
 
@@ -994,6 +1018,7 @@ impl<const L: usize> Acc<L> {
             self.depth[k] += d * hi(dphi, 0.0) * inv_2pi;
             self.e_rot[k] += bit_torque[k] * dphi;
             self.wob[k] = wob[k];
+            self.wob_sum[k] += wob[k];
         }
     }
 

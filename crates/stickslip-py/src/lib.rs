@@ -432,7 +432,7 @@ fn info_row(o: &IntervalOut) -> [f64; 12] {
 }
 
 /// The names of the episode metrics written by `EnvBatch.episode`.
-const EPISODE_KEYS: [&str; 8] = [
+const EPISODE_KEYS: [&str; 10] = [
     "severity_index",
     "severity_index_range",
     "stick_fraction",
@@ -441,6 +441,8 @@ const EPISODE_KEYS: [&str; 8] = [
     "bit_speed_min_rad_s",
     "bit_speed_max_rad_s",
     "depth_m",
+    "mse_pa",
+    "surface_torque_max_nm",
 ];
 
 /// `num_envs` drilling environments stepped in Rust (one control interval per
@@ -659,6 +661,8 @@ impl EnvBatch {
             e.bit_speed_min,
             e.bit_speed_max,
             e.depth_m,
+            e.mse_pa,
+            e.surface_torque_max_nm,
         ])
     }
 }
@@ -685,5 +689,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(layout, m)?)?;
     m.add_function(wrap_pyfunction!(check_env_config, m)?)?;
     m.add_class::<EnvBatch>()?;
+    m.add("INFO_KEYS", INFO_KEYS.to_vec())?;
+    m.add("EPISODE_KEYS", EPISODE_KEYS.to_vec())?;
     Ok(())
 }
