@@ -1084,6 +1084,9 @@ pub enum EnvBatch {
     Wide16(EnvModel, Vec<EnvBlock<16>>),
 }
 
+/// Below this many lane-steps per control interval a batch steps on one thread.
+pub const PARALLEL_MIN_LANE_STEPS: usize = 2048;
+
 fn step_blocks<const L: usize>(
     m: &EnvModel,
     blocks: &mut [EnvBlock<L>],
@@ -1091,23 +1094,25 @@ fn step_blocks<const L: usize>(
     out: &mut [IntervalOut],
 ) -> Result<()> {
     use rayon::prelude::*;
-    let bad: Option<usize> = blocks
-        .par_iter_mut()
-        .zip(out.par_chunks_mut(L))
-        .enumerate()
-        .map(|(bi, (blk, o))| {
-            let mut a = [[0.0; 2]; L];
-            for (k, ak) in a.iter_mut().enumerate() {
-                if let Some(x) = actions.get(bi * L + k) {
-                    *ak = *x;
-                }
+    let one = |(bi, (blk, o)): (usize, (&mut EnvBlock<L>, &mut [IntervalOut]))| {
+        let mut a = [[0.0; 2]; L];
+        for (k, ak) in a.iter_mut().enumerate() {
+            if let Some(x) = actions.get(bi * L + k) {
+                *ak = *x;
             }
-            let r = blk.interval(m, &a);
-            let active = o.len();
-            o.copy_from_slice(&r[..active]);
-            (0..active).find(|&k| !blk.finite(k)).map(|k| bi * L + k)
-        })
-        .reduce(|| None, |x, y| x.or(y));
+        }
+        let r = blk.interval(m, &a);
+        let active = o.len();
+        o.copy_from_slice(&r[..active]);
+        (0..active).find(|&k| !blk.finite(k)).map(|k| bi * L + k)
+    };
+    // Waking the thread pool costs tens of microseconds: small batches run on
+    // the calling thread. Blocks are independent, so the results are the same.
+    let bad: Option<usize> = if blocks.len() * L * m.steps_per_interval < PARALLEL_MIN_LANE_STEPS {
+        blocks.iter_mut().zip(out.chunks_mut(L)).enumerate().map(one).fold(None, |x, y| x.or(y))
+    } else {
+        blocks.par_iter_mut().zip(out.par_chunks_mut(L)).enumerate().map(one).reduce(|| None, |x, y| x.or(y))
+    };
     match bad {
         Some(i) => Err(Error::Diverged { time_s: f64::NAN, detail: format!("environment {i} has a non-finite state") }),
         None => Ok(()),
