@@ -81,3 +81,63 @@ def plot_stick_slip_maps(maps: list[Any], path: Any) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_bars(rows: list[dict[str, Any]], path: Any) -> None:
+    """Bar charts of the severity index and ROP per controller, with 95 % intervals."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [r["controller"] for r in rows]
+    fig, axs = plt.subplots(1, 3, figsize=(15, 0.45 * len(rows) + 2.2))
+    for ax, (key, label, scale) in zip(
+        axs,
+        (("severity_index", "severity index (max−min)/(2·mean)", 1.0), ("stick_fraction", "stick fraction", 1.0),
+         ("mean_rop_m_s", "ROP (m/h)", 3600.0)),
+    ):
+        m = np.array([r[key] for r in rows]) * scale
+        lo = np.array([r[key + "_lo"] for r in rows]) * scale
+        hi = np.array([r[key + "_hi"] for r in rows]) * scale
+        err = np.vstack([np.clip(m - lo, 0, None), np.clip(hi - m, 0, None)])
+        y = np.arange(len(rows))
+        ax.barh(y, np.nan_to_num(m), xerr=np.nan_to_num(err), color="C0", alpha=0.8, capsize=3)
+        ax.set_yticks(y, names if ax is axs[0] else [""] * len(rows), fontsize=8)
+        ax.invert_yaxis()
+        ax.set_xlabel(label)
+        ax.grid(axis="x", alpha=0.3)
+    fig.suptitle("Held-out episodes: mean (IQM for agents over training seeds) with 95 % bootstrap intervals")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_traces(results: list[Any], path: Any) -> None:
+    """Bit speed against time and the surface-torque / bit-speed phase plane of
+    each controller's first evaluation episode (the same friction seed for all)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(results)
+    fig, axs = plt.subplots(n, 2, figsize=(13, 2.3 * n + 0.6), squeeze=False, gridspec_kw={"width_ratios": [3, 1]})
+    for (a, b), r in zip(axs, results):
+        tr = r.trace
+        t = tr["t_s"]
+        a.fill_between(t, tr["bit_speed_min_rad_s"], tr["bit_speed_max_rad_s"], alpha=0.3, color="C1", lw=0)
+        a.plot(t, tr["bit_speed_rad_s"], color="C1", lw=0.8, label="bit speed (mean, min–max)")
+        a.plot(t, tr["surface_speed_rad_s"], color="C0", lw=1.0, label="surface speed")
+        a.set_ylabel("rad/s")
+        a.set_title(r.name, fontsize=9, loc="left")
+        a.grid(alpha=0.3)
+        b.plot(tr["surface_torque_nm"] / 1e3, tr["bit_speed_rad_s"], lw=0.6, color="C1")
+        b.set_xlabel("surface torque (kN·m)", fontsize=8)
+        b.set_ylabel("bit speed (rad/s)", fontsize=8)
+        b.grid(alpha=0.3)
+    axs[0][0].legend(loc="upper right", fontsize=7)
+    axs[-1][0].set_xlabel("time in episode (s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

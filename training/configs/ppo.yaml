@@ -1,0 +1,17 @@
+# PPO on stickslip/DrillString-v0, rl_zoo3's hyperparameter format
+# (python -m rl_zoo3.train --algo ppo --env stickslip/DrillString-v0 --gym-packages stickslip --conf-file training/configs/ppo.yaml)
+stickslip/DrillString-v0:
+  n_envs: 16
+  n_timesteps: !!float 3e5
+  policy: 'MlpPolicy'
+  n_steps: 256
+  batch_size: 512
+  n_epochs: 5
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"

@@ -1,0 +1,193 @@
+"""Train a PPO or SAC controller on the native vector env.
+
+    python -m training.train --algo ppo --config training/configs/ppo.yaml [--seed 0] [--timesteps N] [--out runs/ppo_s0]
+
+Hyperparameters come from a YAML file in rl_zoo3's format (a mapping from the env
+id to ``n_envs``, ``n_timesteps``, ``policy``, ``policy_kwargs`` and the
+algorithm's own arguments). The run folder gets: ``model.zip`` (final),
+``best_model.zip`` (best on the validation episodes of the evaluation callback,
+a separate env with seeds disjoint from training and from the held-out test
+seeds), ``checkpoints/``, tensorboard logs in ``tb/``, and ``run.json`` with the
+configuration, the command line and the package versions. A progress bar shows
+the training; Ctrl-C saves ``model.zip`` before exiting.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+import stickslip
+from stickslip.env import EnvConfig
+from stickslip.evaluation import TRAIN_SEED_MAX, validation_seeds
+
+ALGOS = ("ppo", "sac")
+#: rl_zoo3 keys that are not constructor arguments of the algorithm.
+_ZOO_KEYS = {"n_envs", "n_timesteps", "policy", "policy_kwargs", "normalize", "env_wrapper", "frame_stack", "callback"}
+
+
+def load_hyperparams(path: Path, env_id: str = stickslip.ENV_ID) -> dict[str, Any]:
+    """The hyperparameters of ``env_id`` from an rl_zoo3-format YAML file."""
+    if not path.is_file():
+        raise FileNotFoundError(f"config file {path} does not exist")
+    doc = yaml.safe_load(path.read_text())
+    if not isinstance(doc, dict) or env_id not in doc:
+        raise ValueError(f"{path} has no entry for {env_id!r} (rl_zoo3 format: a mapping from env id to hyperparameters)")
+    hp = dict(doc[env_id])
+    for k in ("normalize", "env_wrapper", "frame_stack", "callback"):
+        if hp.get(k):
+            raise ValueError(f"{path}: {k!r} is not supported by training.train (the env is already normalised)")
+    return hp
+
+
+def policy_kwargs(text: Any) -> dict[str, Any]:
+    """rl_zoo3 writes policy_kwargs as a Python expression such as ``dict(net_arch=[64, 64])``."""
+    if text is None:
+        return {}
+    if isinstance(text, dict):
+        return text
+    import torch.nn as nn
+
+    try:
+        v = eval(str(text), {"__builtins__": {}}, {"dict": dict, "nn": nn, "list": list})  # noqa: S307 (config file)
+    except Exception as e:  # noqa: BLE001
+        raise ValueError(f"policy_kwargs = {text!r} could not be read: {e}") from None
+    if not isinstance(v, dict):
+        raise ValueError(f"policy_kwargs = {text!r} must evaluate to a dict")
+    return v
+
+
+def versions() -> dict[str, str]:
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=Path(__file__).parent).stdout.strip()
+    except OSError:
+        commit = ""
+    return {
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "torch": torch.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "gymnasium": gymnasium.__version__,
+        "stickslip": stickslip.__version__,
+        "git_commit": commit,
+    }
+
+
+def make_model(algo: str, hp: dict[str, Any], env: Any, seed: int, tb: str | None, verbose: int = 0) -> Any:
+    from stable_baselines3 import PPO, SAC
+
+    cls = {"ppo": PPO, "sac": SAC}[algo]
+    kwargs = {k: v for k, v in hp.items() if k not in _ZOO_KEYS}
+    return cls(hp.get("policy", "MlpPolicy"), env, seed=seed, tensorboard_log=tb, verbose=verbose,
+               policy_kwargs=policy_kwargs(hp.get("policy_kwargs")), **kwargs)
+
+
+def train(
+    algo: str,
+    config_path: Path,
+    out: Path,
+    seed: int = 0,
+    timesteps: int | None = None,
+    env_config: EnvConfig | None = None,
+    eval_freq: int = 10_000,
+    n_eval_episodes: int = 16,
+    progress_bar: bool = True,
+    checkpoint_freq: int = 50_000,
+) -> Path:
+    """Train and save; returns the path of the final model."""
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from stickslip.sb3 import DrillStringVecEnv
+
+    if algo not in ALGOS:
+        raise ValueError(f"algo = {algo!r} is invalid: must be one of {ALGOS}")
+    if not 0 <= seed < TRAIN_SEED_MAX // 1000:
+        raise ValueError(f"seed = {seed} is invalid: must be in [0, {TRAIN_SEED_MAX // 1000})")
+    hp = load_hyperparams(Path(config_path))
+    n_envs = int(hp.get("n_envs", 1))
+    if not 1 <= n_envs <= 1000:
+        raise ValueError(f"n_envs = {n_envs} is invalid: must be in [1, 1000]")
+    total = int(timesteps if timesteps is not None else hp.get("n_timesteps", 1e5))
+    if total < 1:
+        raise ValueError(f"timesteps = {total} is invalid: must be >= 1")
+    cfg = env_config if env_config is not None else EnvConfig()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    env = VecMonitor(DrillStringVecEnv(n_envs, config=cfg))
+    env.seed(seed * 1000)  # sub-env i: seed*1000 + i, below the evaluation seeds
+    eval_env = VecMonitor(DrillStringVecEnv(n_eval_episodes, config=cfg))
+    eval_env.seed(validation_seeds(1)[0])
+    model = make_model(algo, hp, env, seed, str(out / "tb"))
+    run = {
+        "algo": algo,
+        "seed": seed,
+        "timesteps": total,
+        "hyperparams": hp,
+        "config_file": str(config_path),
+        "env_config": dataclasses.asdict(cfg),
+        "command": sys.argv,
+        "versions": versions(),
+        "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+    }
+    (out / "run.json").write_text(json.dumps(run, indent=1, default=str))
+    (out / "config.yaml").write_text(yaml.safe_dump({stickslip.ENV_ID: hp}))
+    callbacks = CallbackList([
+        CheckpointCallback(max(checkpoint_freq // n_envs, 1), str(out / "checkpoints"), name_prefix=algo),
+        EvalCallback(eval_env, n_eval_episodes=n_eval_episodes, eval_freq=max(eval_freq // n_envs, 1),
+                     best_model_save_path=str(out), log_path=str(out / "eval"), deterministic=True, verbose=0),
+    ])
+    final = out / "model.zip"
+    try:
+        model.learn(total_timesteps=total, callback=callbacks, progress_bar=progress_bar, tb_log_name=algo)
+    except KeyboardInterrupt:
+        model.save(final)
+        print(f"\ninterrupted: saved {final} after {model.num_timesteps} steps", file=sys.stderr)
+        raise SystemExit(130)
+    finally:
+        env.close()
+        eval_env.close()
+    model.save(final)
+    run["finished"] = time.strftime("%Y-%m-%d %H:%M:%S")
+    run["num_timesteps"] = int(model.num_timesteps)
+    (out / "run.json").write_text(json.dumps(run, indent=1, default=str))
+    return final
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m training.train", description=__doc__.splitlines()[0])
+    ap.add_argument("--algo", required=True, choices=ALGOS)
+    ap.add_argument("--config", type=Path, default=None, help="rl_zoo3-format YAML (default training/configs/<algo>.yaml)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--timesteps", type=int, default=None, help="override n_timesteps of the config")
+    ap.add_argument("--out", type=Path, default=None, help="run folder (default runs/<algo>_s<seed>)")
+    ap.add_argument("--eval-freq", type=int, default=10_000, help="env steps between validation evaluations")
+    ap.add_argument("--no-progress", action="store_true")
+    a = ap.parse_args(argv)
+    cfg_path = a.config or Path(__file__).parent / "configs" / f"{a.algo}.yaml"
+    out = a.out or Path("runs") / f"{a.algo}_s{a.seed}"
+    try:
+        final = train(a.algo, cfg_path, out, a.seed, a.timesteps, eval_freq=a.eval_freq, progress_bar=not a.no_progress)
+    except (ValueError, FileNotFoundError) as e:
+        ap.error(str(e))
+    print(f"saved {final} (best on validation: {out / 'best_model.zip'})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
