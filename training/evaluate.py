@@ -76,12 +76,14 @@ def run(
         r = evaluate([Controller(algo.upper(), model, cfg.drive.mode)], cfg, n_episodes, progress=progress)[0]
         r.run = str(path)
         results.append(r)
-    if agents:
-        first = [r for r in results if r.name == agents[0][0].upper()]
-        pooled = EpisodeResults(first[0].name, first[0].drive_mode, first[0].seeds,
-                                {k: np.concatenate([r.metrics[k] for r in first]) for k in first[0].metrics})
-        if speed is None and wob is None:
-            # the baselines hold the agent's mean set-point; "fixed" there is the matched baseline
+    groups: dict[str, list[EpisodeResults]] = {}
+    for r in results:
+        groups.setdefault(r.name, []).append(r)
+    for i, (gname, rs) in enumerate(groups.items()):
+        pooled = EpisodeResults(gname, rs[0].drive_mode, rs[0].seeds,
+                                {k: np.concatenate([r.metrics[k] for r in rs]) for k in rs[0].metrics})
+        if i == 0 and speed is None and wob is None:
+            # the baselines hold the first agent's mean set-point; "fixed" there is its matched baseline
             speed = float(np.mean(pooled.metrics["surface_speed_rad_s"]))
             wob = float(np.mean(pooled.metrics["wob_n"]))
             names = [n for n in names if n != "fixed"]
