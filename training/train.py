@@ -145,7 +145,6 @@ def train(
         "versions": versions(),
         "started": time.strftime("%Y-%m-%d %H:%M:%S"),
     }
-    (out / "run.json").write_text(json.dumps(run, indent=1, default=str))
     (out / "config.yaml").write_text(yaml.safe_dump({stickslip.ENV_ID: hp}))
     callbacks = CallbackList([
         CheckpointCallback(max(checkpoint_freq // n_envs, 1), str(out / "checkpoints"), name_prefix=algo),
@@ -154,6 +153,7 @@ def train(
     ])
     final = out / "model.zip"
     try:
+        (out / "run.json").write_text(json.dumps(run, indent=1, default=str))
         model.learn(total_timesteps=total, callback=callbacks, progress_bar=progress_bar, tb_log_name=algo)
     except KeyboardInterrupt:
         model.save(final)
