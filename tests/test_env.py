@@ -33,7 +33,7 @@ from stickslip.vector import DrillStringVectorEnv
 
 ID = stickslip.ENV_ID
 #: A short configuration: 5 s warm-up, 5 s = 50-step episodes.
-FAST = dict(episode_s=5.0, warmup_s=5.0)
+FAST = dict(episode_s=5.0, warmup_s=5.0, metrics_start_s=0.0)
 FAST_STEPS = 50
 EPISODE_INFO = tuple("episode_" + k for k in EPISODE_KEYS)
 
@@ -211,7 +211,8 @@ def test_spaces_types_and_a_whole_default_episode():
     last = infos[-1]
     for k in EPISODE_INFO:
         assert isinstance(last[k], float) and math.isfinite(last[k]), k
-    # the episode metrics agree with the per-step infos
+    # the episode metrics agree with the per-step infos of the metrics window
+    infos = infos[int(round(cfg.metrics_start_s / cfg.control_interval_s)):]
     bit = np.array([i["bit_speed_rad_s"] for i in infos])
     assert last["episode_severity_index_range"] == pytest.approx(2 * last["episode_severity_index"])
     assert last["episode_bit_speed_mean_rad_s"] == pytest.approx(bit.mean(), rel=1e-9)
@@ -222,7 +223,7 @@ def test_spaces_types_and_a_whole_default_episode():
     assert last["episode_stick_fraction"] == pytest.approx(np.mean([i["stuck_fraction"] for i in infos]), abs=1e-12)
     depth = sum(i["rop_m_s"] * cfg.control_interval_s for i in infos)
     assert last["episode_depth_m"] == pytest.approx(depth, rel=1e-9)
-    assert last["episode_mean_rop_m_s"] == pytest.approx(depth / cfg.episode_s, rel=1e-9)
+    assert last["episode_mean_rop_m_s"] == pytest.approx(depth / (cfg.episode_s - cfg.metrics_start_s), rel=1e-9)
     # the raw env refuses to step past its end
     with pytest.raises(RuntimeError):
         env.unwrapped.step(np.zeros(2, np.float32))
@@ -559,7 +560,7 @@ def test_ppo_on_native_vecenv_save_load_evaluate(tmp_path, torch_threads):
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
-    venv = VecMonitor(DrillStringVecEnv(num_envs=8, episode_s=10.0, warmup_s=5.0))
+    venv = VecMonitor(DrillStringVecEnv(num_envs=8, episode_s=10.0, warmup_s=5.0, metrics_start_s=0.0))
     model = PPO("MlpPolicy", venv, n_steps=256, batch_size=256, n_epochs=2, seed=0, device="cpu", verbose=0)
     before = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(total_timesteps=4096)
@@ -575,7 +576,7 @@ def test_ppo_on_native_vecenv_save_load_evaluate(tmp_path, torch_threads):
     assert np.array_equal(model.predict(probe, deterministic=True)[0], loaded.predict(probe, deterministic=True)[0])
 
     def evaluate(m):
-        ev = DummyVecEnv([lambda: Monitor(DrillStringEnv(episode_s=10.0, warmup_s=5.0))])
+        ev = DummyVecEnv([lambda: Monitor(DrillStringEnv(episode_s=10.0, warmup_s=5.0, metrics_start_s=0.0))])
         ev.seed(123)
         return evaluate_policy(m, ev, n_eval_episodes=2, deterministic=True, return_episode_rewards=True)
 
@@ -617,7 +618,7 @@ def test_sac_on_single_env(torch_threads):
 
 
 def test_env_and_config_pickle():
-    cfg = EnvConfig(episode_s=5.0, warmup_s=5.0, drive=TopDrive(mode="soft_speed"), reward=RewardWeights(rop=2.0))
+    cfg = EnvConfig(episode_s=5.0, warmup_s=5.0, metrics_start_s=0.0, drive=TopDrive(mode="soft_speed"), reward=RewardWeights(rop=2.0))
     cfg2 = pickle.loads(pickle.dumps(cfg))
     assert cfg2 == cfg and cfg2.drive.mode == "soft_speed"
     env = DrillStringEnv(cfg)
@@ -681,7 +682,7 @@ def test_rendering_keeps_the_matplotlib_backend():
         """
         import matplotlib, matplotlib.pyplot as plt, stickslip
         before = matplotlib.get_backend()
-        env = stickslip.DrillStringEnv(render_mode="rgb_array", episode_s=5.0, warmup_s=5.0)
+        env = stickslip.DrillStringEnv(render_mode="rgb_array", episode_s=5.0, warmup_s=5.0, metrics_start_s=0.0)
         env.reset(seed=0)
         env.render()
         print(before, matplotlib.get_backend())
@@ -769,7 +770,7 @@ def test_unstable_time_step_names_the_stability_limit():
     assert 0.002 < limit < 0.01
     # just below the limit is accepted, just above is not
     for dt, ok in ((0.99 * limit, True), (1.01 * limit, False)):
-        kw = dict(dt_s=dt, control_interval_s=10 * dt, episode_s=100 * dt, downhole_period_s=10 * dt, warmup_s=0.0)
+        kw = dict(dt_s=dt, control_interval_s=10 * dt, episode_s=100 * dt, downhole_period_s=10 * dt, warmup_s=0.0, metrics_start_s=0.0)
         if ok:
             EnvConfig(**kw)
         else:
@@ -934,7 +935,7 @@ def test_randomized_friction_differs_per_episode_and_is_reproducible():
     "kwargs, steps",
     [
         pytest.param(dict(max_episode_steps=100), 100, id="max_episode_steps=100"),
-        pytest.param(dict(episode_s=5.0), 50, id="episode_s=5"),
+        pytest.param(dict(episode_s=5.0, metrics_start_s=0.0), 50, id="episode_s=5"),
         pytest.param(dict(max_episode_steps=1000), 600, id="max_episode_steps=1000 (episode_s rules)"),
     ],
 )
@@ -958,7 +959,7 @@ def test_make_and_make_vec_agree_on_the_episode_length(kwargs, steps):
 
 
 def test_make_with_shorter_time_limit_reports_episode_metrics():
-    env = gym.make(ID, max_episode_steps=100, warmup_s=5.0)
+    env = gym.make(ID, max_episode_steps=100, warmup_s=5.0, metrics_start_s=5.0)
     env.reset(seed=0)
     for _ in range(100):
         *_, trunc, info = env.step(np.zeros(2, np.float32))

@@ -21,7 +21,7 @@ from training import evaluate as ev
 from training import train as tr
 
 ROOT = Path(__file__).resolve().parents[1]
-FAST = ss.EnvConfig(episode_s=10.0, warmup_s=5.0)
+FAST = ss.EnvConfig(episode_s=10.0, warmup_s=5.0, metrics_start_s=2.0)
 torch.set_num_threads(1)
 
 
@@ -168,3 +168,22 @@ def test_rl_zoo3_trains_on_the_env(tmp_path):
     )
     assert r.returncode == 0, r.stderr[-3000:]
     assert list(tmp_path.rglob("stickslip-DrillString-v0.zip"))
+
+
+def test_training_envs_use_their_own_seeds_and_validation_is_fixed():
+    from stable_baselines3 import PPO
+
+    from stickslip.sb3 import DrillStringVecEnv
+
+    env = DrillStringVecEnv(3, config=FAST)
+    PPO("MlpPolicy", env, seed=7, n_steps=64, batch_size=64)  # SB3 seeds the env with 7 here ...
+    env.seed(7000)  # ... so training.train reseeds it afterwards
+    ref = DrillStringVecEnv(3, config=FAST)
+    ref.seed(7000)
+    assert np.array_equal(env.reset(), ref.reset())
+    val = DrillStringVecEnv(3, config=FAST, reset_seed=E.VALIDATION_SEED_BASE)
+    first = val.reset()
+    val.step(np.zeros((3, 2), np.float32))
+    assert np.array_equal(val.reset(), first)  # the same validation episodes at every evaluation
+    src = (ROOT / "training" / "train.py").read_text()
+    assert src.index("make_model(algo") < src.index("env.seed(seed * 1000)")

@@ -79,27 +79,36 @@ def run(
     groups: dict[str, list[EpisodeResults]] = {}
     for r in results:
         groups.setdefault(r.name, []).append(r)
-    for i, (gname, rs) in enumerate(groups.items()):
+    if (speed is None) != (wob is None):
+        raise ValueError("give both --speed and --wob, or neither")
+    baselines: list[Controller] = []
+    for gname, rs in groups.items():
         pooled = EpisodeResults(gname, rs[0].drive_mode, rs[0].seeds,
                                 {k: np.concatenate([r.metrics[k] for r in rs]) for k in rs[0].metrics})
-        if i == 0 and speed is None and wob is None:
-            # the baselines hold the first agent's mean set-point; "fixed" there is its matched baseline
-            speed = float(np.mean(pooled.metrics["surface_speed_rad_s"]))
-            wob = float(np.mean(pooled.metrics["wob_n"]))
-            names = [n for n in names if n != "fixed"]
-        results += evaluate([matched_fixed(pooled, cfg)], cfg, n_episodes, progress=progress)
-    if names:
-        if (speed is None) != (wob is None):
-            raise ValueError("give both --speed and --wob, or neither")
+        matched = matched_fixed(pooled, cfg)
+        baselines.append(matched)
+        if speed is None:
+            # every baseline at the agent's own mean set-point ("fixed" there is the matched baseline)
+            s_, w_ = cfg.setpoints(matched.policy.action)
+            for n in dict.fromkeys(names):
+                if n not in ("fixed", "stiff_pi"):
+                    c = baseline(n, cfg, speed_rad_s=s_, wob_n=w_)
+                    baselines.append(Controller(f"{n} at {gname}'s set-point", c.policy, c.drive_mode))
+    if names and (speed is not None or not groups):
         if speed is not None:
             speed = float(np.clip(speed, cfg.speed_min_rad_s, cfg.speed_max_rad_s))
             wob = float(np.clip(wob, cfg.wob_min_n, cfg.wob_max_n))
-        ctrls: list[Controller] = [baseline(n, cfg, speed_rad_s=speed, wob_n=wob) for n in dict.fromkeys(names)]
-        results += evaluate(ctrls, cfg, n_episodes, progress=progress)
-    smap = stick_slip_map(cfg) if with_map else None
+        baselines += [baseline(n, cfg, speed_rad_s=speed, wob_n=wob) for n in dict.fromkeys(names)]
+    if baselines:
+        results += evaluate(baselines, cfg, n_episodes, progress=progress)
+    smap = [stick_slip_map(cfg), stick_slip_map(cfg, warm_from_setting=False)] if with_map else None
     note = ""
     if speed is not None:
         note = f"Baselines hold {speed:.2f} rad/s and {wob / 1e3:.0f} kN."
+    elif groups:
+        note = ("Every baseline holds the mean surface speed and WOB of the agent it is named after; the drives that "
+                "yield to torque (Z-Torque, torque feedback) may then turn slower on average than their set-point, "
+                "see the mean surface speed column.")
     paths = write_report(results, out, cfg, smap, notes=note)
     rows = summarise(results)
     print(markdown_table(rows))
@@ -115,9 +124,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--speed", type=float, default=None, help="baseline surface speed set-point, rad/s")
     ap.add_argument("--wob", type=float, default=None, help="baseline WOB, N")
     ap.add_argument("--no-map", action="store_true", help="skip the fixed-setting stick-slip map")
+    ap.add_argument("--randomize-friction", action="store_true",
+                    help="draw the friction coefficients per episode (EnvConfig.randomize_friction)")
     a = ap.parse_args(argv)
     try:
-        run(a.items, a.out, a.episodes, a.speed, a.wob, with_map=not a.no_map)
+        cfg = EnvConfig(randomize_friction=a.randomize_friction)
+        run(a.items, a.out, a.episodes, a.speed, a.wob, config=cfg, with_map=not a.no_map)
     except (ValueError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

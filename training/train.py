@@ -130,10 +130,12 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
 
     env = VecMonitor(DrillStringVecEnv(n_envs, config=cfg))
-    env.seed(seed * 1000)  # sub-env i: seed*1000 + i, below the evaluation seeds
-    eval_env = VecMonitor(DrillStringVecEnv(n_eval_episodes, config=cfg))
-    eval_env.seed(validation_seeds(1)[0])
+    # the same validation episodes at every evaluation, so that "best" is not picked on noise
+    eval_env = VecMonitor(DrillStringVecEnv(n_eval_episodes, config=cfg, reset_seed=validation_seeds(1)[0]))
     model = make_model(algo, hp, env, seed, str(out / "tb"))
+    # after the model: SB3 seeds the env with `seed` while it is built; training sub-env i
+    # must use seed*1000 + i, below the evaluation and validation seeds
+    env.seed(seed * 1000)
     run = {
         "algo": algo,
         "seed": seed,

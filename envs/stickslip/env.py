@@ -132,6 +132,10 @@ class EnvConfig:
     reward: RewardWeights = field(default_factory=RewardWeights)
     warmup_s: float = 30.0
     """Warm-up from rest at the reset setting under the stiff PI drive, s."""
+    metrics_start_s: float = 20.0
+    """The episode metrics (``episode_*`` in the last info: severity, stick fraction, ROP,
+    MSE, peaks) cover the episode from this time on, s, so that they measure the
+    controller's steady state, not its way out of the start; must be below ``episode_s``."""
     warmup_speed_action: tuple[float, float] = (-1.0, 0.5)
     warmup_wob_action: tuple[float, float] = (0.0, 1.0)
     """The reset setting is drawn uniformly from these action ranges (where stick-slip develops)."""
@@ -172,6 +176,10 @@ class EnvConfig:
             raise ValueError(
                 f"episode_s = {self.episode_s} is invalid: must be a positive whole multiple of "
                 f"control_interval_s = {self.control_interval_s}"
+            )
+        if not (0 <= self.metrics_start_s < self.episode_s):
+            raise ValueError(
+                f"metrics_start_s = {self.metrics_start_s} is invalid: must be in [0, episode_s = {self.episode_s})"
             )
         _native.check_env_config(self)
 
@@ -286,7 +294,7 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     ## Rewards
     Per step, with weights :class:`RewardWeights`:
-    ``rop·ROP/ROP_max − oscillation·mean|Ω_bit − Ω̄_surface|/speed_max − stick·(stuck share)
+    ``rop·ROP/ROP_max − oscillation·mean|Ω_bit − Ω_surface|/speed_max − stick·(stuck share)
     − action_change·|a − a_prev|²``; ``ROP_max`` is the ROP at the largest WOB and speed.
 
     ## Starting state
@@ -302,8 +310,8 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     length with ``episode_s`` (a shorter ``max_episode_steps`` of ``gymnasium.make`` adds
     a ``TimeLimit`` that ends the episode first, without the episode metrics in ``info``:
     then read :meth:`episode_metrics`).
-    The last step's ``info`` carries the episode's stick-slip severity index in
-    both forms (``episode_severity_index`` = (max−min)/(2·mean) and
+    The last step's ``info`` carries, over the episode from ``metrics_start_s`` (20 s) on,
+    the stick-slip severity index in both forms (``episode_severity_index`` = (max−min)/(2·mean) and
     ``episode_severity_index_range`` = (max−min)/mean of the bit speed), the stick
     fraction, the mean ROP and more (:data:`EPISODE_KEYS`, prefixed ``episode_``).
 

@@ -143,50 +143,62 @@ def evaluate(
     return out
 
 
+def _finite_or_inf(x: Any) -> NDArray[np.float64]:
+    v = np.asarray(x, dtype=float).reshape(-1)
+    return v[~np.isnan(v)]
+
+
+def iqm_of(v: Any) -> float:
+    """The interquartile mean: the mean of the middle 50 % (infinite values sort to the ends)."""
+    v = np.sort(_finite_or_inf(v))
+    n = v.size
+    if n == 0:
+        return float("nan")
+    lo, hi = int(np.floor(0.25 * n)), int(np.ceil(0.75 * n))
+    return float(v[lo:hi].mean()) if hi > lo else float(v.mean())
+
+
 def bootstrap_ci(
     x: Any, stat: Callable[[NDArray[np.float64]], float] = np.mean, n_boot: int = 2000, level: float = 0.95, seed: int = 0
 ) -> tuple[float, float, float]:
     """(statistic, low, high): the percentile bootstrap interval of ``stat`` over
-    the finite values of ``x``, from ``n_boot`` resamples drawn with ``seed``."""
-    v = np.asarray(x, dtype=float)
-    v = v[np.isfinite(v)]
+    ``x`` (NaNs dropped), from ``n_boot`` resamples drawn with ``seed``."""
+    v = _finite_or_inf(x)
     if v.size == 0:
         return float("nan"), float("nan"), float("nan")
     if not 0 < level < 1:
         raise ValueError(f"level = {level} is invalid: must be in (0, 1)")
     rng = np.random.default_rng(seed)
     idx = rng.integers(0, v.size, size=(n_boot, v.size))
-    boots = np.array([stat(v[i]) for i in idx])
+    with np.errstate(invalid="ignore"):
+        boots = np.array([stat(v[i]) for i in idx])
     a = (1 - level) / 2
     return float(stat(v)), float(np.quantile(boots, a)), float(np.quantile(boots, 1 - a))
 
 
-def _iqm(v: NDArray[np.float64]) -> float:
-    v = np.sort(v)
-    n = v.size
-    lo, hi = int(np.floor(0.25 * n)), int(np.ceil(0.75 * n))
-    return float(v[lo:hi].mean()) if hi > lo else float(v.mean())
-
-
 def iqm(runs: Sequence[Any], n_boot: int = 2000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
-    """Interquartile mean over the episodes of several training runs, and its
-    stratified bootstrap interval (episodes resampled within each run), as rliable."""
-    rs = [np.asarray(r, dtype=float)[np.isfinite(np.asarray(r, dtype=float))] for r in runs]
+    """Interquartile mean over all episodes of several training runs, with a
+    two-level stratified bootstrap interval: runs resampled with replacement,
+    then episodes within each drawn run, so that both the spread between
+    training seeds and that between episodes widen the interval."""
+    rs = [_finite_or_inf(r) for r in runs]
     rs = [r for r in rs if r.size]
     if not rs:
         return float("nan"), float("nan"), float("nan")
     rng = np.random.default_rng(seed)
-    point = _iqm(np.concatenate(rs))
+    point = iqm_of(np.concatenate(rs))
     boots = np.empty(n_boot)
     for b in range(n_boot):
-        boots[b] = _iqm(np.concatenate([r[rng.integers(0, r.size, r.size)] for r in rs]))
+        pick = rng.integers(0, len(rs), len(rs))
+        boots[b] = iqm_of(np.concatenate([rs[j][rng.integers(0, rs[j].size, rs[j].size)] for j in pick]))
     a = (1 - level) / 2
     return point, float(np.quantile(boots, a)), float(np.quantile(boots, 1 - a))
 
 
 def summarise(results: Sequence[EpisodeResults]) -> list[dict[str, Any]]:
-    """One row per controller: mean and 95 % bootstrap interval of every metric
-    (agents of several runs with the same name: IQM with stratified intervals)."""
+    """One row per controller: the interquartile mean of every metric over the
+    episodes (over all runs of an agent trained with several seeds) with its 95 %
+    bootstrap interval (stratified over runs), and the plain mean."""
     groups: dict[str, list[EpisodeResults]] = {}
     for r in results:
         groups.setdefault(r.name, []).append(r)
@@ -195,15 +207,12 @@ def summarise(results: Sequence[EpisodeResults]) -> list[dict[str, Any]]:
         row: dict[str, Any] = {"controller": name, "drive_mode": rs[0].drive_mode, "runs": len(rs),
                                "episodes": sum(len(r.seeds) for r in rs)}
         for key, *_ in METRICS:
-            if len(rs) == 1:
-                m, lo, hi = bootstrap_ci(rs[0].metrics[key])
-                row["stat"] = "mean"
-            else:
-                m, lo, hi = iqm([r.metrics[key] for r in rs])
-                row["stat"] = "IQM"
+            m, lo, hi = iqm([r.metrics[key] for r in rs])
             row[key] = m
             row[key + "_lo"] = lo
             row[key + "_hi"] = hi
+            allv = np.concatenate([_finite_or_inf(r.metrics[key]) for r in rs])
+            row[key + "_mean"] = float(np.mean(allv)) if allv.size else float("nan")
         rows.append(row)
     return rows
 
@@ -217,7 +226,7 @@ def _fmt(row: dict[str, Any], key: str, scale: float) -> str:
 
 
 def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
-    """The results as a markdown table (mean or IQM [95 % interval])."""
+    """The results as a markdown table (IQM [95 % interval])."""
     head = ["controller", "drive", "n"] + [f"{label} ({unit})" if unit else label for _, label, _, unit, _ in METRICS]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
@@ -277,13 +286,17 @@ def write_report(
         "# stickslip benchmark: stick-slip controllers against random friction",
         "",
         f"{n_ep} held-out episodes per controller (seeds {EVAL_SEED_BASE}…{EVAL_SEED_BASE + n_ep - 1}, disjoint from "
-        "training), each 60 s after a 30 s warm-up into developed stick-slip under the stiff drive; deterministic "
-        "actions. Values: mean over episodes [95 % bootstrap interval]; agents trained with several seeds: "
-        "interquartile mean over all their episodes [95 % stratified bootstrap interval].",
+        f"training and validation), each {cfg.episode_s:g} s after a {cfg.warmup_s:g} s warm-up into developed "
+        "stick-slip under the stiff drive (the same start for every controller); deterministic actions. The metrics "
+        f"cover each episode from {cfg.metrics_start_s:g} s on (the controller's steady state, not its way out of the "
+        "start). Values: interquartile mean over the episodes (over all episodes of all training seeds for an agent) "
+        "[95 % bootstrap interval; for agents stratified: training runs, then episodes, resampled].",
         "",
         f"Environment: speed {cfg.speed_min_rad_s}–{cfg.speed_max_rad_s} rad/s, WOB {cfg.wob_min_n / 1e3:.0f}–"
         f"{cfg.wob_max_n / 1e3:.0f} kN, control interval {cfg.control_interval_s} s, observation '{cfg.observation}', "
-        f"friction noise S = {cfg.bit.noise_intensity}, randomised friction: {cfg.randomize_friction}.",
+        f"friction noise S = {cfg.bit.noise_intensity}, randomised friction coefficients: {cfg.randomize_friction}. "
+        "ROP here is depth of cut × bit revolutions, so at a matched mean speed and WOB it is equal by construction; "
+        "it differs between controllers only through their mean speed and WOB.",
         "",
         markdown_table(rows),
         "",
@@ -295,7 +308,8 @@ def write_report(
         "![traces](traces.png)",
     ]
     if "map" in paths:
-        text += ["", "Fixed settings over the action box (the fixed-speed stick-slip map):", "", "![map](stick_slip_map.png)"]
+        text += ["", "Fixed settings over the action box (the fixed-speed stick-slip map; each panel says its start):",
+                 "", "![map](stick_slip_map.png)"]
     if notes:
         text += ["", notes]
     paths["report"].write_text("\n".join(text) + "\n")
@@ -306,4 +320,4 @@ def matched_fixed(agent: EpisodeResults, config: EnvConfig) -> Controller:
     """The fixed setting at the agent's mean surface speed and WOB (the baseline to beat)."""
     s = float(np.clip(np.mean(agent.metrics["surface_speed_rad_s"]), config.speed_min_rad_s, config.speed_max_rad_s))
     w = float(np.clip(np.mean(agent.metrics["wob_n"]), config.wob_min_n, config.wob_max_n))
-    return Controller(f"fixed at {agent.name}'s mean ({s:.1f} rad/s, {w / 1e3:.0f} kN)", FixedSetting.at(config, s, w))
+    return Controller(f"fixed at {agent.name}'s set-point ({s:.1f} rad/s, {w / 1e3:.0f} kN)", FixedSetting.at(config, s, w))

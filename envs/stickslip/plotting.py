@@ -74,10 +74,11 @@ def plot_stick_slip_maps(maps: list[Any], path: Any) -> None:
         ax.plot(m.wob_n[xs] / 1e3, m.speed_rad_s[ys], "wx", ms=5, label="bit sticks")
         ax.set_xlabel("WOB (kN)")
         ax.set_ylabel("surface speed set-point (rad/s)")
-        ax.set_title(f"{m.drive_mode}: stick-slip in {m.stick_slip_share:.0%} of cells", fontsize=10)
+        start = "warm-up at the cell's setting" if m.warm_from_setting else "the env's random start"
+        ax.set_title(f"{m.drive_mode}, {start}:\nstick-slip in {m.stick_slip_share:.0%} of cells", fontsize=9)
         fig.colorbar(im, ax=ax, label="severity (max−min)/(2·mean)")
     axs[0][0].legend(loc="lower left", fontsize=7)
-    fig.suptitle("Fixed settings held for a 60 s episode after a 30 s warm-up at the same setting under the stiff PI drive")
+    fig.suptitle("Fixed settings held for an episode after a warm-up into stick-slip under the stiff PI drive")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -26,8 +26,13 @@ __all__ = ["DrillStringVecEnv"]
 class DrillStringVecEnv(VecEnv):
     """``num_envs`` drill-string environments for stable-baselines3, stepped natively."""
 
-    def __init__(self, num_envs: int = 16, config: EnvConfig | None = None, **overrides: Any) -> None:
+    def __init__(
+        self, num_envs: int = 16, config: EnvConfig | None = None, reset_seed: int | None = None, **overrides: Any
+    ) -> None:
+        """``reset_seed``: every ``reset()`` not preceded by ``seed()`` reseeds sub-env i
+        with ``reset_seed + i`` (a fixed set of validation episodes, e.g. for ``EvalCallback``)."""
         self._b = NativeBatch(num_envs, config, None, overrides)
+        self._reset_seed = reset_seed
         self.config = self._b.config
         self.render_mode = None
         obs_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (self.config.obs_dim,), np.float32)
@@ -43,7 +48,10 @@ class DrillStringVecEnv(VecEnv):
 
     def reset(self) -> np.ndarray:
         n = self.num_envs
-        self._b.reset(np.arange(n), list(self._seeds), [dict(o) for o in self._options])
+        seeds = list(self._seeds)
+        if self._reset_seed is not None and all(s is None for s in seeds):
+            seeds = [self._reset_seed + i for i in range(n)]
+        self._b.reset(np.arange(n), seeds, [dict(o) for o in self._options])
         self.reset_infos = [self._info(i) for i in range(n)]
         self._reset_seeds()
         self._reset_options()

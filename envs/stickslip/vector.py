@@ -199,6 +199,8 @@ class StickSlipMap:
     """Fixed-setting outcomes over the action box (one episode per cell, same seed)."""
 
     drive_mode: str
+    warm_from_setting: bool
+    """True: each cell warmed up at its own setting; False: the env's standard random start."""
     speed_rad_s: NDArray[np.float64]
     """[n_speed] surface-speed set-points, rad/s."""
     wob_n: NDArray[np.float64]
@@ -238,6 +240,7 @@ def stick_slip_map(
     shape = (n_speed, n_wob)
     return StickSlipMap(
         drive_mode=cfg.drive.mode,
+        warm_from_setting=warm_from_setting,
         speed_rad_s=np.array([cfg.setpoints((a, 0.0))[0] for a in sp]),
         wob_n=np.array([cfg.setpoints((0.0, x))[1] for x in wb]),
         stick_fraction=ep[:, col["stick_fraction"]].reshape(shape),

@@ -157,7 +157,7 @@ impl Default for RewardWeights {
 /// Everything the environment's physics needs.
 ///
 /// Reward per control interval:
-/// `rop·ROP/ROP_max − oscillation·mean|Ω_bit − Ω̄_surface|/Ω_max − stick·(stuck share)
+/// `rop·ROP/ROP_max − oscillation·mean|Ω_bit − Ω_surface|/Ω_max − stick·(stuck share)
 /// − action_change·|a − a_prev|²`, with `ROP_max` the ROP at the largest WOB and speed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EnvConfig {
@@ -189,6 +189,10 @@ pub struct EnvConfig {
     pub reward: RewardWeights,
     /// Warm-up from rest at the reset setting before an episode starts, s.
     pub warmup_s: f64,
+    /// The episode metrics (severity, stick fraction, ROP, MSE, peaks) are taken
+    /// from this time into the episode on, s, so that they measure the
+    /// controller's steady state rather than its way out of the start.
+    pub metrics_start_s: f64,
 }
 
 impl Default for EnvConfig {
@@ -215,6 +219,7 @@ impl Default for EnvConfig {
             downhole_period_s: 0.1,
             reward: RewardWeights::default(),
             warmup_s: 30.0,
+            metrics_start_s: 20.0,
         }
     }
 }
@@ -301,6 +306,8 @@ impl EnvConfig {
         }
         check::non_negative("warmup_s", self.warmup_s, "s")?;
         whole("warmup_s", self.warmup_s, self.control_interval_s, "control_interval_s")?;
+        check::non_negative("metrics_start_s", self.metrics_start_s, "s")?;
+        whole("metrics_start_s", self.metrics_start_s, self.control_interval_s, "control_interval_s")?;
         if self.warmup_s > 1.0e4 {
             return Err(Error::invalid("warmup_s", self.warmup_s, "must be at most 1e4 s"));
         }
@@ -373,6 +380,7 @@ pub struct EnvModel {
     /// FE steps per control interval
     pub steps_per_interval: usize,
     pub warmup_intervals: usize,
+    metrics_start_intervals: u64,
     top_k: f64,
     zeta: f64,
     j_td: f64,
@@ -453,6 +461,7 @@ impl EnvModel {
             sweep,
             steps_per_interval: m,
             warmup_intervals: (c.warmup_s / iv).round() as usize,
+            metrics_start_intervals: (c.metrics_start_s / iv).round() as u64,
             top_k: els[0].gj_nm2 / els[0].length_m,
             zeta,
             j_td,
@@ -569,6 +578,8 @@ pub struct EnvBlock<const L: usize> {
     ep_erot: [f64; L],
     ep_wob_sum: [f64; L],
     ep_tmax: [f64; L],
+    /// control intervals since the episode began
+    ep_intervals: [u64; L],
     // downhole channel: ring of interval means, newest at `dh_pos - 1`
     dh_hist: Vec<[f64; L]>,
     dh_pos: usize,
@@ -607,6 +618,7 @@ impl<const L: usize> EnvBlock<L> {
             ep_erot: [0.0; L],
             ep_wob_sum: [0.0; L],
             ep_tmax: [f64::NEG_INFINITY; L],
+            ep_intervals: [0; L],
             dh_hist: vec![[0.0; L]; m.history_len().max(1)],
             dh_pos: 0,
             intervals: [0; L],
@@ -655,12 +667,16 @@ impl<const L: usize> EnvBlock<L> {
         match m.cfg.drive.mode {
             DriveMode::StiffPi => {}
             DriveMode::SoftSpeed => {
+                // the soft PI's first output equals the stiff PI's last: the integral takes the difference
                 if m.ki > 0.0 {
-                    self.integ[k] *= m.ki_inner / m.ki;
+                    let e = self.omega_set[k] - self.v[0][k];
+                    self.integ[k] = (self.tm_prev[k] - m.kp * e) / m.ki;
                 }
             }
             DriveMode::ZTorque => {
-                self.hp_in_prev[k] = self.tm_prev[k];
+                // start the high-pass from the current pipe-torque estimate: zero output
+                let dt = m.sweep.dt;
+                self.hp_in_prev[k] = self.tm_prev[k] - m.j_td * (self.v[0][k] - self.vtop_prev[k]) / dt;
                 self.hp_out[k] = 0.0;
             }
             DriveMode::TorqueFeedback => {
@@ -679,6 +695,7 @@ impl<const L: usize> EnvBlock<L> {
         self.ep_erot[k] = 0.0;
         self.ep_wob_sum[k] = 0.0;
         self.ep_tmax[k] = f64::NEG_INFINITY;
+        self.ep_intervals[k] = 0;
     }
 
     /// Set every lane's commands from its action (already clipped to [−1, 1]).
@@ -799,7 +816,11 @@ impl<const L: usize> EnvBlock<L> {
                 - w.stick * o.stuck_fraction
                 - w.action_change * da;
             self.action[k] = actions[k];
-            // episode accumulators
+            // episode accumulators, from metrics_start_s into the episode on
+            self.ep_intervals[k] += 1;
+            if self.ep_intervals[k] <= m.metrics_start_intervals {
+                continue;
+            }
             self.ep_steps[k] += m.steps_per_interval as u64;
             self.ep_stuck[k] += acc.n_stuck[k];
             self.ep_sum[k] += acc.bit_sum[k];
@@ -898,7 +919,8 @@ impl<const L: usize> EnvBlock<L> {
         }
         cp!(
             omega_set, wob_cmd, integ, integ_inner, hp_out, hp_in_prev, lp, tm_prev, vtop_prev, wob, ou, action,
-            ep_steps, ep_stuck, ep_sum, ep_min, ep_max, ep_depth, ep_erot, ep_wob_sum, ep_tmax, intervals, dh_value
+            ep_steps, ep_stuck, ep_sum, ep_min, ep_max, ep_depth, ep_erot, ep_wob_sum, ep_tmax, ep_intervals, intervals,
+            dh_value
         );
         // the downhole history is stored newest-last relative to each block's ring position
         let h = self.dh_hist.len();

@@ -214,3 +214,25 @@ fn bad_configs_are_errors() {
     }
     assert!(EnvBatch::new(&EnvConfig::default(), 0).is_err());
 }
+
+#[test]
+fn the_drive_hand_over_after_the_warm_up_is_bumpless() {
+    // the same warm-up (always under the stiff PI), then one interval of each drive:
+    // at the switch the new law starts from the stiff PI's torque
+    let warm = [-0.3, 0.7];
+    let first = |mode: &str| {
+        let m = model(|c| {
+            c.drive.mode = DriveMode::from_name(mode).unwrap();
+            c.control_interval_s = 0.002; // one FE step per interval
+            c.downhole_period_s = 0.002;
+        });
+        let (mut b, last) = warm_up(&m, &spec(&m, warm)).unwrap();
+        (last.motor_torque_mean, b.interval(&m, &[warm])[0].motor_torque_mean)
+    };
+    let (warm_tm, stiff) = first("stiff_pi");
+    for mode in ["soft_speed", "z_torque", "torque_feedback"] {
+        let (w, tm) = first(mode);
+        assert_eq!(w, warm_tm, "{mode}: the warm-up must not depend on the drive");
+        assert!((tm - stiff).abs() < 0.002 * stiff.abs(), "{mode}: first torque {tm} vs the stiff PI's {stiff}");
+    }
+}

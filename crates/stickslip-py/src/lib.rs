@@ -388,6 +388,7 @@ fn env_config_from(o: &Bound<'_, PyAny>) -> PyResult<EnvConfig> {
             action_change: f64_attr(&rw, "action_change", "reward.action_change")?,
         },
         warmup_s: f64_attr(o, "warmup_s", "warmup_s")?,
+        metrics_start_s: f64_attr(o, "metrics_start_s", "metrics_start_s")?,
     })
 }
 
