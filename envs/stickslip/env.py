@@ -48,7 +48,8 @@ class TopDrive:
       section's torsional impedance (437 N·m·s/rad for the paper's 5" pipe).
     * ``"soft_speed"``: SoftSpeed/SoftTorque tuning (Kyllingstad & Nessjøen,
       SPE-119660, 2009): ``K_p = soft_kp_impedances·ζ``, ``K_i = (2π f_t)² J_td``
-      with ``f_t = soft_tuning_hz`` (0: the string's first natural frequency).
+      with ``f_t = soft_tuning_hz`` (0.2 Hz, Simulator4nDOF's default; 0: the string's first
+      natural frequency, 0.275 Hz for the paper's string).
     * ``"z_torque"``: Z-Torque (Dwars, SPE/IADC-173037-MS, 2015): the stiff PI
       follows ``Ω_set − κ T̂_hp/ζ``, ``T̂ = T_m − J_td dΩ_td/dt`` high-passed
       with ``ztorque_highpass_s``; κ = ``ztorque_kappa`` (0.25 as Simulator4nDOF).
@@ -67,7 +68,7 @@ class TopDrive:
     stiff_kp_impedances: float = 50.0
     stiff_ki_per_s2: float = 5.0
     soft_kp_impedances: float = 1.0
-    soft_tuning_hz: float = 0.0
+    soft_tuning_hz: float = 0.2
     ztorque_kappa: float = 0.25
     ztorque_highpass_s: float = 20.0
     feedback_gain: float = 0.25

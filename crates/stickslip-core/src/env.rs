@@ -16,7 +16,7 @@
 //!   - `soft_speed`: the same PI tuned as SoftSpeed/SoftTorque (Kyllingstad &
 //!     Nessjøen, SPE-119660, 2009): `K_p = k ζ` (k = 1: no reflection at the
 //!     top), `K_i = (2π f_t)² J_td`, so the drive's inertia is cancelled at the
-//!     stick-slip frequency `f_t` (default: the string's first natural frequency).
+//!     stick-slip frequency `f_t` (default 0.2 Hz, as Simulator4nDOF).
 //!   - `z_torque` (Dwars, SPE/IADC-173037-MS, 2015): the pipe torque is estimated
 //!     as `T̂ = T_m − J_td dΩ_td/dt`, high-pass filtered (20 s), and the stiff PI
 //!     follows `Ω_set − κ T̂_hp/ζ` (κ = 1: impedance matching).
@@ -91,7 +91,8 @@ pub struct TopDrive {
     pub stiff_ki_per_s2: f64,
     /// SoftSpeed: K_p = this · ζ.
     pub soft_kp_impedances: f64,
-    /// SoftSpeed tuning frequency f_t, Hz; 0 = the string's first natural frequency (top clamped).
+    /// SoftSpeed tuning frequency f_t, Hz (0.2 Hz, Simulator4nDOF's default); 0 = the string's
+    /// first natural frequency with the top clamped (0.275 Hz for the paper's string).
     pub soft_tuning_hz: f64,
     /// Z-Torque: κ.
     pub ztorque_kappa: f64,
@@ -112,7 +113,7 @@ impl Default for TopDrive {
             stiff_kp_impedances: 50.0,
             stiff_ki_per_s2: 5.0,
             soft_kp_impedances: 1.0,
-            soft_tuning_hz: 0.0,
+            soft_tuning_hz: 0.2,
             ztorque_kappa: 0.25,
             ztorque_highpass_s: 20.0,
             feedback_gain: 0.25,
