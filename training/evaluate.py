@@ -11,6 +11,15 @@ baseline names (``fixed``, ``stiff_pi``, ``soft_speed``, ``z_torque``,
 agent, else the middle of the box); every agent also gets ``fixed`` at its own
 mean speed and WOB, the baseline it has to beat. Writes ``report.md``,
 ``results.csv``, ``results.json`` and the plots into ``--out``.
+
+**A model file is code.** An SB3 ``.zip`` contains Python pickles (in its
+``data`` entry), and unpickling runs whatever code the file's author put there.
+Load only model files you trust. By default this module never unpickles
+anything from a model: it reads the plain JSON fields of ``data`` (algorithm,
+spaces, ``policy_kwargs``), builds a fresh PPO or SAC policy for this env and
+loads its weights from ``policy.pth`` with ``torch.load(weights_only=True)``.
+Models whose ``policy_kwargs`` are themselves pickled (e.g. an ``activation_fn``)
+need ``--allow-pickle`` (SB3's full ``load``, which unpickles: trusted files only).
 """
 
 from __future__ import annotations
@@ -28,12 +37,101 @@ from stickslip.evaluation import EpisodeResults, evaluate, markdown_table, match
 from stickslip.vector import stick_slip_map
 
 
-def load_agent(path: Path) -> tuple[str, Any]:
-    """(algorithm, model) of a saved SB3 model."""
-    from stable_baselines3 import PPO, SAC
+def _space_matches(saved: Any, space: Any) -> bool:
+    """Whether the readable fields SB3 writes beside a pickled Box (dtype, shape, str of
+    the bounds) describe ``space``; nothing is unpickled."""
+    if not isinstance(saved, dict):
+        return False
+    return (
+        saved.get("dtype") == str(space.dtype)
+        and list(saved.get("_shape") or []) == list(space.shape)
+        and saved.get("low") == str(space.low)
+        and saved.get("high") == str(space.high)
+    )
 
+
+def load_policy_weights_only(path: Path) -> tuple[str, Any]:
+    """(algorithm, policy) of an SB3 PPO or SAC ``.zip`` without unpickling anything.
+
+    Reads the JSON of the zip's ``data`` entry (never decoding its ``:serialized:``
+    pickles), checks that the saved spaces are this env's, builds a fresh SB3 policy
+    (``ActorCriticPolicy`` for PPO, ``SACPolicy`` for SAC) with the saved plain-JSON
+    ``policy_kwargs`` and loads ``policy.pth`` with ``torch.load(weights_only=True)``
+    (strict: every tensor name and shape must match). The policy has SB3's
+    ``predict(obs, deterministic=True)``, with the same numbers as the loaded model's."""
+    import json
+    import zipfile
+
+    import torch
+    from gymnasium import spaces
+    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.sac.policies import SACPolicy
+
+    from stickslip.env import OBS_BOUND
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = set(z.namelist())
+            if "data" not in names or "policy.pth" not in names:
+                raise ValueError(f"{path} is not an SB3 model file (no 'data' or 'policy.pth' in the zip)")
+            data = json.loads(z.read("data").decode())
+            with z.open("policy.pth") as f:
+                state = torch.load(f, map_location="cpu", weights_only=True)
+    except zipfile.BadZipFile:
+        raise ValueError(f"{path} is not an SB3 model file (not a zip file)") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path} is not an SB3 model file (its 'data' is not JSON: {e})") from None
+    except Exception as e:  # noqa: BLE001 (torch's weights-only unpickler refuses anything but tensors)
+        if isinstance(e, ValueError):
+            raise
+        raise ValueError(f"{path}: policy.pth could not be loaded weights-only ({type(e).__name__}: {e})") from None
+    if not isinstance(data, dict) or not isinstance(state, dict):
+        raise ValueError(f"{path} is not an SB3 model file (unexpected 'data' or 'policy.pth' content)")
+    init = str((data.get("policy_class") or {}).get("__init__", "")) if isinstance(data.get("policy_class"), dict) else ""
+    if "<function ActorCriticPolicy.__init__" in init:
+        algo, cls = "ppo", ActorCriticPolicy
+    elif "<function SACPolicy.__init__" in init:
+        algo, cls = "sac", SACPolicy
+    else:
+        raise ValueError(f"{path} is neither a PPO nor a SAC model with MlpPolicy (policy class: {init[:80]!r})")
+    pk = data.get("policy_kwargs", {})
+    if not isinstance(pk, dict) or ":serialized:" in pk:
+        raise ValueError(
+            f"{path}: its policy_kwargs are pickled (e.g. an activation_fn), so the model cannot be loaded "
+            "weights-only; use --allow-pickle (load_agent(path, allow_pickle=True)) only if you trust the file"
+        )
+    act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+    saved_obs = data.get("observation_space")
+    dim = (saved_obs or {}).get("_shape", [None])[0] if isinstance(saved_obs, dict) else None
+    obs_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (dim if dim in (9, 10) else 10,), np.float32)
+    if not (_space_matches(saved_obs, obs_space) and _space_matches(data.get("action_space"), act_space)):
+        raise ValueError(f"{path} is not a model of stickslip/DrillString-v0 (its observation or action space differs)")
+    kwargs = dict(pk)
+    if algo == "ppo":
+        kwargs.setdefault("use_sde", bool(data.get("use_sde", False)))
+    try:
+        policy = cls(obs_space, act_space, lambda _: 0.0, **kwargs)
+        policy.load_state_dict(state, strict=True)
+    except (TypeError, ValueError, RuntimeError, KeyError) as e:
+        raise ValueError(f"{path}: the {algo.upper()} policy could not be rebuilt from its weights ({e})") from None
+    policy.set_training_mode(False)
+    return algo, policy
+
+
+def load_agent(path: Path, allow_pickle: bool = False) -> tuple[str, Any]:
+    """(algorithm, policy or model) of a saved SB3 PPO or SAC model.
+
+    By default weights-only (:func:`load_policy_weights_only`: nothing in the file is
+    unpickled; returns an SB3 policy with ``predict``). ``allow_pickle=True`` uses SB3's
+    full ``load``, which unpickles parts of the file and so runs any code in it: a model
+    file is code, use this only for files you trust."""
+    path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"model file {path} does not exist")
+    if not allow_pickle:
+        return load_policy_weights_only(path)
+    from stable_baselines3 import PPO, SAC
+
     errors = []
     for name, cls in (("ppo", PPO), ("sac", SAC)):
         try:
@@ -52,8 +150,10 @@ def run(
     config: EnvConfig | None = None,
     with_map: bool = True,
     progress: bool = True,
+    allow_pickle: bool = False,
 ) -> list[dict[str, Any]]:
-    """Evaluate ``items`` (model paths and baseline names) and write the report; returns the table rows."""
+    """Evaluate ``items`` (model paths and baseline names) and write the report; returns the table rows.
+    Models load weights-only unless ``allow_pickle`` (see :func:`load_agent`: a model file is code)."""
     if n_episodes < 1:
         raise ValueError(f"--episodes = {n_episodes} is invalid: must be at least 1")
     if not items:
@@ -67,7 +167,7 @@ def run(
         elif it in BASELINES:
             names.append(it)
         elif it.endswith(".zip") or Path(it).exists():
-            algo, model = load_agent(Path(it))
+            algo, model = load_agent(Path(it), allow_pickle=allow_pickle)
             agents.append((algo, it, model))
         else:
             raise ValueError(f"{it!r} is neither a model file nor a baseline name (baselines: {', '.join(BASELINES)}, all)")
@@ -117,8 +217,15 @@ def run(
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m training.evaluate", description=__doc__.splitlines()[0])
-    ap.add_argument("items", nargs="+", help="model .zip files and/or baseline names (or 'all')")
+    ap = argparse.ArgumentParser(
+        prog="python -m training.evaluate",
+        description=__doc__.splitlines()[0],
+        epilog="A model file is code: an SB3 .zip contains pickles, and unpickling runs any code in it. Load only "
+        "model files you trust. Models are loaded weights-only by default (nothing unpickled: the policy is rebuilt "
+        "and its weights read with torch.load(weights_only=True)); --allow-pickle uses SB3's full load instead.",
+    )
+    ap.add_argument("items", nargs="+",
+                    help="model .zip files (a model file is code: only files you trust) and/or baseline names (or 'all')")
     ap.add_argument("--episodes", type=int, default=100, help="held-out episodes per controller (default 100)")
     ap.add_argument("--out", type=Path, default=Path("report"))
     ap.add_argument("--speed", type=float, default=None, help="baseline surface speed set-point, rad/s")
@@ -126,10 +233,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-map", action="store_true", help="skip the fixed-setting stick-slip map")
     ap.add_argument("--randomize-friction", action="store_true",
                     help="draw the friction coefficients per episode (EnvConfig.randomize_friction)")
+    ap.add_argument("--allow-pickle", action="store_true",
+                    help="load models with SB3's full load, which unpickles parts of the file and so runs any code "
+                    "in it (only for model files you trust; needed when policy_kwargs hold Python objects)")
     a = ap.parse_args(argv)
     try:
         cfg = EnvConfig(randomize_friction=a.randomize_friction)
-        run(a.items, a.out, a.episodes, a.speed, a.wob, config=cfg, with_map=not a.no_map)
+        run(a.items, a.out, a.episodes, a.speed, a.wob, config=cfg, with_map=not a.no_map, allow_pickle=a.allow_pickle)
     except (ValueError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

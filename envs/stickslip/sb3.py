@@ -7,6 +7,9 @@ set by ``seed()``/``set_options()`` apply at the next ``reset()``; a finished
 episode resets in the same step, its info carrying ``terminal_observation`` and
 ``TimeLimit.truncated`` (so PPO bootstraps time-outs and SAC stores the true
 next observation). Wrap it in ``VecMonitor`` for episode statistics.
+Actions must have shape exactly ``(num_envs, 2)`` (any other shape raises
+ValueError, it is never reshaped); stepping before the first ``reset()`` raises
+RuntimeError, as the single env does.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig
-from .vector import NativeBatch
+from .vector import NativeBatch, check_actions
 
 __all__ = ["DrillStringVecEnv"]
 
@@ -39,6 +42,7 @@ class DrillStringVecEnv(VecEnv):
         act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         super().__init__(self._b.n, obs_space, act_space)
         self._actions: np.ndarray | None = None
+        self._ready = False
 
     def _info(self, i: int) -> dict[str, Any]:
         row = self._b.info[i]
@@ -55,16 +59,19 @@ class DrillStringVecEnv(VecEnv):
         self.reset_infos = [self._info(i) for i in range(n)]
         self._reset_seeds()
         self._reset_options()
+        self._ready = True
         return self._b.obs.copy()
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions)
+        if not self._ready:
+            raise RuntimeError("call reset() before step()")
+        self._actions = check_actions(actions, self.num_envs)  # (num_envs, 2) only, never reshaped
 
     def step_wait(self):
         if self._actions is None:
             raise RuntimeError("step_async() must be called before step_wait()")
         b = self._b
-        b.step(self._actions.reshape(self.num_envs, -1))
+        b.step(self._actions)
         self._actions = None
         obs = b.obs.copy()
         rewards = b.reward.astype(np.float32)
@@ -84,7 +91,7 @@ class DrillStringVecEnv(VecEnv):
         return obs, rewards, dones.copy(), infos
 
     def close(self) -> None:
-        pass
+        self._ready = False
 
     def _indices(self, indices: VecEnvIndices) -> Iterable[int]:
         return self._get_indices(indices)

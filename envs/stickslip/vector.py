@@ -1,7 +1,9 @@
 """The native vector environment: N drill strings stepped by one Rust call.
 
-:class:`DrillStringVectorEnv` is a Gymnasium 1.x ``VectorEnv`` (next-step
-autoreset); :class:`stickslip.sb3.DrillStringVecEnv` adapts the same engine to
+:class:`DrillStringVectorEnv` is a Gymnasium 1.x ``VectorEnv`` with the three
+autoreset modes of Gymnasium (next-step, the default; same-step; disabled),
+each exactly as ``gymnasium.vector.SyncVectorEnv`` of the single env;
+:class:`stickslip.sb3.DrillStringVecEnv` adapts the same engine to
 stable-baselines3. All N environments advance together in Rust (SIMD lanes and
 rayon threads, the GIL released), writing into preallocated numpy arrays; there
 is no Python object per environment. With the same seeds every sub-environment
@@ -23,7 +25,7 @@ from numpy.typing import NDArray
 from . import _native
 from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset
 
-__all__ = ["DrillStringVectorEnv", "NativeBatch"]
+__all__ = ["DrillStringVectorEnv", "NativeBatch", "StickSlipMap", "check_actions", "stick_slip_map"]
 
 
 class NativeBatch:
@@ -73,14 +75,32 @@ class NativeBatch:
         self.warm[idx] = warm
 
     def step(self, actions: Any) -> None:
-        a = np.asarray(actions, dtype=np.float64)
-        if a.shape != (self.n, 2):
-            raise ValueError(f"actions have shape {a.shape}, expected ({self.n}, 2)")
+        a = check_actions(actions, self.n)
         self.engine.step(a, self.obs, self.reward, self.info, self.clipped)  # ValueError if not finite
         self.t += 1
 
     def episode(self, i: int) -> list[float]:
         return self.engine.episode(int(i))
+
+
+def check_actions(actions: Any, n: int) -> NDArray[np.float64]:
+    """``actions`` as a float64 array of shape exactly ``(n, 2)`` (one row [speed, WOB] per
+    sub-environment). Any other shape is refused, never reshaped: a transposed ``(2, n)`` or
+    flattened ``(2n,)`` batch would put actions on the wrong environments."""
+    try:
+        a = np.asarray(actions)
+    except ValueError as e:  # ragged nested sequences
+        raise ValueError(f"actions = {actions!r} is invalid: must be an array of shape ({n}, 2) ({e})") from None
+    if a.dtype.kind not in "iuf":
+        raise ValueError(
+            f"actions have dtype {a.dtype}, expected real numbers (float or int) of shape ({n}, 2)"
+        )
+    if a.shape != (n, 2):
+        raise ValueError(
+            f"actions have shape {a.shape}, expected (num_envs, 2) = ({n}, 2): one row [speed, WOB] per "
+            "sub-environment (a transposed or flattened batch is refused, not reshaped)"
+        )
+    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 def _seed_list(seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:
@@ -94,17 +114,48 @@ def _seed_list(seed: int | Sequence[int | None] | None, n: int) -> list[int | No
     return seeds
 
 
+_AUTORESET_MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED)
+
+
+def _autoreset_mode(mode: Any) -> AutoresetMode:
+    if isinstance(mode, AutoresetMode):
+        return mode
+    if isinstance(mode, str):
+        for m in _AUTORESET_MODES:
+            if mode in (m.value, m.name):
+                return m
+    allowed = ", ".join(f"AutoresetMode.{m.name} ({m.value!r})" for m in _AUTORESET_MODES)
+    raise ValueError(f"autoreset_mode = {mode!r} is invalid: must be one of {allowed}")
+
+
 class DrillStringVectorEnv(VectorEnv):
     """N :class:`~stickslip.env.DrillStringEnv` in one native batch (Gymnasium ``VectorEnv``).
 
-    ``gymnasium.make_vec("stickslip/DrillString-v0", num_envs=16)`` gives one.
-    Spaces, rewards and infos are those of the single env, batched; infos are a
-    dict of arrays with a boolean ``_key`` mask beside each key. Autoreset is
-    ``NEXT_STEP``: the step after a sub-environment's episode ends resets it,
-    ignores its action and returns its first observation with reward 0 and both
-    flags False. ``reset(seed=s)`` seeds sub-env i with ``s + i``, exactly as
-    ``SyncVectorEnv`` does, so sub-env i equals ``DrillStringEnv`` reset with seed ``s + i``.
-    ``options["reset_mask"]`` resets only the masked sub-environments.
+    ``gymnasium.make_vec("stickslip/DrillString-v0", num_envs=16)`` gives one
+    (``autoreset_mode=...`` may be passed there too). Spaces, rewards and infos are
+    those of the single env, batched; infos are a dict of arrays with a boolean
+    ``_key`` mask beside each key (entries outside the mask are 0). ``actions``
+    must have shape exactly ``(num_envs, 2)``; any other shape raises ValueError.
+
+    ``autoreset_mode`` (Gymnasium 1.x semantics, the same numbers as
+    ``SyncVectorEnv`` of the single env in every mode):
+
+    * ``NEXT_STEP`` (default): the step after a sub-environment's episode ends
+      resets it, ignores its action and returns its first observation with reward 0
+      and both flags False (the reset info, with ``warm_action``).
+    * ``SAME_STEP``: the step that ends an episode resets the sub-environment at
+      once and returns its first observation; the last observation and info are in
+      ``infos["final_obs"]`` (object array, None where no episode ended) and
+      ``infos["final_info"]`` (a dict of arrays with masks, with the ``episode_*``
+      metrics); reward and ``truncated`` are those of the ending step.
+    * ``DISABLED``: nothing resets by itself; after an episode ends call
+      ``reset(options={"reset_mask": mask})`` for those sub-environments before the
+      next ``step`` (which raises RuntimeError otherwise).
+
+    ``reset(seed=s)`` seeds sub-env i with ``s + i``, exactly as ``SyncVectorEnv``
+    does, so sub-env i equals ``DrillStringEnv`` reset with seed ``s + i``.
+    ``options["reset_mask"]`` (a boolean array of shape ``(num_envs,)``) resets only
+    the masked sub-environments, in any mode.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -114,11 +165,15 @@ class DrillStringVectorEnv(VectorEnv):
         num_envs: int = 16,
         config: EnvConfig | None = None,
         max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **overrides: Any,
     ) -> None:
+        mode = _autoreset_mode(autoreset_mode)
         self._b = NativeBatch(num_envs, config, max_episode_steps, overrides)
         cfg = self._b.config
         self.config = cfg
+        self.autoreset_mode = mode
+        self.metadata = {"autoreset_mode": mode, "render_modes": []}
         self.num_envs = self._b.n
         self.single_action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.single_observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (cfg.obs_dim,), np.float32)
@@ -136,52 +191,85 @@ class DrillStringVectorEnv(VectorEnv):
         if mask is None:
             idx = np.arange(n)
         else:
-            mask = np.asarray(mask)
-            if mask.shape != (n,) or mask.dtype != np.bool_ or not mask.any():
-                raise ValueError(f"options['reset_mask'] must be a boolean array of shape ({n},) with a True value")
+            if not isinstance(mask, np.ndarray) or mask.shape != (n,) or mask.dtype != np.bool_ or not mask.any():
+                raise ValueError(
+                    f"options['reset_mask'] = {mask!r} is invalid: must be a numpy bool array of shape ({n},) "
+                    "with a True value"
+                )
             idx = np.flatnonzero(mask)
         self._b.reset(idx, [seeds[i] for i in idx], [opts] * len(idx))
         self._autoreset[idx] = False
         self._ready = True
-        have = np.isin(np.arange(n), idx)
-        infos = self._infos(have, np.zeros(n, np.bool_))
-        infos["warm_action"] = self._b.warm.copy()
-        infos["_warm_action"] = have
+        have = np.zeros(n, np.bool_)
+        have[idx] = True
+        infos = self._infos(have)
+        self._add_warm(infos, have)
         return self._b.obs.copy(), infos
 
     def step(self, actions: Any):
         if not self._ready:
             raise RuntimeError("call reset() before step()")
         b = self._b
-        b.step(actions)
-        restart = np.flatnonzero(self._autoreset)
+        n = self.num_envs
+        mode = self.autoreset_mode
+        if mode == AutoresetMode.DISABLED and self._autoreset.any():
+            raise RuntimeError(
+                f"sub-environments {np.flatnonzero(self._autoreset).tolist()} have ended their episode and "
+                "autoreset_mode is DISABLED: call reset(options={'reset_mask': mask}) for them before step()"
+            )
+        a = check_actions(actions, n)  # before anything changes
+        restart = np.flatnonzero(self._autoreset) if mode == AutoresetMode.NEXT_STEP else np.zeros(0, np.int64)
+        if restart.size:
+            a[restart] = 0.0  # ignored (reset below), as SyncVectorEnv never passes it on
+        b.step(a)
         if restart.size:
             b.reset(restart, [None] * restart.size, [None] * restart.size)
             b.reward[restart] = 0.0
         truncated = b.t >= b.max_steps
         truncated[restart] = False
-        self._autoreset = truncated.copy()
-        infos = self._infos(np.ones(self.num_envs, np.bool_), truncated)
-        if restart.size:
-            mask = np.zeros(self.num_envs, np.bool_)
-            mask[restart] = True
-            infos["warm_action"] = b.warm.copy()
-            infos["_warm_action"] = mask
-        terminated = np.zeros(self.num_envs, np.bool_)
-        return b.obs.copy(), b.reward.copy(), terminated, truncated, infos
+        terminated = np.zeros(n, np.bool_)
+        reward = b.reward.copy()
+        every = np.ones(n, np.bool_)
+        if mode == AutoresetMode.SAME_STEP and truncated.any():
+            ended = np.flatnonzero(truncated)
+            final_obs = np.full(n, None, dtype=object)
+            for i in ended:
+                final_obs[i] = b.obs[i].copy()
+            final_info = self._infos(truncated, truncated)
+            b.reset(ended, [None] * ended.size, [None] * ended.size)
+            infos = self._infos(every)
+            infos["final_obs"], infos["_final_obs"] = final_obs, truncated.copy()
+            infos["final_info"], infos["_final_info"] = final_info, truncated.copy()
+            self._add_warm(infos, truncated)
+            self._autoreset[:] = False
+        else:
+            infos = self._infos(every, truncated)
+            if restart.size:
+                mask = np.zeros(n, np.bool_)
+                mask[restart] = True
+                self._add_warm(infos, mask)
+            self._autoreset = truncated.copy()
+        return b.obs.copy(), reward, terminated, truncated.copy(), infos
 
-    def _infos(self, have: NDArray[np.bool_], ended: NDArray[np.bool_]) -> dict[str, Any]:
-        # one copy of the info block; every key is a row of it, and all the
-        # per-step keys share one (fresh) mask array
+    def _add_warm(self, infos: dict[str, Any], have: NDArray[np.bool_]) -> None:
+        warm = np.zeros((self.num_envs, 2))
+        warm[have] = self._b.warm[have]
+        infos["warm_action"], infos["_warm_action"] = warm, have.copy()
+
+    def _infos(self, have: NDArray[np.bool_], ended: NDArray[np.bool_] | None = None) -> dict[str, Any]:
+        # one copy of the info block; every key is a row of it (0 outside ``have``), and
+        # all the per-step keys share one (fresh) mask array
         b = self._b
         cols = b.info.T.copy()
+        cols[:, ~have] = 0.0
+        have = have.copy()
         infos: dict[str, Any] = {}
         for c, k in enumerate(INFO_KEYS):
             infos[k] = cols[c]
             infos["_" + k] = have
-        infos["action_clipped"] = b.clipped.astype(np.int64)
+        infos["action_clipped"] = np.where(have, b.clipped, 0).astype(np.int64)
         infos["_action_clipped"] = have
-        if ended.any():
+        if ended is not None and ended.any():
             ep = np.zeros((self.num_envs, len(EPISODE_KEYS)))
             for i in np.flatnonzero(ended):
                 ep[i] = b.episode(i)
@@ -225,7 +313,14 @@ def stick_slip_map(
     ``warm_from_setting`` each cell's warm-up runs at its own setting (the
     question "does this setting stick-slip?"); otherwise at the env's random
     reset setting (the question "does holding this setting cure it?")."""
+    for name, v in (("n_speed", n_speed), ("n_wob", n_wob)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= 1000:
+            raise ValueError(f"{name} = {v!r} is invalid: must be an integer in [1, 1000]")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed = {seed!r} is invalid: must be an integer >= 0")
     cfg = config if config is not None else EnvConfig()
+    if not isinstance(cfg, EnvConfig):
+        raise ValueError(f"config = {cfg!r} is invalid: must be a stickslip.EnvConfig")
     sp = np.linspace(-1.0, 1.0, n_speed)
     wb = np.linspace(-1.0, 1.0, n_wob)
     grid = np.array([[a, b] for a in sp for b in wb])
