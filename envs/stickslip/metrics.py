@@ -4,8 +4,13 @@
   ``(ω_max − ω_min)/(2 ω̄)`` and ``(ω_max − ω_min)/ω̄`` of the bit speed.
 * :func:`stick_fraction`: the share of time the bit is stuck.
 * :func:`cycle_statistics`: period, stick and slip durations from events.
-* :func:`switching_times`: per sample, the stick-leaving and stick-entering
-  times of the cycle nearest a reference (Fig. 9 of the paper).
+* :func:`cycle_table`: every sample's stick-slip cycles numbered from the start
+  of the run, micro-sticks after a first break-away kept inside their cycle.
+* :func:`cycle_switching_times`: per sample, the switching points of one
+  numbered cycle (Fig. 9 of the paper); :func:`pick_cycle` chooses the number
+  from the ensemble, not from one path.
+* :func:`switching_times`: the older rule, the events nearest a reference time
+  within half a period (kept for comparison; it cuts the ensemble).
 * :func:`distribution`: mean, σ, skewness, excess kurtosis and a normality test.
 """
 
@@ -25,6 +30,12 @@ __all__ = [
     "cycle_statistics",
     "all_cycles",
     "switching_times",
+    "CycleTable",
+    "cycle_table",
+    "pick_cycle",
+    "cycle_switching_times",
+    "SWITCHING_RULE",
+    "main_slip_threshold",
     "Distribution",
     "distribution",
 ]
@@ -166,6 +177,170 @@ def switching_times(
             out["enter_time_s"][s] = t[k]
             out["enter_displacement_rad"][s] = q[k]
     return out
+
+
+#: The switching-point rule of :func:`cycle_table` and :func:`cycle_switching_times`, in words.
+SWITCHING_RULE = (
+    "Events: a stick or slip phase counts once it has lasted min_phase_s and is dated at its first step. "
+    "Cycles: every sample's cycles are numbered from the start of the run; cycle n ends with the sample's "
+    "n-th main slip, a slip phase lasting at least min_main_slip_s (half the ensemble's median slip "
+    "duration unless given); shorter confirmed slips (micro-slips after a first break-away) stay inside the "
+    "stick phase of their cycle. Leaving stick = the start of the main slip (final break-away; the first "
+    "break-away is reported too); entering stick = the end of the main slip. One cycle number is used for "
+    "every sample: the one whose ensemble-median leaving time is nearest the reference time."
+)
+
+
+@dataclass(frozen=True)
+class CycleTable:
+    """Every sample's stick-slip cycles, numbered from the start of the run.
+
+    Arrays are ``(n_samples, n_cycles)``: row = sample, column = cycle number
+    (0 = the first), NaN where a sample has no such cycle. Cycle ``n`` of a
+    sample ends with its ``n``-th *main slip*, a confirmed slip phase lasting
+    at least ``min_main_slip_s``; shorter confirmed slips (micro-slips after a
+    first break-away, each followed by a micro-stick) are counted in
+    ``n_micro_slips`` and stay inside the cycle's stick phase.
+    """
+
+    min_main_slip_s: float
+    """Shortest slip phase counted as a cycle's slip, s."""
+    stick_enter_s: NDArray[np.float64]
+    """Entry into the cycle's stick phase (the end of the previous main slip), s."""
+    first_leave_s: NDArray[np.float64]
+    """First break-away of the stick phase, s (equals ``leave_s`` without micro-slips)."""
+    first_leave_displacement_rad: NDArray[np.float64]
+    leave_s: NDArray[np.float64]
+    """Final break-away: the start of the main slip, s."""
+    leave_displacement_rad: NDArray[np.float64]
+    enter_s: NDArray[np.float64]
+    """The end of the main slip (entry into the next stick phase), s; NaN if the run ends first."""
+    enter_displacement_rad: NDArray[np.float64]
+    n_micro_slips: NDArray[np.int64]
+    """Confirmed slips shorter than ``min_main_slip_s`` inside the stick phase (−1 where no cycle)."""
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.leave_s.shape[0])
+
+    @property
+    def n_cycles(self) -> int:
+        return int(self.leave_s.shape[1])
+
+
+def _by_sample(events: Events, n_samples: int) -> list[tuple[NDArray, NDArray, NDArray]]:
+    if len(events) and int(events.sample.max()) >= n_samples:
+        raise ValueError(f"n_samples = {n_samples} is invalid: the events name sample {int(events.sample.max())}")
+    order = np.lexsort((events.time_s, events.sample))
+    sample = events.sample[order]
+    bounds = np.searchsorted(sample, np.arange(n_samples + 1))
+    out = []
+    for s in range(n_samples):
+        idx = order[bounds[s]:bounds[s + 1]]
+        out.append((events.time_s[idx], events.entering[idx], events.displacement_rad[idx]))
+    return out
+
+
+def main_slip_threshold(events: Events, fraction: float = 0.5) -> float:
+    """``fraction`` × the median duration of all complete confirmed slip phases
+    (leave → next entering of the same sample) of an ensemble, s."""
+    if not (0.0 < fraction <= 1.0):
+        raise ValueError(f"fraction = {fraction} is invalid: must be in (0, 1]")
+    order = np.lexsort((events.time_s, events.sample))
+    s, ent, t = events.sample[order], events.entering[order], events.time_s[order]
+    m = (s[1:] == s[:-1]) & ~ent[:-1] & ent[1:]
+    if not np.any(m):
+        raise ValueError("the events hold no complete slip phase (leaving then entering stick)")
+    return float(fraction * np.median(t[1:][m] - t[:-1][m]))
+
+
+def cycle_table(
+    events: Events, n_samples: int, min_main_slip_s: float | None = None, t_end_s: float = np.inf
+) -> CycleTable:
+    """Number every sample's stick-slip cycles from the start of the run.
+
+    ``min_main_slip_s`` (s) defaults to :func:`main_slip_threshold` of the
+    events; a slip still running at ``t_end_s`` (s, the end of the run) counts
+    as main if it has lasted ``min_main_slip_s`` by then.
+    """
+    if min_main_slip_s is None:
+        min_main_slip_s = main_slip_threshold(events)
+    if not (np.isfinite(min_main_slip_s) and min_main_slip_s > 0.0):
+        raise ValueError(f"min_main_slip_s = {min_main_slip_s} is invalid: must be a positive number of seconds")
+    rows: list[list[tuple[float, ...]]] = []
+    for t, ent, q in _by_sample(events, n_samples):
+        cycles: list[tuple[float, ...]] = []
+        nan = float("nan")
+        stick_t = first_t = first_q = nan
+        micro = 0
+        n = len(t)
+        for i in range(n):
+            if ent[i]:
+                if not np.isfinite(stick_t):
+                    stick_t = float(t[i])
+                continue
+            nxt = i + 1 if i + 1 < n and ent[i + 1] else -1
+            end = float(t[nxt]) if nxt >= 0 else t_end_s
+            if not np.isfinite(first_t):
+                first_t, first_q = float(t[i]), float(q[i])
+            if end - t[i] >= min_main_slip_s:
+                e_t = float(t[nxt]) if nxt >= 0 else nan
+                e_q = float(q[nxt]) if nxt >= 0 else nan
+                cycles.append((stick_t, first_t, first_q, float(t[i]), float(q[i]), e_t, e_q, float(micro)))
+                stick_t = first_t = first_q = nan
+                micro = 0
+            else:
+                micro += 1
+        rows.append(cycles)
+    width = max((len(r) for r in rows), default=0)
+    a = np.full((n_samples, width, 8), np.nan)
+    for s, r in enumerate(rows):
+        if r:
+            a[s, : len(r)] = np.array(r)
+    micro = np.where(np.isfinite(a[:, :, 7]), a[:, :, 7], -1).astype(np.int64)
+    return CycleTable(
+        min_main_slip_s=float(min_main_slip_s),
+        stick_enter_s=a[:, :, 0],
+        first_leave_s=a[:, :, 1],
+        first_leave_displacement_rad=a[:, :, 2],
+        leave_s=a[:, :, 3],
+        leave_displacement_rad=a[:, :, 4],
+        enter_s=a[:, :, 5],
+        enter_displacement_rad=a[:, :, 6],
+        n_micro_slips=micro,
+    )
+
+
+def pick_cycle(table: CycleTable, t_ref_s: float) -> int:
+    """The cycle number whose ensemble-median leaving time (final break-away)
+    is nearest ``t_ref_s`` (s), among the cycles that at least half the samples have."""
+    if not np.isfinite(t_ref_s):
+        raise ValueError(f"t_ref_s = {t_ref_s} is invalid: must be a finite time in s")
+    have = np.isfinite(table.leave_s)
+    ok = np.flatnonzero(have.sum(axis=0) * 2 >= table.n_samples)
+    if ok.size == 0:
+        raise ValueError("no cycle is present in at least half of the samples")
+    med = np.array([np.median(table.leave_s[have[:, k], k]) for k in ok])
+    return int(ok[np.argmin(np.abs(med - t_ref_s))])
+
+
+def cycle_switching_times(table: CycleTable, cycle: int) -> dict[str, NDArray[np.float64]]:
+    """Per sample, the switching points of cycle number ``cycle`` (NaN where a
+    sample has no such cycle): ``leave_time_s``, ``leave_displacement_rad`` (the
+    final break-away), ``first_leave_time_s``, ``first_leave_displacement_rad``,
+    ``enter_time_s``, ``enter_displacement_rad`` and ``n_micro_slips``."""
+    if not (isinstance(cycle, (int, np.integer)) and 0 <= cycle < table.n_cycles):
+        raise ValueError(f"cycle = {cycle!r} is invalid: must be an integer in [0, {table.n_cycles - 1}]")
+    k = int(cycle)
+    return {
+        "leave_time_s": table.leave_s[:, k].copy(),
+        "leave_displacement_rad": table.leave_displacement_rad[:, k].copy(),
+        "first_leave_time_s": table.first_leave_s[:, k].copy(),
+        "first_leave_displacement_rad": table.first_leave_displacement_rad[:, k].copy(),
+        "enter_time_s": table.enter_s[:, k].copy(),
+        "enter_displacement_rad": table.enter_displacement_rad[:, k].copy(),
+        "n_micro_slips": table.n_micro_slips[:, k].astype(float),
+    }
 
 
 @dataclass(frozen=True)
