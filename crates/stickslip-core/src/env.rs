@@ -39,14 +39,16 @@
 //!   specific energy (Teale 1965): `MSE = W/A + E_rot/(A Δz)`, with `E_rot` the
 //!   rotary work done by the bit torque and `Δz` the depth drilled.
 
+use std::sync::atomic::AtomicBool;
+
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::RngExt;
 use rand_distr::StandardNormal;
 
-use crate::kernel::{bit_law, sample_rng, sin_portable, Friction, Sweep};
-use crate::model::{max_eigenvalue, DrillString};
-use crate::sim::{BitRock, StickLaw};
-use crate::{check, Error, Result};
+use crate::bitrock::{bit_law, cutting_torque, BitRock, Friction, StickLaw};
+use crate::kernel::{sample_rng, Sweep};
+use crate::model::{white_noise_amplitude, DrillString, Frame, StringModel};
+use crate::{cancelled, check, try_vec, Error, Result, CANCEL_CHECK_STEPS, NEVER};
 
 /// How the top drive's motor torque is computed. See the module docs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,17 +61,13 @@ pub enum DriveMode {
 
 impl DriveMode {
     pub const NAMES: [&'static str; 4] = ["stiff_pi", "soft_speed", "z_torque", "torque_feedback"];
-    pub fn from_name(name: &str) -> Result<Self> {
+    pub fn from_name(name: &str) -> Option<Self> {
         match name {
-            "stiff_pi" => Ok(DriveMode::StiffPi),
-            "soft_speed" => Ok(DriveMode::SoftSpeed),
-            "z_torque" => Ok(DriveMode::ZTorque),
-            "torque_feedback" => Ok(DriveMode::TorqueFeedback),
-            _ => Err(Error::InvalidParameter {
-                field: "drive.mode".into(),
-                value: f64::NAN,
-                allowed: format!("'{name}' is not one of {:?}", Self::NAMES),
-            }),
+            "stiff_pi" => Some(DriveMode::StiffPi),
+            "soft_speed" => Some(DriveMode::SoftSpeed),
+            "z_torque" => Some(DriveMode::ZTorque),
+            "torque_feedback" => Some(DriveMode::TorqueFeedback),
+            _ => None,
         }
     }
     pub fn name(self) -> &'static str {
@@ -194,6 +192,20 @@ pub struct EnvConfig {
     /// from this time into the episode on, s, so that they measure the
     /// controller's steady state rather than its way out of the start.
     pub metrics_start_s: f64,
+    /// Episode length, s (a whole number of control intervals).
+    pub episode_s: f64,
+    /// The reset setting's speed action is drawn uniformly from this range (in [−1, 1]).
+    pub warmup_speed_action: (f64, f64),
+    /// The reset setting's WOB action is drawn uniformly from this range (in [−1, 1]).
+    pub warmup_wob_action: (f64, f64),
+    /// Draw the friction coefficients per episode from the ranges below.
+    pub randomize_friction: bool,
+    /// μ1 = μ_sb drawn from this range.
+    pub mu_static_range: (f64, f64),
+    /// μ_cb = μ_sb × a ratio drawn from this range.
+    pub mu_kinetic_ratio_range: (f64, f64),
+    /// γ_b drawn from this range, s/rad.
+    pub gamma_range: (f64, f64),
 }
 
 impl Default for EnvConfig {
@@ -221,9 +233,47 @@ impl Default for EnvConfig {
             reward: RewardWeights::default(),
             warmup_s: 30.0,
             metrics_start_s: 20.0,
+            episode_s: 60.0,
+            warmup_speed_action: (-1.0, 0.5),
+            warmup_wob_action: (0.0, 1.0),
+            randomize_friction: false,
+            mu_static_range: (0.25, 0.35),
+            mu_kinetic_ratio_range: (0.6, 0.8),
+            gamma_range: (0.5, 1.5),
         }
     }
 }
+
+/// Bounds of the environment's configuration (the physical ranges it accepts).
+pub mod limits {
+    /// Longest control interval, s.
+    pub const CONTROL_INTERVAL_MAX_S: f64 = 60.0;
+    /// Most FE steps per control interval.
+    pub const STEPS_PER_INTERVAL_MAX: usize = 1_000_000;
+    /// Longest downhole delay or update period, s (they size a history buffer).
+    pub const DOWNHOLE_MAX_S: f64 = 3600.0;
+    /// Longest warm-up, s.
+    pub const WARMUP_MAX_S: f64 = 1.0e4;
+    /// Longest episode, s.
+    pub const EPISODE_MAX_S: f64 = 1.0e6;
+    /// Fastest surface-speed set-point, rad/s.
+    pub const SPEED_MAX_RAD_S: f64 = 100.0;
+    /// Largest WOB, N.
+    pub const WOB_MAX_N: f64 = 1.0e7;
+    /// Smallest and largest motor torque limit, N·m.
+    pub const TORQUE_LIMIT_NM: (f64, f64) = (1.0, 1.0e7);
+    /// Largest controller gain (in impedances, 1/s², or the feedback gain).
+    pub const GAIN_MAX: f64 = 1.0e4;
+    /// Range of filter time constants, s.
+    pub const FILTER_S: (f64, f64) = (1.0e-3, 1.0e4);
+    /// Largest depth of cut per revolution, m.
+    pub const DEPTH_OF_CUT_MAX_M: f64 = 0.05;
+    /// Largest magnitude of a reward weight.
+    pub const REWARD_WEIGHT_MAX: f64 = 1.0e6;
+    /// Most environment-lanes × DOFs one batch holds (about 2 GB of state).
+    pub const BATCH_VALUES_MAX: f64 = 8.0e7;
+}
+use limits::*;
 
 fn whole(field: &str, x: f64, unit: f64, unit_name: &str) -> Result<usize> {
     let r = x / unit;
@@ -238,28 +288,32 @@ impl EnvConfig {
     /// Checks every field, the time step against the stability limit of the
     /// free string with its top drive, and the interval arithmetic.
     pub fn validate(&self) -> Result<()> {
-        self.string.validate()?;
         self.bit.validate()?;
-        check::non_negative("alpha_per_s", self.alpha_per_s, "1/s")?;
-        check::non_negative("beta_s", self.beta_s, "s")?;
-        check::positive("dt_s", self.dt_s, "s")?;
         let d = &self.drive;
-        check::positive("drive.inertia_kg_m2", d.inertia_kg_m2, "kg*m^2")?;
-        check::positive("drive.torque_limit_nm", d.torque_limit_nm, "N*m")?;
-        check::non_negative("drive.stiff_kp_impedances", d.stiff_kp_impedances, "-")?;
-        check::non_negative("drive.stiff_ki_per_s2", d.stiff_ki_per_s2, "1/s^2")?;
-        check::non_negative("drive.soft_kp_impedances", d.soft_kp_impedances, "-")?;
-        check::non_negative("drive.soft_tuning_hz", d.soft_tuning_hz, "Hz")?;
-        check::non_negative("drive.ztorque_kappa", d.ztorque_kappa, "-")?;
-        check::positive("drive.ztorque_highpass_s", d.ztorque_highpass_s, "s")?;
-        check::non_negative("drive.feedback_gain", d.feedback_gain, "-")?;
-        check::positive("drive.feedback_lowpass_s", d.feedback_lowpass_s, "s")?;
-        check::non_negative("wob_time_constant_s", self.wob_time_constant_s, "s")?;
+        StringModel::validate(
+            &self.string,
+            self.alpha_per_s,
+            self.beta_s,
+            self.dt_s,
+            Frame::FreeTop { inertia_kg_m2: d.inertia_kg_m2 },
+        )?;
+        let (tl0, tl1) = TORQUE_LIMIT_NM;
+        check::within("drive.torque_limit_nm", d.torque_limit_nm, tl0, tl1, "N*m")?;
+        check::within("drive.stiff_kp_impedances", d.stiff_kp_impedances, 0.0, GAIN_MAX, "-")?;
+        check::within("drive.stiff_ki_per_s2", d.stiff_ki_per_s2, 0.0, GAIN_MAX, "1/s^2")?;
+        check::within("drive.soft_kp_impedances", d.soft_kp_impedances, 0.0, GAIN_MAX, "-")?;
+        check::within("drive.soft_tuning_hz", d.soft_tuning_hz, 0.0, 100.0, "Hz")?;
+        check::within("drive.ztorque_kappa", d.ztorque_kappa, 0.0, GAIN_MAX, "-")?;
+        let (f0, f1) = FILTER_S;
+        check::within("drive.ztorque_highpass_s", d.ztorque_highpass_s, f0, f1, "s")?;
+        check::within("drive.feedback_gain", d.feedback_gain, 0.0, GAIN_MAX, "-")?;
+        check::within("drive.feedback_lowpass_s", d.feedback_lowpass_s, f0, f1, "s")?;
+        check::within("wob_time_constant_s", self.wob_time_constant_s, 0.0, f1, "s")?;
         let r = &self.rop;
-        check::positive("rop.bit_diameter_m", r.bit_diameter_m, "m")?;
-        check::non_negative("rop.depth_of_cut_ref_m", r.depth_of_cut_ref_m, "m")?;
-        check::non_negative("rop.wob_threshold_n", r.wob_threshold_n, "N")?;
-        check::positive("rop.wob_ref_n", r.wob_ref_n, "N")?;
+        check::within("rop.bit_diameter_m", r.bit_diameter_m, 0.01, 5.0, "m")?;
+        check::within("rop.depth_of_cut_ref_m", r.depth_of_cut_ref_m, 0.0, DEPTH_OF_CUT_MAX_M, "m")?;
+        check::within("rop.wob_threshold_n", r.wob_threshold_n, 0.0, WOB_MAX_N, "N")?;
+        check::within_open_low("rop.wob_ref_n", r.wob_ref_n, 0.0, WOB_MAX_N, "N")?;
         if r.wob_ref_n <= r.wob_threshold_n {
             return Err(Error::invalid(
                 "rop.wob_ref_n",
@@ -267,13 +321,17 @@ impl EnvConfig {
                 format!("must be > rop.wob_threshold_n = {}", r.wob_threshold_n),
             ));
         }
-        check::positive("control_interval_s", self.control_interval_s, "s")?;
+        check::within_open_low("control_interval_s", self.control_interval_s, 0.0, CONTROL_INTERVAL_MAX_S, "s")?;
         let m = whole("control_interval_s", self.control_interval_s, self.dt_s, "dt_s")?;
-        if m == 0 || m > 1_000_000 {
-            return Err(Error::invalid("control_interval_s", self.control_interval_s, "must be 1 to 1e6 time steps"));
+        if m == 0 || m > STEPS_PER_INTERVAL_MAX {
+            return Err(Error::invalid(
+                "control_interval_s",
+                self.control_interval_s,
+                format!("must be 1 to {STEPS_PER_INTERVAL_MAX} time steps of dt_s = {} s", self.dt_s),
+            ));
         }
-        check::non_negative("speed_min_rad_s", self.speed_min_rad_s, "rad/s")?;
-        check::positive("speed_max_rad_s", self.speed_max_rad_s, "rad/s")?;
+        check::within("speed_min_rad_s", self.speed_min_rad_s, 0.0, SPEED_MAX_RAD_S, "rad/s")?;
+        check::within_open_low("speed_max_rad_s", self.speed_max_rad_s, 0.0, SPEED_MAX_RAD_S, "rad/s")?;
         if self.speed_max_rad_s <= self.speed_min_rad_s {
             return Err(Error::invalid(
                 "speed_max_rad_s",
@@ -281,19 +339,20 @@ impl EnvConfig {
                 format!("must be > speed_min_rad_s = {}", self.speed_min_rad_s),
             ));
         }
-        check::non_negative("wob_min_n", self.wob_min_n, "N")?;
-        check::positive("wob_max_n", self.wob_max_n, "N")?;
+        check::within("wob_min_n", self.wob_min_n, 0.0, WOB_MAX_N, "N")?;
+        check::within_open_low("wob_max_n", self.wob_max_n, 0.0, WOB_MAX_N, "N")?;
         if self.wob_max_n <= self.wob_min_n {
             return Err(Error::invalid("wob_max_n", self.wob_max_n, format!("must be > wob_min_n = {}", self.wob_min_n)));
         }
         if self.bit.wob_n <= 0.0 {
             return Err(Error::invalid("bit.wob_n", self.bit.wob_n, "the reference WOB W_0 must be > 0 (N)"));
         }
-        check::non_negative("noise_correlation_s", self.noise_correlation_s, "s")?;
-        check::non_negative("downhole_delay_s", self.downhole_delay_s, "s")?;
-        whole("downhole_delay_s", self.downhole_delay_s, self.control_interval_s, "control_interval_s")?;
-        check::positive("downhole_period_s", self.downhole_period_s, "s")?;
-        let p = whole("downhole_period_s", self.downhole_period_s, self.control_interval_s, "control_interval_s")?;
+        check::within("noise_correlation_s", self.noise_correlation_s, 0.0, f1, "s")?;
+        let iv = self.control_interval_s;
+        check::within("downhole_delay_s", self.downhole_delay_s, 0.0, DOWNHOLE_MAX_S, "s")?;
+        whole("downhole_delay_s", self.downhole_delay_s, iv, "control_interval_s")?;
+        check::within_open_low("downhole_period_s", self.downhole_period_s, 0.0, DOWNHOLE_MAX_S, "s")?;
+        let p = whole("downhole_period_s", self.downhole_period_s, iv, "control_interval_s")?;
         if p == 0 {
             return Err(Error::invalid("downhole_period_s", self.downhole_period_s, "must be at least one control interval"));
         }
@@ -303,34 +362,50 @@ impl EnvConfig {
             ("reward.stick", self.reward.stick),
             ("reward.action_change", self.reward.action_change),
         ] {
-            check::finite(name, w)?;
+            check::within(name, w, -REWARD_WEIGHT_MAX, REWARD_WEIGHT_MAX, "-")?;
         }
-        check::non_negative("warmup_s", self.warmup_s, "s")?;
-        whole("warmup_s", self.warmup_s, self.control_interval_s, "control_interval_s")?;
+        check::within("warmup_s", self.warmup_s, 0.0, WARMUP_MAX_S, "s")?;
+        whole("warmup_s", self.warmup_s, iv, "control_interval_s")?;
+        check::within_open_low("episode_s", self.episode_s, 0.0, EPISODE_MAX_S, "s")?;
+        let ep = whole("episode_s", self.episode_s, iv, "control_interval_s")?;
+        if ep == 0 {
+            return Err(Error::invalid("episode_s", self.episode_s, "must be at least one control interval"));
+        }
         check::non_negative("metrics_start_s", self.metrics_start_s, "s")?;
-        whole("metrics_start_s", self.metrics_start_s, self.control_interval_s, "control_interval_s")?;
-        if self.warmup_s > 1.0e4 {
-            return Err(Error::invalid("warmup_s", self.warmup_s, "must be at most 1e4 s"));
+        if self.metrics_start_s >= self.episode_s {
+            return Err(Error::invalid(
+                "metrics_start_s",
+                self.metrics_start_s,
+                format!("must be in [0, episode_s = {}) s", self.episode_s),
+            ));
         }
-        let (limit, wmax) = self.stability_limit()?;
-        if self.dt_s >= limit {
-            return Err(Error::UnstableTimeStep { dt_s: self.dt_s, limit_s: limit, omega_max_rad_s: wmax });
+        whole("metrics_start_s", self.metrics_start_s, iv, "control_interval_s")?;
+        for (name, (lo, hi), lo_ok, hi_ok) in [
+            ("warmup_speed_action", self.warmup_speed_action, -1.0, 1.0),
+            ("warmup_wob_action", self.warmup_wob_action, -1.0, 1.0),
+            ("mu_static_range", self.mu_static_range, 0.0, crate::bitrock::MU_MAX),
+            ("mu_kinetic_ratio_range", self.mu_kinetic_ratio_range, 0.0, 1.0),
+            ("gamma_range", self.gamma_range, 0.0, crate::bitrock::GAMMA_MAX_S_PER_RAD),
+        ] {
+            check::within(&format!("{name}[0]"), lo, lo_ok, hi_ok, "-")?;
+            check::within(&format!("{name}[1]"), hi, lo, hi_ok, &format!("and >= {name}[0] = {lo}"))?;
         }
         Ok(())
     }
 
     /// 2/ω_max (s) and ω_max (rad/s) of the free string with the top drive.
     pub fn stability_limit(&self) -> Result<(f64, f64)> {
-        self.string.validate()?;
-        let mut fe = self.string.assemble_free();
-        fe.mass.diag[0] += self.drive.inertia_kg_m2.max(0.0);
-        let w = max_eigenvalue(&fe.mass, &fe.stiffness, self.string.eigenvalue_bound()).sqrt();
-        Ok((2.0 / w, w))
+        StringModel::stability_limit(&self.string, Frame::FreeTop { inertia_kg_m2: self.drive.inertia_kg_m2 })
     }
 
     /// Length of the observation vector.
     pub fn obs_dim(&self) -> usize {
         OBS_BASE + (self.observation == Observation::Full) as usize
+    }
+
+    /// Steps of an episode (`episode_s / control_interval_s`).
+    pub fn max_episode_steps(&self) -> usize {
+        (self.episode_s / self.control_interval_s).round() as usize
     }
 }
 
@@ -343,16 +418,16 @@ pub enum Observation {
 }
 
 impl Observation {
-    pub fn from_name(name: &str) -> Result<Self> {
+    pub const NAMES: [&'static str; 2] = ["full", "surface"];
+    pub fn from_name(name: &str) -> Option<Self> {
         match name {
-            "full" => Ok(Observation::Full),
-            "surface" => Ok(Observation::Surface),
-            _ => Err(Error::InvalidParameter {
-                field: "observation".into(),
-                value: f64::NAN,
-                allowed: format!("'{name}' is not one of 'full', 'surface'"),
-            }),
+            "full" => Some(Observation::Full),
+            "surface" => Some(Observation::Surface),
+            _ => None,
         }
+    }
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
     }
 }
 
@@ -419,12 +494,13 @@ impl EnvModel {
     pub fn new(cfg: &EnvConfig) -> Result<Self> {
         cfg.validate()?;
         let c = cfg.clone();
-        let fe = c.string.assemble_free();
-        let damp = fe.mass.combine(c.alpha_per_s, &fe.stiffness, c.beta_s);
-        let mut mass = fe.mass.clone();
-        mass.diag[0] += c.drive.inertia_kg_m2;
-        let sweep = Sweep::new(&mass, &fe.stiffness, &damp, c.dt_s);
-        let els = c.string.elements();
+        let string = StringModel::new(
+            &c.string,
+            c.alpha_per_s,
+            c.beta_s,
+            c.dt_s,
+            Frame::FreeTop { inertia_kg_m2: c.drive.inertia_kg_m2 },
+        )?;
         let top = &c.string.sections[0];
         let zeta = top.impedance_nms_per_rad();
         let j_td = c.drive.inertia_kg_m2;
@@ -449,7 +525,7 @@ impl EnvModel {
             let sigma = (std::f64::consts::PI * s / tau).sqrt();
             (0.0, rho, sigma * (1.0 - rho * rho).sqrt())
         } else {
-            ((2.0 * std::f64::consts::PI * s / dt).sqrt(), 0.0, 0.0)
+            (white_noise_amplitude(s, dt), 0.0, 0.0)
         };
         let r = &c.rop;
         let d_slope = r.depth_of_cut_ref_m / (r.wob_ref_n - r.wob_threshold_n);
@@ -458,12 +534,12 @@ impl EnvModel {
             / (2.0 * std::f64::consts::PI);
         let iv = c.control_interval_s;
         Ok(EnvModel {
-            n: mass.len(),
-            sweep,
+            n: string.n,
+            sweep: string.sweep,
             steps_per_interval: m,
             warmup_intervals: (c.warmup_s / iv).round() as usize,
             metrics_start_intervals: (c.metrics_start_s / iv).round() as u64,
-            top_k: els[0].gj_nm2 / els[0].length_m,
+            top_k: string.top_k,
             zeta,
             j_td,
             kp,
@@ -505,7 +581,7 @@ impl EnvModel {
         self.cfg.bit.friction()
     }
 
-    fn history_len(&self) -> usize {
+    pub fn history_len(&self) -> usize {
         self.dh_delay + self.dh_period
     }
 }
@@ -530,6 +606,60 @@ pub struct IntervalOut {
     /// Pa; infinite when the bit did not advance.
     pub mse_pa: f64,
     pub reward: f64,
+    /// The reward's terms, weighted and signed as they enter it (they sum to `reward`).
+    pub reward_rop: f64,
+    pub reward_oscillation: f64,
+    pub reward_stick: f64,
+    pub reward_action_change: f64,
+}
+
+/// The per-step info of the environment: each entry's name (with its unit)
+/// and how it is read from an [`IntervalOut`]. The one definition of the info
+/// keys: the bindings and the Python package take names and order from here.
+pub const INFO: [(&str, fn(&IntervalOut) -> f64); 16] = [
+    ("surface_speed_rad_s", |o| o.surface_speed_mean),
+    ("surface_torque_nm", |o| o.surface_torque_mean),
+    ("motor_torque_nm", |o| o.motor_torque_mean),
+    ("bit_speed_rad_s", |o| o.bit_speed_mean),
+    ("bit_speed_min_rad_s", |o| o.bit_speed_min),
+    ("bit_speed_max_rad_s", |o| o.bit_speed_max),
+    ("bit_torque_nm", |o| o.bit_torque_mean),
+    ("stuck_fraction", |o| o.stuck_fraction),
+    ("wob_n", |o| o.wob),
+    ("rop_m_s", |o| o.rop_m_s),
+    ("mse_pa", |o| o.mse_pa),
+    ("surface_torque_max_nm", |o| o.surface_torque_max),
+    ("reward_rop", |o| o.reward_rop),
+    ("reward_oscillation", |o| o.reward_oscillation),
+    ("reward_stick", |o| o.reward_stick),
+    ("reward_action_change", |o| o.reward_action_change),
+];
+
+/// The episode metrics (reported with the prefix `episode_`): names and readers.
+pub const EPISODE: [(&str, fn(&EpisodeOut) -> f64); 10] = [
+    ("severity_index", |e| e.severity_index().0),
+    ("severity_index_range", |e| e.severity_index().1),
+    ("stick_fraction", |e| e.stick_fraction),
+    ("mean_rop_m_s", |e| e.mean_rop_m_s),
+    ("bit_speed_mean_rad_s", |e| e.bit_speed_mean),
+    ("bit_speed_min_rad_s", |e| e.bit_speed_min),
+    ("bit_speed_max_rad_s", |e| e.bit_speed_max),
+    ("depth_m", |e| e.depth_m),
+    ("mse_pa", |e| e.mse_pa),
+    ("surface_torque_max_nm", |e| e.surface_torque_max_nm),
+];
+
+/// The stick-slip severity index of a bit-speed record in its two forms,
+/// `((max − min)/(2·mean), (max − min)/mean)`; infinite when the mean is not
+/// positive (a bit that never turns forward). The one definition used by the
+/// environment and by `stickslip.metrics.severity`.
+pub fn severity_index(min: f64, max: f64, mean: f64) -> (f64, f64) {
+    if mean > 0.0 {
+        let span = max - min;
+        (span / (2.0 * mean), span / mean)
+    } else {
+        (f64::INFINITY, f64::INFINITY)
+    }
 }
 
 /// The whole-episode metrics of one environment.
@@ -546,6 +676,13 @@ pub struct EpisodeOut {
     pub mse_pa: f64,
     /// the largest surface (top-element) torque, N·m
     pub surface_torque_max_nm: f64,
+}
+
+impl EpisodeOut {
+    /// [`severity_index`] of the episode's bit speed.
+    pub fn severity_index(&self) -> (f64, f64) {
+        severity_index(self.bit_speed_min, self.bit_speed_max, self.bit_speed_mean)
+    }
 }
 
 /// `L` environments stepped together in SIMD lanes (see [`crate::kernel`]).
@@ -590,11 +727,17 @@ pub struct EnvBlock<const L: usize> {
 
 impl<const L: usize> EnvBlock<L> {
     pub fn new(m: &EnvModel) -> Self {
+        Self::try_new(m).expect("out of memory")
+    }
+
+    /// [`EnvBlock::new`], allocated fallibly.
+    pub fn try_new(m: &EnvModel) -> Result<Self> {
         let f = m.friction();
-        EnvBlock {
-            q: vec![[0.0; L]; m.n],
-            v: vec![[0.0; L]; m.n],
-            y: vec![[0.0; L]; m.n],
+        let what = "the environments' state";
+        Ok(EnvBlock {
+            q: try_vec(m.n, [0.0; L], what)?,
+            v: try_vec(m.n, [0.0; L], what)?,
+            y: try_vec(m.n, [0.0; L], what)?,
             stuck: [false; L],
             rngs: (0..L as u64).map(|k| sample_rng(0, k)).collect(),
             fr: [f; L],
@@ -620,11 +763,11 @@ impl<const L: usize> EnvBlock<L> {
             ep_wob_sum: [0.0; L],
             ep_tmax: [f64::NEG_INFINITY; L],
             ep_intervals: [0; L],
-            dh_hist: vec![[0.0; L]; m.history_len().max(1)],
+            dh_hist: try_vec(m.history_len().max(1), [0.0; L], "the downhole channel's history")?,
             dh_pos: 0,
             intervals: [0; L],
             dh_value: [0.0; L],
-        }
+        })
     }
 
     /// Put lane `k` at rest with the reset's parameters (no warm-up yet).
@@ -772,7 +915,7 @@ impl<const L: usize> EnvBlock<L> {
                 m.white_amp * z[k]
             };
             let s = self.wob[k] * m.inv_w0;
-            other[k] = s * (m.b.mul_add(sin_portable(m.n_cut * self.q[nb][k]), m.a) + xi);
+            other[k] = s * (cutting_torque(m.a, m.b, m.n_cut, self.q[nb][k]) + xi);
         }
         let v_free = m.sweep.forward(&self.q, &self.v, &mut self.y, Some(&tm));
         let g = m.sweep.g;
@@ -812,10 +955,11 @@ impl<const L: usize> EnvBlock<L> {
         for k in 0..L {
             let o = &mut out[k];
             let da = (actions[k][0] - self.action[k][0]).powi(2) + (actions[k][1] - self.action[k][1]).powi(2);
-            o.reward = w.rop * o.rop_m_s / m.rop_max
-                - w.oscillation * acc.dev[k] / (m.steps_per_interval as f64 * m.cfg.speed_max_rad_s)
-                - w.stick * o.stuck_fraction
-                - w.action_change * da;
+            o.reward_rop = w.rop * o.rop_m_s / m.rop_max;
+            o.reward_oscillation = -w.oscillation * acc.dev[k] / (m.steps_per_interval as f64 * m.cfg.speed_max_rad_s);
+            o.reward_stick = -w.stick * o.stuck_fraction;
+            o.reward_action_change = -w.action_change * da;
+            o.reward = o.reward_rop + o.reward_oscillation + o.reward_stick + o.reward_action_change;
             self.action[k] = actions[k];
             // episode accumulators, from metrics_start_s into the episode on
             self.ep_intervals[k] += 1;
@@ -904,6 +1048,27 @@ impl<const L: usize> EnvBlock<L> {
     /// Whether every lane's state is finite.
     pub fn finite(&self, k: usize) -> bool {
         self.q.iter().chain(self.v.iter()).all(|x| x[k].is_finite()) && self.integ[k].is_finite()
+    }
+
+    /// Whether lane `k`'s state and what it reports for interval `o` are finite
+    /// (the reward and every observed quantity; MSE may be infinite when the bit did not advance).
+    pub fn healthy(&self, k: usize, o: &IntervalOut) -> bool {
+        self.finite(k)
+            && [
+                o.reward,
+                o.surface_speed_mean,
+                o.surface_speed_min,
+                o.surface_speed_max,
+                o.surface_torque_mean,
+                o.surface_torque_min,
+                o.surface_torque_max,
+                o.wob,
+                o.bit_speed_mean,
+                o.rop_m_s,
+                self.dh_value[k],
+            ]
+            .iter()
+            .all(|x| x.is_finite())
     }
 
     /// Copy lane `src_k` of `src` into lane `k` of `self`.
@@ -1071,7 +1236,7 @@ impl<const L: usize> Acc<L> {
                 } else {
                     f64::INFINITY
                 },
-                reward: 0.0,
+                ..Default::default()
             };
         }
         out
@@ -1083,15 +1248,32 @@ impl<const L: usize> Acc<L> {
 /// mitigation is switched on), in a one-lane block; then the configured drive
 /// takes over without a bump. The episode's accumulators start after the warm-up.
 pub fn warm_up(m: &EnvModel, r: &ResetSpec) -> Result<(EnvBlock<1>, IntervalOut)> {
-    let mut b = EnvBlock::<1>::new(m);
+    warm_up_with(m, r, &NEVER)
+}
+
+/// [`warm_up`] that stops with [`Error::Cancelled`] soon after `cancel` is set.
+pub fn warm_up_with(m: &EnvModel, r: &ResetSpec, cancel: &AtomicBool) -> Result<(EnvBlock<1>, IntervalOut)> {
+    r.friction.validate_with("friction.")?;
+    if !r.warm_action.iter().all(|x| x.is_finite() && x.abs() <= 1.0) {
+        return Err(Error::invalid(
+            "warm_action",
+            r.warm_action[0],
+            format!("{:?} must be two finite numbers in [-1, 1]", r.warm_action),
+        ));
+    }
+    let mut b = EnvBlock::<1>::try_new(m)?;
     b.rest_lane(m, 0, r);
     let a = [r.warm_action];
     let mut last = IntervalOut::default();
-    for _ in 0..m.warmup_intervals.max(1) {
+    let every = (CANCEL_CHECK_STEPS / m.steps_per_interval).max(1);
+    for i in 0..m.warmup_intervals.max(1) {
+        if i % every == 0 {
+            cancelled(cancel)?;
+        }
         last = b.interval_with(m, &a, true)[0];
     }
     b.switch_on(m, 0);
-    if !b.finite(0) {
+    if !b.healthy(0, &last) {
         return Err(Error::Diverged { time_s: m.cfg.warmup_s, detail: "non-finite state in the warm-up".into() });
     }
     b.clear_episode(0);
@@ -1115,9 +1297,11 @@ fn step_blocks<const L: usize>(
     blocks: &mut [EnvBlock<L>],
     actions: &[[f64; 2]],
     out: &mut [IntervalOut],
+    cancel: &AtomicBool,
 ) -> Result<()> {
     use rayon::prelude::*;
-    let one = |(bi, (blk, o)): (usize, (&mut EnvBlock<L>, &mut [IntervalOut]))| {
+    let one = |(bi, (blk, o)): (usize, (&mut EnvBlock<L>, &mut [IntervalOut]))| -> Result<()> {
+        cancelled(cancel)?;
         let mut a = [[0.0; 2]; L];
         for (k, ak) in a.iter_mut().enumerate() {
             if let Some(x) = actions.get(bi * L + k) {
@@ -1127,38 +1311,57 @@ fn step_blocks<const L: usize>(
         let r = blk.interval(m, &a);
         let active = o.len();
         o.copy_from_slice(&r[..active]);
-        (0..active).find(|&k| !blk.finite(k)).map(|k| bi * L + k)
+        match (0..active).find(|&k| !blk.healthy(k, &r[k])) {
+            Some(k) => Err(unhealthy(bi * L + k)),
+            None => Ok(()),
+        }
     };
     // Waking the thread pool costs tens of microseconds: small batches run on
     // the calling thread. Blocks are independent, so the results are the same.
-    let bad: Option<usize> = if blocks.len() * L * m.steps_per_interval < PARALLEL_MIN_LANE_STEPS {
-        blocks.iter_mut().zip(out.chunks_mut(L)).enumerate().map(one).fold(None, |x, y| x.or(y))
+    if blocks.len() * L * m.steps_per_interval < PARALLEL_MIN_LANE_STEPS {
+        blocks.iter_mut().zip(out.chunks_mut(L)).enumerate().try_for_each(one)
     } else {
-        blocks.par_iter_mut().zip(out.par_chunks_mut(L)).enumerate().map(one).reduce(|| None, |x, y| x.or(y))
-    };
-    match bad {
-        Some(i) => Err(Error::Diverged { time_s: f64::NAN, detail: format!("environment {i} has a non-finite state") }),
-        None => Ok(()),
+        blocks.par_iter_mut().zip(out.par_chunks_mut(L)).enumerate().try_for_each(one)
+    }
+}
+
+fn unhealthy(i: usize) -> Error {
+    Error::Diverged {
+        time_s: f64::NAN,
+        detail: format!("environment {i} has a non-finite state, observation or reward (reset it)"),
     }
 }
 
 impl EnvBatch {
     pub fn new(cfg: &EnvConfig, n: usize) -> Result<Self> {
         if n == 0 || n > 1_000_000 {
-            return Err(Error::invalid("num_envs", n as f64, "must be an integer in [1, 1e6]"));
+            return Err(Error::invalid("num_envs", n as f64, "must be an integer in [1, 1000000]"));
         }
         let m = EnvModel::new(cfg)?;
+        let values = n.next_multiple_of(16) as f64 * (3 * m.n + m.history_len()) as f64;
+        if values > BATCH_VALUES_MAX {
+            return Err(Error::invalid(
+                "num_envs",
+                n as f64,
+                format!(
+                    "{n} environments of {} DOFs need {:.1} GB of state (at most {:.1} GB): use fewer environments or elements",
+                    m.n,
+                    values * 8.0 / 1e9,
+                    BATCH_VALUES_MAX * 8.0 / 1e9
+                ),
+            ));
+        }
         Ok(match n {
             1 => {
-                let b = vec![EnvBlock::<1>::new(&m)];
+                let b = vec![EnvBlock::<1>::try_new(&m)?];
                 EnvBatch::One(m, b)
             }
             2..=32 => {
-                let b = (0..n.div_ceil(8)).map(|_| EnvBlock::<8>::new(&m)).collect();
+                let b = (0..n.div_ceil(8)).map(|_| EnvBlock::<8>::try_new(&m)).collect::<Result<_>>()?;
                 EnvBatch::Wide8(m, b)
             }
             _ => {
-                let b = (0..n.div_ceil(16)).map(|_| EnvBlock::<16>::new(&m)).collect();
+                let b = (0..n.div_ceil(16)).map(|_| EnvBlock::<16>::try_new(&m)).collect::<Result<_>>()?;
                 EnvBatch::Wide16(m, b)
             }
         })
@@ -1178,19 +1381,40 @@ impl EnvBatch {
         }
     }
 
-    /// Reset environments `idx[j]` with `specs[j]` (warm-ups run in parallel).
+    /// FE steps × DOFs of one control interval of the whole batch (a measure of its work).
+    pub fn interval_work(&self) -> f64 {
+        let m = self.model();
+        self.capacity() as f64 * m.steps_per_interval as f64 * m.n as f64
+    }
+
+    /// FE steps × DOFs of one environment's warm-up.
+    pub fn warmup_work(&self) -> f64 {
+        let m = self.model();
+        m.warmup_intervals.max(1) as f64 * m.steps_per_interval as f64 * m.n as f64
+    }
+
+    /// Reset environments `idx[j]` with `specs[j]` (warm-ups in parallel).
     /// Returns the last warm-up interval of each, for its first observation.
     pub fn reset(&mut self, idx: &[usize], specs: &[ResetSpec]) -> Result<Vec<IntervalOut>> {
+        self.reset_with(idx, specs, &NEVER)
+    }
+
+    /// [`EnvBatch::reset`] that stops with [`Error::Cancelled`] soon after
+    /// `cancel` is set (then the environments `idx` must be reset again).
+    pub fn reset_with(&mut self, idx: &[usize], specs: &[ResetSpec], cancel: &AtomicBool) -> Result<Vec<IntervalOut>> {
         use rayon::prelude::*;
         let cap = self.capacity();
         if let Some(&i) = idx.iter().find(|&&i| i >= cap) {
             return Err(Error::invalid("env index", i as f64, format!("must be < {cap}")));
         }
+        if idx.len() != specs.len() {
+            return Err(Error::invalid("specs", specs.len() as f64, format!("must be one per index ({})", idx.len())));
+        }
         let m = self.model();
         let warm: Vec<(EnvBlock<1>, IntervalOut)> = if idx.len() > 1 {
-            specs.par_iter().map(|r| warm_up(m, r)).collect::<Result<Vec<_>>>()?
+            specs.par_iter().map(|r| warm_up_with(m, r, cancel)).collect::<Result<Vec<_>>>()?
         } else {
-            specs.iter().map(|r| warm_up(m, r)).collect::<Result<Vec<_>>>()?
+            specs.iter().map(|r| warm_up_with(m, r, cancel)).collect::<Result<Vec<_>>>()?
         };
         let mut outs = Vec::with_capacity(idx.len());
         for (&i, (b1, last)) in idx.iter().zip(warm) {
@@ -1207,16 +1431,22 @@ impl EnvBatch {
     /// One control interval of the first `actions.len()` environments (actions
     /// already clipped to [−1, 1]), in parallel over blocks.
     pub fn step(&mut self, actions: &[[f64; 2]], out: &mut [IntervalOut]) -> Result<()> {
+        self.step_with(actions, out, &NEVER)
+    }
+
+    /// [`EnvBatch::step`] that stops with [`Error::Cancelled`] when `cancel` is
+    /// set before a block starts (then every environment must be reset).
+    pub fn step_with(&mut self, actions: &[[f64; 2]], out: &mut [IntervalOut], cancel: &AtomicBool) -> Result<()> {
         match self {
             EnvBatch::One(m, b) => {
                 out[0] = b[0].interval(m, &[actions[0]])[0];
-                if !b[0].finite(0) {
-                    return Err(Error::Diverged { time_s: f64::NAN, detail: "environment 0 has a non-finite state".into() });
+                if !b[0].healthy(0, &out[0]) {
+                    return Err(unhealthy(0));
                 }
                 Ok(())
             }
-            EnvBatch::Wide8(m, b) => step_blocks(m, b, actions, out),
-            EnvBatch::Wide16(m, b) => step_blocks(m, b, actions, out),
+            EnvBatch::Wide8(m, b) => step_blocks(m, b, actions, out, cancel),
+            EnvBatch::Wide16(m, b) => step_blocks(m, b, actions, out, cancel),
         }
     }
 

@@ -1,6 +1,6 @@
 //! The pieces every time loop shares: the fused central-difference sweep over a
-//! tridiagonal string, the bit-rock law at the bit, the portable exponential
-//! and the per-sample random streams.
+//! tridiagonal string, the portable exponential and sine, and the per-sample
+//! random streams. (The bit-rock law is [`crate::bitrock`].)
 //!
 //! Arrays of `[f64; L]` hold `L` independent samples (lanes) side by side, so
 //! every loop over lanes is a SIMD loop; each lane does exactly the floating
@@ -11,7 +11,6 @@ use rand::rngs::Xoshiro256PlusPlus;
 use rand::SeedableRng;
 
 use crate::model::{Tridiag, TridiagFactor};
-use crate::sim::StickLaw;
 
 /// A per-sample random stream: independent of every other sample's and of the
 /// order in which samples run.
@@ -246,60 +245,6 @@ pub fn sin_portable(x: f64) -> f64 {
         v
     } else {
         -v
-    }
-}
-
-/// Friction coefficients of one lane: static `mu1`, and the kinetic law
-/// `μ2(u) = mu_cb + mu_d exp(−gamma |u|)` (eq. 7, `mu_d = μ_sb − μ_cb`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Friction {
-    pub mu1: f64,
-    pub mu_cb: f64,
-    pub mu_d: f64,
-    pub gamma: f64,
-}
-
-/// The bit-rock law of one step, frame-free: everything is written in the
-/// bit's speed relative to the rock `u` (rad/s) and the total resisting bit
-/// torque `T` (N·m), with `u_next = w_free − g T`, `w_free` the relative speed
-/// the bit would have after the step under zero bit torque.
-///
-/// `other` is the torque besides friction (cutting + noise), `wr` = W r_b (N·m).
-/// Returns `(T, u_next, stuck)`. See [`StickLaw`] for the two laws.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn bit_law(
-    law: StickLaw,
-    fr: &Friction,
-    band: f64,
-    u: f64,
-    w_free: f64,
-    g: f64,
-    other: f64,
-    wr: f64,
-    stuck_prev: bool,
-) -> (f64, f64, bool) {
-    let mag = wr * fr.mu_d.mul_add(exp_neg(fr.gamma * u.abs()), fr.mu_cb);
-    match law {
-        StickLaw::Paper => {
-            let stick = u.abs() <= band;
-            let t1 = if stick { wr * fr.mu1 } else { sgn(u) * mag };
-            let t = other + t1;
-            (t, (-g).mul_add(t, w_free), stick)
-        }
-        StickLaw::Karnopp => {
-            let hold = w_free / g - other;
-            let dir = if u != 0.0 { sgn(u) } else { sgn(hold) };
-            let kin = dir * mag;
-            let u_kin = (-g).mul_add(other + kin, w_free);
-            let crossing = u_kin * u <= 0.0;
-            let stick = hold.abs() <= wr * fr.mu1 && (stuck_prev || crossing);
-            if stick {
-                (other + hold, 0.0, true)
-            } else {
-                (other + kin, u_kin, false)
-            }
-        }
     }
 }
 

@@ -8,24 +8,32 @@
 //! excitation", Shock and Vibration, 2016 (eqs. 1-15 are cited by number).
 //! All quantities are SI: m, kg, s, rad, N, N·m, Pa.
 //!
-//! * [`model`]: sections, element matrices, assembly, natural frequencies.
-//! * [`sim`]: the bit-rock law, the integrator and a single simulation.
+//! * [`model`]: sections, element matrices, assembly, natural frequencies and
+//!   [`model::StringModel`], the damped FE string of either frame.
+//! * [`bitrock`]: the bit-rock law (friction, cutting ripple, stick laws).
+//! * [`kernel`]: the central-difference sweep, portable `exp`/`sin`, random streams.
+//! * [`sim`]: the paper's frame and one sample path.
 //! * [`montecarlo`]: many seeded samples in parallel and their statistics.
+//! * [`env`]: the earth frame with a top drive: the control environment's physics.
 
+pub mod bitrock;
 pub mod env;
 pub mod kernel;
 pub mod model;
 pub mod montecarlo;
 pub mod sim;
 
-pub use model::{DrillString, Modes, Section, Tridiag};
+pub use bitrock::{BitRock, Friction, StickLaw};
+pub use model::{DrillString, Modes, Section, StringModel, Tridiag};
 pub use montecarlo::{monte_carlo, McOptions, McResult, PdfGrid};
-pub use sim::{simulate, BitRock, Block, Events, Integrator, Params, SimOptions, StepOut, StickLaw, Trajectory};
+pub use sim::{simulate, simulate_with, Block, Events, Integrator, Params, SimOptions, StepOut, Trajectory};
 
 use std::fmt;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Everything that can go wrong, with a message a user can act on.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum Error {
     /// A parameter outside its allowed range.
     InvalidParameter { field: String, value: f64, allowed: String },
@@ -33,6 +41,8 @@ pub enum Error {
     UnstableTimeStep { dt_s: f64, limit_s: f64, omega_max_rad_s: f64 },
     /// The state became non-finite.
     Diverged { time_s: f64, detail: String },
+    /// A buffer could not be allocated.
+    OutOfMemory { what: String, bytes: f64 },
     /// A numerical failure (factorisation, eigen-solution).
     Numerical(String),
     /// The caller asked to stop (e.g. Ctrl-C).
@@ -49,7 +59,11 @@ impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Error::InvalidParameter { field, value, allowed } => {
-                write!(f, "{field} = {} is invalid: {allowed}", num(*value))
+                if value.is_nan() {
+                    write!(f, "{field} is invalid: {allowed}")
+                } else {
+                    write!(f, "{field} = {} is invalid: {allowed}", num(*value))
+                }
             }
             Error::UnstableTimeStep { dt_s, limit_s, omega_max_rad_s } => write!(
                 f,
@@ -57,7 +71,14 @@ impl fmt::Display for Error {
                  dt_s < 2/omega_max = {limit_s} s (omega_max = {omega_max_rad_s} rad/s, eq. 10)"
             ),
             Error::Diverged { time_s, detail } => {
-                write!(f, "the simulation diverged at t = {time_s} s: {detail}")
+                if time_s.is_nan() {
+                    write!(f, "the simulation diverged: {detail}")
+                } else {
+                    write!(f, "the simulation diverged at t = {time_s} s: {detail}")
+                }
+            }
+            Error::OutOfMemory { what, bytes } => {
+                write!(f, "out of memory: could not allocate {:.3} GB for {what}", bytes / 1e9)
             }
             Error::Numerical(msg) => write!(f, "numerical failure: {msg}"),
             Error::Cancelled => write!(f, "cancelled"),
@@ -66,7 +87,7 @@ impl fmt::Display for Error {
 }
 
 /// A number as a person would write it: plain in [1e-4, 1e6), else in exponent form.
-fn num(v: f64) -> String {
+pub fn num(v: f64) -> String {
     let a = v.abs();
     if v == 0.0 || !v.is_finite() || (1e-4..1e6).contains(&a) {
         format!("{v}")
@@ -79,9 +100,46 @@ impl std::error::Error for Error {}
 
 pub type Result<T> = std::result::Result<T, Error>;
 
+/// A vector of `n` copies of `x`, allocated fallibly: [`Error::OutOfMemory`]
+/// instead of an abort when the memory is not there.
+pub fn try_vec<T: Clone>(n: usize, x: T, what: &str) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| Error::OutOfMemory {
+        what: what.to_string(),
+        bytes: n as f64 * std::mem::size_of::<T>() as f64,
+    })?;
+    v.resize(n, x);
+    Ok(v)
+}
+
+/// An empty vector with room for `n` values, allocated fallibly.
+pub fn try_with_capacity<T>(n: usize, what: &str) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| Error::OutOfMemory {
+        what: what.to_string(),
+        bytes: n as f64 * std::mem::size_of::<T>() as f64,
+    })?;
+    Ok(v)
+}
+
+/// A cancellation flag that is never set, for calls that cannot be cancelled.
+pub static NEVER: AtomicBool = AtomicBool::new(false);
+
+/// Time steps between two looks at a cancellation flag in the long loops.
+pub const CANCEL_CHECK_STEPS: usize = 4096;
+
+#[inline(always)]
+pub(crate) fn cancelled(flag: &AtomicBool) -> Result<()> {
+    if flag.load(Ordering::Relaxed) {
+        Err(Error::Cancelled)
+    } else {
+        Ok(())
+    }
+}
+
 /// Range checks that produce [`Error::InvalidParameter`].
 pub(crate) mod check {
-    use super::{Error, Result};
+    use super::{num, Error, Result};
 
     pub fn finite(field: &str, v: f64) -> Result<()> {
         if v.is_finite() {
@@ -102,6 +160,22 @@ pub(crate) mod check {
             Ok(())
         } else {
             Err(Error::invalid(field, v, format!("must be finite and >= 0 ({unit})")))
+        }
+    }
+    /// `lo <= v <= hi`.
+    pub fn within(field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {
+        if v >= lo && v <= hi {
+            Ok(())
+        } else {
+            Err(Error::invalid(field, v, format!("must be in [{}, {}] ({unit})", num(lo), num(hi))))
+        }
+    }
+    /// `lo < v <= hi`.
+    pub fn within_open_low(field: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {
+        if v > lo && v <= hi {
+            Ok(())
+        } else {
+            Err(Error::invalid(field, v, format!("must be in ({}, {}] ({unit})", num(lo), num(hi))))
         }
     }
 }

@@ -10,7 +10,15 @@ use std::f64::consts::PI;
 
 use nalgebra::{DMatrix, SymmetricEigen};
 
+use crate::kernel::Sweep;
 use crate::{check, Error, Result};
+
+/// The most finite elements a string may have (in all its sections).
+pub const MAX_ELEMENTS: usize = 100_000;
+/// The longest section accepted, m.
+pub const MAX_LENGTH_M: f64 = 1.0e5;
+/// The largest outer diameter accepted, m.
+pub const MAX_DIAMETER_M: f64 = 10.0;
 
 /// One uniform section of the string (drill pipe, collars, ...), all SI units.
 #[derive(Clone, Debug, PartialEq)]
@@ -54,8 +62,8 @@ impl Section {
     /// Checks every field; error messages name fields as `{prefix}{field}`.
     pub fn validate_with(&self, prefix: &str) -> Result<()> {
         let f = |name: &str| format!("{prefix}{name}");
-        check::positive(&f("length_m"), self.length_m, "m")?;
-        check::positive(&f("outer_diameter_m"), self.outer_diameter_m, "m")?;
+        check::within_open_low(&f("length_m"), self.length_m, 0.0, MAX_LENGTH_M, "m")?;
+        check::within_open_low(&f("outer_diameter_m"), self.outer_diameter_m, 0.0, MAX_DIAMETER_M, "m")?;
         check::finite(&f("inner_diameter_m"), self.inner_diameter_m)?;
         if !(self.inner_diameter_m >= 0.0 && self.inner_diameter_m < self.outer_diameter_m) {
             return Err(Error::invalid(
@@ -64,13 +72,13 @@ impl Section {
                 format!("must be in [0, outer_diameter_m = {}) m", self.outer_diameter_m),
             ));
         }
-        check::positive(&f("density_kg_m3"), self.density_kg_m3, "kg/m^3")?;
-        check::positive(&f("shear_modulus_pa"), self.shear_modulus_pa, "Pa")?;
-        if self.n_elements == 0 || self.n_elements > 100_000 {
+        check::within(&f("density_kg_m3"), self.density_kg_m3, 1.0, 1.0e5, "kg/m^3")?;
+        check::within(&f("shear_modulus_pa"), self.shear_modulus_pa, 1.0e3, 1.0e13, "Pa")?;
+        if self.n_elements == 0 || self.n_elements > MAX_ELEMENTS {
             return Err(Error::invalid(
                 &f("n_elements"),
                 self.n_elements as f64,
-                "must be an integer in [1, 100000]",
+                format!("must be an integer in [1, {MAX_ELEMENTS}]"),
             ));
         }
         // the element matrices must be representable: J, GJ/l and ρJl finite and non-zero
@@ -149,15 +157,22 @@ impl DrillString {
         for (i, s) in self.sections.iter().enumerate() {
             s.validate_with(&format!("{prefix}sections[{i}]."))?;
         }
+        if self.sections.len() > MAX_ELEMENTS {
+            return Err(Error::invalid(
+                &format!("{prefix}sections"),
+                self.sections.len() as f64,
+                format!("at most {MAX_ELEMENTS} sections"),
+            ));
+        }
         let total: usize = self.sections.iter().map(|s| s.n_elements).sum();
-        if total > 100_000 {
+        if total > MAX_ELEMENTS {
             return Err(Error::invalid(
                 &format!("{prefix}sections[*].n_elements"),
                 total as f64,
-                "the total must be at most 100000",
+                format!("the total must be at most {MAX_ELEMENTS}"),
             ));
         }
-        check::non_negative(&format!("{prefix}tip_inertia_kg_m2"), self.tip_inertia_kg_m2, "kg*m^2")
+        check::within(&format!("{prefix}tip_inertia_kg_m2"), self.tip_inertia_kg_m2, 0.0, 1.0e6, "kg*m^2")
     }
 
     /// The elements from the top to the bit.
@@ -469,4 +484,101 @@ pub fn generalized_eigen(m: &Tridiag, k: &Tridiag) -> Result<Modes> {
         shapes.set_column(c, &phi);
     }
     Ok(Modes { omega_rad_s: omega, shapes })
+}
+
+/// The end condition at the top of the FE string.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Frame {
+    /// The paper's frame: the top node clamped (removed); DOF 0 is the first node below the top.
+    Clamped,
+    /// The earth frame: every node free, the top node carrying a lumped inertia (the top drive), kg·m².
+    FreeTop { inertia_kg_m2: f64 },
+}
+
+/// Largest accepted Rayleigh coefficients α (1/s) and β (s).
+pub const MAX_RAYLEIGH: f64 = 1.0e3;
+
+/// The damped FE string of either frame, ready to step: mass, stiffness and
+/// Rayleigh damping `C = αM_s + βK` (`M_s` the string's own mass, so a lumped
+/// top inertia adds no artificial drag), the fused central-difference sweep,
+/// and the stiffness of the top element (what a surface torque sensor reads
+/// through). Both the paper's frame ([`crate::sim`]) and the earth frame
+/// ([`crate::env`]) are built on it, so that assembly, damping and validation
+/// exist once.
+#[derive(Clone, Debug)]
+pub struct StringModel {
+    pub n: usize,
+    pub dt: f64,
+    pub mass: Tridiag,
+    pub stiffness: Tridiag,
+    pub damping: Tridiag,
+    pub sweep: Sweep,
+    /// GJ/l of the top element, N·m/rad.
+    pub top_k: f64,
+}
+
+impl StringModel {
+    /// Validates the string, α, β and Δt against the stability limit of the frame, then assembles.
+    pub fn new(string: &DrillString, alpha_per_s: f64, beta_s: f64, dt_s: f64, frame: Frame) -> Result<Self> {
+        Self::validate(string, alpha_per_s, beta_s, dt_s, frame)?;
+        let free = string.assemble_free();
+        let damp = free.mass.combine(alpha_per_s, &free.stiffness, beta_s);
+        let (mass, stiffness, damping) = match frame {
+            Frame::Clamped => (free.mass.drop_first(), free.stiffness.drop_first(), damp.drop_first()),
+            Frame::FreeTop { inertia_kg_m2 } => {
+                let mut m = free.mass;
+                m.diag[0] += inertia_kg_m2;
+                (m, free.stiffness, damp)
+            }
+        };
+        let sweep = Sweep::new(&mass, &stiffness, &damping, dt_s);
+        let els = string.elements();
+        Ok(StringModel {
+            n: mass.len(),
+            dt: dt_s,
+            mass,
+            stiffness,
+            damping,
+            sweep,
+            top_k: els[0].gj_nm2 / els[0].length_m,
+        })
+    }
+
+    /// The checks of [`StringModel::new`] without assembling.
+    pub fn validate(string: &DrillString, alpha_per_s: f64, beta_s: f64, dt_s: f64, frame: Frame) -> Result<()> {
+        string.validate()?;
+        check::within("alpha_per_s", alpha_per_s, 0.0, MAX_RAYLEIGH, "1/s")?;
+        check::within("beta_s", beta_s, 0.0, MAX_RAYLEIGH, "s")?;
+        check::positive("dt_s", dt_s, "s")?;
+        if let Frame::FreeTop { inertia_kg_m2 } = frame {
+            check::within_open_low("drive.inertia_kg_m2", inertia_kg_m2, 0.0, 1.0e6, "kg*m^2")?;
+        }
+        let (limit, w) = Self::stability_limit(string, frame)?;
+        if dt_s >= limit {
+            return Err(Error::UnstableTimeStep { dt_s, limit_s: limit, omega_max_rad_s: w });
+        }
+        Ok(())
+    }
+
+    /// The central-difference stability limit 2/ω_max (s) and ω_max (rad/s) of the frame (eq. 10).
+    pub fn stability_limit(string: &DrillString, frame: Frame) -> Result<(f64, f64)> {
+        string.validate()?;
+        let free = string.assemble_free();
+        let (m, k) = match frame {
+            Frame::Clamped => (free.mass.drop_first(), free.stiffness.drop_first()),
+            Frame::FreeTop { inertia_kg_m2 } => {
+                let mut m = free.mass;
+                m.diag[0] += inertia_kg_m2.max(0.0);
+                (m, free.stiffness)
+            }
+        };
+        let w = max_eigenvalue(&m, &k, string.eigenvalue_bound()).sqrt();
+        Ok((2.0 / w, w))
+    }
+}
+
+/// The amplitude of eq. 13's white noise per step, `sqrt(2πS/Δt)` (N·m), for
+/// spectral intensity `S` ((N·m)²·s/rad) and one standard-normal draw per step.
+pub fn white_noise_amplitude(noise_intensity: f64, dt_s: f64) -> f64 {
+    (2.0 * PI * noise_intensity / dt_s).sqrt()
 }

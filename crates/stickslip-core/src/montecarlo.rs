@@ -11,17 +11,17 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use rayon::prelude::*;
 
 use crate::sim::{
-    check_min_phase, check_record_every, diverged, min_steps, Block, Events, Integrator, Params, Tracker, PAPER_STICK_BAND_RAD_S,
+    check_min_phase, check_record_every, diverged, min_steps, too_many_events, Block, Events, Integrator, Params, Tracker,
+    PAPER_STICK_BAND_RAD_S,
 };
-use crate::{check, Error, Result};
+pub use crate::sim::MAX_EVENTS;
+use crate::{cancelled, check, try_vec, try_with_capacity, Error, Result, CANCEL_CHECK_STEPS};
 
 /// Samples stepped together in SIMD lanes.
 pub const LANES: usize = 16;
 /// Samples per parallel task (a multiple of [`LANES`]).
 pub const CHUNK: usize = 64;
 
-/// The most stick-phase events one Monte Carlo keeps.
-pub const MAX_EVENTS: usize = 50_000_000;
 
 /// A (q, u) grid on which the probability densities of eqs. 14-15 are taken.
 #[derive(Clone, Debug, PartialEq)]
@@ -104,8 +104,8 @@ struct Moments {
 }
 
 impl Moments {
-    fn new(n: usize) -> Self {
-        Moments { mean: vec![0.0; n], m2: vec![0.0; n] }
+    fn new(n: usize) -> Result<Self> {
+        Ok(Moments { mean: try_vec(n, 0.0, "the Monte Carlo statistics")?, m2: try_vec(n, 0.0, "the Monte Carlo statistics")? })
     }
     /// Add `x` at index `r` as the `count`-th value (1-based).
     #[inline(always)]
@@ -143,208 +143,258 @@ struct ChunkOut {
     path_u: Vec<f64>,
 }
 
-/// Run the Monte Carlo. `progress` counts finished samples; setting `cancel`
-/// stops the run with [`Error::Cancelled`].
-pub fn monte_carlo(
-    p: &Params,
-    o: &McOptions,
-    progress: &AtomicUsize,
-    cancel: &AtomicBool,
-) -> Result<McResult> {
-    if o.n_samples == 0 || o.n_samples > 100_000_000 {
-        return Err(Error::invalid("n_samples", o.n_samples as f64, "must be an integer in [1, 1e8]"));
-    }
-    let it = Integrator::new(p)?;
-    let n_steps = p.n_steps();
-    check_record_every(o.record_every, n_steps)?;
-    check_min_phase(o.min_phase_s, p)?;
-    check::positive("paper_stick_band_rad_s", o.paper_stick_band_rad_s, "rad/s")?;
-    let dt = it.dt;
-    let k = o.record_every;
-    let n_rec = n_steps / k + 1;
+/// Most samples one Monte Carlo takes.
+pub const MAX_SAMPLES: usize = 100_000_000;
+/// Most bins along one axis of the density grid.
+pub const MAX_PDF_BINS: usize = 100_000;
+/// Most cells of all density grids (snapshots × n_q × n_u).
+pub const MAX_PDF_CELLS: f64 = 5.0e7;
+/// Most kept values of snapshots or of paths (each).
+pub const MAX_KEPT_VALUES: f64 = 2.0e8;
+/// Most bytes of per-chunk statistics held until the ordered merge.
+pub const MAX_STATS_BYTES: f64 = 4.0e9;
+/// Bytes of statistics per record and chunk (two Welford pairs and a stuck count).
+const STATS_BYTES_PER_RECORD: f64 = 36.0;
 
-    let mut snap_steps = Vec::with_capacity(o.snapshot_times_s.len());
+/// The validated shape of a run: everything [`run_chunk`] needs besides the integrator.
+struct Plan {
+    n: usize,
+    n_steps: usize,
+    k: usize,
+    n_rec: usize,
+    dt: f64,
+    snap_steps: Vec<u64>,
+    /// kept paths: record indices [r0, r1)
+    path_rec: Option<(usize, usize)>,
+    min_steps: u32,
+    n_chunks: usize,
+    events_per_chunk: usize,
+}
+
+impl Plan {
+    fn new(p: &Params, o: &McOptions, dt: f64) -> Result<Self> {
+        if o.n_samples == 0 || o.n_samples > MAX_SAMPLES {
+            return Err(Error::invalid("n_samples", o.n_samples as f64, format!("must be an integer in [1, {MAX_SAMPLES}]")));
+        }
+        let n_steps = p.n_steps();
+        check_record_every(o.record_every, n_steps)?;
+        check_min_phase(o.min_phase_s, p)?;
+        check::within_open_low("paper_stick_band_rad_s", o.paper_stick_band_rad_s, 0.0, 1.0e3, "rad/s")?;
+        let k = o.record_every;
+        let n_rec = n_steps / k + 1;
+        let n = o.n_samples;
+        let snap_steps = snapshot_steps(&o.snapshot_times_s, dt, n_steps, p.duration_s)?;
+        if let Some(g) = &o.pdf_grid {
+            check_grid(g)?;
+            let cells = snap_steps.len() as f64 * g.n_q as f64 * g.n_u as f64;
+            if cells > MAX_PDF_CELLS {
+                return Err(Error::invalid("pdf_grid", cells, format!("snapshots x n_q x n_u must be at most {MAX_PDF_CELLS:e} cells")));
+            }
+        }
+        let path_rec = match o.path_window_s {
+            None => None,
+            Some(w) => Some(path_records(w, dt, k, n_rec, n, p.duration_s)?),
+        };
+        let n_chunks = n.div_ceil(CHUNK);
+        // memory: every chunk's statistics are kept until the ordered merge
+        let stats_bytes = n_chunks as f64 * n_rec as f64 * STATS_BYTES_PER_RECORD;
+        if stats_bytes > MAX_STATS_BYTES {
+            return Err(Error::invalid(
+                "record_every",
+                k as f64,
+                format!("{n} samples x {n_rec} records need {:.1} GB of statistics: raise record_every or use fewer samples", stats_bytes / 1e9),
+            ));
+        }
+        if snap_steps.len() as f64 * n as f64 > MAX_KEPT_VALUES {
+            return Err(Error::invalid(
+                "snapshot_times_s",
+                snap_steps.len() as f64,
+                format!("{} snapshots x {n} samples is more than {MAX_KEPT_VALUES:e} values", snap_steps.len()),
+            ));
+        }
+        Ok(Plan {
+            n,
+            n_steps,
+            k,
+            n_rec,
+            dt,
+            snap_steps,
+            path_rec,
+            min_steps: min_steps(o.min_phase_s, dt),
+            n_chunks,
+            events_per_chunk: (MAX_EVENTS / n_chunks).max(1),
+        })
+    }
+}
+
+fn snapshot_steps(times: &[f64], dt: f64, n_steps: usize, duration_s: f64) -> Result<Vec<u64>> {
+    let mut out = Vec::with_capacity(times.len());
     let mut last = -1i64;
-    for (i, &t) in o.snapshot_times_s.iter().enumerate() {
+    for (i, &t) in times.iter().enumerate() {
         let field = format!("snapshot_times_s[{i}]");
         check::non_negative(&field, t, "s")?;
-        let s = (t / dt).round() as i64;
-        if s as usize > n_steps {
-            return Err(Error::invalid(&field, t, format!("must be <= duration_s = {}", p.duration_s)));
+        let s = (t / dt).round();
+        if s > n_steps as f64 {
+            return Err(Error::invalid(&field, t, format!("must be <= duration_s = {duration_s}")));
         }
+        let s = s as i64;
         if s <= last {
             return Err(Error::invalid(&field, t, "snapshot times must be strictly increasing (by at least dt_s)"));
         }
         last = s;
-        snap_steps.push(s as u64);
+        out.push(s as u64);
     }
-    if let Some(g) = &o.pdf_grid {
-        for (name, lo, hi, n) in [
-            ("pdf_grid.q", g.q_min_rad, g.q_max_rad, g.n_q),
-            ("pdf_grid.u", g.u_min_rad_s, g.u_max_rad_s, g.n_u),
-        ] {
-            check::finite(&format!("{name}_min"), lo)?;
-            check::finite(&format!("{name}_max"), hi)?;
-            if hi <= lo {
-                return Err(Error::invalid(&format!("{name}_max"), hi, format!("must be > {name}_min = {lo}")));
-            }
-            if n == 0 || n > 100_000 {
-                return Err(Error::invalid(&format!("{name} bins"), n as f64, "must be an integer in [1, 100000]"));
-            }
-        }
-    }
-    // path window in record indices
-    let path_rec: Option<(usize, usize)> = match o.path_window_s {
-        None => None,
-        Some((t0, t1)) => {
-            check::non_negative("path_window_s[0]", t0, "s")?;
-            check::finite("path_window_s[1]", t1)?;
-            if t1 < t0 {
-                return Err(Error::invalid("path_window_s[1]", t1, format!("must be >= path_window_s[0] = {t0}")));
-            }
-            let rec = |t: f64| (t / dt / k as f64).clamp(0.0, n_rec as f64);
-            let r0 = rec(t0).ceil() as usize;
-            let r1 = (rec(t1).floor() as usize + 1).min(n_rec);
-            let count = r1.saturating_sub(r0);
-            if count == 0 {
-                return Err(Error::invalid(
-                    "path_window_s",
-                    t0,
-                    format!("the window [{t0}, {t1}] s holds no recorded time (records every {} s up to {} s)", k as f64 * dt, p.duration_s),
-                ));
-            }
-            if (count as f64) * (o.n_samples as f64) > 2.0e8 {
-                return Err(Error::invalid(
-                    "path_window_s",
-                    t1 - t0,
-                    "keeping these paths needs more than 2e8 values; narrow the window or raise record_every",
-                ));
-            }
-            Some((r0, r0 + count))
-        }
-    };
-    let min_st = min_steps(o.min_phase_s, dt);
-    let n = o.n_samples;
-    let n_chunks = n.div_ceil(CHUNK);
-    // memory: every chunk's statistics are kept until the ordered merge
-    let stats_bytes = n_chunks as f64 * n_rec as f64 * 36.0;
-    if stats_bytes > 4.0e9 {
-        return Err(Error::invalid(
-            "record_every",
-            k as f64,
-            format!("{n} samples x {n_rec} records need {:.1} GB of statistics: raise record_every or use fewer samples", stats_bytes / 1e9),
-        ));
-    }
-    if snap_steps.len() as f64 * n as f64 > 2.0e8 {
-        return Err(Error::invalid(
-            "snapshot_times_s",
-            snap_steps.len() as f64,
-            format!("{} snapshots x {n} samples is more than 2e8 values", snap_steps.len()),
-        ));
-    }
-    if let Some(g) = &o.pdf_grid {
-        let cells = snap_steps.len() as f64 * g.n_q as f64 * g.n_u as f64;
-        if cells > 5.0e7 {
-            return Err(Error::invalid("pdf_grid", cells, "snapshots x n_q x n_u must be at most 5e7 cells"));
-        }
-    }
-    let events_per_chunk = (MAX_EVENTS / n_chunks).max(1);
+    Ok(out)
+}
 
-    let run_chunk = |c: usize| -> Result<ChunkOut> {
-        let s0 = c * CHUNK;
-        let s1 = (s0 + CHUNK).min(n);
-        let m = s1 - s0;
-        let np = path_rec.map(|(a, b)| b - a).unwrap_or(0);
-        let mut out = ChunkOut {
-            n: m,
-            q: Moments::new(n_rec),
-            u: Moments::new(n_rec),
-            n_stuck: vec![0; n_rec],
-            snap_q: vec![Vec::with_capacity(m); snap_steps.len()],
-            snap_u: vec![Vec::with_capacity(m); snap_steps.len()],
-            snap_stuck: vec![Vec::with_capacity(m); snap_steps.len()],
-            events: Events::default(),
-            path_q: vec![0.0; m * np],
-            path_u: vec![0.0; m * np],
-        };
-        for b0 in (s0..s1).step_by(LANES) {
-            let active = (s1 - b0).min(LANES);
-            let mut blk = Block::<LANES>::from_rest(&it, o.seed, b0 as u64);
-            let mut tracker = Tracker::<LANES>::new(&it, min_st, o.paper_stick_band_rad_s);
-            let mut next_snap = 0usize;
-            let mut block_events: Vec<Events> = vec![Events::default(); LANES];
-            for i in 0..=n_steps {
-                if i % 4096 == 0 && cancel.load(Ordering::Relaxed) {
-                    return Err(Error::Cancelled);
+fn check_grid(g: &PdfGrid) -> Result<()> {
+    for (name, lo, hi, n) in [("pdf_grid.q", g.q_min_rad, g.q_max_rad, g.n_q), ("pdf_grid.u", g.u_min_rad_s, g.u_max_rad_s, g.n_u)] {
+        check::finite(&format!("{name}_min"), lo)?;
+        check::finite(&format!("{name}_max"), hi)?;
+        if hi <= lo {
+            return Err(Error::invalid(&format!("{name}_max"), hi, format!("must be > {name}_min = {lo}")));
+        }
+        if !((hi - lo) / n.max(1) as f64 > 0.0) {
+            return Err(Error::invalid(&format!("{name}_max"), hi, "the bins must have a representable width"));
+        }
+        if n == 0 || n > MAX_PDF_BINS {
+            return Err(Error::invalid(&format!("{name} bins"), n as f64, format!("must be an integer in [1, {MAX_PDF_BINS}]")));
+        }
+    }
+    Ok(())
+}
+
+/// The record indices `[r0, r1)` of a path window `(t0, t1)` s.
+fn path_records((t0, t1): (f64, f64), dt: f64, k: usize, n_rec: usize, n: usize, duration_s: f64) -> Result<(usize, usize)> {
+    check::non_negative("path_window_s[0]", t0, "s")?;
+    check::finite("path_window_s[1]", t1)?;
+    if t1 < t0 {
+        return Err(Error::invalid("path_window_s[1]", t1, format!("must be >= path_window_s[0] = {t0}")));
+    }
+    let rec = |t: f64| (t / dt / k as f64).clamp(0.0, n_rec as f64);
+    let r0 = rec(t0).ceil() as usize;
+    let r1 = (rec(t1).floor() as usize + 1).min(n_rec);
+    let count = r1.saturating_sub(r0);
+    if count == 0 {
+        return Err(Error::invalid(
+            "path_window_s",
+            t0,
+            format!("the window [{t0}, {t1}] s holds no recorded time (records every {} s up to {duration_s} s)", k as f64 * dt),
+        ));
+    }
+    if (count as f64) * (n as f64) > MAX_KEPT_VALUES {
+        return Err(Error::invalid(
+            "path_window_s",
+            t1 - t0,
+            format!("keeping these paths needs more than {MAX_KEPT_VALUES:e} values; narrow the window or raise record_every"),
+        ));
+    }
+    Ok((r0, r0 + count))
+}
+
+/// Run chunk `c` (samples `c·CHUNK ..`) block by block.
+fn run_chunk(it: &Integrator, o: &McOptions, pl: &Plan, c: usize, progress: &AtomicUsize, cancel: &AtomicBool) -> Result<ChunkOut> {
+    let s0 = c * CHUNK;
+    let s1 = (s0 + CHUNK).min(pl.n);
+    let m = s1 - s0;
+    let np = pl.path_rec.map(|(a, b)| b - a).unwrap_or(0);
+    let ns = pl.snap_steps.len();
+    let what = "the Monte Carlo statistics";
+    let mut out = ChunkOut {
+        n: m,
+        q: Moments::new(pl.n_rec)?,
+        u: Moments::new(pl.n_rec)?,
+        n_stuck: try_vec(pl.n_rec, 0, what)?,
+        snap_q: (0..ns).map(|_| try_with_capacity(m, what)).collect::<Result<_>>()?,
+        snap_u: (0..ns).map(|_| try_with_capacity(m, what)).collect::<Result<_>>()?,
+        snap_stuck: (0..ns).map(|_| try_with_capacity(m, what)).collect::<Result<_>>()?,
+        events: Events::default(),
+        path_q: try_vec(m * np, 0.0, "the kept paths")?,
+        path_u: try_vec(m * np, 0.0, "the kept paths")?,
+    };
+    for b0 in (s0..s1).step_by(LANES) {
+        let active = (s1 - b0).min(LANES);
+        let mut blk = Block::<LANES>::try_from_rest(it, o.seed, b0 as u64)?;
+        let mut tracker = Tracker::<LANES>::new(it, pl.min_steps, o.paper_stick_band_rad_s)?;
+        let mut next_snap = 0usize;
+        let mut block_events: Vec<Events> = vec![Events::default(); LANES];
+        for i in 0..=pl.n_steps {
+            if i % CANCEL_CHECK_STEPS == 0 {
+                cancelled(cancel)?;
+                if block_events.iter().map(Events::len).sum::<usize>() + out.events.len() > pl.events_per_chunk {
+                    return Err(too_many_events(o.min_phase_s));
                 }
-                let q = blk.bit_q();
-                let st = blk.advance(&it);
-                let stuck = tracker.update(&q, &st.stuck, i as u64, active, |l, ent, step, qe| {
-                    block_events[l].push((b0 + l) as u32, ent, step as f64 * dt, qe)
-                });
-                if i % k == 0 {
-                    let r = i / k;
-                    for l in 0..active {
-                        if !q[l].is_finite() {
-                            return Err(diverged(i as f64 * dt));
-                        }
-                        let count = (b0 - s0 + l + 1) as f64;
-                        out.q.push(r, q[l], count);
-                        out.u.push(r, st.u[l], count);
-                        out.n_stuck[r] += stuck[l] as u32;
+            }
+            let q = blk.bit_q();
+            let st = blk.advance(it);
+            let stuck = tracker.update(&q, &st.stuck, i as u64, active, |l, ent, step, qe| {
+                block_events[l].push((b0 + l) as u32, ent, step as f64 * pl.dt, qe)
+            });
+            if i % pl.k == 0 {
+                let r = i / pl.k;
+                for l in 0..active {
+                    if !q[l].is_finite() {
+                        return Err(diverged(i as f64 * pl.dt));
                     }
-                    if let Some((ra, rb)) = path_rec {
-                        if r >= ra && r < rb {
-                            for l in 0..active {
-                                let idx = (b0 - s0 + l) * np + (r - ra);
-                                out.path_q[idx] = q[l];
-                                out.path_u[idx] = st.u[l];
-                            }
+                    let count = (b0 - s0 + l + 1) as f64;
+                    out.q.push(r, q[l], count);
+                    out.u.push(r, st.u[l], count);
+                    out.n_stuck[r] += stuck[l] as u32;
+                }
+                if let Some((ra, rb)) = pl.path_rec {
+                    if r >= ra && r < rb {
+                        for l in 0..active {
+                            let idx = (b0 - s0 + l) * np + (r - ra);
+                            out.path_q[idx] = q[l];
+                            out.path_u[idx] = st.u[l];
                         }
                     }
                 }
-                if next_snap < snap_steps.len() && snap_steps[next_snap] == i as u64 {
-                    for l in 0..active {
-                        out.snap_q[next_snap].push(q[l]);
-                        out.snap_u[next_snap].push(st.u[l]);
-                        out.snap_stuck[next_snap].push(stuck[l]);
-                    }
-                    next_snap += 1;
+            }
+            if next_snap < ns && pl.snap_steps[next_snap] == i as u64 {
+                for l in 0..active {
+                    out.snap_q[next_snap].push(q[l]);
+                    out.snap_u[next_snap].push(st.u[l]);
+                    out.snap_stuck[next_snap].push(stuck[l]);
                 }
+                next_snap += 1;
             }
-            // a non-finite state never becomes finite again: checking the end catches any step
-            for l in 0..active {
-                if !blk.q.iter().chain(blk.v.iter()).all(|x| x[l].is_finite()) {
-                    return Err(diverged(n_steps as f64 * dt));
-                }
-            }
-            for e in block_events.into_iter().take(active) {
-                out.events.extend(e);
-            }
-            if out.events.len() > events_per_chunk {
-                return Err(Error::invalid(
-                    "min_phase_s",
-                    o.min_phase_s,
-                    format!("more than {MAX_EVENTS} stick events in all: raise min_phase_s"),
-                ));
-            }
-            progress.fetch_add(active, Ordering::Relaxed);
         }
-        Ok(out)
-    };
+        // a non-finite state never becomes finite again: checking the end catches any step
+        for l in 0..active {
+            if !blk.q.iter().chain(blk.v.iter()).all(|x| x[l].is_finite()) {
+                return Err(diverged(pl.n_steps as f64 * pl.dt));
+            }
+        }
+        for e in block_events.into_iter().take(active) {
+            out.events.extend(e);
+        }
+        if out.events.len() > pl.events_per_chunk {
+            return Err(too_many_events(o.min_phase_s));
+        }
+        progress.fetch_add(active, Ordering::Relaxed);
+    }
+    Ok(out)
+}
 
-    let chunks: Vec<ChunkOut> = (0..n_chunks).into_par_iter().map(run_chunk).collect::<Result<Vec<_>>>()?;
-
-    // Combine in chunk order.
-    let mut mq = Moments::new(n_rec);
-    let mut mu = Moments::new(n_rec);
+/// Combine the chunks in chunk order (the order of additions never depends on the threads).
+fn merge(chunks: Vec<ChunkOut>, pl: &Plan) -> Result<McResult> {
+    let (n, n_rec, n_snap) = (pl.n, pl.n_rec, pl.snap_steps.len());
+    let mut mq = Moments::new(n_rec)?;
+    let mut mu = Moments::new(n_rec)?;
     let mut n_done = 0.0;
-    let mut n_stuck = vec![0u64; n_rec];
-    let n_snap = snap_steps.len();
-    let mut res = McResult { n_samples: n, ..Default::default() };
-    res.snapshot_displacement_rad = vec![0.0; n_snap * n];
-    res.snapshot_relative_velocity_rad_s = vec![0.0; n_snap * n];
-    res.snapshot_stuck = vec![false; n_snap * n];
+    let mut n_stuck = try_vec(n_rec, 0u64, "the Monte Carlo statistics")?;
+    let what = "the snapshots";
+    let mut res = McResult {
+        n_samples: n,
+        snapshot_displacement_rad: try_vec(n_snap * n, 0.0, what)?,
+        snapshot_relative_velocity_rad_s: try_vec(n_snap * n, 0.0, what)?,
+        snapshot_stuck: try_vec(n_snap * n, false, what)?,
+        ..Default::default()
+    };
+    let np = pl.path_rec.map(|(a, b)| b - a).unwrap_or(0);
+    res.path_displacement_rad = try_with_capacity(n * np, "the kept paths")?;
+    res.path_relative_velocity_rad_s = try_with_capacity(n * np, "the kept paths")?;
     for (c, ch) in chunks.into_iter().enumerate() {
         mq.merge(n_done, &ch.q, ch.n as f64);
         mu.merge(n_done, &ch.u, ch.n as f64);
@@ -365,16 +415,27 @@ pub fn monte_carlo(
     }
     let nf = n as f64;
     let sd = |m2: &f64| if n > 1 { (m2.max(0.0) / (nf - 1.0)).sqrt() } else { 0.0 };
-    res.t_s = (0..n_rec).map(|r| (r * k) as f64 * dt).collect();
+    res.t_s = (0..n_rec).map(|r| (r * pl.k) as f64 * pl.dt).collect();
     res.std_displacement_rad = mq.m2.iter().map(sd).collect();
     res.std_relative_velocity_rad_s = mu.m2.iter().map(sd).collect();
     res.mean_displacement_rad = mq.mean;
     res.mean_relative_velocity_rad_s = mu.mean;
     res.stuck_fraction = n_stuck.iter().map(|&c| c as f64 / nf).collect();
-    res.snapshot_t_s = snap_steps.iter().map(|&s| s as f64 * dt).collect();
-    if let Some((ra, rb)) = path_rec {
-        res.path_t_s = (ra..rb).map(|r| (r * k) as f64 * dt).collect();
+    res.snapshot_t_s = pl.snap_steps.iter().map(|&s| s as f64 * pl.dt).collect();
+    if let Some((ra, rb)) = pl.path_rec {
+        res.path_t_s = (ra..rb).map(|r| (r * pl.k) as f64 * pl.dt).collect();
     }
+    Ok(res)
+}
+
+/// Run the Monte Carlo. `progress` counts finished samples; setting `cancel`
+/// stops the run with [`Error::Cancelled`].
+pub fn monte_carlo(p: &Params, o: &McOptions, progress: &AtomicUsize, cancel: &AtomicBool) -> Result<McResult> {
+    let it = Integrator::new(p)?;
+    let pl = Plan::new(p, o, it.dt)?;
+    let chunks: Vec<ChunkOut> =
+        (0..pl.n_chunks).into_par_iter().map(|c| run_chunk(&it, o, &pl, c, progress, cancel)).collect::<Result<Vec<_>>>()?;
+    let mut res = merge(chunks, &pl)?;
     if let Some(g) = &o.pdf_grid {
         let (pdf_slip, pdf_stick) = densities(&res, g);
         res.pdf_slip = pdf_slip;

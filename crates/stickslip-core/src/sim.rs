@@ -31,130 +31,17 @@
 //!   cross zero within the step; otherwise kinetic friction applies with the
 //!   sign of `u` (of the holding torque at break-away).
 
+use std::sync::atomic::AtomicBool;
+
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::RngExt;
 use rand_distr::StandardNormal;
 
+pub use crate::bitrock::{BitRock, StickLaw};
+use crate::bitrock::{bit_law, cutting_torque, kinetic_torque, Friction};
 pub use crate::kernel::sample_rng;
-use crate::kernel::{bit_law, exp_neg, sgn, Friction, Sweep};
-use crate::model::{DrillString, Tridiag};
-use crate::{check, Error, Result};
-
-/// How the bit behaves inside the stick band. See the module docs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum StickLaw {
-    Paper,
-    Karnopp,
-}
-
-impl StickLaw {
-    pub fn from_name(name: &str) -> Result<Self> {
-        match name {
-            "paper" => Ok(StickLaw::Paper),
-            "karnopp" => Ok(StickLaw::Karnopp),
-            _ => Err(Error::InvalidParameter {
-                field: "bit.stick_law".into(),
-                value: f64::NAN,
-                allowed: format!("'{name}' is not one of 'paper', 'karnopp'"),
-            }),
-        }
-    }
-    pub fn name(self) -> &'static str {
-        match self {
-            StickLaw::Paper => "paper",
-            StickLaw::Karnopp => "karnopp",
-        }
-    }
-}
-
-/// The bit-rock interaction (eqs. 4-7, 13). Defaults: Table 2 as reconstructed.
-#[derive(Clone, Debug, PartialEq)]
-pub struct BitRock {
-    /// `a` of eq. 4: mean cutting torque, N·m.
-    pub cutting_torque_nm: f64,
-    /// `b` of eq. 4: amplitude of the cutting ripple, N·m.
-    pub cutting_ripple_nm: f64,
-    /// `N` of eq. 4: number of cutters (the ripple is at Nω).
-    pub n_cutters: f64,
-    /// `W`: weight on bit, N.
-    pub wob_n: f64,
-    /// `r_b`: effective bit radius, m.
-    pub bit_radius_m: f64,
-    /// `μ1`: static friction coefficient (stick band).
-    pub mu_static: f64,
-    /// `μ_sb` of eq. 7.
-    pub mu_sb: f64,
-    /// `μ_cb` of eq. 7 (Coulomb level).
-    pub mu_cb: f64,
-    /// `γ_b` of eq. 7, s/rad.
-    pub gamma_b_s_per_rad: f64,
-    /// `e` of eq. 6: half-width of the stick band, rad/s.
-    pub stick_band_rad_s: f64,
-    /// `S` of eq. 13: spectral intensity of the white-noise torque, (N·m)²·s/rad.
-    pub noise_intensity: f64,
-    pub stick_law: StickLaw,
-}
-
-impl BitRock {
-    pub fn paper() -> Self {
-        BitRock {
-            cutting_torque_nm: 5.0e3,
-            cutting_ripple_nm: 1.0e3,
-            n_cutters: 3.0,
-            wob_n: 4.0e5,
-            bit_radius_m: 0.22,
-            mu_static: 0.3,
-            mu_sb: 0.3,
-            mu_cb: 0.21,
-            gamma_b_s_per_rad: 0.9,
-            stick_band_rad_s: 0.1,
-            noise_intensity: 15.0,
-            stick_law: StickLaw::Paper,
-        }
-    }
-
-    pub fn validate(&self) -> Result<()> {
-        self.validate_with("bit.")
-    }
-
-    /// Checks every field; error messages name fields as `{prefix}{field}`.
-    pub fn validate_with(&self, prefix: &str) -> Result<()> {
-        let f = |name: &str| format!("{prefix}{name}");
-        check::finite(&f("cutting_torque_nm"), self.cutting_torque_nm)?;
-        check::non_negative(&f("cutting_ripple_nm"), self.cutting_ripple_nm, "N*m")?;
-        check::non_negative(&f("n_cutters"), self.n_cutters, "-")?;
-        check::non_negative(&f("wob_n"), self.wob_n, "N")?;
-        check::positive(&f("bit_radius_m"), self.bit_radius_m, "m")?;
-        check::non_negative(&f("mu_static"), self.mu_static, "-")?;
-        check::non_negative(&f("mu_sb"), self.mu_sb, "-")?;
-        check::non_negative(&f("mu_cb"), self.mu_cb, "-")?;
-        if self.mu_cb > self.mu_sb {
-            return Err(Error::invalid(
-                &f("mu_cb"),
-                self.mu_cb,
-                format!("the Coulomb level must not exceed mu_sb = {} (eq. 7 decays from mu_sb to mu_cb)", self.mu_sb),
-            ));
-        }
-        check::non_negative(&f("gamma_b_s_per_rad"), self.gamma_b_s_per_rad, "s/rad")?;
-        check::positive(&f("stick_band_rad_s"), self.stick_band_rad_s, "rad/s")?;
-        check::non_negative(&f("noise_intensity"), self.noise_intensity, "(N*m)^2*s/rad")
-    }
-
-    /// The coefficients in the kernel's form.
-    pub fn friction(&self) -> Friction {
-        Friction {
-            mu1: self.mu_static,
-            mu_cb: self.mu_cb,
-            mu_d: self.mu_sb - self.mu_cb,
-            gamma: self.gamma_b_s_per_rad,
-        }
-    }
-
-    /// Kinetic friction coefficient μ2 of eq. 7 at relative speed `u`, rad/s.
-    pub fn mu_kinetic(&self, u: f64) -> f64 {
-        self.mu_cb + (self.mu_sb - self.mu_cb) * (-self.gamma_b_s_per_rad * u.abs()).exp()
-    }
-}
+use crate::model::{white_noise_amplitude, DrillString, Frame, StringModel, Tridiag};
+use crate::{cancelled, check, try_vec, try_with_capacity, Error, Result, CANCEL_CHECK_STEPS, NEVER};
 
 /// Everything a paper-frame simulation needs. Defaults: Tables 1-2 as reconstructed.
 #[derive(Clone, Debug, PartialEq)]
@@ -175,6 +62,8 @@ pub struct Params {
 
 /// The largest number of time steps one simulation may take.
 pub const MAX_STEPS: usize = 2_000_000_000;
+/// The fastest rock speed accepted, rad/s.
+pub const MAX_ROCK_SPEED_RAD_S: f64 = 1.0e4;
 
 impl Params {
     pub fn paper() -> Self {
@@ -193,11 +82,9 @@ impl Params {
     pub fn validate(&self) -> Result<()> {
         self.string.validate()?;
         self.bit.validate()?;
-        check::non_negative("rock_speed_rad_s", self.rock_speed_rad_s, "rad/s")?;
-        check::non_negative("alpha_per_s", self.alpha_per_s, "1/s")?;
-        check::non_negative("beta_s", self.beta_s, "s")?;
-        check::positive("dt_s", self.dt_s, "s")?;
+        check::within("rock_speed_rad_s", self.rock_speed_rad_s, 0.0, MAX_ROCK_SPEED_RAD_S, "rad/s")?;
         check::positive("duration_s", self.duration_s, "s")?;
+        check::positive("dt_s", self.dt_s, "s")?;
         let steps = self.duration_s / self.dt_s;
         if steps > MAX_STEPS as f64 {
             return Err(Error::invalid(
@@ -206,17 +93,12 @@ impl Params {
                 format!("duration_s/dt_s must be at most {MAX_STEPS} steps"),
             ));
         }
-        let (limit, omega_max) = self.stability_limit()?;
-        if self.dt_s >= limit {
-            return Err(Error::UnstableTimeStep { dt_s: self.dt_s, limit_s: limit, omega_max_rad_s: omega_max });
-        }
-        Ok(())
+        StringModel::validate(&self.string, self.alpha_per_s, self.beta_s, self.dt_s, Frame::Clamped)
     }
 
     /// The central-difference stability limit 2/ω_max (s) and ω_max (rad/s), eq. 10.
     pub fn stability_limit(&self) -> Result<(f64, f64)> {
-        let w = self.string.omega_max_clamped()?;
-        Ok((2.0 / w, w))
+        StringModel::stability_limit(&self.string, Frame::Clamped)
     }
 
     /// Number of time steps: `round(duration_s / dt_s)`.
@@ -231,17 +113,13 @@ impl Params {
 pub struct Integrator {
     pub n: usize,
     pub dt: f64,
-    sweep: Sweep,
-    // matrices for the start and for users
-    mass: Tridiag,
-    stiff: Tridiag,
-    damp: Tridiag,
+    string: StringModel,
     /// stiffness of the top element, N·m/rad
     pub top_k: f64,
     omega: f64,
     a: f64,
     b: f64,
-    n_omega: f64,
+    n_cut: f64,
     wr: f64,
     fr: Friction,
     band: f64,
@@ -253,44 +131,36 @@ impl Integrator {
     /// Validates `p` (including the stability limit) and precomputes the step.
     pub fn new(p: &Params) -> Result<Self> {
         p.validate()?;
-        let fe = p.string.assemble_clamped();
-        let n = fe.mass.len();
-        let dt = p.dt_s;
-        let damp = fe.mass.combine(p.alpha_per_s, &fe.stiffness, p.beta_s);
-        let sweep = Sweep::new(&fe.mass, &fe.stiffness, &damp, dt);
-        let els = p.string.elements();
+        let string = StringModel::new(&p.string, p.alpha_per_s, p.beta_s, p.dt_s, Frame::Clamped)?;
         let b = &p.bit;
         Ok(Integrator {
-            n,
-            dt,
-            sweep,
-            mass: fe.mass,
-            stiff: fe.stiffness,
-            damp,
-            top_k: els[0].gj_nm2 / els[0].length_m,
+            n: string.n,
+            dt: p.dt_s,
+            top_k: string.top_k,
+            string,
             omega: p.rock_speed_rad_s,
             a: b.cutting_torque_nm,
             b: b.cutting_ripple_nm,
-            n_omega: b.n_cutters * p.rock_speed_rad_s,
+            n_cut: b.n_cutters,
             wr: b.wob_n * b.bit_radius_m,
             fr: b.friction(),
             band: b.stick_band_rad_s,
-            noise_amp: (2.0 * std::f64::consts::PI * b.noise_intensity / dt).sqrt(),
+            noise_amp: white_noise_amplitude(b.noise_intensity, p.dt_s),
             law: b.stick_law,
         })
     }
 
     /// Mass matrix M of the clamped string (DOF 0 below the top, the last the bit).
     pub fn mass(&self) -> &Tridiag {
-        &self.mass
+        &self.string.mass
     }
     /// Stiffness matrix K.
     pub fn stiffness(&self) -> &Tridiag {
-        &self.stiff
+        &self.string.stiffness
     }
     /// Damping matrix C = αM + βK.
     pub fn damping(&self) -> &Tridiag {
-        &self.damp
+        &self.string.damping
     }
 }
 
@@ -333,6 +203,18 @@ impl<const L: usize> Block<L> {
         }
     }
 
+    /// [`Block::from_rest`], allocated fallibly.
+    pub fn try_from_rest(it: &Integrator, seed: u64, first_sample: u64) -> Result<Self> {
+        Ok(Block {
+            q: try_vec(it.n, [0.0; L], "the string state")?,
+            v: try_vec(it.n, [0.0; L], "the string state")?,
+            y: try_vec(it.n, [0.0; L], "the string state")?,
+            stuck: [false; L],
+            rngs: (0..L as u64).map(|k| sample_rng(seed, first_sample + k)).collect(),
+            step: 0,
+        })
+    }
+
     #[inline(always)]
     pub fn bit_q(&self) -> [f64; L] {
         self.q[self.q.len() - 1]
@@ -348,14 +230,12 @@ impl<const L: usize> Block<L> {
         for k in 0..L {
             let q0: Vec<f64> = self.q.iter().map(|x| x[k]).collect();
             let v0: Vec<f64> = self.v.iter().map(|x| x[k]).collect();
-            let fr = &it.fr;
-            let mag = it.wr * fr.mu_d.mul_add(exp_neg(fr.gamma * u[k].abs()), fr.mu_cb);
-            t0[k] = other[k] + sgn(u[k]) * mag;
-            let kq = it.stiff.mul_vec(&q0);
-            let cv = it.damp.mul_vec(&v0);
+            t0[k] = other[k] + kinetic_torque(&it.fr, it.wr, u[k]);
+            let kq = it.string.stiffness.mul_vec(&q0);
+            let cv = it.string.damping.mul_vec(&v0);
             let mut rhs: Vec<f64> = kq.iter().zip(&cv).map(|(a, b)| -a - b).collect();
             rhs[n - 1] += t0[k];
-            let acc = it.mass.solve(&rhs);
+            let acc = it.string.mass.solve(&rhs);
             for j in 0..n {
                 self.v[j][k] = v0[j] - 0.5 * it.dt * acc[j];
             }
@@ -368,7 +248,7 @@ impl<const L: usize> Block<L> {
     pub fn advance(&mut self, it: &Integrator) -> StepOut<L> {
         let nb = it.n - 1;
         let t = self.step as f64 * it.dt;
-        let t0 = it.b.mul_add((it.n_omega * t).sin(), it.a);
+        let t0 = cutting_torque(it.a, it.b, it.n_cut, it.omega * t);
         let mut other = [t0; L];
         if it.noise_amp > 0.0 {
             for (o, r) in other.iter_mut().zip(self.rngs.iter_mut()) {
@@ -382,11 +262,11 @@ impl<const L: usize> Block<L> {
         }
         let forced = if self.step == 0 { Some(self.start(it, &other, &u)) } else { None };
 
-        let v_free = it.sweep.forward(&self.q, &self.v, &mut self.y, None);
+        let v_free = it.string.sweep.forward(&self.q, &self.v, &mut self.y, None);
 
         // The bit-rock law at the bit, the last unknown of the sweep. In this
         // frame the bit torque T raises q̇_bit: u_next = (ω − v_free) − g T.
-        let g = it.sweep.g;
+        let g = it.string.sweep.g;
         let mut torque = [0.0; L];
         let mut vbit = [0.0; L];
         let mut stuck = [false; L];
@@ -404,7 +284,7 @@ impl<const L: usize> Block<L> {
                 vbit[k] = it.omega - u_next;
             }
         }
-        it.sweep.back(&mut self.q, &mut self.v, &self.y, vbit);
+        it.string.sweep.back(&mut self.q, &mut self.v, &self.y, vbit);
         self.stuck = stuck;
         self.step += 1;
         StepOut { u, stuck, torque }
@@ -439,15 +319,15 @@ pub(crate) struct Tracker<const L: usize> {
 }
 
 impl<const L: usize> Tracker<L> {
-    pub fn new(it: &Integrator, min_steps: u32, band: f64) -> Self {
+    pub fn new(it: &Integrator, min_steps: u32, band: f64) -> Result<Self> {
         let paper = it.law == StickLaw::Paper;
         let m = min_steps.max(1) as usize;
-        Tracker {
+        Ok(Tracker {
             paper,
             band,
             omega: it.omega,
             dt: it.dt,
-            ring: vec![[0.0; L]; if paper { m } else { 0 }],
+            ring: try_vec(if paper { m } else { 0 }, [0.0; L], "the stick indicator's window (min_phase_s / dt_s steps)")?,
             pos: 0,
             filled: 0,
             min_steps: min_steps.max(1),
@@ -455,7 +335,7 @@ impl<const L: usize> Tracker<L> {
             run: [0; L],
             cand_step: [0; L],
             cand_q: [0.0; L],
-        }
+        })
     }
 
     /// Feed step `step` (bit displacement `q` at its start and the law's stick
@@ -610,6 +490,9 @@ pub(crate) fn check_record_every(k: usize, n_steps: usize) -> Result<()> {
     Ok(())
 }
 
+/// The longest phase confirmation, in time steps (it sizes the paper law's indicator window).
+pub const MAX_MIN_PHASE_STEPS: f64 = 1.0e6;
+
 /// `min_phase_s` must fit in the run (it sizes the stick indicator's window).
 pub(crate) fn check_min_phase(min_phase_s: f64, p: &Params) -> Result<()> {
     check::non_negative("min_phase_s", min_phase_s, "s")?;
@@ -617,7 +500,21 @@ pub(crate) fn check_min_phase(min_phase_s: f64, p: &Params) -> Result<()> {
     if min_phase_s > max {
         return Err(Error::invalid("min_phase_s", min_phase_s, format!("must be in [0, {max}] s (at most duration_s and 10 s)")));
     }
+    if min_phase_s / p.dt_s > MAX_MIN_PHASE_STEPS {
+        return Err(Error::invalid(
+            "min_phase_s",
+            min_phase_s,
+            format!("must be at most {} time steps of dt_s = {} s", MAX_MIN_PHASE_STEPS, p.dt_s),
+        ));
+    }
     Ok(())
+}
+
+/// The most stick-phase events one simulation or Monte Carlo keeps.
+pub const MAX_EVENTS: usize = 50_000_000;
+
+pub(crate) fn too_many_events(min_phase_s: f64) -> Error {
+    Error::invalid("min_phase_s", min_phase_s, format!("more than {MAX_EVENTS} stick events in all: raise min_phase_s"))
 }
 
 pub(crate) fn diverged(t: f64) -> Error {
@@ -630,19 +527,38 @@ pub(crate) fn diverged(t: f64) -> Error {
 /// Simulate one sample path from rest. `seed` selects the noise stream
 /// (sample 0 of that seed, the same path as sample 0 of a Monte Carlo).
 pub fn simulate(p: &Params, seed: u64, opts: &SimOptions) -> Result<Trajectory> {
+    simulate_with(p, seed, opts, &NEVER)
+}
+
+/// [`simulate`] that stops with [`Error::Cancelled`] soon after `cancel` is set.
+pub fn simulate_with(p: &Params, seed: u64, opts: &SimOptions, cancel: &AtomicBool) -> Result<Trajectory> {
     let it = Integrator::new(p)?;
     check_record_every(opts.record_every, p.n_steps())?;
     check_min_phase(opts.min_phase_s, p)?;
-    check::positive("paper_stick_band_rad_s", opts.paper_stick_band_rad_s, "rad/s")?;
+    check::within_open_low("paper_stick_band_rad_s", opts.paper_stick_band_rad_s, 0.0, 1.0e3, "rad/s")?;
     let n_steps = p.n_steps();
     let k = opts.record_every;
     let m = min_steps(opts.min_phase_s, it.dt);
-    let mut blk = Block::<1>::from_rest(&it, seed, 0);
-    let mut tracker = Tracker::<1>::new(&it, m, opts.paper_stick_band_rad_s);
-    let mut tr = Trajectory::default();
+    let mut blk = Block::<1>::try_from_rest(&it, seed, 0)?;
+    let mut tracker = Tracker::<1>::new(&it, m, opts.paper_stick_band_rad_s)?;
     let cap = n_steps / k + 1;
-    tr.t_s.reserve(cap);
+    let what = "the recorded path (raise record_every)";
+    let mut tr = Trajectory {
+        t_s: try_with_capacity(cap, what)?,
+        bit_displacement_rad: try_with_capacity(cap, what)?,
+        bit_relative_velocity_rad_s: try_with_capacity(cap, what)?,
+        stuck: try_with_capacity(cap, what)?,
+        bit_torque_nm: try_with_capacity(cap, what)?,
+        surface_torque_nm: try_with_capacity(cap, what)?,
+        events: Events::default(),
+    };
     for i in 0..=n_steps {
+        if i % CANCEL_CHECK_STEPS == 0 {
+            cancelled(cancel)?;
+            if tr.events.len() > MAX_EVENTS {
+                return Err(too_many_events(opts.min_phase_s));
+            }
+        }
         let q = blk.bit_q();
         let surface = it.top_k * blk.q[0][0];
         let out = blk.advance(&it);
@@ -668,4 +584,3 @@ pub fn simulate(p: &Params, seed: u64, opts: &SimOptions) -> Result<Trajectory> 
     }
     Ok(tr)
 }
-

@@ -1,7 +1,7 @@
 //! Physics of the control environment (earth frame, top drive, WOB, ROP).
 
 use stickslip_core::env::*;
-use stickslip_core::kernel::Friction;
+use stickslip_core::Friction;
 use stickslip_core::Error;
 
 fn model(f: impl FnOnce(&mut EnvConfig)) -> EnvModel {

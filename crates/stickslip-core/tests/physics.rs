@@ -829,7 +829,7 @@ fn bad_input_is_an_error_not_a_panic() {
     let mut p = Params::paper();
     p.string = s;
     assert!(matches!(p.stability_limit(), Err(Error::InvalidParameter { .. })));
-    assert!(matches!(StickLaw::from_name("coulomb"), Err(Error::InvalidParameter { ref field, .. }) if field == "bit.stick_law"));
+    assert!(StickLaw::from_name("coulomb").is_none());
     assert_eq!(StickLaw::from_name("karnopp").unwrap(), StickLaw::Karnopp);
 
     // unstable time step: just above, and exactly at, the limit
