@@ -1,0 +1,267 @@
+"""Hardening (issue 9): the Python side.
+
+* The native vector env in each Gymnasium autoreset mode (NEXT_STEP, SAME_STEP,
+  DISABLED) equals ``SyncVectorEnv`` of the single env bit for bit, reached
+  through ``gymnasium.make_vec(..., autoreset_mode=...)`` too; only action batches
+  of shape ``(num_envs, 2)`` are taken (vector env and SB3 adapter); the SB3
+  adapter refuses to step before ``reset()``.
+* Saved models load weights-only: nothing in a model file is unpickled.
+* Physics pinned to independent numbers (hand-written equations with the
+  default constants, never the code's own helpers): the kinetic friction law,
+  the noise amplitude, ROP (zero when stuck, depth of cut × bit revolutions),
+  the severity index, the reward term by term, the drives' reaction to torque,
+  the WOB lag.
+* Property-based tests (hypothesis): every numeric field of EnvConfig / Params
+  over wide ranges and wrong types must either raise ValueError/TypeError naming
+  the field or run with finite outputs; wrong-shaped actions are refused and
+  leave the env untouched. The config properties run in a child process, so an
+  abort (or a Rust panic that aborts) is reported with the example that caused it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import subprocess
+import sys
+import textwrap
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import stickslip
+from stickslip import DrillStringEnv, EnvConfig, metrics
+from stickslip.env import EPISODE_KEYS, INFO_KEYS
+from stickslip.sb3 import DrillStringVecEnv
+from stickslip.vector import DrillStringVectorEnv
+
+ID = stickslip.ENV_ID
+ROOT = Path(__file__).resolve().parents[1]
+#: 1 s episodes of 10 steps after a 0.5 s warm-up.
+TINY = dict(episode_s=1.0, warmup_s=0.5, metrics_start_s=0.0, control_interval_s=0.1)
+TINY_STEPS = 10
+
+
+def make_tiny_env() -> DrillStringEnv:
+    return DrillStringEnv(**TINY)
+
+
+def random_actions(seed: int, *shape: int) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(-1.0, 1.0, (*shape, 2)).astype(np.float32)
+
+
+# ---------------------------------------------------------------- vector env: autoreset modes
+
+
+def assert_same(a: Any, b: Any, where: str) -> None:
+    """Deep equality of Gymnasium vector infos: dicts (same keys), arrays (same shape,
+    dtype kind and every element, NaN/inf included), object arrays element by element."""
+    if isinstance(a, dict) or isinstance(b, dict):
+        assert isinstance(a, dict) and isinstance(b, dict), where
+        assert set(a) == set(b), f"{where}: keys differ: only native {sorted(set(a) - set(b))}, only sync {sorted(set(b) - set(a))}"
+        for k in a:
+            assert_same(a[k], b[k], f"{where}[{k!r}]")
+        return
+    if isinstance(a, (tuple, list)) or isinstance(b, (tuple, list)):
+        assert isinstance(a, (tuple, list)) and isinstance(b, (tuple, list)) and len(a) == len(b), where
+        for i, (u, v) in enumerate(zip(a, b)):
+            assert_same(u, v, f"{where}[{i}]")
+        return
+    x, y = np.asarray(a), np.asarray(b)
+    assert x.shape == y.shape, f"{where}: shape {x.shape} != {y.shape}"
+    if x.dtype == object or y.dtype == object:
+        assert x.dtype == y.dtype == object, where
+        for i, (u, v) in enumerate(zip(x.ravel(), y.ravel())):
+            if u is None or v is None:
+                assert u is None and v is None, f"{where}[{i}]"
+            else:
+                assert_same(u, v, f"{where}[{i}]")
+        return
+    assert x.dtype.kind == y.dtype.kind, f"{where}: dtype {x.dtype} != {y.dtype}"
+    assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), f"{where}: {x} != {y}"
+
+
+def assert_reset_equal(nat: tuple, syn: tuple, where: str) -> None:
+    assert_same(nat[0], syn[0], f"{where} obs")
+    assert_same(nat[1], syn[1], f"{where} infos")
+
+
+def assert_steps_equal(nat: tuple, syn: tuple, where: str) -> None:
+    for name, x, y in zip(("obs", "reward", "terminated", "truncated"), nat[:4], syn[:4]):
+        assert_same(x, y, f"{where} {name}")
+    assert_same(nat[4], syn[4], f"{where} infos")
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_autoreset_modes_equal_sync_vector_env_bit_for_bit(mode):
+    # 3 envs, one restarted by reset_mask mid-episode so the episodes end at different steps
+    n, T = 3, 3 * TINY_STEPS + 7
+    acts = random_actions(1, T, n)
+    native = DrillStringVectorEnv(n, autoreset_mode=mode, **TINY)
+    sync = gym.vector.SyncVectorEnv([make_tiny_env] * n, autoreset_mode=mode)
+    assert native.metadata["autoreset_mode"] == mode == native.autoreset_mode
+    assert DrillStringVectorEnv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP  # the class is untouched
+    assert_reset_equal(native.reset(seed=7), sync.reset(seed=7), "reset")
+    n_final = 0
+    for t in range(T):
+        if t == 4:
+            mask = np.array([False, True, False])
+            r1 = native.reset(seed=[None, 100, None], options={"reset_mask": mask})
+            r2 = sync.reset(seed=[None, 100, None], options={"reset_mask": mask.copy()})
+            assert_reset_equal(r1, r2, "masked reset")
+        nat, syn = native.step(acts[t]), sync.step(acts[t])
+        assert_steps_equal(nat, syn, f"{mode.name} step {t}")
+        if mode == AutoresetMode.SAME_STEP and nat[3].any():
+            n_final += int(nat[3].sum())
+            fi = nat[4]["final_info"]
+            assert set("episode_" + k for k in EPISODE_KEYS) <= set(fi)
+            assert "episode_severity_index" not in nat[4]  # the episode metrics are in final_info only
+            for i in np.flatnonzero(nat[3]):
+                assert nat[4]["final_obs"][i].shape == (10,) and nat[4]["_warm_action"][i]
+    if mode == AutoresetMode.SAME_STEP:
+        assert n_final == 3 * n  # envs 0, 2 end at steps 9, 19, 29; env 1 (restarted at 4) at 13, 23, 33
+    native.close()
+    sync.close()
+
+
+def test_disabled_autoreset_equals_sync_vector_env_and_refuses_to_step_an_ended_env():
+    n, T = 3, 3 * TINY_STEPS + 5
+    acts = random_actions(2, T, n)
+    native = DrillStringVectorEnv(n, autoreset_mode="Disabled", **TINY)
+    sync = gym.vector.SyncVectorEnv([make_tiny_env] * n, autoreset_mode=AutoresetMode.DISABLED)
+    assert native.metadata["autoreset_mode"] == AutoresetMode.DISABLED
+    assert_reset_equal(native.reset(seed=3), sync.reset(seed=3), "reset")
+    # restart env 2 at step 3 so that it ends later than the others
+    done = np.zeros(n, np.bool_)
+    resets = []
+    for t in range(T):
+        if t == 3:
+            m = np.array([False, False, True])
+            assert_reset_equal(native.reset(options={"reset_mask": m}), sync.reset(options={"reset_mask": m.copy()}), "t3")
+        if done.any():
+            # stepping an ended env without reset: SyncVectorEnv asserts (after stepping the envs
+            # before it), ours refuses before anything changes and says what to do
+            with pytest.raises(RuntimeError, match=r"have ended their episode and autoreset_mode is DISABLED.*reset_mask"):
+                native.step(acts[t])
+            seeds = [50 + i if d else None for i, d in enumerate(done)]
+            r1 = native.reset(seed=seeds, options={"reset_mask": done.copy()})
+            r2 = sync.reset(seed=seeds, options={"reset_mask": done.copy()})
+            assert_reset_equal(r1, r2, f"reset_mask at {t}")
+            assert r1[1]["_warm_action"].tolist() == done.tolist()
+            resets.append((t, done.tolist()))
+        nat, syn = native.step(acts[t]), sync.step(acts[t])
+        assert_steps_equal(nat, syn, f"DISABLED step {t}")
+        assert "final_obs" not in nat[4]
+        done = nat[3] | nat[2]
+    a, b = [True, True, False], [False, False, True]
+    assert resets == [(10, a), (13, b), (20, a), (23, b), (30, a), (33, b)]
+    native.close()
+    sync.close()
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED,
+                                  "NextStep", "SameStep", "Disabled", "SAME_STEP"])
+def test_make_vec_accepts_autoreset_mode(mode):
+    venv = gym.make_vec(ID, num_envs=2, autoreset_mode=mode, **TINY)
+    assert type(venv) is DrillStringVectorEnv
+    want = mode if isinstance(mode, AutoresetMode) else {"NextStep": AutoresetMode.NEXT_STEP,
+                                                         "SameStep": AutoresetMode.SAME_STEP,
+                                                         "SAME_STEP": AutoresetMode.SAME_STEP,
+                                                         "Disabled": AutoresetMode.DISABLED}[mode]
+    assert venv.metadata["autoreset_mode"] == want
+    venv.reset(seed=0)
+    venv.step(np.zeros((2, 2), np.float32))
+    venv.close()
+
+
+@pytest.mark.parametrize("mode", ["next_step", "", 3, None, True, AutoresetMode])
+def test_unknown_autoreset_mode_is_refused_naming_the_allowed_ones(mode):
+    with pytest.raises(ValueError, match=r"autoreset_mode = .* is invalid: must be one of .*NEXT_STEP.*SAME_STEP.*DISABLED"):
+        DrillStringVectorEnv(2, autoreset_mode=mode, **TINY)
+    with pytest.raises(ValueError, match=r"autoreset_mode"):
+        gym.make_vec(ID, num_envs=2, autoreset_mode=mode, **TINY)
+
+
+# ---------------------------------------------------------------- action shapes, step before reset
+
+
+BAD_SHAPES_3 = [(2, 3), (6,), (3,), (3, 2, 1), (1, 3, 2), (3, 1), (3, 3), (), (0, 2), (4, 2)]
+
+
+def _bad_actions(shape: tuple[int, ...]) -> np.ndarray:
+    return np.random.default_rng(0).uniform(-1, 1, shape).astype(np.float32)
+
+
+@pytest.mark.parametrize("shape", BAD_SHAPES_3)
+def test_vector_env_refuses_every_action_shape_but_num_envs_by_2(shape):
+    venv = DrillStringVectorEnv(3, **TINY)
+    twin = DrillStringVectorEnv(3, **TINY)
+    venv.reset(seed=5)
+    twin.reset(seed=5)
+    with pytest.raises(ValueError, match=r"shape .* expected \(num_envs, 2\) = \(3, 2\)"):
+        venv.step(_bad_actions(shape))
+    # nothing happened: the next good step equals that of a twin that never saw the bad batch
+    a = random_actions(3, 3)
+    assert_same(venv.step(a), twin.step(a), "after the refused batch")
+
+
+@pytest.mark.parametrize("shape", BAD_SHAPES_3)
+def test_sb3_adapter_refuses_every_action_shape_but_num_envs_by_2(shape):
+    venv = DrillStringVecEnv(3, **TINY)
+    twin = DrillStringVecEnv(3, **TINY)
+    venv.seed(5)
+    twin.seed(5)
+    venv.reset()
+    twin.reset()
+    with pytest.raises(ValueError, match=r"shape .* expected \(num_envs, 2\) = \(3, 2\)"):
+        venv.step(_bad_actions(shape))
+    a = random_actions(3, 3)
+    o1, r1, d1, _ = venv.step(a)
+    o2, r2, d2, _ = twin.step(a)
+    assert np.array_equal(o1, o2) and np.array_equal(r1, r2) and np.array_equal(d1, d2)
+
+
+def test_transposed_and_flattened_batches_were_the_silent_failure():
+    # the old adapter reshaped (2, n) and (2n,) into (n, 2): a row per env is now required
+    venv = DrillStringVecEnv(4, **TINY)
+    venv.reset()
+    good = random_actions(4, 4)
+    for bad in (good.T.copy(), good.ravel(), good.T.ravel()):
+        with pytest.raises(ValueError, match="shape"):
+            venv.step(bad)
+    with pytest.raises(ValueError, match="dtype"):
+        venv.step(np.array([["a", "b"]] * 4))
+    venv.step(good.astype(np.float64))  # any real dtype of the right shape is fine
+    venv.step(good.tolist())
+
+
+def test_sb3_adapter_step_before_reset_raises_like_the_single_env():
+    venv = DrillStringVecEnv(2, **TINY)
+    with pytest.raises(RuntimeError, match=r"reset\(\) before step\(\)"):
+        venv.step(np.zeros((2, 2), np.float32))
+    with pytest.raises(RuntimeError, match=r"reset\(\) before step\(\)"):
+        venv.step_async(np.zeros((2, 2), np.float32))
+    with pytest.raises(RuntimeError, match="reset"):
+        DrillStringEnv(**TINY).step(np.zeros(2, np.float32))
+    venv.reset()
+    venv.step(np.zeros((2, 2), np.float32))
+    venv.close()
+    with pytest.raises(RuntimeError, match=r"reset\(\) before step\(\)"):
+        venv.step(np.zeros((2, 2), np.float32))
+
+
+def test_stick_slip_map_refuses_bad_grid_sizes():
+    from stickslip.vector import stick_slip_map
+
+    for kw in ({"n_speed": 0}, {"n_wob": 2.5}, {"n_speed": True}, {"n_wob": 10**6}, {"seed": -1}):
+        with pytest.raises(ValueError, match=next(iter(kw))):
+            stick_slip_map(EnvConfig(**TINY), **kw)
+    with pytest.raises(ValueError, match="config"):
+        stick_slip_map("not a config")  # type: ignore[arg-type]
