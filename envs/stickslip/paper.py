@@ -7,6 +7,15 @@ nearest the paper's 184.2 s (leaving stick) and 186.7 s (entering stick), and
 the Monte Carlo distributions of the switching times and displacements (mean,
 σ, skewness, excess kurtosis, normality-test p-value). Both stick laws are run;
 the figures show the paper's law with the Karnopp law beside it.
+
+The Monte Carlo switching points are those of one stick-slip cycle, numbered
+from the start of the run in every sample (:func:`stickslip.metrics.cycle_table`),
+the number being the one whose ensemble-median leaving time is nearest 184.2 s;
+``summary.json["event_rule"]`` states the rule, and the Karnopp statistics are
+also given under alternative rules (first break-away; a shorter confirmation).
+The paper law's stick indicator uses a band of ``PAPER_LAW_STICK_BAND_RAD_S``
+(1.5 rad/s), not the paper's e = 0.1 rad/s, which the law's own chatter defeats;
+``summary.json["paper_stick_band_sweep"]`` holds the measurements behind it.
 """
 
 from __future__ import annotations
@@ -15,6 +24,7 @@ import argparse
 import dataclasses
 import json
 import sys
+import textwrap
 import time
 from pathlib import Path
 from typing import Any
@@ -28,6 +38,42 @@ PAPER_LEAVE_S = 184.2
 PAPER_ENTER_S = 186.7
 LAWS = ("paper", "karnopp")
 SPEEDS = (10.0, 35.0)
+
+#: Confirmation time of a stick or slip phase (events), s; for the paper law also
+#: the averaging window of its stick indicator.
+MIN_PHASE_S = 0.05
+#: Band of the paper law's stick indicator (|mean u| over MIN_PHASE_S), rad/s: the
+#: smallest of the swept bands (0.1-2 rad/s) at which no stick phase of 2000 samples
+#: x 200 s is split by the law's chatter, with a margin (1.4 rad/s is the first clean
+#: one, 1.3 rad/s splits about 1 % of them). The paper's e = 0.1 rad/s finds a stick in
+#: only a third of the cycles, for about 0.08 s each.
+PAPER_LAW_STICK_BAND_RAD_S = 1.5
+#: Bands of the sweep written to summary.json, rad/s.
+SWEEP_BANDS_RAD_S = (0.1, 0.5, 1.0, 1.3, 1.5, 2.0)
+SWEEP_SAMPLES = 200
+#: The alternative confirmation time under which the Karnopp switching points are also reported, s.
+ALT_MIN_PHASE_S = 0.02
+
+
+def event_rule(law: str, min_phase_s: float = MIN_PHASE_S) -> str:
+    """The stick indicator and switching-point rule of ``law``, in words."""
+    if law == "paper":
+        ind = (
+            f"stick indicator: |mean u| over the last {min_phase_s:g} s at most "
+            f"{PAPER_LAW_STICK_BAND_RAD_S:g} rad/s (the paper's e = 0.1 rad/s is defeated by the law's chatter)"
+        )
+    else:
+        ind = "stick indicator: the Karnopp law's own hold decision (u = 0 exactly)"
+    return f"{ind}; phases confirmed after {min_phase_s:g} s ({round(min_phase_s / 0.002)} steps of 2 ms) and dated at their first step"
+
+
+def short_rule(law: str, cycle: int, min_phase_s: float = MIN_PHASE_S) -> str:
+    """One line for figure titles."""
+    ind = f"stick: |mean u| ≤ {PAPER_LAW_STICK_BAND_RAD_S:g} rad/s over {min_phase_s:g} s" if law == "paper" else "stick: Karnopp hold"
+    return (
+        f"cycle {cycle} counted from the start (the one with ensemble-median leave nearest {PAPER_LEAVE_S} s); "
+        f"{ind}; phases confirmed after {min_phase_s:g} s, dated at their first step; leave = final break-away"
+    )
 
 
 def _plt():
@@ -206,39 +252,116 @@ def _fig_density(mc: MonteCarloResult, det: Trajectory, law: str, path: Path) ->
     plt.close(fig)
 
 
-def _fig_switching(sw: dict[str, np.ndarray], det: dict[str, Any], law: str, n: int, path: Path) -> None:
+def _fig_switching(
+    sw: dict[str, np.ndarray], det_sw: dict[str, float], law: str, n: int, cycle: int, path: Path
+) -> None:
     plt = _plt()
     from scipy import stats
 
-    fig, axs = plt.subplots(2, 2, figsize=(12, 8))
+    fig, axs = plt.subplots(2, 2, figsize=(12, 8.4))
     items = [
-        ("leave_time_s", "Time of leaving stick (s)", "leave_stick_nearest_184.2_s"),
-        ("enter_time_s", "Time of entering stick (s)", "enter_stick_nearest_186.7_s"),
-        ("leave_displacement_rad", "Bit displacement when leaving stick (rad)", "leave_stick_displacement_rad"),
-        ("enter_displacement_rad", "Bit displacement when entering stick (rad)", "enter_stick_displacement_rad"),
+        ("leave_time_s", "Time of leaving stick, final break-away (s)"),
+        ("enter_time_s", "Time of entering stick (s)"),
+        ("leave_displacement_rad", "Bit displacement when leaving stick (rad)"),
+        ("enter_displacement_rad", "Bit displacement when entering stick (rad)"),
     ]
-    for a, (key, label, dkey) in zip(axs.ravel(), items):
+    for a, (key, label) in zip(axs.ravel(), items):
         x = sw[key][np.isfinite(sw[key])]
         if x.size < 8:
             a.text(0.5, 0.5, "too few events", ha="center", transform=a.transAxes)
             continue
         mu, sd = x.mean(), x.std(ddof=1)
-        a.hist(x, bins=40, density=True, alpha=0.6, label="Monte Carlo")
+        bins = np.histogram_bin_edges(x, bins=40)
+        a.hist(x, bins=bins, density=True, alpha=0.6, label="Monte Carlo")
+        first = "first_" + key if key.startswith("leave") else None
+        if first is not None and first in sw:
+            xf = sw[first][np.isfinite(sw[first])]
+            if xf.size and not np.array_equal(xf, x):
+                a.hist(xf, bins=bins, density=True, histtype="step", color="C2", lw=1,
+                       label="first break-away instead")
         xs = np.linspace(x.min(), x.max(), 300)
         if sd > 0:
             a.plot(xs, stats.norm.pdf(xs, mu, sd), "k--", lw=1, label="normal, same μ and σ")
             a.plot(xs, stats.gaussian_kde(x)(xs), "C1", lw=1.2, label="kernel density")
-        a.axvline(det[dkey], color="r", lw=1, label="deterministic")
+        dv = det_sw.get(key, float("nan"))
+        if np.isfinite(dv):
+            a.axvline(dv, color="r", lw=1, label=f"deterministic run, same cycle ({dv:.3f})")
         a.set_xlabel(label)
         a.set_ylabel("Probability density")
         p = stats.normaltest(x).pvalue
-        a.set_title(f"μ = {mu:.3f}, σ = {sd:.3f}, normality p = {p:.2g} ({x.size}/{n} samples)", fontsize=9)
+        a.set_title(
+            f"μ = {mu:.3f}, σ = {sd:.3f}, skew = {stats.skew(x):.2f}, normality p = {p:.2g} ({x.size}/{n} samples)",
+            fontsize=9,
+        )
         a.legend(fontsize=7)
         a.grid(alpha=0.3)
-    fig.suptitle(f"Switching points of the stick-slip cycle nearest 184.2 s ({law} law, ω = 10 rad/s)")
+    fig.suptitle(
+        f"Switching points of stick-slip cycle {cycle} ({law} law, ω = 10 rad/s)\n"
+        + textwrap.fill("Rule: " + short_rule(law, cycle), 140),
+        fontsize=9,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _kw(min_phase_s: float = MIN_PHASE_S) -> dict[str, float]:
+    return {"min_phase_s": min_phase_s, "paper_stick_band_rad_s": PAPER_LAW_STICK_BAND_RAD_S}
+
+
+def _det_cycle(tr: Trajectory, table: metrics.CycleTable, cycle: int, duration_s: float) -> dict[str, float]:
+    """The deterministic run's switching points of the same cycle number (same main-slip threshold)."""
+    dt = metrics.cycle_table(tr.events, 1, min_main_slip_s=table.min_main_slip_s, t_end_s=duration_s)
+    if cycle >= dt.n_cycles:
+        return {}
+    return {k: float(v[0]) for k, v in metrics.cycle_switching_times(dt, cycle).items()}
+
+
+def _switching_stats(sw: dict[str, np.ndarray]) -> dict[str, Any]:
+    return {
+        "leave_stick_time_s": _dist(sw["leave_time_s"]),
+        "enter_stick_time_s": _dist(sw["enter_time_s"]),
+        "leave_stick_displacement_rad": _dist(sw["leave_displacement_rad"]),
+        "enter_stick_displacement_rad": _dist(sw["enter_displacement_rad"]),
+        "slip_duration_s": _dist(sw["enter_time_s"] - sw["leave_time_s"]),
+        "first_break_away_time_s": _dist(sw["first_leave_time_s"]),
+        "share_with_micro_slips": float(np.mean(sw["n_micro_slips"][np.isfinite(sw["n_micro_slips"])] > 0)),
+    }
+
+
+def band_sweep(base: Params, n_samples: int, seed: int, duration_s: float) -> list[dict[str, Any]]:
+    """The paper law's stick indicator at the bands of ``SWEEP_BANDS_RAD_S`` (rad/s):
+    deterministic cycle figures and, over ``n_samples`` samples, the share of stick
+    phases the chatter splits (confirmed slips shorter than 1 s, stick phases shorter
+    than 0.5 s; a real slip lasts about 2.7 s and a stick about 1 s)."""
+    rows = []
+    tail0 = duration_s - 50.0
+    for band in SWEEP_BANDS_RAD_S:
+        kw = {"min_phase_s": MIN_PHASE_S, "paper_stick_band_rad_s": band}
+        tr = simulate(base.with_bit(noise_intensity=0.0, stick_law="paper"), record_every=1000, **kw)
+        c = metrics.cycle_statistics(tr.events, tail0, duration_s)
+        mc = monte_carlo(base.with_bit(stick_law="paper"), n_samples=n_samples, seed=seed, record_every=1000, **kw)
+        e = mc.events
+        o = np.lexsort((e.time_s, e.sample))
+        s, ent, t = e.sample[o], e.entering[o], e.time_s[o]
+        same = s[1:] == s[:-1]
+        d = np.diff(t)
+        sticks, slips = d[same & ent[:-1]], d[same & ~ent[:-1]]
+        cyc = metrics.all_cycles(e, tail0, duration_s)
+        rows.append({
+            "band_rad_s": band,
+            "deterministic_cycles_last_50_s": c.n_cycles,
+            "deterministic_stick_s": c.stick_s,
+            "deterministic_slip_s": c.slip_s,
+            "mc_samples": n_samples,
+            "mc_stick_phases": int(sticks.size),
+            "mc_share_stick_phases_under_0.5_s": float(np.mean(sticks < 0.5)) if sticks.size else None,
+            "mc_share_slip_phases_under_1_s": float(np.mean(slips < 1.0)) if slips.size else None,
+            "mc_cycles_per_sample_last_50_s": float(len(cyc["stick_s"]) / n_samples),
+            "mc_stick_s_last_50_s": _dist(cyc["stick_s"]),
+            "mc_slip_s_last_50_s": _dist(cyc["slip_s"]),
+        })
+    return rows
 
 
 def reproduce(out: Path, n_samples: int = 2000, duration_s: float = 200.0, seed: int = 2016) -> dict[str, Any]:
@@ -253,6 +376,25 @@ def reproduce(out: Path, n_samples: int = 2000, duration_s: float = 200.0, seed:
         "natural_frequencies_rad_s": natural_frequencies(base.string).omega_rad_s[:5].tolist(),
         "stability_limit_s": stability_limit(base),
         "monte_carlo": {"n_samples": n_samples, "seed": seed},
+        "event_rule": {
+            "switching_points": metrics.SWITCHING_RULE,
+            "reference_time_s": PAPER_LEAVE_S,
+            "min_phase_s": MIN_PHASE_S,
+            "confirmation_steps": round(MIN_PHASE_S / base.dt_s),
+            "dated_at": "the first step of the confirmed phase",
+            "paper_stick_band_rad_s": PAPER_LAW_STICK_BAND_RAD_S,
+            "paper_stick_band_reason": (
+                "the paper's e = 0.1 rad/s, applied to the paper law's chattering u, finds a stick phase in about a "
+                "third of the cycles and for about 0.08 s each; bands up to 1.3 rad/s split stick phases; 1.5 rad/s "
+                "is clean with a margin (see paper_stick_band_sweep). Stick durations grow with the band (the "
+                "indicator cuts the deceleration and acceleration ramps of u), about 0.12 s per rad/s."
+            ),
+            "per_law": {law: event_rule(law) for law in LAWS},
+            "superseded": (
+                "until issue 9: the leave event nearest the deterministic run's own leave time within half a period "
+                "(it cut the paper law's ensemble and pulled samples from the next cycle)"
+            ),
+        },
         "deterministic": {},
         "random": {},
     }
@@ -263,19 +405,16 @@ def reproduce(out: Path, n_samples: int = 2000, duration_s: float = 200.0, seed:
         summary["deterministic"][law] = {}
         for w in SPEEDS:
             p = dataclasses.replace(base, rock_speed_rad_s=w).with_bit(noise_intensity=0.0, stick_law=law)
-            det[law][w] = simulate(p, record_every=1)
+            det[law][w] = simulate(p, record_every=1, **_kw())
             summary["deterministic"][law][f"{w:g}_rad_s"] = deterministic_summary(det[law][w])
     _fig_det({law: det[law][10.0] for law in LAWS}, 10.0, out / "fig3_stick_slip_10rad_s.png")
     _fig_det({law: det[law][35.0] for law in LAWS}, 35.0, out / "fig4_no_stick_slip_35rad_s.png", window_s=1.0)
 
     for law in LAWS:
-        d10 = summary["deterministic"][law]["10_rad_s"]
-        t_leave, t_enter = d10["leave_stick_nearest_184.2_s"], d10["enter_stick_nearest_186.7_s"]
-        period = d10["period_s"]
         tr = det[law][10.0]
         _say(f"Monte Carlo, {law} law: {n_samples} samples x {duration_s:g} s at 35 and 10 rad/s ...")
         p35 = dataclasses.replace(base, rock_speed_rad_s=35.0).with_bit(stick_law=law)
-        mc35 = monte_carlo(p35, n_samples=n_samples, seed=seed, record_every=1, progress=True)
+        mc35 = monte_carlo(p35, n_samples=n_samples, seed=seed, record_every=1, progress=True, **_kw())
         tail = mc35.t_s >= duration_s - 50.0
         rand: dict[str, Any] = {
             "35_rad_s": {
@@ -287,13 +426,24 @@ def reproduce(out: Path, n_samples: int = 2000, duration_s: float = 200.0, seed:
         }
         _fig_mean(mc35, 35.0, law, out / f"fig5_mean_35rad_s_{law}.png", window_s=1.0)
 
-        w = (tr.t_s >= t_leave - 1.0) & (tr.t_s <= t_enter + 1.0)
+        # A pilot of the first samples (the same paths as in the full run) places the
+        # windows of Figs. 7-8 on the ensemble's cycle rather than on the deterministic path.
+        p10 = base.with_bit(stick_law=law)
+        n_pilot = min(n_samples, 400)
+        pilot = monte_carlo(p10, n_samples=n_pilot, seed=seed, record_every=1000, **_kw())
+        ptab = metrics.cycle_table(pilot.events, n_pilot, t_end_s=duration_s)
+        pk = metrics.pick_cycle(ptab, PAPER_LEAVE_S)
+        psw = metrics.cycle_switching_times(ptab, pk)
+        t_leave = float(np.nanmedian(psw["leave_time_s"]))
+        t_enter = float(np.nanmedian(psw["enter_time_s"]))
+        if not np.isfinite(t_enter):
+            t_enter = t_leave + 2.5
+        w = tr.t_s >= duration_s - 50.0
         qmin, qmax = tr.bit_displacement_rad[w].min(), tr.bit_displacement_rad[w].max()
         umax = tr.bit_relative_velocity_rad_s[w].max()
         pad = 0.15 * (qmax - qmin)
         grid = PdfGrid(qmin - pad, qmax + pad, 90, -1.0, umax * 1.25 + 1.0, 90)
         snaps = np.round(np.linspace(t_leave - 0.6, t_enter + 0.6, 10), 3)
-        p10 = base.with_bit(stick_law=law)
         mc10 = monte_carlo(
             p10,
             n_samples=n_samples,
@@ -302,23 +452,49 @@ def reproduce(out: Path, n_samples: int = 2000, duration_s: float = 200.0, seed:
             pdf_grid=grid,
             path_window_s=(t_leave, t_enter),
             progress=True,
+            **_kw(),
         )
         _fig_mean(mc10, 10.0, law, out / f"fig6_mean_10rad_s_{law}.png")
         _fig_all_samples(mc10, tr, law, out / f"fig7_all_samples_phase_plane_{law}.png")
         _fig_density(mc10, tr, law, out / f"fig8_density_evolution_{law}.png")
-        sw = metrics.switching_times(mc10.events, n_samples, t_leave, period)
-        _fig_switching(sw, d10, law, n_samples, out / f"fig9_switching_pdfs_{law}.png")
+
+        table = metrics.cycle_table(mc10.events, n_samples, t_end_s=duration_s)
+        k = metrics.pick_cycle(table, PAPER_LEAVE_S)
+        sw = metrics.cycle_switching_times(table, k)
+        det_sw = _det_cycle(tr, table, k, duration_s)
+        _fig_switching(sw, det_sw, law, n_samples, k, out / f"fig9_switching_pdfs_{law}.png")
         tail10 = mc10.t_s >= duration_s - 50.0
+        lv = sw["leave_time_s"][np.isfinite(sw["leave_time_s"])]
         rand["10_rad_s"] = {
             "stick_slip": bool(mc10.stuck_fraction[tail10].max() > 0.5),
             "mean_stuck_fraction_last_50_s": float(mc10.stuck_fraction[tail10].mean()),
+            "min_mean_bit_speed_rad_s": float(mc10.mean_relative_velocity_rad_s[tail10].min()),
             "max_std_bit_speed_rad_s": float(mc10.std_relative_velocity_rad_s[tail10].max()),
-            "leave_stick_time_s": _dist(sw["leave_time_s"]),
-            "enter_stick_time_s": _dist(sw["enter_time_s"]),
-            "leave_stick_displacement_rad": _dist(sw["leave_displacement_rad"]),
-            "enter_stick_displacement_rad": _dist(sw["enter_displacement_rad"]),
-            "slip_duration_s": _dist(sw["enter_time_s"] - sw["leave_time_s"]),
+            "cycle": k,
+            "min_main_slip_s": table.min_main_slip_s,
+            "ensemble_median_leave_s": float(np.median(lv)) if lv.size else None,
+            "figs_7_8_window_s": [t_leave, t_enter],
+            "deterministic_same_cycle": det_sw,
+            **_switching_stats(sw),
         }
+        if law == "karnopp":
+            alt: dict[str, Any] = {
+                f"first_break_away_min_phase_{MIN_PHASE_S:g}_s": {
+                    "leave_stick_time_s": _dist(sw["first_leave_time_s"]),
+                    "leave_stick_displacement_rad": _dist(sw["first_leave_displacement_rad"]),
+                }
+            }
+            mc_alt = monte_carlo(p10, n_samples=n_samples, seed=seed, record_every=1000, **_kw(ALT_MIN_PHASE_S))
+            t_alt = metrics.cycle_table(mc_alt.events, n_samples, t_end_s=duration_s)
+            k_alt = metrics.pick_cycle(t_alt, PAPER_LEAVE_S)
+            s_alt = metrics.cycle_switching_times(t_alt, k_alt)
+            alt[f"final_break_away_min_phase_{ALT_MIN_PHASE_S:g}_s"] = {
+                "cycle": k_alt, **{kk: v for kk, v in _switching_stats(s_alt).items() if kk != "first_break_away_time_s"}
+            }
+            alt[f"first_break_away_min_phase_{ALT_MIN_PHASE_S:g}_s"] = {
+                "leave_stick_time_s": _dist(s_alt["first_leave_time_s"]),
+            }
+            rand["10_rad_s"]["alternative_rules"] = alt
         cyc = metrics.all_cycles(mc10.events, duration_s - 50.0, duration_s)
         rand["10_rad_s"]["all_cycles_last_50_s"] = {
             "n_cycles": int(len(cyc["stick_s"])),
@@ -327,6 +503,11 @@ def reproduce(out: Path, n_samples: int = 2000, duration_s: float = 200.0, seed:
             "period_s": _dist(cyc["period_s"]),
         }
         summary["random"][law] = rand
+        summary["event_rule"].setdefault("cycle_picked", {})[law] = k
+        summary["event_rule"].setdefault("min_main_slip_s", {})[law] = table.min_main_slip_s
+
+    _say(f"Paper-law stick band sweep ({min(n_samples, SWEEP_SAMPLES)} samples per band) ...")
+    summary["paper_stick_band_sweep"] = band_sweep(base, min(n_samples, SWEEP_SAMPLES), seed, duration_s)
     summary["elapsed_s"] = time.perf_counter() - t_start
     with open(out / "summary.json", "w") as f:
         json.dump(_json_safe(summary), f, indent=2, allow_nan=False)
@@ -367,6 +548,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"leave={d['leave_stick_nearest_184.2_s']:.3f} s enter={d['enter_stick_nearest_186.7_s']:.3f} s"
             )
         r = s["random"][law]["10_rad_s"]
+        print(f"{law:8s} MC switching points of cycle {r['cycle']}: {short_rule(law, r['cycle'])}")
         for k in ("leave_stick_time_s", "enter_stick_time_s"):
             v = r[k]
             if "mean" in v:
@@ -374,6 +556,12 @@ def main(argv: list[str] | None = None) -> int:
                     f"{law:8s} MC {k}: mean={v['mean']:.3f} σ={v['std']:.3f} skew={v['skewness']:.3f} "
                     f"ex.kurtosis={v['excess_kurtosis']:.3f} normality p={v['normality_p_value']:.3g}"
                 )
+    alt = s["random"]["karnopp"]["10_rad_s"].get("alternative_rules", {})
+    for name, v in alt.items():
+        lv = v["leave_stick_time_s"]
+        if "mean" in lv:
+            print(f"karnopp  MC leave_stick_time_s under {name}: mean={lv['mean']:.3f} σ={lv['std']:.4f} "
+                  f"skew={lv['skewness']:.3f} ex.kurtosis={lv['excess_kurtosis']:.3f} normality p={lv['normality_p_value']:.3g}")
     print(f"wrote {a.out}/summary.json and the figures in {s['elapsed_s']:.1f} s")
     return 0
 
