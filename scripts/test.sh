@@ -7,3 +7,5 @@ echo "== cargo test"
 cargo test --workspace --exclude stickslip-py
 echo "== pytest"
 .venv/bin/python -m pytest tests "$@"
+# the documentation site must build without a warning (quiet: prints nothing on success)
+NO_MKDOCS_2_WARNING=1 .venv/bin/python -m mkdocs build --strict -q

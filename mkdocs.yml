@@ -1,0 +1,77 @@
+site_name: stickslip
+site_description: A fast finite-element simulator of drill-string torsional stick-slip, with a Gymnasium environment for control
+docs_dir: docs
+site_dir: site
+strict: true
+
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - navigation.top
+    - content.code.copy
+    - search.highlight
+
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - The model: model.md
+  - The paper, reproduced: paper.md
+  - Environments:
+      - envs/index.md
+      - stickslip/DrillString-v0: envs/drillstring-v0.md
+  - Benchmark leaderboard: benchmark/report.md
+  - Training with other libraries: other-libraries.md
+  - Running on a cluster: cluster.md
+  - API reference:
+      - api/index.md
+      - stickslip.model: api/model.md
+      - stickslip.env: api/env.md
+      - stickslip.vector: api/vector.md
+      - stickslip.sb3: api/sb3.md
+      - stickslip.metrics: api/metrics.md
+      - stickslip.controllers: api/controllers.md
+      - stickslip.evaluation: api/evaluation.md
+
+markdown_extensions:
+  - admonition
+  - attr_list
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.arithmatex:
+      generic: true
+  - pymdownx.highlight
+  - pymdownx.superfences
+
+# MathJax renders the equations (loaded by the browser; offline, the TeX source shows)
+extra_javascript:
+  - javascripts/mathjax.js
+  - https://unpkg.com/mathjax@3/es5/tex-mml-chtml.js
+
+hooks:
+  - docs/hooks.py
+
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [envs]
+          options:
+            # the package's docstrings are prose with reST-style roles, not numpy/google sections
+            docstring_style: null
+            show_source: false
+            show_root_heading: true
+            show_root_full_path: true
+            members_order: source
+            show_signature_annotations: true
+            separate_signature: true
+            filters: ["!^_"]
+
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
