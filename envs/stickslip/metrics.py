@@ -230,7 +230,10 @@ class CycleTable:
 
 def _by_sample(events: Events, n_samples: int) -> list[tuple[NDArray, NDArray, NDArray]]:
     if len(events) and int(events.sample.max()) >= n_samples:
-        raise ValueError(f"n_samples = {n_samples} is invalid: the events name sample {int(events.sample.max())}")
+        raise ValueError(
+            f"n_samples = {n_samples} is invalid: must be more than the largest sample index in the events, "
+            f"{int(events.sample.max())}"
+        )
     order = np.lexsort((events.time_s, events.sample))
     sample = events.sample[order]
     bounds = np.searchsorted(sample, np.arange(n_samples + 1))

@@ -55,7 +55,7 @@ SWEEP_SAMPLES = 200
 ALT_MIN_PHASE_S = 0.02
 
 
-def event_rule(law: str, min_phase_s: float = MIN_PHASE_S) -> str:
+def event_rule(law: str, min_phase_s: float = MIN_PHASE_S, dt_s: float = Params().dt_s) -> str:
     """The stick indicator and switching-point rule of ``law``, in words."""
     if law == "paper":
         ind = (
@@ -64,7 +64,7 @@ def event_rule(law: str, min_phase_s: float = MIN_PHASE_S) -> str:
         )
     else:
         ind = "stick indicator: the Karnopp law's own hold decision (u = 0 exactly)"
-    return f"{ind}; phases confirmed after {min_phase_s:g} s ({round(min_phase_s / 0.002)} steps of 2 ms) and dated at their first step"
+    return f"{ind}; phases confirmed after {min_phase_s:g} s ({round(min_phase_s / dt_s)} steps of {dt_s * 1e3:g} ms) and dated at their first step"
 
 
 def short_rule(law: str, cycle: int, min_phase_s: float = MIN_PHASE_S) -> str:
@@ -389,7 +389,7 @@ def reproduce(out: Path, n_samples: int = 2000, duration_s: float = 200.0, seed:
                 "is clean with a margin (see paper_stick_band_sweep). Stick durations grow with the band (the "
                 "indicator cuts the deceleration and acceleration ramps of u), about 0.12 s per rad/s."
             ),
-            "per_law": {law: event_rule(law) for law in LAWS},
+            "per_law": {law: event_rule(law, dt_s=base.dt_s) for law in LAWS},
             "superseded": (
                 "until issue 9: the leave event nearest the deterministic run's own leave time within half a period "
                 "(it cut the paper law's ensemble and pulled samples from the next cycle)"
