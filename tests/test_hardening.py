@@ -547,3 +547,244 @@ def test_each_drive_yields_to_a_rise_of_the_top_torque_with_the_right_sign():
     for mode in ("z_torque", "torque_feedback"):
         assert np.all(speeds[mode][2:] < stiff[2:]), mode
         assert speeds[mode][-1] < stiff[-1] - 1.0, (mode, speeds[mode][-1], stiff[-1])
+
+
+REWARD_TERMS = ("reward_rop", "reward_oscillation", "reward_stick", "reward_action_change")
+
+
+def test_reward_recomputed_term_by_term_from_info():
+    w = stickslip.RewardWeights(rop=1.3, oscillation=0.7, stick=2.1, action_change=0.37)
+    cfg = EnvConfig(episode_s=6.0, warmup_s=10.0, metrics_start_s=0.0, reward=w)
+    missing = [k for k in REWARD_TERMS if k not in INFO_KEYS]
+    assert not missing, (
+        f"lead-side (issue 9 (a)): the per-step info lacks the reward terms {missing}; "
+        f"INFO_KEYS = {INFO_KEYS}"
+    )
+    r = cfg.rop
+    # ROP at the largest WOB and speed, from the RateOfPenetration fields: 6.366e-3 m/s for the defaults
+    rop_max = (r.depth_of_cut_ref_m * (cfg.wob_max_n - r.wob_threshold_n) / (r.wob_ref_n - r.wob_threshold_n)
+               * cfg.speed_max_rad_s / (2 * math.pi))
+    assert rop_max == pytest.approx(0.006366197723675814, rel=1e-15)
+    env = DrillStringEnv(cfg)
+    _, info = env.reset(seed=4, options={"warm_action": [-0.6, 0.5]})
+    prev = np.asarray(info["warm_action"], float)
+    acts = random_actions(8, 60)
+    acts[:20] = (-0.6, 0.5)  # first in stick-slip (stuck intervals), then random settings
+    n_stuck = 0
+    for t, a in enumerate(acts):
+        obs, reward, _, _, info = env.step(a)
+        a64 = a.astype(np.float64)
+        terms = {k: info[k] for k in REWARD_TERMS}
+        assert reward == pytest.approx(sum(terms.values()), rel=1e-12, abs=1e-12), (t, reward, terms)
+        assert terms["reward_rop"] == pytest.approx(w.rop * info["rop_m_s"] / rop_max, rel=1e-9, abs=1e-12), t
+        assert terms["reward_stick"] == pytest.approx(-w.stick * info["stuck_fraction"], rel=1e-12, abs=1e-12), t
+        assert terms["reward_action_change"] == pytest.approx(-w.action_change * float(np.sum((a64 - prev) ** 2)),
+                                                              rel=1e-9, abs=1e-12), t
+        # −w·mean|Ω_bit − Ω_surface|/speed_max over the FE steps lies between −w·|mean difference|/speed_max
+        # (Jensen) and −w·(largest possible difference in the interval)/speed_max
+        near = abs(info["bit_speed_rad_s"] - info["surface_speed_rad_s"])
+        s_min, s_max = obs[1] * cfg.speed_max_rad_s, obs[2] * cfg.speed_max_rad_s  # the interval's surface min, max
+        far = max(info["bit_speed_max_rad_s"] - s_min, s_max - info["bit_speed_min_rad_s"]) + 1e-4
+        osc = terms["reward_oscillation"]
+        assert osc <= -w.oscillation * near / cfg.speed_max_rad_s + 1e-12, (t, osc, near)
+        assert osc >= -w.oscillation * far / cfg.speed_max_rad_s - 1e-12, (t, osc, far)
+        n_stuck += info["stuck_fraction"] > 0.5
+        prev = a64
+    assert n_stuck >= 3  # the stick term was exercised
+
+
+# ---------------------------------------------------------------- property-based: configs and actions
+#
+# Every field of EnvConfig (with its TopDrive, RateOfPenetration, RewardWeights, BitRock,
+# DrillString and Section) and of Params, over wide ranges, extremes and wrong types: the
+# result must be a ValueError/TypeError naming the field, or a short run with finite numbers.
+# Each property runs in a child process (one per property, not per example), so that an
+# abort is reported with the example that caused it instead of killing the test run.
+
+#: FE steps × elements above which an accepted config is only constructed, not run.
+RUN_BUDGET = 3.0e6
+
+
+def _field_targets(kind: str) -> list[str]:
+    from stickslip.env import RateOfPenetration, RewardWeights, TopDrive
+
+    out: list[str] = []
+
+    def add(prefix: str, cls: type, skip: tuple[str, ...] = ()) -> None:
+        out.extend(prefix + f.name for f in dataclasses.fields(cls) if f.name not in skip)
+
+    nested = ("string", "bit", "drive", "rop", "reward")
+    if kind == "env":
+        add("", EnvConfig, nested)
+        add("drive.", TopDrive)
+        add("rop.", RateOfPenetration)
+        add("reward.", RewardWeights)
+    else:
+        add("", stickslip.Params, ("string", "bit"))
+    add("bit.", stickslip.BitRock)
+    add("string.", stickslip.DrillString, ("sections",))
+    add("string.sections[0].", stickslip.Section)
+    return out
+
+
+def _build(kind: str, target: str, value: Any):
+    """The EnvConfig (kind "env", on TINY) or Params (0.5 s) with ``target`` set to ``value``."""
+    base: Any = EnvConfig(**TINY) if kind == "env" else stickslip.Params(duration_s=0.5)
+    parts = target.split(".")
+    if len(parts) == 1:
+        return dataclasses.replace(base, **{target: value})
+    if parts[0] == "string" and parts[1] == "sections[0]":
+        s0, *rest = base.string.sections
+        sec = dataclasses.replace(s0, **{parts[2]: value})
+        return dataclasses.replace(base, string=dataclasses.replace(base.string, sections=(sec, *rest)))
+    sub = dataclasses.replace(getattr(base, parts[0]), **{parts[1]: value})
+    return dataclasses.replace(base, **{parts[0]: sub})
+
+
+def _cost(kind: str, obj: Any) -> float:
+    n_el = sum(s.n_elements for s in obj.string.sections)
+    if kind == "env":
+        return (obj.warmup_s + 5 * obj.control_interval_s) / obj.dt_s * n_el
+    return obj.duration_s / obj.dt_s * n_el
+
+
+def _check_field(kind: str, target: str, value: Any) -> None:
+    """The property itself (runs in the child process)."""
+    leaf = target.split(".")[-1]
+    what = f"{kind} {target} = {value!r}"
+    try:
+        obj = _build(kind, target, value)
+    except (ValueError, TypeError) as e:
+        assert leaf in str(e), f"{what}: {type(e).__name__} does not name the field {leaf!r}: {e}"
+        return
+    except Exception as e:  # noqa: BLE001
+        raise AssertionError(f"{what}: construction raised {type(e).__name__} (not ValueError/TypeError): {e}") from e
+    if isinstance(value, (bool, np.bool_)) or isinstance(value, str) and leaf not in ("mode", "observation", "stick_law"):
+        raise AssertionError(f"{what}: accepted a {type(value).__name__} (must raise TypeError/ValueError naming {leaf!r})")
+    if not _cost(kind, obj) <= RUN_BUDGET:
+        return  # accepted and well-formed, but too long a run for a test
+    try:
+        if kind == "env":
+            env = DrillStringEnv(obj)
+            obs, info = env.reset(seed=0)
+            outs = [(obs, 0.0, info)]
+            rng = np.random.default_rng(0)
+            for _ in range(5):
+                obs, r, _, trunc, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
+                outs.append((obs, r, info))
+                if trunc:
+                    break
+        else:
+            tr = stickslip.simulate(obj)
+    except (ValueError, TypeError) as e:
+        assert leaf in str(e), f"{what}: accepted, then {type(e).__name__} at run time not naming {leaf!r}: {e}"
+        return
+    except Exception as e:  # noqa: BLE001
+        raise AssertionError(f"{what}: accepted, then the run raised {type(e).__name__}: {e}") from e
+    if kind == "env":
+        for obs, r, info in outs:
+            bad = [k for k, v in info.items() if k != "mse_pa" and np.ndim(v) == 0 and not np.isfinite(v)]
+            assert np.all(np.isfinite(obs)) and np.isfinite(r) and not bad and not np.isnan(info["mse_pa"]), (
+                f"{what}: accepted, and the env returned non-finite numbers: obs {obs}, reward {r}, info keys {bad}")
+    else:
+        arrays = {k: getattr(tr, k) for k in ("t_s", "bit_displacement_rad", "bit_relative_velocity_rad_s",
+                                             "bit_torque_nm", "surface_torque_nm")}
+        bad = [k for k, v in arrays.items() if not np.all(np.isfinite(v))]
+        assert not bad, f"{what}: accepted, and simulate() returned non-finite {bad}"
+
+
+def _values():
+    from hypothesis import strategies as st
+
+    special = [5e-324, 1e-300, 1e-9, 0.0, -0.0, -1.0, -1e300, 0.5, 2.0, 100.0, 1e9, 1e30, 1e300,
+               math.nan, math.inf, -math.inf, 10**30, -(10**30), 0, 1, 3, 7]
+    wrong = ["1.0", "abc", "", True, False, None, [1.0], {"a": 1}, 1 + 2j, b"1"]
+    pairs = st.tuples(st.floats(allow_nan=True), st.floats(allow_nan=True))
+    return st.one_of(
+        st.sampled_from(special),
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.floats(min_value=-1e3, max_value=1e3),
+        st.integers(min_value=-(10**6), max_value=10**6),
+        st.sampled_from(wrong),
+        pairs,
+        st.sampled_from(["full", "surface", "paper", "karnopp", "stiff_pi", "z_torque", "torque_feedback"]),
+    )
+
+
+def _run_property(kind: str, max_examples: int) -> None:
+    """The hypothesis test (called in the child process); prints each example to stderr first."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    targets = _field_targets(kind)
+
+    @settings(max_examples=max_examples, deadline=None, database=None, derandomize=True,
+              suppress_health_check=list(HealthCheck))
+    @given(st.sampled_from(targets), _values())
+    def prop(target: str, value: Any) -> None:
+        print(f"EXAMPLE {kind} {target} = {value!r}", file=sys.stderr, flush=True)
+        _check_field(kind, target, value)
+
+    prop()
+
+
+def _run_child(kind: str, max_examples: int) -> None:
+    code = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(Path(__file__).parent)!r})
+        import test_hardening as t
+        t._run_property({kind!r}, {max_examples})
+    """)
+    env = dict(os.environ, RAYON_NUM_THREADS="1", PYTHONHASHSEED="0")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=900, cwd=ROOT, env=env)
+    last = [ln for ln in r.stderr.splitlines() if ln.startswith("EXAMPLE ")]
+    if r.returncode < 0 or r.returncode in (134, 139):
+        raise AssertionError(f"lead-side: the process died (return code {r.returncode}) on "
+                             f"{last[-1] if last else '?'}\n{r.stderr[-3000:]}")
+    tail = "\n".join(ln for ln in r.stderr.splitlines() if not ln.startswith("EXAMPLE "))[-6000:]
+    assert r.returncode == 0, f"property {kind} failed (lead-side unless the message says otherwise):\n{tail}"
+
+
+def test_every_env_config_field_is_refused_by_name_or_runs_finite():
+    pytest.importorskip("hypothesis")
+    _run_child("env", 100)
+
+
+def test_every_params_field_is_refused_by_name_or_runs_finite():
+    pytest.importorskip("hypothesis")
+    _run_child("params", 100)
+
+
+def test_wrong_shaped_actions_are_refused_and_leave_the_env_untouched():
+    pytest.importorskip("hypothesis")
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+    from hypothesis.extra import numpy as hnp
+
+    n = 3
+    venv = DrillStringVectorEnv(n, **TINY)
+    sb3 = DrillStringVecEnv(n, **TINY)
+
+    @settings(max_examples=60, deadline=None, database=None, derandomize=True)
+    @given(hnp.array_shapes(min_dims=0, max_dims=4, min_side=0, max_side=7),
+           st.sampled_from([np.float32, np.float64, np.int64]))
+    def prop(shape, dtype):
+        if shape == (n, 2):
+            return
+        bad = np.ones(shape, dtype)
+        venv.reset(seed=1)
+        with pytest.raises(ValueError, match=r"shape"):
+            venv.step(bad)
+        sb3.seed(1)
+        sb3.reset()
+        with pytest.raises(ValueError, match=r"shape"):
+            sb3.step(bad)
+        # untouched: the next good step is that of a fresh reset with the same seed
+        a = np.full((n, 2), 0.25, np.float32)
+        o1 = venv.step(a)[0]
+        o2 = sb3.step(a)[0]
+        fresh = DrillStringVectorEnv(n, **TINY)
+        fresh.reset(seed=1)
+        assert np.array_equal(o1, fresh.step(a)[0]) and np.array_equal(o1, o2)
+
+    prop()
