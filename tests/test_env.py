@@ -755,8 +755,10 @@ def test_step_before_reset_and_bad_reset_options():
         env.reset(seed=0, options={"bogus": 1})
     with pytest.raises(ValueError, match="warm_action"):
         env.reset(seed=0, options={"warm_action": [2.0, 0.0]})
-    with pytest.raises(ValueError, match="friction"):
+    with pytest.raises(TypeError, match="friction"):
         env.reset(seed=0, options={"friction": [0.3, 0.3]})
+    with pytest.raises(ValueError, match="mu_cb"):  # what BitRock rejects, reset rejects too
+        env.reset(seed=0, options={"friction": [0.3, 0.2, 0.25, 0.9]})
     with pytest.raises(ValueError, match="noise_seed"):
         env.reset(seed=0, options={"noise_seed": -1})
 
@@ -795,7 +797,6 @@ def test_unstable_time_step_names_the_stability_limit():
         (dict(drive=TopDrive(inertia_kg_m2=-1.0)), "drive.inertia_kg_m2"),
         (dict(reward=RewardWeights(rop=float("inf"))), "reward.rop"),
         (dict(warmup_speed_action=(0.5, -0.5)), "warmup_speed_action"),
-        (dict(mu_static_range=(0.1,)), "mu_static_range"),
         (dict(gamma_range=(-1.0, 1.0)), "gamma_range"),
     ],
 )
@@ -816,8 +817,10 @@ def test_bad_constructor_arguments():
         DrillStringVectorEnv(num_envs=2.5)
     with pytest.raises(ValueError, match="render_mode"):
         DrillStringEnv(render_mode="bogus")
-    with pytest.raises(ValueError, match="config"):
+    with pytest.raises(TypeError, match="config"):
         DrillStringEnv(config={"episode_s": 5.0})
+    with pytest.raises(TypeError, match="mu_static_range"):
+        EnvConfig(mu_static_range=(0.1,))
     with pytest.raises(ValueError, match="max_episode_steps"):
         DrillStringVectorEnv(2, max_episode_steps=0)
 

@@ -1,4 +1,4 @@
-"""Type stubs of the Rust extension module (kept by hand; see crates/stickslip-py)."""
+"""Type stubs of the Rust extension module (kept by hand, checked by mypy.stubtest in CI)."""
 
 from typing import Any, Callable
 
@@ -7,20 +7,48 @@ from numpy.typing import NDArray
 
 __version__: str
 
+class InvalidParameterError(ValueError):
+    """A parameter outside its allowed range."""
+
+    field: str
+    value: float
+    allowed: str
+
+class UnstableTimeStepError(InvalidParameterError):
+    """The time step is at or above the central-difference stability limit."""
+
+    limit_s: float
+    omega_max_rad_s: float
+
 class SimulationDiverged(RuntimeError):
     """The simulation state became non-finite."""
 
-def check_section(section: Any, /) -> None: ...
-def check_string(string: Any, /) -> None: ...
-def check_bit(bit: Any, /) -> None: ...
-def check_params(params: Any, /) -> None: ...
-def stability_limit(params: Any, /) -> tuple[float, float]:
+    time_s: float
+
+class NumericalError(RuntimeError):
+    """A numerical failure (factorisation, eigen-solution)."""
+
+DEFAULTS: dict[str, dict[str, Any]]
+INFO_KEYS: list[str]
+EPISODE_KEYS: list[str]
+OBS_BOUND: float
+OBS_BASE_DIM: int
+DRIVE_MODES: list[str]
+STICK_LAWS: list[str]
+OBSERVATIONS: list[str]
+
+def check_section(section: Any) -> None: ...
+def check_string(string: Any) -> None: ...
+def check_bit(bit: Any) -> None: ...
+def check_params(params: Any) -> None: ...
+def check_env_config(config: Any) -> None: ...
+def stability_limit(params: Any) -> tuple[float, float]:
     """(2/omega_max in s, omega_max in rad/s)."""
 
-def omega_max(string: Any, /) -> float:
+def omega_max(string: Any) -> float:
     """omega_max (rad/s) of the string clamped at the top, O(n)."""
 
-def modes(string: Any, /) -> dict[str, NDArray[np.float64]]:
+def modes(string: Any) -> dict[str, NDArray[np.float64]]:
     """Keys: omega_rad_s [n], shapes [n, n] (dof, mode), node_depth_m [n + 1]."""
 
 def simulate(
@@ -50,23 +78,26 @@ def monte_carlo(
     stuck_fraction, snapshot_* [snapshot, sample], pdf_slip [snapshot, q, u] and
     pdf_stick [snapshot, q] (with a grid), event_*, path_t_s, path_* [sample, time]."""
 
+def severity_index(
+    bit_speed_min_rad_s: float, bit_speed_max_rad_s: float, bit_speed_mean_rad_s: float
+) -> tuple[float, float]:
+    """((max - min)/(2 mean), (max - min)/mean); infinite when the mean is not positive."""
+
 def layout() -> tuple[int, int]:
     """(SIMD lanes, samples per parallel task)."""
-
-def check_env_config(config: Any, /) -> None: ...
-
-INFO_KEYS: list[str]
-EPISODE_KEYS: list[str]
 
 class EnvBatch:
     """`num_envs` drilling environments stepped in Rust (see stickslip.env / stickslip.vector)."""
 
-    num_envs: int
-    obs_dim: int
-    steps_per_interval: int
-    info_keys: list[str]
-    episode_keys: list[str]
-    def __init__(self, config: Any, num_envs: int) -> None: ...
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def obs_dim(self) -> int: ...
+    @property
+    def max_episode_steps(self) -> int: ...
+    @property
+    def steps_per_interval(self) -> int: ...
+    def __new__(cls, config: Any, num_envs: Any) -> EnvBatch: ...
     def setpoints(self, a0: float, a1: float) -> tuple[float, float]:
         """(speed rad/s, WOB N) commanded by an action."""
     def reset(
@@ -88,7 +119,7 @@ class EnvBatch:
         clipped: NDArray[np.uint8],
     ) -> None:
         """One control interval of every env; actions (num_envs, 2) finite, clipped to [-1, 1]; writes in place."""
-    def step_one(self, a0: float, a1: float) -> tuple[NDArray[np.float32], float, int, list[float]]:
-        """The single-env fast path: (obs, reward, clipped entries, info row)."""
-    def episode(self, i: int) -> list[float]:
-        """The episode metrics of env `i` (see `episode_keys`)."""
+    def step_one(self, a0: float, a1: float) -> tuple[NDArray[np.float32], float, int, dict[str, float]]:
+        """The single-env fast path: (obs, reward, clipped entries, info dict)."""
+    def episode(self, i: int) -> dict[str, float]:
+        """The episode metrics of env `i` by name (see EPISODE_KEYS)."""

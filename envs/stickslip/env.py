@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Callable, Literal
 
 import gymnasium as gym
 import numpy as np
@@ -17,7 +17,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from . import _native
-from .model import BitRock, DrillString
+from .model import BitRock, DrillString, Section
 
 __all__ = [
     "TopDrive",
@@ -31,9 +31,13 @@ __all__ = [
 ]
 
 DriveMode = Literal["stiff_pi", "soft_speed", "z_torque", "torque_feedback"]
-DRIVE_MODES: tuple[str, ...] = ("stiff_pi", "soft_speed", "z_torque", "torque_feedback")
+#: The top-drive modes (names from the Rust core).
+DRIVE_MODES: tuple[str, ...] = tuple(_native.DRIVE_MODES)
 #: Observations are clipped to ±this.
-OBS_BOUND = 10.0
+OBS_BOUND: float = _native.OBS_BOUND
+
+_D = _native.DEFAULTS
+_TD, _ROP, _RW, _ENV = _D["TopDrive"], _D["RateOfPenetration"], _D["RewardWeights"], _D["EnvConfig"]
 
 
 @dataclass(frozen=True)
@@ -61,18 +65,18 @@ class TopDrive:
     wind up while saturated.
     """
 
-    mode: DriveMode = "stiff_pi"
-    inertia_kg_m2: float = 2900.0
+    mode: DriveMode = _TD['mode']
+    inertia_kg_m2: float = _TD['inertia_kg_m2']
     """J_td, kg·m²."""
-    torque_limit_nm: float = 60.0e3
-    stiff_kp_impedances: float = 50.0
-    stiff_ki_per_s2: float = 5.0
-    soft_kp_impedances: float = 1.0
-    soft_tuning_hz: float = 0.2
-    ztorque_kappa: float = 0.25
-    ztorque_highpass_s: float = 20.0
-    feedback_gain: float = 0.25
-    feedback_lowpass_s: float = 5.0
+    torque_limit_nm: float = _TD['torque_limit_nm']
+    stiff_kp_impedances: float = _TD['stiff_kp_impedances']
+    stiff_ki_per_s2: float = _TD['stiff_ki_per_s2']
+    soft_kp_impedances: float = _TD['soft_kp_impedances']
+    soft_tuning_hz: float = _TD['soft_tuning_hz']
+    ztorque_kappa: float = _TD['ztorque_kappa']
+    ztorque_highpass_s: float = _TD['ztorque_highpass_s']
+    feedback_gain: float = _TD['feedback_gain']
+    feedback_lowpass_s: float = _TD['feedback_lowpass_s']
 
 
 @dataclass(frozen=True)
@@ -82,71 +86,71 @@ class RateOfPenetration:
     (0 below the threshold); ROP = d × bit revolutions per second (none while
     stuck). MSE (Teale) uses the bit area π D²/4."""
 
-    bit_diameter_m: float = 0.2159
-    depth_of_cut_ref_m: float = 2.0e-3
-    wob_ref_n: float = 4.0e5
-    wob_threshold_n: float = 1.0e5
+    bit_diameter_m: float = _ROP['bit_diameter_m']
+    depth_of_cut_ref_m: float = _ROP['depth_of_cut_ref_m']
+    wob_ref_n: float = _ROP['wob_ref_n']
+    wob_threshold_n: float = _ROP['wob_threshold_n']
 
 
 @dataclass(frozen=True)
 class RewardWeights:
     """Weights of the reward terms (see :class:`DrillStringEnv`)."""
 
-    rop: float = 1.0
-    oscillation: float = 1.0
-    stick: float = 1.0
-    action_change: float = 0.1
+    rop: float = _RW['rop']
+    oscillation: float = _RW['oscillation']
+    stick: float = _RW['stick']
+    action_change: float = _RW['action_change']
 
 
 @dataclass(frozen=True)
 class EnvConfig:
     """Configuration of the drilling environment (SI units). Validated on construction."""
 
-    string: DrillString = field(default_factory=DrillString)
-    bit: BitRock = field(default_factory=lambda: BitRock(stick_law="karnopp"))
+    string: DrillString = field(default_factory=lambda: DrillString(tuple(Section(**x) for x in _ENV["string"]["sections"]), _ENV["string"]["tip_inertia_kg_m2"]))
+    bit: BitRock = field(default_factory=lambda: BitRock(**_ENV["bit"]))
     """The paper's bit-rock law; ``bit.wob_n`` is the reference WOB W_0 by which the
     bit torque is scaled (T × W/W_0)."""
-    alpha_per_s: float = 0.03
-    beta_s: float = 0.03
-    dt_s: float = 0.002
+    alpha_per_s: float = _ENV['alpha_per_s']
+    beta_s: float = _ENV['beta_s']
+    dt_s: float = _ENV['dt_s']
     drive: TopDrive = field(default_factory=TopDrive)
-    wob_time_constant_s: float = 1.0
+    wob_time_constant_s: float = _ENV['wob_time_constant_s']
     """First-order lag of the WOB behind its command, s."""
     rop: RateOfPenetration = field(default_factory=RateOfPenetration)
-    control_interval_s: float = 0.1
+    control_interval_s: float = _ENV['control_interval_s']
     """Simulated time per env step, s (a whole number of ``dt_s``)."""
-    episode_s: float = 60.0
+    episode_s: float = _ENV['episode_s']
     """Episode length, s (``episode_s / control_interval_s`` steps, then ``truncated``)."""
-    speed_min_rad_s: float = 3.0
-    speed_max_rad_s: float = 15.0
+    speed_min_rad_s: float = _ENV['speed_min_rad_s']
+    speed_max_rad_s: float = _ENV['speed_max_rad_s']
     """action[0] ∈ [−1, 1] maps linearly to [speed_min, speed_max] rad/s (29–143 rpm)."""
-    wob_min_n: float = 1.0e5
-    wob_max_n: float = 5.0e5
+    wob_min_n: float = _ENV['wob_min_n']
+    wob_max_n: float = _ENV['wob_max_n']
     """action[1] ∈ [−1, 1] maps linearly to [wob_min, wob_max] N."""
-    noise_correlation_s: float = 0.0
+    noise_correlation_s: float = _ENV['noise_correlation_s']
     """0: white friction noise (eq. 13); > 0: Ornstein–Uhlenbeck with this correlation time."""
-    observation: Literal["full", "surface"] = "full"
+    observation: Literal["full", "surface"] = _ENV['observation']
     """"surface": rig measurements only; "full": also the downhole bit-speed channel."""
-    downhole_delay_s: float = 0.0
-    downhole_period_s: float = 0.1
+    downhole_delay_s: float = _ENV['downhole_delay_s']
+    downhole_period_s: float = _ENV['downhole_period_s']
     """The downhole channel is the mean bit speed over each period, available after the delay."""
     reward: RewardWeights = field(default_factory=RewardWeights)
-    warmup_s: float = 30.0
+    warmup_s: float = _ENV['warmup_s']
     """Warm-up from rest at the reset setting under the stiff PI drive, s."""
-    metrics_start_s: float = 20.0
+    metrics_start_s: float = _ENV['metrics_start_s']
     """The episode metrics (``episode_*`` in the last info: severity, stick fraction, ROP,
     MSE, peaks) cover the episode from this time on, s, so that they measure the
     controller's steady state, not its way out of the start; must be below ``episode_s``."""
-    warmup_speed_action: tuple[float, float] = (-1.0, 0.5)
-    warmup_wob_action: tuple[float, float] = (0.0, 1.0)
+    warmup_speed_action: tuple[float, float] = _ENV['warmup_speed_action']
+    warmup_wob_action: tuple[float, float] = _ENV['warmup_wob_action']
     """The reset setting is drawn uniformly from these action ranges (where stick-slip develops)."""
-    randomize_friction: bool = False
+    randomize_friction: bool = _ENV['randomize_friction']
     """Draw the friction coefficients per episode from the ranges below (domain randomisation)."""
-    mu_static_range: tuple[float, float] = (0.25, 0.35)
+    mu_static_range: tuple[float, float] = _ENV['mu_static_range']
     """μ1 = μ_sb drawn from this range."""
-    mu_kinetic_ratio_range: tuple[float, float] = (0.6, 0.8)
+    mu_kinetic_ratio_range: tuple[float, float] = _ENV['mu_kinetic_ratio_range']
     """μ_cb = μ_sb × a ratio drawn from this range."""
-    gamma_range: tuple[float, float] = (0.5, 1.5)
+    gamma_range: tuple[float, float] = _ENV['gamma_range']
     """γ_b (s/rad) drawn from this range."""
 
     def __post_init__(self) -> None:
@@ -154,35 +158,11 @@ class EnvConfig:
                           ("rop", RateOfPenetration), ("reward", RewardWeights)):
             v = getattr(self, name)
             if not isinstance(v, cls):
-                raise ValueError(f"{name} = {v!r} is invalid: must be a stickslip.{cls.__name__}")
-        if self.drive.mode not in DRIVE_MODES:
-            raise ValueError(f"drive.mode = {self.drive.mode!r} is invalid: must be one of {DRIVE_MODES}")
-        for name, lo_ok, hi_ok in (
-            ("warmup_speed_action", -1.0, 1.0),
-            ("warmup_wob_action", -1.0, 1.0),
-            ("mu_static_range", 0.0, 10.0),
-            ("mu_kinetic_ratio_range", 0.0, 1.0),
-            ("gamma_range", 0.0, 100.0),
-        ):
-            r = getattr(self, name)
-            try:
-                lo, hi = (float(x) for x in r)
-            except (TypeError, ValueError):
-                raise ValueError(f"{name} = {r!r} is invalid: must be a pair (low, high)") from None
-            if not (np.isfinite(lo) and np.isfinite(hi) and lo_ok <= lo <= hi <= hi_ok):
-                raise ValueError(f"{name} = {r!r} is invalid: must satisfy {lo_ok} <= low <= high <= {hi_ok}")
-            object.__setattr__(self, name, (lo, hi))
-        steps = self.episode_s / self.control_interval_s if self.control_interval_s > 0 else float("nan")
-        if not (np.isfinite(self.episode_s) and self.episode_s > 0 and abs(steps - round(steps)) < 1e-6 and steps >= 1):
-            raise ValueError(
-                f"episode_s = {self.episode_s} is invalid: must be a positive whole multiple of "
-                f"control_interval_s = {self.control_interval_s}"
-            )
-        if not (0 <= self.metrics_start_s < self.episode_s):
-            raise ValueError(
-                f"metrics_start_s = {self.metrics_start_s} is invalid: must be in [0, episode_s = {self.episode_s})"
-            )
-        _native.check_env_config(self)
+                raise TypeError(f"{name} must be a stickslip.{cls.__name__}, got {v!r}")
+        _native.check_env_config(self)  # types and ranges of every field, in Rust
+        for name in ("warmup_speed_action", "warmup_wob_action", "mu_static_range", "mu_kinetic_ratio_range", "gamma_range"):
+            lo, hi = getattr(self, name)
+            object.__setattr__(self, name, (float(lo), float(hi)))
 
     @property
     def max_episode_steps(self) -> int:
@@ -190,7 +170,8 @@ class EnvConfig:
 
     @property
     def obs_dim(self) -> int:
-        return 10 if self.observation == "full" else 9
+        """Length of the observation vector."""
+        return _native.OBS_BASE_DIM + (self.observation == "full")
 
     def setpoints(self, action: NDArray[np.floating] | tuple[float, float]) -> tuple[float, float]:
         """(surface speed rad/s, WOB N) commanded by an action in [−1, 1]²."""
@@ -210,16 +191,26 @@ class EnvConfig:
         return np.array([2 * (speed_rad_s - s0) / (s1 - s0) - 1, 2 * (wob_n - w0) / (w1 - w0) - 1], np.float32)
 
 
-#: Per-step info keys (SI units), plus ``action_clipped`` (number of clipped action entries):
-#: surface_speed_rad_s, surface_torque_nm, motor_torque_nm, bit_speed_rad_s (interval mean),
-#: bit_speed_min_rad_s, bit_speed_max_rad_s, bit_torque_nm, stuck_fraction, wob_n, rop_m_s,
-#: mse_pa, surface_torque_max_nm (defined once, in the bindings).
+#: Per-step info keys (SI units; defined once, in the Rust core), plus ``action_clipped``
+#: (number of clipped action entries): surface_speed_rad_s, surface_torque_nm, motor_torque_nm,
+#: bit_speed_rad_s (interval mean), bit_speed_min_rad_s, bit_speed_max_rad_s, bit_torque_nm,
+#: stuck_fraction, wob_n, rop_m_s, mse_pa, surface_torque_max_nm, and the reward's terms
+#: reward_rop, reward_oscillation, reward_stick, reward_action_change (weighted, signed, summing
+#: to the reward).
 INFO_KEYS: tuple[str, ...] = tuple(_native.INFO_KEYS)
+#: Column of each info key in the engine's info buffers.
+INFO_INDEX: dict[str, int] = {k: i for i, k in enumerate(INFO_KEYS)}
 #: Episode-end info keys (prefixed ``episode_`` in ``info``): severity_index
 #: ((max−min)/(2·mean) of the bit speed), severity_index_range ((max−min)/mean),
 #: stick_fraction, mean_rop_m_s, bit_speed_mean/min/max_rad_s, depth_m, mse_pa (Teale,
 #: over the episode; inf if the bit did not advance), surface_torque_max_nm.
 EPISODE_KEYS: tuple[str, ...] = tuple(_native.EPISODE_KEYS)
+#: The reward's terms in ``info``.
+REWARD_KEYS: tuple[str, ...] = tuple(k for k in INFO_KEYS if k.startswith("reward_"))
+
+#: A reward function: the step's ``info`` (SI metrics and the default reward's terms) in,
+#: the reward out. See :class:`DrillStringEnv`'s ``reward_fn``.
+RewardFn = Callable[[dict[str, Any]], float]
 
 
 def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any] | None) -> tuple[int, NDArray, NDArray]:
@@ -247,12 +238,16 @@ def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any]
         if warm.shape != (2,) or not np.all(np.isfinite(warm)) or np.any(np.abs(warm) > 1):
             raise ValueError(f"options['warm_action'] = {opts['warm_action']!r} is invalid: must be 2 numbers in [-1, 1]")
     if "friction" in opts:
-        fr = np.asarray(opts["friction"], dtype=float).reshape(-1)
-        if fr.shape != (4,) or not np.all(np.isfinite(fr)) or np.any(fr < 0):
-            raise ValueError(
-                f"options['friction'] = {opts['friction']!r} is invalid: must be 4 numbers >= 0 "
-                "(mu_static, mu_sb, mu_cb, gamma_b_s_per_rad)"
+        try:
+            fr = np.asarray(opts["friction"], dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            fr = np.zeros(0)
+        if fr.shape != (4,):
+            raise TypeError(
+                f"options['friction'] must be 4 numbers (mu_static, mu_sb, mu_cb, gamma_b_s_per_rad), "
+                f"got {opts['friction']!r}"
             )
+        _native.check_bit(dataclasses.replace(BitRock(), mu_static=fr[0], mu_sb=fr[1], mu_cb=fr[2], gamma_b_s_per_rad=fr[3]))
     if "noise_seed" in opts:
         s = opts["noise_seed"]
         if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or not 0 <= int(s) < 2**64:
@@ -264,14 +259,16 @@ def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any]
 class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """Suppress torsional stick-slip of a drill string with surface speed and WOB.
 
-    A finite-element drill string (the paper's 1000 m of 5" pipe over 200 m of
-    collars) in the earth frame, driven by a top drive whose speed controller
-    (:class:`TopDrive`, stiff PI by default) follows the commanded surface
-    speed; the bit meets the rock through the paper's friction law with random
-    (white-noise) friction, the Karnopp stick law and WOB-scaled torque. One
-    step advances the Rust model one control interval (default 0.1 s = 50 FE steps).
+    ## Description
+    A finite-element drill string (by default the paper's 1000 m of 5" pipe over
+    200 m of collars, 30 elements) in the earth frame, driven by a top drive whose
+    speed controller (:class:`TopDrive`, stiff PI by default) follows the commanded
+    surface speed; the bit meets the rock through the paper's friction law with
+    random (white-noise) friction, the Karnopp stick law and WOB-scaled torque. One
+    step advances the Rust model one control interval (default 0.1 s = 50 FE steps
+    of 2 ms, central difference).
 
-    ## Action space
+    ## Action Space
     ``Box(-1, 1, (2,), float32)``:
 
     | index | meaning | maps to (default) |
@@ -282,7 +279,7 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     Out-of-range actions are clipped (counted in ``info["action_clipped"]``); a
     non-finite action or one of the wrong shape raises ValueError.
 
-    ## Observation space
+    ## Observation Space
     ``Box(-10, 10, (10,), float32)`` (9 entries with ``observation="surface"``):
 
     | index | observation | normalised by |
@@ -294,46 +291,79 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | 9 | downhole bit speed: mean over ``downhole_period_s``, ``downhole_delay_s`` old | ``speed_max_rad_s`` |
 
     ## Rewards
-    Per step, with weights :class:`RewardWeights`:
-    ``rop·ROP/ROP_max − oscillation·mean|Ω_bit − Ω_surface|/speed_max − stick·(stuck share)
-    − action_change·|a − a_prev|²``; ``ROP_max`` is the ROP at the largest WOB and speed.
+    The sum of four terms, each in ``info`` every step (weights :class:`RewardWeights`):
 
-    ## Starting state
+    | info key | term |
+    |---|---|
+    | ``reward_rop`` | ``rop·ROP/ROP_max`` (``ROP_max``: ROP at the largest WOB and speed) |
+    | ``reward_oscillation`` | ``−oscillation·mean|Ω_bit − Ω_surface|/speed_max_rad_s`` (mean over the interval's FE steps) |
+    | ``reward_stick`` | ``−stick·(share of the FE steps with the bit stuck)`` |
+    | ``reward_action_change`` | ``−action_change·|a − a_prev|²`` |
+
+    A reward of one's own: ``reward_fn(info) -> float`` (see Arguments) replaces the sum;
+    it sees the step's SI metrics and the four terms. Without it nothing is computed in
+    Python (the default reward comes from Rust).
+
+    ## Starting State
     A warm-up of ``warmup_s`` (30 s) from rest at a fixed setting drawn from the
     env's ``np_random`` in ``warmup_speed_action × warmup_wob_action`` (the region
     where stick-slip develops) under the stiff PI drive, so the episode begins in
-    developed stick-slip; then the configured drive takes over. With
+    developed stick-slip; then the configured drive takes over without a bump. With
     ``randomize_friction`` the friction coefficients are drawn per episode too.
-    ``reset(options=...)`` may fix ``warm_action``, ``friction`` or ``noise_seed``.
+    ``reset(options=...)`` may fix ``warm_action``, ``friction`` (checked as
+    :class:`BitRock` checks it) or ``noise_seed``.
 
-    ## Episode end
-    Never ``terminated``; ``truncated`` after ``episode_s`` (60 s = 600 steps); set the
-    length with ``episode_s`` (a shorter ``max_episode_steps`` of ``gymnasium.make`` adds
-    a ``TimeLimit`` that ends the episode first, without the episode metrics in ``info``:
-    then read :meth:`episode_metrics`).
+    ## Episode End
+    Never ``terminated``; ``truncated`` after ``episode_s`` (60 s = 600 steps). A shorter
+    ``max_episode_steps`` of ``gymnasium.make`` adds a ``TimeLimit`` that ends the episode
+    first, without the episode metrics in ``info``: then read :meth:`episode_metrics`.
     The last step's ``info`` carries, over the episode from ``metrics_start_s`` (20 s) on,
-    the stick-slip severity index in both forms (``episode_severity_index`` = (max−min)/(2·mean) and
-    ``episode_severity_index_range`` = (max−min)/mean of the bit speed), the stick
+    the stick-slip severity index in both forms (``episode_severity_index`` = (max−min)/(2·mean)
+    and ``episode_severity_index_range`` = (max−min)/mean of the bit speed), the stick
     fraction, the mean ROP and more (:data:`EPISODE_KEYS`, prefixed ``episode_``).
 
     ## Info
     Every step: the raw physical metrics of the interval in SI units (:data:`INFO_KEYS`):
-    bit speed, stuck share, ROP (m/s), MSE (Pa; inf when the bit did not advance),
-    surface torque and speed, WOB, motor torque.
+    bit speed (mean, min, max), stuck share, ROP (m/s), MSE (Pa; inf when the bit did not
+    advance), surface torque and speed, WOB, motor torque, and the reward terms.
+
+    ## Arguments
+    ``gymnasium.make("stickslip/DrillString-v0", config=None, render_mode=None, reward_fn=None, **overrides)``
+
+    | argument | default | description |
+    |---|---|---|
+    | ``config`` | ``EnvConfig()`` | the whole configuration (:class:`EnvConfig`: string, bit, drive, ROP law, ranges, sensing, reward weights, start, episode) |
+    | ``render_mode`` | ``None`` | ``"rgb_array"`` (frames of speed traces and the torque–bit-speed phase plane) or ``"human"`` |
+    | ``reward_fn`` | ``None`` | ``callable(info) -> float`` replacing the default reward |
+    | ``**overrides`` | | any :class:`EnvConfig` field, e.g. ``episode_s=120.0``, ``observation="surface"`` |
+
+    ## Version History
+    * v0: the paper's string with a top drive, Karnopp stick law, WOB-scaled bit torque,
+      Detournay-type ROP, Teale MSE; the reward terms in ``info`` and ``reward_fn`` were added
+      without changing any default (same dynamics, observations and rewards).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
 
-    def __init__(self, config: EnvConfig | None = None, render_mode: str | None = None, **overrides: Any) -> None:
+    def __init__(
+        self,
+        config: EnvConfig | None = None,
+        render_mode: str | None = None,
+        reward_fn: RewardFn | None = None,
+        **overrides: Any,
+    ) -> None:
         cfg = config if config is not None else EnvConfig()
         if not isinstance(cfg, EnvConfig):
-            raise ValueError(f"config = {cfg!r} is invalid: must be a stickslip.EnvConfig")
+            raise TypeError(f"config must be a stickslip.EnvConfig, got {cfg!r}")
         if overrides:
             cfg = dataclasses.replace(cfg, **overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r} is invalid: must be None or one of {self.metadata['render_modes']}")
+        if reward_fn is not None and not callable(reward_fn):
+            raise TypeError(f"reward_fn must be a callable(info) -> float, got {reward_fn!r}")
         self.config = cfg
         self.render_mode = render_mode
+        self.reward_fn = reward_fn
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (cfg.obs_dim,), np.float32)
         self._build()
@@ -342,9 +372,7 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         cfg = self.config
         self._batch = _native.EnvBatch(cfg, 1)
         self._obs = np.zeros((1, cfg.obs_dim), np.float32)
-        self._reward = np.zeros(1)
         self._info = np.zeros((1, len(INFO_KEYS)))
-        self._clipped = np.zeros(1, np.uint8)
         self._t = 0
         self._max_steps = cfg.max_episode_steps
         self._needs_reset = True
@@ -353,10 +381,10 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def __getstate__(self) -> dict[str, Any]:
         # The Rust state is not pickled: an unpickled env must be reset first.
-        return {"config": self.config, "render_mode": self.render_mode}
+        return {"config": self.config, "render_mode": self.render_mode, "reward_fn": self.reward_fn}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__init__(state["config"], state["render_mode"])
+        self.__init__(state["config"], state["render_mode"], state.get("reward_fn"))  # type: ignore[misc]
 
     def _info_dict(self, clipped: int) -> dict[str, Any]:
         row = self._info[0]
@@ -367,6 +395,7 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         s, warm, fr = draw_reset(self.np_random, self.config, options)
+        self._needs_reset = True
         self._batch.reset(
             np.zeros(1, np.int64), np.array([s], np.uint64), warm[None, :], fr[None, :], self._obs, self._info
         )
@@ -375,7 +404,7 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         info = self._info_dict(0)
         info["warm_action"] = warm.copy()
         if self.render_mode is not None:
-            self._history = [self._record()]
+            self._history = [self._record(info)]
         if self.render_mode == "human":
             self.render()
         return self._obs[0].copy(), info
@@ -386,17 +415,23 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (2,):
             raise ValueError(f"action has shape {a.shape}, expected (2,): {action!r}")
-        obs, reward, clipped, row = self._batch.step_one(a[0], a[1])  # ValueError if not finite
+        try:
+            obs, reward, clipped, info = self._batch.step_one(a[0], a[1])  # ValueError if not finite
+        except (KeyboardInterrupt, _native.SimulationDiverged):
+            self._needs_reset = True  # an interrupted or diverged interval leaves no usable state
+            raise
         self._t += 1
         truncated = self._t >= self._max_steps
-        info = dict(zip(INFO_KEYS, row))
         info["action_clipped"] = clipped
+        if self.reward_fn is not None:
+            reward = float(self.reward_fn(info))
+            if not np.isfinite(reward):
+                raise ValueError(f"reward_fn returned {reward}, which is not finite")
         if truncated:
             self._needs_reset = True
             info.update(self.episode_metrics())
         if self.render_mode is not None:
-            self._info[0] = row
-            self._history.append(self._record())
+            self._history.append(self._record(info))
             if self.render_mode == "human":
                 self.render()
         return obs, reward, False, truncated, info
@@ -407,11 +442,11 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         The last step of an episode of ``episode_s`` carries them in its ``info``;
         when a shorter outer ``TimeLimit`` (``gymnasium.make(..., max_episode_steps=N)``)
         ends the episode instead, read them here (``env.unwrapped.episode_metrics()``)."""
-        return {"episode_" + k: v for k, v in zip(EPISODE_KEYS, self._batch.episode(0))}
+        return {"episode_" + k: v for k, v in self._batch.episode(0).items()}
 
-    def _record(self) -> NDArray[np.float64]:
-        r = self._info[0]
-        return np.array([self._t * self.config.control_interval_s, r[0], r[3], r[1]])
+    def _record(self, info: dict[str, Any]) -> NDArray[np.float64]:
+        return np.array([self._t * self.config.control_interval_s, info["surface_speed_rad_s"],
+                         info["bit_speed_rad_s"], info["surface_torque_nm"]])
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:

@@ -13,9 +13,13 @@ the twist of the string at the bit (rad) and the bit *relative velocity*
 ``u = ω − q̇_bit`` is its speed relative to the rock (rad/s), which is the bit's
 rotary speed in the earth frame: ``u = 0`` means the bit is stuck.
 
-The parameter classes are frozen dataclasses validated on construction: a bad
-value raises :class:`ValueError` naming the field, the value and the allowed
-range. Change a field with :func:`dataclasses.replace` (which validates again).
+The parameter classes are frozen dataclasses validated on construction, in
+Rust: a value of the wrong type raises :class:`TypeError` and a value out of
+range :class:`InvalidParameterError` (a :class:`ValueError`), both naming the
+field; an unstable time step raises :class:`UnstableTimeStepError`, which
+states the stability limit. Change a field with :func:`dataclasses.replace`
+(which validates again). The defaults are read from the Rust core
+(``_native.DEFAULTS``), the one place they are written.
 """
 
 from __future__ import annotations
@@ -45,14 +49,24 @@ __all__ = [
     "natural_frequencies",
     "stability_limit",
     "SimulationDiverged",
+    "InvalidParameterError",
+    "UnstableTimeStepError",
+    "NumericalError",
     "PAPER_STICK_BAND_RAD_S",
 ]
 
 SimulationDiverged = _native.SimulationDiverged
+InvalidParameterError = _native.InvalidParameterError
+UnstableTimeStepError = _native.UnstableTimeStepError
+NumericalError = _native.NumericalError
 StickLaw = Literal["paper", "karnopp"]
 
+_D = _native.DEFAULTS
+_SEC, _STR, _BIT, _PAR = _D["Section"], _D["DrillString"], _D["BitRock"], _D["Params"]
+_SIM, _MC = _D["simulate"], _D["monte_carlo"]
+
 #: Default band of the paper law's stick indicator (mean |u| over ``min_phase_s``), rad/s.
-PAPER_STICK_BAND_RAD_S = 2.0
+PAPER_STICK_BAND_RAD_S: float = _SIM["paper_stick_band_rad_s"]
 
 
 @dataclass(frozen=True)
@@ -65,16 +79,14 @@ class Section:
     """Outer diameter, m."""
     inner_diameter_m: float
     """Inner (bore) diameter, m (0 for a solid shaft); must be below the outer diameter."""
-    density_kg_m3: float = 7850.0
+    density_kg_m3: float = _SEC["density_kg_m3"]
     """Density, kg/m³."""
-    shear_modulus_pa: float = 7.9e10
+    shear_modulus_pa: float = _SEC["shear_modulus_pa"]
     """Shear modulus G, Pa."""
-    n_elements: int = 10
+    n_elements: int = _SEC["n_elements"]
     """Number of equal two-node finite elements."""
 
     def __post_init__(self) -> None:
-        if isinstance(self.n_elements, bool):
-            raise ValueError(f"n_elements = {self.n_elements!r} is invalid: must be an integer in [1, 100000]")
         _native.check_section(self)
 
     @property
@@ -104,9 +116,9 @@ class Section:
 
 
 #: Table 1: 1000 m of 5" drill pipe (3.74" bore) in 20 elements.
-PAPER_PIPE = Section(length_m=1000.0, outer_diameter_m=0.127, inner_diameter_m=0.095, n_elements=20)
+PAPER_PIPE = Section(**_STR["sections"][0])
 #: Table 1: 200 m of 9" drill collars (3" bore) in 10 elements.
-PAPER_COLLAR = Section(length_m=200.0, outer_diameter_m=0.2286, inner_diameter_m=0.0762, n_elements=10)
+PAPER_COLLAR = Section(**_STR["sections"][1])
 
 
 @dataclass(frozen=True)
@@ -114,14 +126,15 @@ class DrillString:
     """The string, sections listed from the top to the bit. Default: Table 1 of the paper."""
 
     sections: tuple[Section, ...] = (PAPER_PIPE, PAPER_COLLAR)
-    tip_inertia_kg_m2: float = 0.0
+    tip_inertia_kg_m2: float = _STR["tip_inertia_kg_m2"]
     """A lumped inertia at the bit node, kg·m² (0 in the paper)."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "sections", tuple(self.sections))
+        if not isinstance(self.sections, (str, bytes)) and hasattr(self.sections, "__iter__"):
+            object.__setattr__(self, "sections", tuple(self.sections))
         for i, s in enumerate(self.sections):
             if not isinstance(s, Section):
-                raise ValueError(f"sections[{i}] = {s!r} is invalid: must be a stickslip.Section")
+                raise TypeError(f"sections[{i}] must be a stickslip.Section, got {s!r}")
         _native.check_string(self)
 
     @property
@@ -158,29 +171,29 @@ class BitRock:
       that it slips. Converges with Δt; the physical choice.
     """
 
-    cutting_torque_nm: float = 5.0e3
+    cutting_torque_nm: float = _BIT['cutting_torque_nm']
     """a: mean cutting torque, N·m."""
-    cutting_ripple_nm: float = 1.0e3
+    cutting_ripple_nm: float = _BIT['cutting_ripple_nm']
     """b: amplitude of the cutting ripple, N·m."""
-    n_cutters: float = 3.0
+    n_cutters: float = _BIT['n_cutters']
     """N: number of cutters (ripple frequency Nω)."""
-    wob_n: float = 4.0e5
+    wob_n: float = _BIT['wob_n']
     """W: weight on bit, N."""
-    bit_radius_m: float = 0.22
+    bit_radius_m: float = _BIT['bit_radius_m']
     """r_b: effective bit radius, m."""
-    mu_static: float = 0.3
+    mu_static: float = _BIT['mu_static']
     """μ1: static friction coefficient."""
-    mu_sb: float = 0.3
+    mu_sb: float = _BIT['mu_sb']
     """μ_sb of eq. 7 (μ2 at u = 0)."""
-    mu_cb: float = 0.21
+    mu_cb: float = _BIT['mu_cb']
     """μ_cb of eq. 7 (Coulomb level)."""
-    gamma_b_s_per_rad: float = 0.9
+    gamma_b_s_per_rad: float = _BIT['gamma_b_s_per_rad']
     """γ_b of eq. 7, s/rad."""
-    stick_band_rad_s: float = 0.1
+    stick_band_rad_s: float = _BIT['stick_band_rad_s']
     """e of eq. 6: half-width of the stick band, rad/s."""
-    noise_intensity: float = 15.0
+    noise_intensity: float = _BIT['noise_intensity']
     """S of eq. 13: spectral intensity of the white-noise torque, (N·m)²·s/rad."""
-    stick_law: StickLaw = "paper"
+    stick_law: StickLaw = _BIT["stick_law"]
     """"paper" or "karnopp" (see the class docstring)."""
 
     def __post_init__(self) -> None:
@@ -197,22 +210,22 @@ class Params:
 
     string: DrillString = field(default_factory=DrillString)
     bit: BitRock = field(default_factory=BitRock)
-    rock_speed_rad_s: float = 10.0
+    rock_speed_rad_s: float = _PAR['rock_speed_rad_s']
     """ω: the rock's rotary speed in the paper's frame, rad/s (10 rad/s = 95.5 rpm)."""
-    alpha_per_s: float = 0.03
+    alpha_per_s: float = _PAR['alpha_per_s']
     """α of C = αM + βK, 1/s."""
-    beta_s: float = 0.03
+    beta_s: float = _PAR['beta_s']
     """β of C = αM + βK, s."""
-    dt_s: float = 0.002
+    dt_s: float = _PAR['dt_s']
     """Time step Δt, s; must be below the stability limit 2/ω_max (see :func:`stability_limit`)."""
-    duration_s: float = 200.0
+    duration_s: float = _PAR['duration_s']
     """Simulated time, s."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.string, DrillString):
-            raise ValueError(f"string = {self.string!r} is invalid: must be a stickslip.DrillString")
+            raise TypeError(f"string must be a stickslip.DrillString, got {self.string!r}")
         if not isinstance(self.bit, BitRock):
-            raise ValueError(f"bit = {self.bit!r} is invalid: must be a stickslip.BitRock")
+            raise TypeError(f"bit must be a stickslip.BitRock, got {self.bit!r}")
         _native.check_params(self)
 
     @property
@@ -339,22 +352,28 @@ class Modes:
         return self.omega_rad_s / (2.0 * np.pi)
 
 
+def invalid_parameter(field: str, value: object, allowed: str) -> InvalidParameterError:
+    """An :class:`InvalidParameterError` with its ``field``, ``value`` and ``allowed`` attributes."""
+    e = InvalidParameterError(f"{field} = {value!r} is invalid: {allowed}")
+    e.field, e.value, e.allowed = field, value, allowed
+    return e
+
+
 def _check_int(name: str, v: object, lo: int, hi: int) -> int:
     if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-        raise ValueError(f"{name} = {v!r} is invalid: must be an integer in [{lo}, {hi}]")
+        raise TypeError(f"{name} must be an integer, got {v!r} ({type(v).__name__})")
     iv = int(v)
     if not lo <= iv <= hi:
-        raise ValueError(f"{name} = {iv} is invalid: must be an integer in [{lo}, {hi}]")
+        raise invalid_parameter(name, iv, f"must be an integer in [{lo}, {hi}]")
     return iv
 
 
 def _check_float(name: str, v: object, lo: float = 0.0) -> float:
-    try:
-        fv = float(v)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} = {v!r} is invalid: must be a real number >= {lo}") from None
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a real number, got {v!r} ({type(v).__name__})")
+    fv = float(v)
     if not np.isfinite(fv) or fv < lo:
-        raise ValueError(f"{name} = {fv} is invalid: must be a finite number >= {lo}")
+        raise invalid_parameter(name, fv, f"must be a finite number >= {lo}")
     return fv
 
 
@@ -365,8 +384,8 @@ def simulate(
     params: Params | None = None,
     *,
     seed: int = 0,
-    record_every: int = 1,
-    min_phase_s: float = 0.05,
+    record_every: int = _SIM["record_every"],
+    min_phase_s: float = _SIM["min_phase_s"],
     paper_stick_band_rad_s: float = PAPER_STICK_BAND_RAD_S,
 ) -> Trajectory:
     """Simulate one sample path from rest (q = 0, q̇ = 0: the bit first slides at ω).
@@ -398,14 +417,14 @@ def simulate(
 def monte_carlo(
     params: Params | None = None,
     *,
-    n_samples: int = 2000,
+    n_samples: int = _MC["n_samples"],
     seed: int = 0,
-    record_every: int = 5,
+    record_every: int = _MC["record_every"],
     snapshot_times_s: Sequence[float] = (),
     pdf_grid: PdfGrid | None = None,
     path_window_s: tuple[float, float] | None = None,
-    min_phase_s: float = 0.05,
-    paper_stick_band_rad_s: float = PAPER_STICK_BAND_RAD_S,
+    min_phase_s: float = _MC["min_phase_s"],
+    paper_stick_band_rad_s: float = _MC["paper_stick_band_rad_s"],
     progress: bool | Callable[[int], object] = False,
 ) -> MonteCarloResult:
     """Run ``n_samples`` independent sample paths in parallel and reduce them.
@@ -424,12 +443,12 @@ def monte_carlo(
     seed = _check_int("seed", seed, 0, _SEED_MAX)
     record_every = _check_int("record_every", record_every, 1, 10**9)
     if isinstance(snapshot_times_s, (str, bytes)) or not hasattr(snapshot_times_s, "__iter__"):
-        raise ValueError(f"snapshot_times_s = {snapshot_times_s!r} is invalid: must be a sequence of times in s")
+        raise TypeError(f"snapshot_times_s must be a sequence of times in s, got {snapshot_times_s!r}")
     snaps = [_check_float(f"snapshot_times_s[{i}]", t) for i, t in enumerate(snapshot_times_s)]
     grid = None
     if pdf_grid is not None:
         if not isinstance(pdf_grid, PdfGrid):
-            raise ValueError(f"pdf_grid = {pdf_grid!r} is invalid: must be a stickslip.PdfGrid")
+            raise TypeError(f"pdf_grid must be a stickslip.PdfGrid, got {pdf_grid!r}")
         grid = (
             _check_float("pdf_grid.q_min_rad", pdf_grid.q_min_rad, -math.inf),
             _check_float("pdf_grid.q_max_rad", pdf_grid.q_max_rad, -math.inf),
@@ -443,7 +462,7 @@ def monte_carlo(
         try:
             t0, t1 = path_window_s
         except (TypeError, ValueError):
-            raise ValueError(f"path_window_s = {path_window_s!r} is invalid: must be a pair (t0, t1) in s") from None
+            raise TypeError(f"path_window_s must be a pair (t0, t1) in s, got {path_window_s!r}") from None
         window = (_check_float("path_window_s[0]", t0), _check_float("path_window_s[1]", t1))
     min_phase_s = _check_float("min_phase_s", min_phase_s)
     band = _check_float("paper_stick_band_rad_s", paper_stick_band_rad_s)

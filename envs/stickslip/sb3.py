@@ -81,7 +81,7 @@ class DrillStringVecEnv(VecEnv):
         for i in done_idx:
             infos[i]["terminal_observation"] = obs[i].copy()
             infos[i]["TimeLimit.truncated"] = True
-            for k, v in zip(EPISODE_KEYS, b.episode(i)):
+            for k, v in b.episode(i).items():
                 infos[i]["episode_" + k] = v
         if done_idx.size:
             b.reset(done_idx, [None] * done_idx.size, [None] * done_idx.size)

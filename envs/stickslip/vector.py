@@ -79,7 +79,8 @@ class NativeBatch:
         self.engine.step(a, self.obs, self.reward, self.info, self.clipped)  # ValueError if not finite
         self.t += 1
 
-    def episode(self, i: int) -> list[float]:
+    def episode(self, i: int) -> dict[str, float]:
+        """The episode metrics of sub-env ``i`` by name (:data:`~stickslip.env.EPISODE_KEYS`)."""
         return self.engine.episode(int(i))
 
 
@@ -270,11 +271,12 @@ class DrillStringVectorEnv(VectorEnv):
         infos["action_clipped"] = np.where(have, b.clipped, 0).astype(np.int64)
         infos["_action_clipped"] = have
         if ended is not None and ended.any():
-            ep = np.zeros((self.num_envs, len(EPISODE_KEYS)))
+            ep = {k: np.zeros(self.num_envs) for k in EPISODE_KEYS}
             for i in np.flatnonzero(ended):
-                ep[i] = b.episode(i)
-            for c, k in enumerate(EPISODE_KEYS):
-                infos["episode_" + k] = ep[:, c]
+                for k, v in b.episode(i).items():
+                    ep[k][i] = v
+            for k in EPISODE_KEYS:
+                infos["episode_" + k] = ep[k]
                 infos["_episode_" + k] = ended.copy()
         return infos
 
@@ -330,17 +332,17 @@ def stick_slip_map(
     b.reset(np.arange(len(grid)), [seed] * len(grid), opts)
     for _ in range(b.max_steps):
         b.step(grid)
-    ep = np.array([b.episode(i) for i in range(len(grid))])
-    col = {k: i for i, k in enumerate(EPISODE_KEYS)}
+    eps = [b.episode(i) for i in range(len(grid))]
+    col = {k: np.array([e[k] for e in eps]) for k in EPISODE_KEYS}
     shape = (n_speed, n_wob)
     return StickSlipMap(
         drive_mode=cfg.drive.mode,
         warm_from_setting=warm_from_setting,
         speed_rad_s=np.array([cfg.setpoints((a, 0.0))[0] for a in sp]),
         wob_n=np.array([cfg.setpoints((0.0, x))[1] for x in wb]),
-        stick_fraction=ep[:, col["stick_fraction"]].reshape(shape),
-        severity_index=ep[:, col["severity_index"]].reshape(shape),
-        mean_rop_m_s=ep[:, col["mean_rop_m_s"]].reshape(shape),
+        stick_fraction=col["stick_fraction"].reshape(shape),
+        severity_index=col["severity_index"].reshape(shape),
+        mean_rop_m_s=col["mean_rop_m_s"].reshape(shape),
     )
 
 

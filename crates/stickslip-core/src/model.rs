@@ -13,6 +13,13 @@ use nalgebra::{DMatrix, SymmetricEigen};
 use crate::kernel::Sweep;
 use crate::{check, Error, Result};
 
+/// Steel's density, kg/m³ (the paper's), the default of a [`Section`] in the Python API.
+pub const STEEL_DENSITY_KG_M3: f64 = 7850.0;
+/// Steel's shear modulus, Pa (the paper's).
+pub const STEEL_SHEAR_MODULUS_PA: f64 = 7.9e10;
+/// The default number of elements of a section in the Python API.
+pub const DEFAULT_SECTION_ELEMENTS: usize = 10;
+
 /// The most finite elements a string may have (in all its sections).
 pub const MAX_ELEMENTS: usize = 100_000;
 /// The longest section accepted, m.
@@ -128,16 +135,16 @@ impl DrillString {
                     length_m: 1000.0,
                     outer_diameter_m: 0.127,
                     inner_diameter_m: 0.095,
-                    density_kg_m3: 7850.0,
-                    shear_modulus_pa: 7.9e10,
+                    density_kg_m3: STEEL_DENSITY_KG_M3,
+                    shear_modulus_pa: STEEL_SHEAR_MODULUS_PA,
                     n_elements: 20,
                 },
                 Section {
                     length_m: 200.0,
                     outer_diameter_m: 0.2286,
                     inner_diameter_m: 0.0762,
-                    density_kg_m3: 7850.0,
-                    shear_modulus_pa: 7.9e10,
+                    density_kg_m3: STEEL_DENSITY_KG_M3,
+                    shear_modulus_pa: STEEL_SHEAR_MODULUS_PA,
                     n_elements: 10,
                 },
             ],

@@ -1,0 +1,209 @@
+//! Parameters in and out of Python: each field of each parameter type is
+//! named once, in one `fields!` line, which gives both its extraction from the
+//! Python dataclass (by attribute, type-checked, errors naming the field's
+//! dotted path) and its export as a dict (the defaults the dataclasses use).
+
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyList, PyString};
+
+use stickslip_core::env::{DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive};
+use stickslip_core::{BitRock, DrillString, Params, Section, StickLaw};
+
+use crate::errors::{invalid, wrong_type};
+
+/// A value that crosses the boundary: `get` reads it from Python (its dotted
+/// name `path` goes into every error), `put` writes it back.
+pub trait Field: Sized {
+    fn get(v: &Bound<'_, PyAny>, path: &str) -> PyResult<Self>;
+    fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>>;
+}
+
+impl Field for f64 {
+    fn get(v: &Bound<'_, PyAny>, path: &str) -> PyResult<Self> {
+        if v.is_instance_of::<PyBool>() || v.is_instance_of::<PyString>() {
+            return Err(wrong_type(path, "a real number (int or float)", v));
+        }
+        v.extract::<f64>().map_err(|_| wrong_type(path, "a real number (int or float)", v))
+    }
+    fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        Ok(self.into_pyobject(py)?.into_any())
+    }
+}
+
+impl Field for usize {
+    fn get(v: &Bound<'_, PyAny>, path: &str) -> PyResult<Self> {
+        if v.is_instance_of::<PyBool>() {
+            return Err(wrong_type(path, "an integer", v));
+        }
+        let n: i64 = v.extract().map_err(|_| wrong_type(path, "an integer", v))?;
+        usize::try_from(n).map_err(|_| invalid(v.py(), path, n as f64, "must be a non-negative integer"))
+    }
+    fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        Ok(self.into_pyobject(py)?.into_any())
+    }
+}
+
+impl Field for bool {
+    fn get(v: &Bound<'_, PyAny>, path: &str) -> PyResult<Self> {
+        // True/False (or numpy.bool_) only: a string or a number is not silently a flag
+        v.extract::<bool>().map_err(|_| wrong_type(path, "True or False", v))
+    }
+    fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        Ok(PyBool::new(py, *self).to_owned().into_any())
+    }
+}
+
+impl Field for (f64, f64) {
+    fn get(v: &Bound<'_, PyAny>, path: &str) -> PyResult<Self> {
+        let items: Vec<Bound<'_, PyAny>> = match v.try_iter() {
+            Ok(it) if !v.is_instance_of::<PyString>() => it.collect::<PyResult<_>>()?,
+            _ => return Err(wrong_type(path, "a pair (low, high)", v)),
+        };
+        if items.len() != 2 {
+            return Err(wrong_type(path, "a pair (low, high)", v));
+        }
+        Ok((f64::get(&items[0], &format!("{path}[0]"))?, f64::get(&items[1], &format!("{path}[1]"))?))
+    }
+    fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        Ok(self.into_pyobject(py)?.into_any())
+    }
+}
+
+impl Field for Vec<Section> {
+    fn get(v: &Bound<'_, PyAny>, path: &str) -> PyResult<Self> {
+        if v.is_instance_of::<PyString>() {
+            return Err(wrong_type(path, "a sequence of stickslip.Section", v));
+        }
+        let it = v.try_iter().map_err(|_| wrong_type(path, "a sequence of stickslip.Section", v))?;
+        it.enumerate().map(|(i, s)| Section::get(&s?, &format!("{path}[{i}]"))).collect()
+    }
+    fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let l = PyList::empty(py);
+        for s in self {
+            l.append(s.put(py)?)?;
+        }
+        Ok(l.into_any())
+    }
+}
+
+/// Enumerations cross as their names.
+macro_rules! named {
+    ($T:ty) => {
+        impl Field for $T {
+            fn get(v: &Bound<'_, PyAny>, path: &str) -> PyResult<Self> {
+                let s: String = v.extract().map_err(|_| wrong_type(path, &format!("one of {:?}", <$T>::NAMES), v))?;
+                <$T>::from_name(&s)
+                    .ok_or_else(|| invalid(v.py(), path, f64::NAN, format!("{s:?} is not one of {:?}", <$T>::NAMES)))
+            }
+            fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+                Ok(PyString::new(py, self.name()).into_any())
+            }
+        }
+    };
+}
+named!(StickLaw);
+named!(DriveMode);
+named!(Observation);
+
+fn child(path: &str, name: &str) -> String {
+    if path.is_empty() {
+        name.to_string()
+    } else {
+        format!("{path}.{name}")
+    }
+}
+
+/// A parameter struct read attribute by attribute (written as a dict).
+macro_rules! fields {
+    ($T:ty { $($f:ident),* $(,)? }) => {
+        impl Field for $T {
+            fn get(o: &Bound<'_, PyAny>, path: &str) -> PyResult<Self> {
+                Ok(Self {
+                    $($f: {
+                        let p = child(path, stringify!($f));
+                        let v = o.getattr(stringify!($f)).map_err(|_| {
+                            wrong_type(
+                                if path.is_empty() { "the argument" } else { path },
+                                concat!("a stickslip.", stringify!($T), " (it has no attribute '", stringify!($f), "')"),
+                                o,
+                            )
+                        })?;
+                        Field::get(&v, &p)?
+                    }),*
+                })
+            }
+            fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+                let d = PyDict::new(py);
+                $( d.set_item(stringify!($f), self.$f.put(py)?)?; )*
+                Ok(d.into_any())
+            }
+        }
+    };
+}
+
+fields!(Section { length_m, outer_diameter_m, inner_diameter_m, density_kg_m3, shear_modulus_pa, n_elements });
+fields!(DrillString { sections, tip_inertia_kg_m2 });
+fields!(BitRock {
+    cutting_torque_nm,
+    cutting_ripple_nm,
+    n_cutters,
+    wob_n,
+    bit_radius_m,
+    mu_static,
+    mu_sb,
+    mu_cb,
+    gamma_b_s_per_rad,
+    stick_band_rad_s,
+    noise_intensity,
+    stick_law,
+});
+fields!(Params { string, bit, rock_speed_rad_s, alpha_per_s, beta_s, dt_s, duration_s });
+fields!(TopDrive {
+    mode,
+    inertia_kg_m2,
+    torque_limit_nm,
+    stiff_kp_impedances,
+    stiff_ki_per_s2,
+    soft_kp_impedances,
+    soft_tuning_hz,
+    ztorque_kappa,
+    ztorque_highpass_s,
+    feedback_gain,
+    feedback_lowpass_s,
+});
+fields!(RateOfPenetration { bit_diameter_m, depth_of_cut_ref_m, wob_ref_n, wob_threshold_n });
+fields!(RewardWeights { rop, oscillation, stick, action_change });
+fields!(EnvConfig {
+    string,
+    bit,
+    alpha_per_s,
+    beta_s,
+    dt_s,
+    drive,
+    wob_time_constant_s,
+    rop,
+    control_interval_s,
+    episode_s,
+    speed_min_rad_s,
+    speed_max_rad_s,
+    wob_min_n,
+    wob_max_n,
+    noise_correlation_s,
+    observation,
+    downhole_delay_s,
+    downhole_period_s,
+    reward,
+    warmup_s,
+    metrics_start_s,
+    warmup_speed_action,
+    warmup_wob_action,
+    randomize_friction,
+    mu_static_range,
+    mu_kinetic_ratio_range,
+    gamma_range,
+});
+
+/// Read a top-level parameter object.
+pub fn from_py<T: Field>(o: &Bound<'_, PyAny>) -> PyResult<T> {
+    T::get(o, "")
+}

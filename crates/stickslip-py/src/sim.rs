@@ -1,0 +1,193 @@
+//! The paper model: validation, modes, stability limit, `simulate`, `monte_carlo`.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use numpy::{IntoPyArray, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use stickslip_core as core;
+use stickslip_core::{BitRock, DrillString, Params, Section};
+
+use crate::convert::from_py;
+use crate::errors::to_py_err;
+use crate::work::{run_abandonable, run_detached, run_interruptible};
+
+/// Validate a `Section` (field names unprefixed).
+#[pyfunction]
+pub fn check_section(py: Python<'_>, section: &Bound<'_, PyAny>) -> PyResult<()> {
+    from_py::<Section>(section)?.validate_with("").map_err(|e| to_py_err(py, e))
+}
+
+/// Validate a `DrillString`.
+#[pyfunction]
+pub fn check_string(py: Python<'_>, string: &Bound<'_, PyAny>) -> PyResult<()> {
+    from_py::<DrillString>(string)?.validate_with("").map_err(|e| to_py_err(py, e))
+}
+
+/// Validate a `BitRock`.
+#[pyfunction]
+pub fn check_bit(py: Python<'_>, bit: &Bound<'_, PyAny>) -> PyResult<()> {
+    from_py::<BitRock>(bit)?.validate_with("").map_err(|e| to_py_err(py, e))
+}
+
+/// Validate a `Params` completely, including the time step's stability.
+#[pyfunction]
+pub fn check_params(py: Python<'_>, params: &Bound<'_, PyAny>) -> PyResult<()> {
+    let p: Params = from_py(params)?;
+    run_detached(py, move || p.validate())
+}
+
+/// (2/ω_max in s, ω_max in rad/s) of the clamped string.
+#[pyfunction]
+pub fn stability_limit(py: Python<'_>, params: &Bound<'_, PyAny>) -> PyResult<(f64, f64)> {
+    let p: Params = from_py(params)?;
+    run_detached(py, move || p.stability_limit())
+}
+
+/// ω_max (rad/s) of the string clamped at the top, in O(n) (Sturm bisection).
+#[pyfunction]
+pub fn omega_max(py: Python<'_>, string: &Bound<'_, PyAny>) -> PyResult<f64> {
+    let s: DrillString = from_py(string)?;
+    run_detached(py, move || s.omega_max_clamped())
+}
+
+/// Natural frequencies (rad/s), mode shapes [dof, mode] and node depths (m) of
+/// the string clamped at the top. Ctrl-C returns at once (the dense solver
+/// finishes in the background).
+#[pyfunction]
+pub fn modes<'py>(py: Python<'py>, string: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+    let s: DrillString = from_py(string)?;
+    let depths = s.node_depths_m();
+    let m = run_abandonable(py, move || s.modes_clamped())?;
+    let n = m.omega_rad_s.len();
+    // nalgebra is column-major: row-major [dof][mode] is its transpose's storage
+    let shapes: Vec<f64> = m.shapes.transpose().as_slice().to_vec();
+    let d = PyDict::new(py);
+    d.set_item("omega_rad_s", m.omega_rad_s.into_pyarray(py))?;
+    d.set_item("shapes", shapes.into_pyarray(py).reshape([n, n])?)?;
+    d.set_item("node_depth_m", depths.into_pyarray(py))?;
+    Ok(d)
+}
+
+fn events_into<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, e: core::Events) -> PyResult<()> {
+    d.set_item("event_sample", e.sample.into_pyarray(py))?;
+    d.set_item("event_entering", e.entering.into_pyarray(py))?;
+    d.set_item("event_time_s", e.time_s.into_pyarray(py))?;
+    d.set_item("event_displacement_rad", e.displacement_rad.into_pyarray(py))?;
+    Ok(())
+}
+
+/// One sample path from rest; see `stickslip.simulate`. Ctrl-C raises KeyboardInterrupt.
+#[pyfunction]
+#[pyo3(signature = (params, seed, record_every, min_phase_s, paper_stick_band_rad_s))]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    params: &Bound<'py, PyAny>,
+    seed: u64,
+    record_every: usize,
+    min_phase_s: f64,
+    paper_stick_band_rad_s: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let p: Params = from_py(params)?;
+    let opts = core::SimOptions { record_every, min_phase_s, paper_stick_band_rad_s };
+    let tr = run_interruptible(py, |cancel| core::simulate_with(&p, seed, &opts, cancel), |_| Ok(()))?;
+    let d = PyDict::new(py);
+    d.set_item("t_s", tr.t_s.into_pyarray(py))?;
+    d.set_item("bit_displacement_rad", tr.bit_displacement_rad.into_pyarray(py))?;
+    d.set_item("bit_relative_velocity_rad_s", tr.bit_relative_velocity_rad_s.into_pyarray(py))?;
+    d.set_item("stuck", tr.stuck.into_pyarray(py))?;
+    d.set_item("bit_torque_nm", tr.bit_torque_nm.into_pyarray(py))?;
+    d.set_item("surface_torque_nm", tr.surface_torque_nm.into_pyarray(py))?;
+    events_into(py, &d, tr.events)?;
+    Ok(d)
+}
+
+/// Monte Carlo; see `stickslip.monte_carlo`. `progress(done_samples)` is
+/// called every 50 ms from the calling thread while the workers run without
+/// the GIL; an exception it raises (or Ctrl-C) cancels the run.
+#[pyfunction]
+#[pyo3(signature = (params, n_samples, seed, record_every, snapshot_times_s, pdf_grid, path_window_s, min_phase_s, paper_stick_band_rad_s, progress=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn monte_carlo<'py>(
+    py: Python<'py>,
+    params: &Bound<'py, PyAny>,
+    n_samples: usize,
+    seed: u64,
+    record_every: usize,
+    snapshot_times_s: Vec<f64>,
+    pdf_grid: Option<(f64, f64, usize, f64, f64, usize)>,
+    path_window_s: Option<(f64, f64)>,
+    min_phase_s: f64,
+    paper_stick_band_rad_s: f64,
+    progress: Option<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let p: Params = from_py(params)?;
+    let opts = core::McOptions {
+        n_samples,
+        seed,
+        record_every,
+        snapshot_times_s,
+        pdf_grid: pdf_grid.map(|(a, b, c, d, e, f)| core::PdfGrid {
+            q_min_rad: a,
+            q_max_rad: b,
+            n_q: c,
+            u_min_rad_s: d,
+            u_max_rad_s: e,
+            n_u: f,
+        }),
+        path_window_s,
+        min_phase_s,
+        paper_stick_band_rad_s,
+    };
+    let done = AtomicUsize::new(0);
+    let res = run_interruptible(
+        py,
+        |cancel| core::monte_carlo(&p, &opts, &done, cancel),
+        |_| match &progress {
+            Some(cb) => cb.call1((done.load(Ordering::Relaxed),)).map(|_| ()),
+            None => Ok(()),
+        },
+    )?;
+    if let Some(cb) = &progress {
+        cb.call1((res.n_samples,))?;
+    }
+    let n = res.n_samples;
+    let ns = res.snapshot_t_s.len();
+    let npt = res.path_t_s.len();
+    let d = PyDict::new(py);
+    d.set_item("n_samples", n)?;
+    d.set_item("t_s", res.t_s.into_pyarray(py))?;
+    d.set_item("mean_displacement_rad", res.mean_displacement_rad.into_pyarray(py))?;
+    d.set_item("std_displacement_rad", res.std_displacement_rad.into_pyarray(py))?;
+    d.set_item("mean_relative_velocity_rad_s", res.mean_relative_velocity_rad_s.into_pyarray(py))?;
+    d.set_item("std_relative_velocity_rad_s", res.std_relative_velocity_rad_s.into_pyarray(py))?;
+    d.set_item("stuck_fraction", res.stuck_fraction.into_pyarray(py))?;
+    d.set_item("snapshot_t_s", res.snapshot_t_s.into_pyarray(py))?;
+    d.set_item("snapshot_displacement_rad", res.snapshot_displacement_rad.into_pyarray(py).reshape([ns, n])?)?;
+    d.set_item(
+        "snapshot_relative_velocity_rad_s",
+        res.snapshot_relative_velocity_rad_s.into_pyarray(py).reshape([ns, n])?,
+    )?;
+    d.set_item("snapshot_stuck", res.snapshot_stuck.into_pyarray(py).reshape([ns, n])?)?;
+    if let Some(g) = &opts.pdf_grid {
+        d.set_item("pdf_slip", res.pdf_slip.into_pyarray(py).reshape([ns, g.n_q, g.n_u])?)?;
+        d.set_item("pdf_stick", res.pdf_stick.into_pyarray(py).reshape([ns, g.n_q])?)?;
+    }
+    events_into(py, &d, res.events)?;
+    d.set_item("path_t_s", res.path_t_s.into_pyarray(py))?;
+    d.set_item("path_displacement_rad", res.path_displacement_rad.into_pyarray(py).reshape([n, npt])?)?;
+    d.set_item(
+        "path_relative_velocity_rad_s",
+        res.path_relative_velocity_rad_s.into_pyarray(py).reshape([n, npt])?,
+    )?;
+    Ok(d)
+}
+
+/// The stick-slip severity index `((max − min)/(2·mean), (max − min)/mean)` of
+/// a bit-speed record given its min, max and mean (rad/s); infinite when the
+/// mean is not positive. The environment's episode metric uses the same function.
+#[pyfunction]
+pub fn severity_index(bit_speed_min_rad_s: f64, bit_speed_max_rad_s: f64, bit_speed_mean_rad_s: f64) -> (f64, f64) {
+    core::env::severity_index(bit_speed_min_rad_s, bit_speed_max_rad_s, bit_speed_mean_rad_s)
+}
