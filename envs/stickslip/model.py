@@ -295,7 +295,7 @@ class Trajectory:
     """u = ω − q̇_bit (backward difference, as the friction law reads it), rad/s."""
     stuck: NDArray[np.bool_]
     """The stick indicator: Karnopp's stick decision, or for the paper law a mean |u|
-    over ``min_phase_s`` of at most ``paper_stick_band_rad_s``."""
+    over ``min_phase_s`` (|mean u|) of at most ``paper_stick_band_rad_s``."""
     bit_torque_nm: NDArray[np.float64]
     """Total bit torque T applied over the step, N·m."""
     surface_torque_nm: NDArray[np.float64]

@@ -21,7 +21,9 @@ pub fn sample_rng(seed: u64, sample: u64) -> Xoshiro256PlusPlus {
         z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
         z ^ (z >> 31)
     }
-    Xoshiro256PlusPlus::seed_from_u64(splitmix(splitmix(seed) ^ sample.wrapping_mul(0xD1B5_4A32_D192_ED03)))
+    Xoshiro256PlusPlus::seed_from_u64(splitmix(
+        splitmix(seed) ^ sample.wrapping_mul(0xD1B5_4A32_D192_ED03),
+    ))
 }
 
 /// One row of the fused step: the coefficients of row `j` of (M − Δt/2 C) and
@@ -68,11 +70,20 @@ impl Sweep {
                 bm_n: if j + 1 < n { bm.off[j] } else { 0.0 },
                 bk_n: if j + 1 < n { bk.off[j] } else { 0.0 },
                 l: fa.l[j],
-                off_dinv: if j + 1 < n { fa.off[j] * fa.dinv[j] } else { 0.0 },
+                off_dinv: if j + 1 < n {
+                    fa.off[j] * fa.dinv[j]
+                } else {
+                    0.0
+                },
                 dinv: fa.dinv[j],
             })
             .collect();
-        Sweep { n, dt, rows, g: dt * fa.dinv[n - 1] }
+        Sweep {
+            n,
+            dt,
+            rows,
+            g: dt * fa.dinv[n - 1],
+        }
     }
 
     /// Fused right-hand side and forward elimination, top to bit, into `y`:
@@ -94,7 +105,11 @@ impl Sweep {
         let (mut q0, mut v0) = (q[0], v[0]);
         for j in 0..n {
             let c = &self.rows[j];
-            let (qp, vp) = if j + 1 < n { (q[j + 1], v[j + 1]) } else { (zero, zero) };
+            let (qp, vp) = if j + 1 < n {
+                (q[j + 1], v[j + 1])
+            } else {
+                (zero, zero)
+            };
             let mut r = [0.0; L];
             for k in 0..L {
                 let mut s = c.bm_d * v0[k];
@@ -126,7 +141,13 @@ impl Sweep {
 
     /// Back substitution, bit to top, given the bit's new velocity; updates q and v.
     #[inline(always)]
-    pub fn back<const L: usize>(&self, q: &mut [[f64; L]], v: &mut [[f64; L]], y: &[[f64; L]], vbit: [f64; L]) {
+    pub fn back<const L: usize>(
+        &self,
+        q: &mut [[f64; L]],
+        v: &mut [[f64; L]],
+        y: &[[f64; L]],
+        vbit: [f64; L],
+    ) {
         let nb = self.n - 1;
         let dt = self.dt;
         v[nb] = vbit;
@@ -170,7 +191,10 @@ pub fn sgn(x: f64) -> f64 {
 #[inline(always)]
 pub fn exp_neg(x: f64) -> f64 {
     const LOG2E: f64 = std::f64::consts::LOG2_E;
+    // the exact bit patterns of Cody–Waite's split of ln 2 (more digits than f64 shows on purpose)
+    #[allow(clippy::excessive_precision)]
     const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+    #[allow(clippy::excessive_precision)]
     const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
     // NaN passes through (both selects keep it), so a non-finite state is never hidden
     let xc = if x >= 700.0 { -700.0 } else { -x };
@@ -209,6 +233,7 @@ pub fn exp_neg(x: f64) -> f64 {
 /// machine): Cody–Waite reduction by π/2 with fused multiply-adds and fdlibm's
 /// kernel polynomials; about 1 ulp for |x| up to 1e6.
 #[inline(always)]
+#[allow(clippy::approx_constant, clippy::excessive_precision)]
 pub fn sin_portable(x: f64) -> f64 {
     const TWO_OVER_PI: f64 = std::f64::consts::FRAC_2_PI;
     const P1: f64 = 1.570_796_326_794_896_6;
@@ -220,7 +245,10 @@ pub fn sin_portable(x: f64) -> f64 {
     let sp = z.mul_add(
         z.mul_add(
             z.mul_add(
-                z.mul_add(z.mul_add(1.589_690_995_211_550_1e-10, -2.505_076_025_340_686_3e-8), 2.755_731_370_707_006_8e-6),
+                z.mul_add(
+                    z.mul_add(1.589_690_995_211_550_1e-10, -2.505_076_025_340_686_3e-8),
+                    2.755_731_370_707_006_8e-6,
+                ),
                 -1.984_126_982_985_795e-4,
             ),
             8.333_333_333_322_49e-3,
@@ -231,7 +259,10 @@ pub fn sin_portable(x: f64) -> f64 {
     let cp = z.mul_add(
         z.mul_add(
             z.mul_add(
-                z.mul_add(z.mul_add(-1.135_964_755_778_819_5e-11, 2.087_572_321_298_175e-9), -2.755_731_435_139_066_3e-7),
+                z.mul_add(
+                    z.mul_add(-1.135_964_755_778_819_5e-11, 2.087_572_321_298_175e-9),
+                    -2.755_731_435_139_066_3e-7,
+                ),
                 2.480_158_728_947_673e-5,
             ),
             -1.388_888_888_887_411e-3,

@@ -10,18 +10,17 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
-use crate::sim::{
-    check_min_phase, check_record_every, diverged, min_steps, too_many_events, Block, Events, Integrator, Params, Tracker,
-    PAPER_STICK_BAND_RAD_S,
-};
 pub use crate::sim::MAX_EVENTS;
+use crate::sim::{
+    check_min_phase, check_record_every, diverged, min_steps, too_many_events, Block, Events,
+    Integrator, Params, Tracker, PAPER_STICK_BAND_RAD_S,
+};
 use crate::{cancelled, check, try_vec, try_with_capacity, Error, Result, CANCEL_CHECK_STEPS};
 
 /// Samples stepped together in SIMD lanes.
 pub const LANES: usize = 16;
 /// Samples per parallel task (a multiple of [`LANES`]).
 pub const CHUNK: usize = 64;
-
 
 /// A (q, u) grid on which the probability densities of eqs. 14-15 are taken.
 #[derive(Clone, Debug, PartialEq)]
@@ -105,7 +104,10 @@ struct Moments {
 
 impl Moments {
     fn new(n: usize) -> Result<Self> {
-        Ok(Moments { mean: try_vec(n, 0.0, "the Monte Carlo statistics")?, m2: try_vec(n, 0.0, "the Monte Carlo statistics")? })
+        Ok(Moments {
+            mean: try_vec(n, 0.0, "the Monte Carlo statistics")?,
+            m2: try_vec(n, 0.0, "the Monte Carlo statistics")?,
+        })
     }
     /// Add `x` at index `r` as the `count`-th value (1-based).
     #[inline(always)]
@@ -174,12 +176,22 @@ struct Plan {
 impl Plan {
     fn new(p: &Params, o: &McOptions, dt: f64) -> Result<Self> {
         if o.n_samples == 0 || o.n_samples > MAX_SAMPLES {
-            return Err(Error::invalid("n_samples", o.n_samples as f64, format!("must be an integer in [1, {MAX_SAMPLES}]")));
+            return Err(Error::invalid(
+                "n_samples",
+                o.n_samples as f64,
+                format!("must be an integer in [1, {MAX_SAMPLES}]"),
+            ));
         }
         let n_steps = p.n_steps();
         check_record_every(o.record_every, n_steps)?;
         check_min_phase(o.min_phase_s, p)?;
-        check::within_open_low("paper_stick_band_rad_s", o.paper_stick_band_rad_s, 0.0, 1.0e3, "rad/s")?;
+        check::within_open_low(
+            "paper_stick_band_rad_s",
+            o.paper_stick_band_rad_s,
+            0.0,
+            1.0e3,
+            "rad/s",
+        )?;
         let k = o.record_every;
         let n_rec = n_steps / k + 1;
         let n = o.n_samples;
@@ -188,7 +200,11 @@ impl Plan {
             check_grid(g)?;
             let cells = snap_steps.len() as f64 * g.n_q as f64 * g.n_u as f64;
             if cells > MAX_PDF_CELLS {
-                return Err(Error::invalid("pdf_grid", cells, format!("snapshots x n_q x n_u must be at most {MAX_PDF_CELLS:e} cells")));
+                return Err(Error::invalid(
+                    "pdf_grid",
+                    cells,
+                    format!("snapshots x n_q x n_u must be at most {MAX_PDF_CELLS:e} cells"),
+                ));
             }
         }
         let path_rec = match o.path_window_s {
@@ -209,7 +225,10 @@ impl Plan {
             return Err(Error::invalid(
                 "snapshot_times_s",
                 snap_steps.len() as f64,
-                format!("{} snapshots x {n} samples is more than {MAX_KEPT_VALUES:e} values", snap_steps.len()),
+                format!(
+                    "{} snapshots x {n} samples is more than {MAX_KEPT_VALUES:e} values",
+                    snap_steps.len()
+                ),
             ));
         }
         Ok(Plan {
@@ -235,11 +254,19 @@ fn snapshot_steps(times: &[f64], dt: f64, n_steps: usize, duration_s: f64) -> Re
         check::non_negative(&field, t, "s")?;
         let s = (t / dt).round();
         if s > n_steps as f64 {
-            return Err(Error::invalid(&field, t, format!("must be <= duration_s = {duration_s}")));
+            return Err(Error::invalid(
+                &field,
+                t,
+                format!("must be <= duration_s = {duration_s}"),
+            ));
         }
         let s = s as i64;
         if s <= last {
-            return Err(Error::invalid(&field, t, "snapshot times must be strictly increasing (by at least dt_s)"));
+            return Err(Error::invalid(
+                &field,
+                t,
+                "snapshot times must be strictly increasing (by at least dt_s)",
+            ));
         }
         last = s;
         out.push(s as u64);
@@ -248,28 +275,55 @@ fn snapshot_steps(times: &[f64], dt: f64, n_steps: usize, duration_s: f64) -> Re
 }
 
 fn check_grid(g: &PdfGrid) -> Result<()> {
-    for (name, lo, hi, n) in [("pdf_grid.q", g.q_min_rad, g.q_max_rad, g.n_q), ("pdf_grid.u", g.u_min_rad_s, g.u_max_rad_s, g.n_u)] {
+    for (name, lo, hi, n) in [
+        ("pdf_grid.q", g.q_min_rad, g.q_max_rad, g.n_q),
+        ("pdf_grid.u", g.u_min_rad_s, g.u_max_rad_s, g.n_u),
+    ] {
         check::finite(&format!("{name}_min"), lo)?;
         check::finite(&format!("{name}_max"), hi)?;
         if hi <= lo {
-            return Err(Error::invalid(&format!("{name}_max"), hi, format!("must be > {name}_min = {lo}")));
+            return Err(Error::invalid(
+                &format!("{name}_max"),
+                hi,
+                format!("must be > {name}_min = {lo}"),
+            ));
         }
-        if !((hi - lo) / n.max(1) as f64 > 0.0) {
-            return Err(Error::invalid(&format!("{name}_max"), hi, "the bins must have a representable width"));
+        let width = (hi - lo) / n.max(1) as f64;
+        if width.is_nan() || width <= 0.0 {
+            return Err(Error::invalid(
+                &format!("{name}_max"),
+                hi,
+                "the bins must have a representable width",
+            ));
         }
         if n == 0 || n > MAX_PDF_BINS {
-            return Err(Error::invalid(&format!("{name} bins"), n as f64, format!("must be an integer in [1, {MAX_PDF_BINS}]")));
+            return Err(Error::invalid(
+                &format!("{name} bins"),
+                n as f64,
+                format!("must be an integer in [1, {MAX_PDF_BINS}]"),
+            ));
         }
     }
     Ok(())
 }
 
 /// The record indices `[r0, r1)` of a path window `(t0, t1)` s.
-fn path_records((t0, t1): (f64, f64), dt: f64, k: usize, n_rec: usize, n: usize, duration_s: f64) -> Result<(usize, usize)> {
+fn path_records(
+    (t0, t1): (f64, f64),
+    dt: f64,
+    k: usize,
+    n_rec: usize,
+    n: usize,
+    duration_s: f64,
+) -> Result<(usize, usize)> {
     check::non_negative("path_window_s[0]", t0, "s")?;
     check::finite("path_window_s[1]", t1)?;
     if t1 < t0 {
-        return Err(Error::invalid("path_window_s[1]", t1, format!("must be >= path_window_s[0] = {t0}")));
+        return Err(Error::invalid(
+            "path_window_s[1]",
+            t1,
+            format!("must be >= path_window_s[0] = {t0}"),
+        ));
     }
     let rec = |t: f64| (t / dt / k as f64).clamp(0.0, n_rec as f64);
     let r0 = rec(t0).ceil() as usize;
@@ -293,7 +347,14 @@ fn path_records((t0, t1): (f64, f64), dt: f64, k: usize, n_rec: usize, n: usize,
 }
 
 /// Run chunk `c` (samples `c·CHUNK ..`) block by block.
-fn run_chunk(it: &Integrator, o: &McOptions, pl: &Plan, c: usize, progress: &AtomicUsize, cancel: &AtomicBool) -> Result<ChunkOut> {
+fn run_chunk(
+    it: &Integrator,
+    o: &McOptions,
+    pl: &Plan,
+    c: usize,
+    progress: &AtomicUsize,
+    cancel: &AtomicBool,
+) -> Result<ChunkOut> {
     let s0 = c * CHUNK;
     let s1 = (s0 + CHUNK).min(pl.n);
     let m = s1 - s0;
@@ -305,9 +366,15 @@ fn run_chunk(it: &Integrator, o: &McOptions, pl: &Plan, c: usize, progress: &Ato
         q: Moments::new(pl.n_rec)?,
         u: Moments::new(pl.n_rec)?,
         n_stuck: try_vec(pl.n_rec, 0, what)?,
-        snap_q: (0..ns).map(|_| try_with_capacity(m, what)).collect::<Result<_>>()?,
-        snap_u: (0..ns).map(|_| try_with_capacity(m, what)).collect::<Result<_>>()?,
-        snap_stuck: (0..ns).map(|_| try_with_capacity(m, what)).collect::<Result<_>>()?,
+        snap_q: (0..ns)
+            .map(|_| try_with_capacity(m, what))
+            .collect::<Result<_>>()?,
+        snap_u: (0..ns)
+            .map(|_| try_with_capacity(m, what))
+            .collect::<Result<_>>()?,
+        snap_stuck: (0..ns)
+            .map(|_| try_with_capacity(m, what))
+            .collect::<Result<_>>()?,
         events: Events::default(),
         path_q: try_vec(m * np, 0.0, "the kept paths")?,
         path_u: try_vec(m * np, 0.0, "the kept paths")?,
@@ -321,7 +388,9 @@ fn run_chunk(it: &Integrator, o: &McOptions, pl: &Plan, c: usize, progress: &Ato
         for i in 0..=pl.n_steps {
             if i % CANCEL_CHECK_STEPS == 0 {
                 cancelled(cancel)?;
-                if block_events.iter().map(Events::len).sum::<usize>() + out.events.len() > pl.events_per_chunk {
+                if block_events.iter().map(Events::len).sum::<usize>() + out.events.len()
+                    > pl.events_per_chunk
+                {
                     return Err(too_many_events(o.min_phase_s));
                 }
             }
@@ -405,8 +474,10 @@ fn merge(chunks: Vec<ChunkOut>, pl: &Plan) -> Result<McResult> {
         let s0 = c * CHUNK;
         for s in 0..n_snap {
             let m = ch.snap_q[s].len();
-            res.snapshot_displacement_rad[s * n + s0..s * n + s0 + m].copy_from_slice(&ch.snap_q[s]);
-            res.snapshot_relative_velocity_rad_s[s * n + s0..s * n + s0 + m].copy_from_slice(&ch.snap_u[s]);
+            res.snapshot_displacement_rad[s * n + s0..s * n + s0 + m]
+                .copy_from_slice(&ch.snap_q[s]);
+            res.snapshot_relative_velocity_rad_s[s * n + s0..s * n + s0 + m]
+                .copy_from_slice(&ch.snap_u[s]);
             res.snapshot_stuck[s * n + s0..s * n + s0 + m].copy_from_slice(&ch.snap_stuck[s]);
         }
         res.events.extend(ch.events);
@@ -414,7 +485,13 @@ fn merge(chunks: Vec<ChunkOut>, pl: &Plan) -> Result<McResult> {
         res.path_relative_velocity_rad_s.extend(ch.path_u);
     }
     let nf = n as f64;
-    let sd = |m2: &f64| if n > 1 { (m2.max(0.0) / (nf - 1.0)).sqrt() } else { 0.0 };
+    let sd = |m2: &f64| {
+        if n > 1 {
+            (m2.max(0.0) / (nf - 1.0)).sqrt()
+        } else {
+            0.0
+        }
+    };
     res.t_s = (0..n_rec).map(|r| (r * pl.k) as f64 * pl.dt).collect();
     res.std_displacement_rad = mq.m2.iter().map(sd).collect();
     res.std_relative_velocity_rad_s = mu.m2.iter().map(sd).collect();
@@ -430,11 +507,18 @@ fn merge(chunks: Vec<ChunkOut>, pl: &Plan) -> Result<McResult> {
 
 /// Run the Monte Carlo. `progress` counts finished samples; setting `cancel`
 /// stops the run with [`Error::Cancelled`].
-pub fn monte_carlo(p: &Params, o: &McOptions, progress: &AtomicUsize, cancel: &AtomicBool) -> Result<McResult> {
+pub fn monte_carlo(
+    p: &Params,
+    o: &McOptions,
+    progress: &AtomicUsize,
+    cancel: &AtomicBool,
+) -> Result<McResult> {
     let it = Integrator::new(p)?;
     let pl = Plan::new(p, o, it.dt)?;
-    let chunks: Vec<ChunkOut> =
-        (0..pl.n_chunks).into_par_iter().map(|c| run_chunk(&it, o, &pl, c, progress, cancel)).collect::<Result<Vec<_>>>()?;
+    let chunks: Vec<ChunkOut> = (0..pl.n_chunks)
+        .into_par_iter()
+        .map(|c| run_chunk(&it, o, &pl, c, progress, cancel))
+        .collect::<Result<Vec<_>>>()?;
     let mut res = merge(chunks, &pl)?;
     if let Some(g) = &o.pdf_grid {
         let (pdf_slip, pdf_stick) = densities(&res, g);

@@ -37,11 +37,13 @@ use rand::rngs::Xoshiro256PlusPlus;
 use rand::RngExt;
 use rand_distr::StandardNormal;
 
-pub use crate::bitrock::{BitRock, StickLaw};
 use crate::bitrock::{bit_law, cutting_torque, kinetic_torque, Friction};
+pub use crate::bitrock::{BitRock, StickLaw};
 pub use crate::kernel::sample_rng;
 use crate::model::{white_noise_amplitude, DrillString, Frame, StringModel, Tridiag};
-use crate::{cancelled, check, try_vec, try_with_capacity, Error, Result, CANCEL_CHECK_STEPS, NEVER};
+use crate::{
+    cancelled, check, try_vec, try_with_capacity, Error, Result, CANCEL_CHECK_STEPS, NEVER,
+};
 
 /// Everything a paper-frame simulation needs. Defaults: Tables 1-2 as reconstructed.
 #[derive(Clone, Debug, PartialEq)]
@@ -82,7 +84,13 @@ impl Params {
     pub fn validate(&self) -> Result<()> {
         self.string.validate()?;
         self.bit.validate()?;
-        check::within("rock_speed_rad_s", self.rock_speed_rad_s, 0.0, MAX_ROCK_SPEED_RAD_S, "rad/s")?;
+        check::within(
+            "rock_speed_rad_s",
+            self.rock_speed_rad_s,
+            0.0,
+            MAX_ROCK_SPEED_RAD_S,
+            "rad/s",
+        )?;
         check::positive("duration_s", self.duration_s, "s")?;
         check::positive("dt_s", self.dt_s, "s")?;
         let steps = self.duration_s / self.dt_s;
@@ -93,7 +101,13 @@ impl Params {
                 format!("duration_s/dt_s must be at most {MAX_STEPS} steps"),
             ));
         }
-        StringModel::validate(&self.string, self.alpha_per_s, self.beta_s, self.dt_s, Frame::Clamped)
+        StringModel::validate(
+            &self.string,
+            self.alpha_per_s,
+            self.beta_s,
+            self.dt_s,
+            Frame::Clamped,
+        )
     }
 
     /// The central-difference stability limit 2/ω_max (s) and ω_max (rad/s), eq. 10.
@@ -198,7 +212,9 @@ impl<const L: usize> Block<L> {
             v: vec![[0.0; L]; it.n],
             y: vec![[0.0; L]; it.n],
             stuck: [false; L],
-            rngs: (0..L as u64).map(|k| sample_rng(seed, first_sample + k)).collect(),
+            rngs: (0..L as u64)
+                .map(|k| sample_rng(seed, first_sample + k))
+                .collect(),
             step: 0,
         }
     }
@@ -210,7 +226,9 @@ impl<const L: usize> Block<L> {
             v: try_vec(it.n, [0.0; L], "the string state")?,
             y: try_vec(it.n, [0.0; L], "the string state")?,
             stuck: [false; L],
-            rngs: (0..L as u64).map(|k| sample_rng(seed, first_sample + k)).collect(),
+            rngs: (0..L as u64)
+                .map(|k| sample_rng(seed, first_sample + k))
+                .collect(),
             step: 0,
         })
     }
@@ -260,7 +278,11 @@ impl<const L: usize> Block<L> {
         for k in 0..L {
             u[k] = it.omega - self.v[nb][k];
         }
-        let forced = if self.step == 0 { Some(self.start(it, &other, &u)) } else { None };
+        let forced = if self.step == 0 {
+            Some(self.start(it, &other, &u))
+        } else {
+            None
+        };
 
         let v_free = it.string.sweep.forward(&self.q, &self.v, &mut self.y, None);
 
@@ -277,14 +299,25 @@ impl<const L: usize> Block<L> {
             }
         } else {
             for k in 0..L {
-                let (t, u_next, st) =
-                    bit_law(it.law, &it.fr, it.band, u[k], it.omega - v_free[k], g, other[k], it.wr, self.stuck[k]);
+                let (t, u_next, st) = bit_law(
+                    it.law,
+                    &it.fr,
+                    it.band,
+                    u[k],
+                    it.omega - v_free[k],
+                    g,
+                    other[k],
+                    it.wr,
+                    self.stuck[k],
+                );
                 torque[k] = t;
                 stuck[k] = st;
                 vbit[k] = it.omega - u_next;
             }
         }
-        it.string.sweep.back(&mut self.q, &mut self.v, &self.y, vbit);
+        it.string
+            .sweep
+            .back(&mut self.q, &mut self.v, &self.y, vbit);
         self.stuck = stuck;
         self.step += 1;
         StepOut { u, stuck, torque }
@@ -327,7 +360,11 @@ impl<const L: usize> Tracker<L> {
             band,
             omega: it.omega,
             dt: it.dt,
-            ring: try_vec(if paper { m } else { 0 }, [0.0; L], "the stick indicator's window (min_phase_s / dt_s steps)")?,
+            ring: try_vec(
+                if paper { m } else { 0 },
+                [0.0; L],
+                "the stick indicator's window (min_phase_s / dt_s steps)",
+            )?,
             pos: 0,
             filled: 0,
             min_steps: min_steps.max(1),
@@ -465,11 +502,15 @@ pub struct SimOptions {
 }
 
 /// Default of the paper law's stick indicator band, rad/s.
-pub const PAPER_STICK_BAND_RAD_S: f64 = 2.0;
+pub const PAPER_STICK_BAND_RAD_S: f64 = 1.5;
 
 impl Default for SimOptions {
     fn default() -> Self {
-        SimOptions { record_every: 1, min_phase_s: 0.05, paper_stick_band_rad_s: PAPER_STICK_BAND_RAD_S }
+        SimOptions {
+            record_every: 1,
+            min_phase_s: 0.05,
+            paper_stick_band_rad_s: PAPER_STICK_BAND_RAD_S,
+        }
     }
 }
 
@@ -478,13 +519,20 @@ pub const MAX_RECORDS: usize = 50_000_000;
 
 pub(crate) fn check_record_every(k: usize, n_steps: usize) -> Result<()> {
     if k == 0 || k > 1_000_000_000 {
-        return Err(Error::invalid("record_every", k as f64, "must be an integer in [1, 1e9]"));
+        return Err(Error::invalid(
+            "record_every",
+            k as f64,
+            "must be an integer in [1, 1e9]",
+        ));
     }
     if n_steps / k + 1 > MAX_RECORDS {
         return Err(Error::invalid(
             "record_every",
             k as f64,
-            format!("{} records per series is too many (at most {MAX_RECORDS}): raise record_every", n_steps / k + 1),
+            format!(
+                "{} records per series is too many (at most {MAX_RECORDS}): raise record_every",
+                n_steps / k + 1
+            ),
         ));
     }
     Ok(())
@@ -498,13 +546,20 @@ pub(crate) fn check_min_phase(min_phase_s: f64, p: &Params) -> Result<()> {
     check::non_negative("min_phase_s", min_phase_s, "s")?;
     let max = p.duration_s.min(10.0);
     if min_phase_s > max {
-        return Err(Error::invalid("min_phase_s", min_phase_s, format!("must be in [0, {max}] s (at most duration_s and 10 s)")));
+        return Err(Error::invalid(
+            "min_phase_s",
+            min_phase_s,
+            format!("must be in [0, {max}] s (at most duration_s and 10 s)"),
+        ));
     }
     if min_phase_s / p.dt_s > MAX_MIN_PHASE_STEPS {
         return Err(Error::invalid(
             "min_phase_s",
             min_phase_s,
-            format!("must be at most {} time steps of dt_s = {} s", MAX_MIN_PHASE_STEPS, p.dt_s),
+            format!(
+                "must be at most {} time steps of dt_s = {} s",
+                MAX_MIN_PHASE_STEPS, p.dt_s
+            ),
         ));
     }
     Ok(())
@@ -514,7 +569,11 @@ pub(crate) fn check_min_phase(min_phase_s: f64, p: &Params) -> Result<()> {
 pub const MAX_EVENTS: usize = 50_000_000;
 
 pub(crate) fn too_many_events(min_phase_s: f64) -> Error {
-    Error::invalid("min_phase_s", min_phase_s, format!("more than {MAX_EVENTS} stick events in all: raise min_phase_s"))
+    Error::invalid(
+        "min_phase_s",
+        min_phase_s,
+        format!("more than {MAX_EVENTS} stick events in all: raise min_phase_s"),
+    )
 }
 
 pub(crate) fn diverged(t: f64) -> Error {
@@ -531,11 +590,22 @@ pub fn simulate(p: &Params, seed: u64, opts: &SimOptions) -> Result<Trajectory> 
 }
 
 /// [`simulate`] that stops with [`Error::Cancelled`] soon after `cancel` is set.
-pub fn simulate_with(p: &Params, seed: u64, opts: &SimOptions, cancel: &AtomicBool) -> Result<Trajectory> {
+pub fn simulate_with(
+    p: &Params,
+    seed: u64,
+    opts: &SimOptions,
+    cancel: &AtomicBool,
+) -> Result<Trajectory> {
     let it = Integrator::new(p)?;
     check_record_every(opts.record_every, p.n_steps())?;
     check_min_phase(opts.min_phase_s, p)?;
-    check::within_open_low("paper_stick_band_rad_s", opts.paper_stick_band_rad_s, 0.0, 1.0e3, "rad/s")?;
+    check::within_open_low(
+        "paper_stick_band_rad_s",
+        opts.paper_stick_band_rad_s,
+        0.0,
+        1.0e3,
+        "rad/s",
+    )?;
     let n_steps = p.n_steps();
     let k = opts.record_every;
     let m = min_steps(opts.min_phase_s, it.dt);

@@ -20,7 +20,10 @@ pub const SIGNAL_POLL: Duration = Duration::from_millis(50);
 pub const INTERRUPTIBLE_WORK: f64 = 2.0e7;
 
 /// Run `f` without the GIL on the calling thread (short work).
-pub fn run_detached<T: Send>(py: Python<'_>, f: impl FnOnce() -> core::Result<T> + Send) -> PyResult<T> {
+pub fn run_detached<T: Send>(
+    py: Python<'_>,
+    f: impl FnOnce() -> core::Result<T> + Send,
+) -> PyResult<T> {
     match py.detach(|| catch_unwind(AssertUnwindSafe(f))) {
         Ok(Ok(v)) => Ok(v),
         Ok(Err(e)) => Err(to_py_err(py, e)),
@@ -75,7 +78,11 @@ pub fn run_interruptible<T: Send>(
 }
 
 /// [`run_interruptible`] for large work, [`run_detached`] for small.
-pub fn run_work<T: Send>(py: Python<'_>, work: f64, f: impl FnOnce(&AtomicBool) -> core::Result<T> + Send) -> PyResult<T> {
+pub fn run_work<T: Send>(
+    py: Python<'_>,
+    work: f64,
+    f: impl FnOnce(&AtomicBool) -> core::Result<T> + Send,
+) -> PyResult<T> {
     if work < INTERRUPTIBLE_WORK {
         run_detached(py, || f(&core::NEVER))
     } else {
