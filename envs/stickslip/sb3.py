@@ -20,7 +20,7 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig
+from .env import INFO_KEYS, OBS_BOUND, EnvConfig
 from .vector import NativeBatch, check_actions
 
 __all__ = ["DrillStringVecEnv"]
