@@ -856,3 +856,16 @@ def test_sizes_that_would_exhaust_memory_are_refused_by_name_not_aborted():
     for name, msg in lines.items():
         assert "ACCEPTED" not in msg and name in msg, (name, msg)
     assert len(lines) == 4
+
+
+@pytest.mark.parametrize("kw", [{"num_envs": v} for v in (0, -1, 2.5, "2", True, None, 10**7)]
+                         + [{"max_episode_steps": v} for v in (0, -1, 2.5, "3", True)])
+def test_vector_constructors_name_the_bad_argument(kw):
+    name = next(iter(kw))
+    for cls in (DrillStringVectorEnv, DrillStringVecEnv):
+        if cls is DrillStringVecEnv and name == "max_episode_steps":
+            continue
+        args = dict(num_envs=2, **TINY)
+        args.update(kw)
+        with pytest.raises((ValueError, TypeError), match=name):
+            cls(**args)
