@@ -279,6 +279,9 @@ def test_severity_and_distribution():
     assert metrics.severity([0.0, 10.0, 20.0]) == pytest.approx((1.0, 2.0))  # the bit stops: severe
     with pytest.raises(ValueError):
         metrics.severity([])
+    # a bit that never turns forward: infinitely severe, as the env's episode_severity_index says
+    assert metrics.severity([0.0, 0.0]) == (np.inf, np.inf)
+    assert metrics.severity([-1.0, 0.5]) == (np.inf, np.inf)
     rng = np.random.default_rng(0)
     d = metrics.distribution(rng.normal(3.0, 2.0, 5000))
     assert d.mean == pytest.approx(3.0, abs=0.1) and d.std == pytest.approx(2.0, rel=0.05)

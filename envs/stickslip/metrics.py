@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import _native
 from .model import Events
 
 __all__ = [
@@ -46,15 +47,14 @@ def severity(bit_speed_rad_s: ArrayLike) -> tuple[float, float]:
 
     With the first form, 1 or more means the bit stops; < 0.5 is commonly read
     as mild, 0.5–1 moderate, > 1 severe. The window should span several periods.
+    Computed by the same Rust function as the environment's
+    ``episode_severity_index``: infinite when the mean bit speed is not positive
+    (a bit that never turns forward).
     """
     w = np.asarray(bit_speed_rad_s, dtype=float)
     if w.size == 0 or not np.all(np.isfinite(w)):
         raise ValueError("bit_speed_rad_s must be a non-empty array of finite values")
-    mean = float(w.mean())
-    if mean <= 0.0:
-        raise ValueError(f"the mean bit speed is {mean} rad/s; the severity index needs a positive mean")
-    span = float(w.max() - w.min())
-    return span / (2.0 * mean), span / mean
+    return _native.severity_index(float(w.min()), float(w.max()), float(w.mean()))
 
 
 def stick_fraction(stuck: ArrayLike) -> float:
