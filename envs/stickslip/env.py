@@ -201,7 +201,8 @@ INFO_KEYS: tuple[str, ...] = tuple(_native.INFO_KEYS)
 #: Column of each info key in the engine's info buffers.
 INFO_INDEX: dict[str, int] = {k: i for i, k in enumerate(INFO_KEYS)}
 #: Episode-end info keys (prefixed ``episode_`` in ``info``): severity_index
-#: ((max−min)/(2·mean) of the bit speed), severity_index_range ((max−min)/mean),
+#: ((max−min)/(2·mean) of the bit speed; inf if the mean is not positive: the bit never
+#: turned forward), severity_index_range ((max−min)/mean),
 #: stick_fraction, mean_rop_m_s, bit_speed_mean/min/max_rad_s, depth_m, mse_pa (Teale,
 #: over the episode; inf if the bit did not advance), surface_torque_max_nm.
 EPISODE_KEYS: tuple[str, ...] = tuple(_native.EPISODE_KEYS)
@@ -211,6 +212,21 @@ REWARD_KEYS: tuple[str, ...] = tuple(k for k in INFO_KEYS if k.startswith("rewar
 #: A reward function: the step's ``info`` (SI metrics and the default reward's terms) in,
 #: the reward out. See :class:`DrillStringEnv`'s ``reward_fn``.
 RewardFn = Callable[[dict[str, Any]], float]
+
+
+def with_overrides(config: EnvConfig, overrides: dict[str, Any]) -> EnvConfig:
+    """``config`` with some fields replaced (validated again); an unknown name is a
+    TypeError naming it (``autoreset_mode`` belongs to the vector env: pass it in
+    ``gymnasium.make_vec(..., vector_kwargs={"autoreset_mode": ...})``)."""
+    names = {f.name for f in dataclasses.fields(EnvConfig)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        hint = ""
+        if "autoreset_mode" in unknown:
+            hint = (" (autoreset_mode is an argument of the vector env: gymnasium.make_vec(..., "
+                    "vector_kwargs={'autoreset_mode': ...}) or DrillStringVectorEnv(autoreset_mode=...))")
+        raise TypeError(f"unknown EnvConfig field(s) {unknown}{hint}; the fields are {sorted(names)}")
+    return dataclasses.replace(config, **overrides)
 
 
 def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any] | None) -> tuple[int, NDArray, NDArray]:
@@ -356,7 +372,7 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if not isinstance(cfg, EnvConfig):
             raise TypeError(f"config must be a stickslip.EnvConfig, got {cfg!r}")
         if overrides:
-            cfg = dataclasses.replace(cfg, **overrides)
+            cfg = with_overrides(cfg, overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r} is invalid: must be None or one of {self.metadata['render_modes']}")
         if reward_fn is not None and not callable(reward_fn):

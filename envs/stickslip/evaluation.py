@@ -121,7 +121,7 @@ def evaluate(
         ep = None
         for t in range(steps):
             act, _ = c.policy.predict(obs, deterministic=True)
-            obs, _, _, trunc, infos = venv.step(np.asarray(act, dtype=np.float32).reshape(len(seeds), 2))
+            obs, _, _, trunc, infos = venv.step(act)  # shape (episodes, 2), checked by the env
             surf += infos["surface_speed_rad_s"] / steps
             wob += infos["wob_n"] / steps
             for k in INFO_KEYS:

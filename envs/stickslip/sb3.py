@@ -30,11 +30,16 @@ class DrillStringVecEnv(VecEnv):
     """``num_envs`` drill-string environments for stable-baselines3, stepped natively."""
 
     def __init__(
-        self, num_envs: int = 16, config: EnvConfig | None = None, reset_seed: int | None = None, **overrides: Any
+        self,
+        num_envs: int = 16,
+        config: EnvConfig | None = None,
+        reset_seed: int | None = None,
+        reward_fn: Any = None,
+        **overrides: Any,
     ) -> None:
         """``reset_seed``: every ``reset()`` not preceded by ``seed()`` reseeds sub-env i
         with ``reset_seed + i`` (a fixed set of validation episodes, e.g. for ``EvalCallback``)."""
-        self._b = NativeBatch(num_envs, config, None, overrides)
+        self._b = NativeBatch(num_envs, config, None, overrides, reward_fn)
         self._reset_seed = reset_seed
         self.config = self._b.config
         self.render_mode = None

@@ -23,7 +23,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from . import _native
-from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset
+from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, with_overrides
 
 __all__ = ["DrillStringVectorEnv", "NativeBatch", "StickSlipMap", "check_actions", "stick_slip_map"]
 
@@ -32,14 +32,24 @@ class NativeBatch:
     """The engine shared by both vector APIs: N environments, their seeded
     generators and step counters, and the reset/step logic without autoreset."""
 
-    def __init__(self, num_envs: int, config: EnvConfig | None, max_episode_steps: int | None, overrides: dict[str, Any]):
+    def __init__(
+        self,
+        num_envs: int,
+        config: EnvConfig | None,
+        max_episode_steps: int | None,
+        overrides: dict[str, Any],
+        reward_fn: Any = None,
+    ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or not 1 <= int(num_envs) <= 1_000_000:
             raise ValueError(f"num_envs = {num_envs!r} is invalid: must be an integer in [1, 1000000]")
         cfg = config if config is not None else EnvConfig()
         if not isinstance(cfg, EnvConfig):
             raise ValueError(f"config = {cfg!r} is invalid: must be a stickslip.EnvConfig")
         if overrides:
-            cfg = dataclasses.replace(cfg, **overrides)
+            cfg = with_overrides(cfg, overrides)
+        if reward_fn is not None and not callable(reward_fn):
+            raise TypeError(f"reward_fn must be a callable(infos) -> array of num_envs rewards, got {reward_fn!r}")
+        self.reward_fn = reward_fn
         steps = cfg.max_episode_steps
         if max_episode_steps is not None:
             if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer)) or max_episode_steps < 1:
@@ -78,6 +88,12 @@ class NativeBatch:
         a = check_actions(actions, self.n)
         self.engine.step(a, self.obs, self.reward, self.info, self.clipped)  # ValueError if not finite
         self.t += 1
+        if self.reward_fn is not None:
+            cols = {k: self.info[:, c] for c, k in enumerate(INFO_KEYS)}
+            r = np.asarray(self.reward_fn(cols), dtype=np.float64)
+            if r.shape != (self.n,) or not np.all(np.isfinite(r)):
+                raise ValueError(f"reward_fn must return {self.n} finite rewards, got {r!r}")
+            self.reward[:] = r
 
     def episode(self, i: int) -> dict[str, float]:
         """The episode metrics of sub-env ``i`` by name (:data:`~stickslip.env.EPISODE_KEYS`)."""
@@ -157,6 +173,12 @@ class DrillStringVectorEnv(VectorEnv):
     does, so sub-env i equals ``DrillStringEnv`` reset with seed ``s + i``.
     ``options["reset_mask"]`` (a boolean array of shape ``(num_envs,)``) resets only
     the masked sub-environments, in any mode.
+
+    ``reward_fn(infos) -> rewards`` replaces the default reward: it gets a dict of
+    the step's info columns (arrays of ``num_envs``, :data:`~stickslip.env.INFO_KEYS`)
+    and returns ``num_envs`` finite rewards; a function written with plain arithmetic
+    on the info values (e.g. ``lambda i: i["reward_rop"] + 2 * i["reward_stick"]``)
+    serves the single env and the vector envs alike.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -167,10 +189,11 @@ class DrillStringVectorEnv(VectorEnv):
         config: EnvConfig | None = None,
         max_episode_steps: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        reward_fn: Any = None,
         **overrides: Any,
     ) -> None:
         mode = _autoreset_mode(autoreset_mode)
-        self._b = NativeBatch(num_envs, config, max_episode_steps, overrides)
+        self._b = NativeBatch(num_envs, config, max_episode_steps, overrides, reward_fn)
         cfg = self._b.config
         self.config = cfg
         self.autoreset_mode = mode

@@ -14,11 +14,7 @@ fn main() {
         let mut line = String::new();
         for j in 0..9 {
             let a1 = -1.0 + 0.25 * j as f64;
-            let r = ResetSpec {
-                seed: 1,
-                warm_action: [a0, a1],
-                friction: m.friction(),
-            };
+            let r = ResetSpec { seed: 1, warm_action: [a0, a1], friction: m.friction() };
             let (mut b, _) = warm_up(&m, &r).unwrap();
             let mut o = IntervalOut::default();
             for _ in 0..600 {
@@ -32,11 +28,6 @@ fn main() {
         let (w, _) = m.setpoints([a0, 0.0]);
         println!("{w:5.1} rad/s:{line}");
     }
-    println!(
-        "wob: {:?}",
-        (0..9)
-            .map(|j| m.setpoints([0.0, -1.0 + 0.25 * j as f64]).1 / 1e3)
-            .collect::<Vec<_>>()
-    );
+    println!("wob: {:?}", (0..9).map(|j| m.setpoints([0.0, -1.0 + 0.25 * j as f64]).1 / 1e3).collect::<Vec<_>>());
     println!("{:.1} s", t.elapsed().as_secs_f64());
 }

@@ -98,44 +98,14 @@ impl BitRock {
     /// Checks every field; error messages name fields as `{prefix}{field}`.
     pub fn validate_with(&self, prefix: &str) -> Result<()> {
         let f = |name: &str| format!("{prefix}{name}");
-        check::within(
-            &f("cutting_torque_nm"),
-            self.cutting_torque_nm,
-            -1e7,
-            1e7,
-            "N*m",
-        )?;
-        check::within(
-            &f("cutting_ripple_nm"),
-            self.cutting_ripple_nm,
-            0.0,
-            1e7,
-            "N*m",
-        )?;
+        check::within(&f("cutting_torque_nm"), self.cutting_torque_nm, -1e7, 1e7, "N*m")?;
+        check::within(&f("cutting_ripple_nm"), self.cutting_ripple_nm, 0.0, 1e7, "N*m")?;
         check::within(&f("n_cutters"), self.n_cutters, 0.0, 100.0, "-")?;
         check::within(&f("wob_n"), self.wob_n, 0.0, 1e8, "N")?;
         check::within_open_low(&f("bit_radius_m"), self.bit_radius_m, 0.0, 5.0, "m")?;
-        check_coefficients(
-            prefix,
-            self.mu_static,
-            self.mu_sb,
-            self.mu_cb,
-            self.gamma_b_s_per_rad,
-        )?;
-        check::within_open_low(
-            &f("stick_band_rad_s"),
-            self.stick_band_rad_s,
-            0.0,
-            1e3,
-            "rad/s",
-        )?;
-        check::within(
-            &f("noise_intensity"),
-            self.noise_intensity,
-            0.0,
-            1e12,
-            "(N*m)^2*s/rad",
-        )
+        check_coefficients(prefix, self.mu_static, self.mu_sb, self.mu_cb, self.gamma_b_s_per_rad)?;
+        check::within_open_low(&f("stick_band_rad_s"), self.stick_band_rad_s, 0.0, 1e3, "rad/s")?;
+        check::within(&f("noise_intensity"), self.noise_intensity, 0.0, 1e12, "(N*m)^2*s/rad")
     }
 
     /// The coefficients in the kernel's form.
@@ -167,12 +137,7 @@ pub struct Friction {
 impl Friction {
     /// From (μ1, μ_sb, μ_cb, γ_b), the order of [`BitRock`]'s fields.
     pub fn new(mu_static: f64, mu_sb: f64, mu_cb: f64, gamma_b_s_per_rad: f64) -> Self {
-        Friction {
-            mu1: mu_static,
-            mu_cb,
-            mu_d: mu_sb - mu_cb,
-            gamma: gamma_b_s_per_rad,
-        }
+        Friction { mu1: mu_static, mu_cb, mu_d: mu_sb - mu_cb, gamma: gamma_b_s_per_rad }
     }
     pub fn mu_sb(&self) -> f64 {
         self.mu_cb + self.mu_d
@@ -189,13 +154,7 @@ impl Friction {
 }
 
 /// The friction coefficients' ranges, shared by [`BitRock`] and per-episode [`Friction`] rows.
-pub fn check_coefficients(
-    prefix: &str,
-    mu_static: f64,
-    mu_sb: f64,
-    mu_cb: f64,
-    gamma_b_s_per_rad: f64,
-) -> Result<()> {
+pub fn check_coefficients(prefix: &str, mu_static: f64, mu_sb: f64, mu_cb: f64, gamma_b_s_per_rad: f64) -> Result<()> {
     let f = |name: &str| format!("{prefix}{name}");
     check::within(&f("mu_static"), mu_static, 0.0, MU_MAX, "-")?;
     check::within(&f("mu_sb"), mu_sb, 0.0, MU_MAX, "-")?;
@@ -207,13 +166,7 @@ pub fn check_coefficients(
             format!("the Coulomb level must not exceed mu_sb = {mu_sb} (eq. 7 decays from mu_sb to mu_cb)"),
         ));
     }
-    check::within(
-        &f("gamma_b_s_per_rad"),
-        gamma_b_s_per_rad,
-        0.0,
-        GAMMA_MAX_S_PER_RAD,
-        "s/rad",
-    )
+    check::within(&f("gamma_b_s_per_rad"), gamma_b_s_per_rad, 0.0, GAMMA_MAX_S_PER_RAD, "s/rad")
 }
 
 /// The cutting torque of eq. 4 with its ripple, `a + b sin(N φ)`, N·m; `φ` is

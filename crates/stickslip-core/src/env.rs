@@ -155,12 +155,7 @@ pub struct RewardWeights {
 
 impl Default for RewardWeights {
     fn default() -> Self {
-        RewardWeights {
-            rop: 1.0,
-            oscillation: 1.0,
-            stick: 1.0,
-            action_change: 0.1,
-        }
+        RewardWeights { rop: 1.0, oscillation: 1.0, stick: 1.0, action_change: 0.1 }
     }
 }
 
@@ -271,6 +266,8 @@ pub mod limits {
     pub const SPEED_MAX_RAD_S: f64 = 100.0;
     /// Largest WOB, N.
     pub const WOB_MAX_N: f64 = 1.0e7;
+    /// Smallest reference WOB W_0 (`bit.wob_n`) of the earth frame, N.
+    pub const REFERENCE_WOB_MIN_N: f64 = 1.0e3;
     /// Smallest and largest motor torque limit, N·m.
     pub const TORQUE_LIMIT_NM: (f64, f64) = (1.0, 1.0e7);
     /// Largest controller gain (in impedances, 1/s², or the feedback gain).
@@ -290,11 +287,7 @@ fn whole(field: &str, x: f64, unit: f64, unit_name: &str) -> Result<usize> {
     let r = x / unit;
     let k = r.round();
     if (r - k).abs() > 1e-6 * r.abs().max(1.0) {
-        return Err(Error::invalid(
-            field,
-            x,
-            format!("must be a whole multiple of {unit_name} = {unit} s"),
-        ));
+        return Err(Error::invalid(field, x, format!("must be a whole multiple of {unit_name} = {unit} s")));
     }
     Ok(k as usize)
 }
@@ -310,74 +303,24 @@ impl EnvConfig {
             self.alpha_per_s,
             self.beta_s,
             self.dt_s,
-            Frame::FreeTop {
-                inertia_kg_m2: d.inertia_kg_m2,
-            },
+            Frame::FreeTop { inertia_kg_m2: d.inertia_kg_m2 },
         )?;
         let (tl0, tl1) = TORQUE_LIMIT_NM;
         check::within("drive.torque_limit_nm", d.torque_limit_nm, tl0, tl1, "N*m")?;
-        check::within(
-            "drive.stiff_kp_impedances",
-            d.stiff_kp_impedances,
-            0.0,
-            GAIN_MAX,
-            "-",
-        )?;
-        check::within(
-            "drive.stiff_ki_per_s2",
-            d.stiff_ki_per_s2,
-            0.0,
-            GAIN_MAX,
-            "1/s^2",
-        )?;
-        check::within(
-            "drive.soft_kp_impedances",
-            d.soft_kp_impedances,
-            0.0,
-            GAIN_MAX,
-            "-",
-        )?;
+        check::within("drive.stiff_kp_impedances", d.stiff_kp_impedances, 0.0, GAIN_MAX, "-")?;
+        check::within("drive.stiff_ki_per_s2", d.stiff_ki_per_s2, 0.0, GAIN_MAX, "1/s^2")?;
+        check::within("drive.soft_kp_impedances", d.soft_kp_impedances, 0.0, GAIN_MAX, "-")?;
         check::within("drive.soft_tuning_hz", d.soft_tuning_hz, 0.0, 100.0, "Hz")?;
         check::within("drive.ztorque_kappa", d.ztorque_kappa, 0.0, GAIN_MAX, "-")?;
         let (f0, f1) = FILTER_S;
-        check::within(
-            "drive.ztorque_highpass_s",
-            d.ztorque_highpass_s,
-            f0,
-            f1,
-            "s",
-        )?;
+        check::within("drive.ztorque_highpass_s", d.ztorque_highpass_s, f0, f1, "s")?;
         check::within("drive.feedback_gain", d.feedback_gain, 0.0, GAIN_MAX, "-")?;
-        check::within(
-            "drive.feedback_lowpass_s",
-            d.feedback_lowpass_s,
-            f0,
-            f1,
-            "s",
-        )?;
-        check::within(
-            "wob_time_constant_s",
-            self.wob_time_constant_s,
-            0.0,
-            f1,
-            "s",
-        )?;
+        check::within("drive.feedback_lowpass_s", d.feedback_lowpass_s, f0, f1, "s")?;
+        check::within("wob_time_constant_s", self.wob_time_constant_s, 0.0, f1, "s")?;
         let r = &self.rop;
         check::within("rop.bit_diameter_m", r.bit_diameter_m, 0.01, 5.0, "m")?;
-        check::within(
-            "rop.depth_of_cut_ref_m",
-            r.depth_of_cut_ref_m,
-            0.0,
-            DEPTH_OF_CUT_MAX_M,
-            "m",
-        )?;
-        check::within(
-            "rop.wob_threshold_n",
-            r.wob_threshold_n,
-            0.0,
-            WOB_MAX_N,
-            "N",
-        )?;
+        check::within("rop.depth_of_cut_ref_m", r.depth_of_cut_ref_m, 0.0, DEPTH_OF_CUT_MAX_M, "m")?;
+        check::within("rop.wob_threshold_n", r.wob_threshold_n, 0.0, WOB_MAX_N, "N")?;
         check::within_open_low("rop.wob_ref_n", r.wob_ref_n, 0.0, WOB_MAX_N, "N")?;
         if r.wob_ref_n <= r.wob_threshold_n {
             return Err(Error::invalid(
@@ -386,43 +329,17 @@ impl EnvConfig {
                 format!("must be > rop.wob_threshold_n = {}", r.wob_threshold_n),
             ));
         }
-        check::within_open_low(
-            "control_interval_s",
-            self.control_interval_s,
-            0.0,
-            CONTROL_INTERVAL_MAX_S,
-            "s",
-        )?;
-        let m = whole(
-            "control_interval_s",
-            self.control_interval_s,
-            self.dt_s,
-            "dt_s",
-        )?;
+        check::within_open_low("control_interval_s", self.control_interval_s, 0.0, CONTROL_INTERVAL_MAX_S, "s")?;
+        let m = whole("control_interval_s", self.control_interval_s, self.dt_s, "dt_s")?;
         if m == 0 || m > STEPS_PER_INTERVAL_MAX {
             return Err(Error::invalid(
                 "control_interval_s",
                 self.control_interval_s,
-                format!(
-                    "must be 1 to {STEPS_PER_INTERVAL_MAX} time steps of dt_s = {} s",
-                    self.dt_s
-                ),
+                format!("must be 1 to {STEPS_PER_INTERVAL_MAX} time steps of dt_s = {} s", self.dt_s),
             ));
         }
-        check::within(
-            "speed_min_rad_s",
-            self.speed_min_rad_s,
-            0.0,
-            SPEED_MAX_RAD_S,
-            "rad/s",
-        )?;
-        check::within_open_low(
-            "speed_max_rad_s",
-            self.speed_max_rad_s,
-            0.0,
-            SPEED_MAX_RAD_S,
-            "rad/s",
-        )?;
+        check::within("speed_min_rad_s", self.speed_min_rad_s, 0.0, SPEED_MAX_RAD_S, "rad/s")?;
+        check::within_open_low("speed_max_rad_s", self.speed_max_rad_s, 0.0, SPEED_MAX_RAD_S, "rad/s")?;
         if self.speed_max_rad_s <= self.speed_min_rad_s {
             return Err(Error::invalid(
                 "speed_max_rad_s",
@@ -439,47 +356,27 @@ impl EnvConfig {
                 format!("must be > wob_min_n = {}", self.wob_min_n),
             ));
         }
-        if self.bit.wob_n <= 0.0 {
-            return Err(Error::invalid(
-                "bit.wob_n",
-                self.bit.wob_n,
-                "the reference WOB W_0 must be > 0 (N)",
-            ));
+        check::within(
+            "bit.wob_n",
+            self.bit.wob_n,
+            REFERENCE_WOB_MIN_N,
+            WOB_MAX_N,
+            "N: the reference WOB W_0 the bit torque is scaled by",
+        )?;
+        if self.noise_correlation_s != 0.0 {
+            check::within(
+                "noise_correlation_s",
+                self.noise_correlation_s,
+                self.dt_s,
+                f1,
+                "s: 0 for white noise, else at least dt_s",
+            )?;
         }
-        check::within(
-            "noise_correlation_s",
-            self.noise_correlation_s,
-            0.0,
-            f1,
-            "s",
-        )?;
         let iv = self.control_interval_s;
-        check::within(
-            "downhole_delay_s",
-            self.downhole_delay_s,
-            0.0,
-            DOWNHOLE_MAX_S,
-            "s",
-        )?;
-        whole(
-            "downhole_delay_s",
-            self.downhole_delay_s,
-            iv,
-            "control_interval_s",
-        )?;
-        check::within_open_low(
-            "downhole_period_s",
-            self.downhole_period_s,
-            0.0,
-            DOWNHOLE_MAX_S,
-            "s",
-        )?;
-        let p = whole(
-            "downhole_period_s",
-            self.downhole_period_s,
-            iv,
-            "control_interval_s",
-        )?;
+        check::within("downhole_delay_s", self.downhole_delay_s, 0.0, DOWNHOLE_MAX_S, "s")?;
+        whole("downhole_delay_s", self.downhole_delay_s, iv, "control_interval_s")?;
+        check::within_open_low("downhole_period_s", self.downhole_period_s, 0.0, DOWNHOLE_MAX_S, "s")?;
+        let p = whole("downhole_period_s", self.downhole_period_s, iv, "control_interval_s")?;
         if p == 0 {
             return Err(Error::invalid(
                 "downhole_period_s",
@@ -500,11 +397,7 @@ impl EnvConfig {
         check::within_open_low("episode_s", self.episode_s, 0.0, EPISODE_MAX_S, "s")?;
         let ep = whole("episode_s", self.episode_s, iv, "control_interval_s")?;
         if ep == 0 {
-            return Err(Error::invalid(
-                "episode_s",
-                self.episode_s,
-                "must be at least one control interval",
-            ));
+            return Err(Error::invalid("episode_s", self.episode_s, "must be at least one control interval"));
         }
         check::non_negative("metrics_start_s", self.metrics_start_s, "s")?;
         if self.metrics_start_s >= self.episode_s {
@@ -514,54 +407,23 @@ impl EnvConfig {
                 format!("must be in [0, episode_s = {}) s", self.episode_s),
             ));
         }
-        whole(
-            "metrics_start_s",
-            self.metrics_start_s,
-            iv,
-            "control_interval_s",
-        )?;
+        whole("metrics_start_s", self.metrics_start_s, iv, "control_interval_s")?;
         for (name, (lo, hi), lo_ok, hi_ok) in [
             ("warmup_speed_action", self.warmup_speed_action, -1.0, 1.0),
             ("warmup_wob_action", self.warmup_wob_action, -1.0, 1.0),
-            (
-                "mu_static_range",
-                self.mu_static_range,
-                0.0,
-                crate::bitrock::MU_MAX,
-            ),
-            (
-                "mu_kinetic_ratio_range",
-                self.mu_kinetic_ratio_range,
-                0.0,
-                1.0,
-            ),
-            (
-                "gamma_range",
-                self.gamma_range,
-                0.0,
-                crate::bitrock::GAMMA_MAX_S_PER_RAD,
-            ),
+            ("mu_static_range", self.mu_static_range, 0.0, crate::bitrock::MU_MAX),
+            ("mu_kinetic_ratio_range", self.mu_kinetic_ratio_range, 0.0, 1.0),
+            ("gamma_range", self.gamma_range, 0.0, crate::bitrock::GAMMA_MAX_S_PER_RAD),
         ] {
             check::within(&format!("{name}[0]"), lo, lo_ok, hi_ok, "-")?;
-            check::within(
-                &format!("{name}[1]"),
-                hi,
-                lo,
-                hi_ok,
-                &format!("and >= {name}[0] = {lo}"),
-            )?;
+            check::within(&format!("{name}[1]"), hi, lo, hi_ok, &format!("and >= {name}[0] = {lo}"))?;
         }
         Ok(())
     }
 
     /// 2/ω_max (s) and ω_max (rad/s) of the free string with the top drive.
     pub fn stability_limit(&self) -> Result<(f64, f64)> {
-        StringModel::stability_limit(
-            &self.string,
-            Frame::FreeTop {
-                inertia_kg_m2: self.drive.inertia_kg_m2,
-            },
-        )
+        StringModel::stability_limit(&self.string, Frame::FreeTop { inertia_kg_m2: self.drive.inertia_kg_m2 })
     }
 
     /// Length of the observation vector.
@@ -665,9 +527,7 @@ impl EnvModel {
             c.alpha_per_s,
             c.beta_s,
             c.dt_s,
-            Frame::FreeTop {
-                inertia_kg_m2: c.drive.inertia_kg_m2,
-            },
+            Frame::FreeTop { inertia_kg_m2: c.drive.inertia_kg_m2 },
         )?;
         let top = &c.string.sections[0];
         let zeta = top.impedance_nms_per_rad();
@@ -679,10 +539,7 @@ impl EnvModel {
             c.string.modes_clamped()?.omega_rad_s[0] / (2.0 * std::f64::consts::PI)
         };
         let (kp, ki) = match d.mode {
-            DriveMode::SoftSpeed => (
-                d.soft_kp_impedances * zeta,
-                (2.0 * std::f64::consts::PI * f1).powi(2) * j_td,
-            ),
+            DriveMode::SoftSpeed => (d.soft_kp_impedances * zeta, (2.0 * std::f64::consts::PI * f1).powi(2) * j_td),
             _ => (d.stiff_kp_impedances * zeta, d.stiff_ki_per_s2 * j_td),
         };
         let dt = c.dt_s;
@@ -699,8 +556,8 @@ impl EnvModel {
         let r = &c.rop;
         let d_slope = r.depth_of_cut_ref_m / (r.wob_ref_n - r.wob_threshold_n);
         let area = std::f64::consts::PI * r.bit_diameter_m * r.bit_diameter_m / 4.0;
-        let rop_max = d_slope * (c.wob_max_n - r.wob_threshold_n).max(0.0) * c.speed_max_rad_s
-            / (2.0 * std::f64::consts::PI);
+        let rop_max =
+            d_slope * (c.wob_max_n - r.wob_threshold_n).max(0.0) * c.speed_max_rad_s / (2.0 * std::f64::consts::PI);
         let iv = c.control_interval_s;
         Ok(EnvModel {
             n: string.n,
@@ -728,11 +585,7 @@ impl EnvModel {
             white_amp,
             ou_rho,
             ou_innov,
-            wob_lam: if c.wob_time_constant_s > 0.0 {
-                (-dt / c.wob_time_constant_s).exp()
-            } else {
-                0.0
-            },
+            wob_lam: if c.wob_time_constant_s > 0.0 { (-dt / c.wob_time_constant_s).exp() } else { 0.0 },
             d_slope,
             wob_th: r.wob_threshold_n,
             area,
@@ -746,10 +599,7 @@ impl EnvModel {
     /// The surface speed (rad/s) and WOB (N) an action in [−1, 1]² commands.
     pub fn setpoints(&self, a: [f64; 2]) -> (f64, f64) {
         let c = &self.cfg;
-        (
-            map(a[0], c.speed_min_rad_s, c.speed_max_rad_s),
-            map(a[1], c.wob_min_n, c.wob_max_n),
-        )
+        (map(a[0], c.speed_min_rad_s, c.speed_max_rad_s), map(a[1], c.wob_min_n, c.wob_max_n))
     }
 
     /// The configuration's own friction coefficients.
@@ -944,11 +794,7 @@ impl<const L: usize> EnvBlock<L> {
             ep_wob_sum: [0.0; L],
             ep_tmax: [f64::NEG_INFINITY; L],
             ep_intervals: [0; L],
-            dh_hist: try_vec(
-                m.history_len().max(1),
-                [0.0; L],
-                "the downhole channel's history",
-            )?,
+            dh_hist: try_vec(m.history_len().max(1), [0.0; L], "the downhole channel's history")?,
             dh_pos: 0,
             intervals: [0; L],
             dh_value: [0.0; L],
@@ -1005,8 +851,7 @@ impl<const L: usize> EnvBlock<L> {
             DriveMode::ZTorque => {
                 // start the high-pass from the current pipe-torque estimate: zero output
                 let dt = m.sweep.dt;
-                self.hp_in_prev[k] =
-                    self.tm_prev[k] - m.j_td * (self.v[0][k] - self.vtop_prev[k]) / dt;
+                self.hp_in_prev[k] = self.tm_prev[k] - m.j_td * (self.v[0][k] - self.vtop_prev[k]) / dt;
                 self.hp_out[k] = 0.0;
             }
             DriveMode::TorqueFeedback => {
@@ -1051,11 +896,7 @@ impl<const L: usize> EnvBlock<L> {
         }
         // the drive's controller
         let mut tm = [0.0; L];
-        let mode = if warm {
-            DriveMode::StiffPi
-        } else {
-            m.cfg.drive.mode
-        };
+        let mode = if warm { DriveMode::StiffPi } else { m.cfg.drive.mode };
         match mode {
             DriveMode::StiffPi => {
                 for k in 0..L {
@@ -1074,18 +915,15 @@ impl<const L: usize> EnvBlock<L> {
                     let est = self.tm_prev[k] - m.j_td * (omega_td[k] - self.vtop_prev[k]) / dt;
                     self.hp_out[k] = m.hp_a * (self.hp_out[k] + est - self.hp_in_prev[k]);
                     self.hp_in_prev[k] = est;
-                    let e = self.omega_set[k]
-                        - omega_td[k]
-                        - m.cfg.drive.ztorque_kappa * self.hp_out[k] / m.zeta;
+                    let e = self.omega_set[k] - omega_td[k] - m.cfg.drive.ztorque_kappa * self.hp_out[k] / m.zeta;
                     tm[k] = pi_step(&mut self.integ[k], e, m.kp_inner, m.ki_inner, m.t_lim, dt);
                 }
             }
             DriveMode::TorqueFeedback => {
                 for k in 0..L {
                     self.lp[k] += m.lp_b * (t_pipe[k] - self.lp[k]);
-                    let e = self.omega_set[k]
-                        - omega_td[k]
-                        - m.cfg.drive.feedback_gain * (t_pipe[k] - self.lp[k]) / m.zeta;
+                    let e =
+                        self.omega_set[k] - omega_td[k] - m.cfg.drive.feedback_gain * (t_pipe[k] - self.lp[k]) / m.zeta;
                     tm[k] = pi_step(&mut self.integ[k], e, m.kp_inner, m.ki_inner, m.t_lim, dt);
                 }
             }
@@ -1115,39 +953,18 @@ impl<const L: usize> EnvBlock<L> {
         let mut torque = [0.0; L];
         for k in 0..L {
             let u = self.v[nb][k];
-            let (t, u_next, st) = bit_law(
-                m.law,
-                &self.fr[k],
-                m.band,
-                u,
-                v_free[k],
-                g,
-                other[k],
-                self.wob[k] * m.r_b,
-                self.stuck[k],
-            );
+            let (t, u_next, st) =
+                bit_law(m.law, &self.fr[k], m.band, u, v_free[k], g, other[k], self.wob[k] * m.r_b, self.stuck[k]);
             vbit[k] = u_next;
             torque[k] = t;
             self.stuck[k] = st;
         }
         m.sweep.back(&mut self.q, &mut self.v, &self.y, vbit);
-        acc.add(
-            &omega_td,
-            &t_pipe,
-            &tm,
-            &vbit,
-            &torque,
-            &self.stuck,
-            &self.wob,
-            dt,
-            m,
-        );
+        acc.add(&omega_td, &t_pipe, &tm, &vbit, &torque, &self.stuck, &self.wob, dt, m);
         self.tm_prev = tm;
         self.vtop_prev = omega_td;
         for k in 0..L {
-            self.wob[k] = m
-                .wob_lam
-                .mul_add(self.wob[k] - self.wob_cmd[k], self.wob_cmd[k]);
+            self.wob[k] = m.wob_lam.mul_add(self.wob[k] - self.wob_cmd[k], self.wob_cmd[k]);
         }
     }
 
@@ -1157,12 +974,7 @@ impl<const L: usize> EnvBlock<L> {
         self.interval_with(m, actions, false)
     }
 
-    fn interval_with(
-        &mut self,
-        m: &EnvModel,
-        actions: &[[f64; 2]; L],
-        warm: bool,
-    ) -> [IntervalOut; L] {
+    fn interval_with(&mut self, m: &EnvModel, actions: &[[f64; 2]; L], warm: bool) -> [IntervalOut; L] {
         self.command(m, actions);
         let mut acc = Acc::<L>::new();
         for _ in 0..m.steps_per_interval {
@@ -1172,15 +984,12 @@ impl<const L: usize> EnvBlock<L> {
         let w = &m.cfg.reward;
         for k in 0..L {
             let o = &mut out[k];
-            let da = (actions[k][0] - self.action[k][0]).powi(2)
-                + (actions[k][1] - self.action[k][1]).powi(2);
+            let da = (actions[k][0] - self.action[k][0]).powi(2) + (actions[k][1] - self.action[k][1]).powi(2);
             o.reward_rop = w.rop * o.rop_m_s / m.rop_max;
-            o.reward_oscillation =
-                -w.oscillation * acc.dev[k] / (m.steps_per_interval as f64 * m.cfg.speed_max_rad_s);
+            o.reward_oscillation = -w.oscillation * acc.dev[k] / (m.steps_per_interval as f64 * m.cfg.speed_max_rad_s);
             o.reward_stick = -w.stick * o.stuck_fraction;
             o.reward_action_change = -w.action_change * da;
-            o.reward =
-                o.reward_rop + o.reward_oscillation + o.reward_stick + o.reward_action_change;
+            o.reward = o.reward_rop + o.reward_oscillation + o.reward_stick + o.reward_action_change;
             self.action[k] = actions[k];
             // episode accumulators, from metrics_start_s into the episode on
             self.ep_intervals[k] += 1;
@@ -1251,23 +1060,14 @@ impl<const L: usize> EnvBlock<L> {
         let t = steps as f64 * m.sweep.dt;
         EpisodeOut {
             steps,
-            bit_speed_mean: if steps > 0 {
-                self.ep_sum[k] / steps as f64
-            } else {
-                0.0
-            },
+            bit_speed_mean: if steps > 0 { self.ep_sum[k] / steps as f64 } else { 0.0 },
             bit_speed_min: self.ep_min[k],
             bit_speed_max: self.ep_max[k],
-            stick_fraction: if steps > 0 {
-                self.ep_stuck[k] as f64 / steps as f64
-            } else {
-                0.0
-            },
+            stick_fraction: if steps > 0 { self.ep_stuck[k] as f64 / steps as f64 } else { 0.0 },
             mean_rop_m_s: if t > 0.0 { self.ep_depth[k] / t } else { 0.0 },
             depth_m: self.ep_depth[k],
             mse_pa: if self.ep_depth[k] > 0.0 {
-                (self.ep_wob_sum[k] / steps as f64) / m.area
-                    + self.ep_erot[k] / (m.area * self.ep_depth[k])
+                (self.ep_wob_sum[k] / steps as f64) / m.area + self.ep_erot[k] / (m.area * self.ep_depth[k])
             } else {
                 f64::INFINITY
             },
@@ -1342,8 +1142,7 @@ impl<const L: usize> EnvBlock<L> {
         // the downhole history is stored newest-last relative to each block's ring position
         let h = self.dh_hist.len();
         for i in 0..h {
-            self.dh_hist[(self.dh_pos + h - 1 - i) % h][k] =
-                src.dh_hist[(src.dh_pos + h - 1 - i) % h][sk];
+            self.dh_hist[(self.dh_pos + h - 1 - i) % h][k] = src.dh_hist[(src.dh_pos + h - 1 - i) % h][sk];
         }
     }
 }
@@ -1504,17 +1303,9 @@ pub fn warm_up(m: &EnvModel, r: &ResetSpec) -> Result<(EnvBlock<1>, IntervalOut)
 }
 
 /// [`warm_up`] that stops with [`Error::Cancelled`] soon after `cancel` is set.
-pub fn warm_up_with(
-    m: &EnvModel,
-    r: &ResetSpec,
-    cancel: &AtomicBool,
-) -> Result<(EnvBlock<1>, IntervalOut)> {
+pub fn warm_up_with(m: &EnvModel, r: &ResetSpec, cancel: &AtomicBool) -> Result<(EnvBlock<1>, IntervalOut)> {
     r.friction.validate_with("friction.")?;
-    if !r
-        .warm_action
-        .iter()
-        .all(|x| x.is_finite() && x.abs() <= 1.0)
-    {
+    if !r.warm_action.iter().all(|x| x.is_finite() && x.abs() <= 1.0) {
         return Err(Error::invalid(
             "warm_action",
             r.warm_action[0],
@@ -1534,10 +1325,7 @@ pub fn warm_up_with(
     }
     b.switch_on(m, 0);
     if !b.healthy(0, &last) {
-        return Err(Error::Diverged {
-            time_s: m.cfg.warmup_s,
-            detail: "non-finite state in the warm-up".into(),
-        });
+        return Err(Error::Diverged { time_s: m.cfg.warmup_s, detail: "non-finite state in the warm-up".into() });
     }
     b.clear_episode(0);
     Ok((b, last))
@@ -1582,17 +1370,9 @@ fn step_blocks<const L: usize>(
     // Waking the thread pool costs tens of microseconds: small batches run on
     // the calling thread. Blocks are independent, so the results are the same.
     if blocks.len() * L * m.steps_per_interval < PARALLEL_MIN_LANE_STEPS {
-        blocks
-            .iter_mut()
-            .zip(out.chunks_mut(L))
-            .enumerate()
-            .try_for_each(one)
+        blocks.iter_mut().zip(out.chunks_mut(L)).enumerate().try_for_each(one)
     } else {
-        blocks
-            .par_iter_mut()
-            .zip(out.par_chunks_mut(L))
-            .enumerate()
-            .try_for_each(one)
+        blocks.par_iter_mut().zip(out.par_chunks_mut(L)).enumerate().try_for_each(one)
     }
 }
 
@@ -1606,11 +1386,7 @@ fn unhealthy(i: usize) -> Error {
 impl EnvBatch {
     pub fn new(cfg: &EnvConfig, n: usize) -> Result<Self> {
         if n == 0 || n > 1_000_000 {
-            return Err(Error::invalid(
-                "num_envs",
-                n as f64,
-                "must be an integer in [1, 1000000]",
-            ));
+            return Err(Error::invalid("num_envs", n as f64, "must be an integer in [1, 1000000]"));
         }
         let m = EnvModel::new(cfg)?;
         let values = n.next_multiple_of(16) as f64 * (3 * m.n + m.history_len()) as f64;
@@ -1632,15 +1408,11 @@ impl EnvBatch {
                 EnvBatch::One(m, b)
             }
             2..=32 => {
-                let b = (0..n.div_ceil(8))
-                    .map(|_| EnvBlock::<8>::try_new(&m))
-                    .collect::<Result<_>>()?;
+                let b = (0..n.div_ceil(8)).map(|_| EnvBlock::<8>::try_new(&m)).collect::<Result<_>>()?;
                 EnvBatch::Wide8(m, b)
             }
             _ => {
-                let b = (0..n.div_ceil(16))
-                    .map(|_| EnvBlock::<16>::try_new(&m))
-                    .collect::<Result<_>>()?;
+                let b = (0..n.div_ceil(16)).map(|_| EnvBlock::<16>::try_new(&m)).collect::<Result<_>>()?;
                 EnvBatch::Wide16(m, b)
             }
         })
@@ -1680,39 +1452,20 @@ impl EnvBatch {
 
     /// [`EnvBatch::reset`] that stops with [`Error::Cancelled`] soon after
     /// `cancel` is set (then the environments `idx` must be reset again).
-    pub fn reset_with(
-        &mut self,
-        idx: &[usize],
-        specs: &[ResetSpec],
-        cancel: &AtomicBool,
-    ) -> Result<Vec<IntervalOut>> {
+    pub fn reset_with(&mut self, idx: &[usize], specs: &[ResetSpec], cancel: &AtomicBool) -> Result<Vec<IntervalOut>> {
         use rayon::prelude::*;
         let cap = self.capacity();
         if let Some(&i) = idx.iter().find(|&&i| i >= cap) {
-            return Err(Error::invalid(
-                "env index",
-                i as f64,
-                format!("must be < {cap}"),
-            ));
+            return Err(Error::invalid("env index", i as f64, format!("must be < {cap}")));
         }
         if idx.len() != specs.len() {
-            return Err(Error::invalid(
-                "specs",
-                specs.len() as f64,
-                format!("must be one per index ({})", idx.len()),
-            ));
+            return Err(Error::invalid("specs", specs.len() as f64, format!("must be one per index ({})", idx.len())));
         }
         let m = self.model();
         let warm: Vec<(EnvBlock<1>, IntervalOut)> = if idx.len() > 1 {
-            specs
-                .par_iter()
-                .map(|r| warm_up_with(m, r, cancel))
-                .collect::<Result<Vec<_>>>()?
+            specs.par_iter().map(|r| warm_up_with(m, r, cancel)).collect::<Result<Vec<_>>>()?
         } else {
-            specs
-                .iter()
-                .map(|r| warm_up_with(m, r, cancel))
-                .collect::<Result<Vec<_>>>()?
+            specs.iter().map(|r| warm_up_with(m, r, cancel)).collect::<Result<Vec<_>>>()?
         };
         let mut outs = Vec::with_capacity(idx.len());
         for (&i, (b1, last)) in idx.iter().zip(warm) {
@@ -1734,12 +1487,7 @@ impl EnvBatch {
 
     /// [`EnvBatch::step`] that stops with [`Error::Cancelled`] when `cancel` is
     /// set before a block starts (then every environment must be reset).
-    pub fn step_with(
-        &mut self,
-        actions: &[[f64; 2]],
-        out: &mut [IntervalOut],
-        cancel: &AtomicBool,
-    ) -> Result<()> {
+    pub fn step_with(&mut self, actions: &[[f64; 2]], out: &mut [IntervalOut], cancel: &AtomicBool) -> Result<()> {
         match self {
             EnvBatch::One(m, b) => {
                 out[0] = b[0].interval(m, &[actions[0]])[0];

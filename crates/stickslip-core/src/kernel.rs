@@ -21,9 +21,7 @@ pub fn sample_rng(seed: u64, sample: u64) -> Xoshiro256PlusPlus {
         z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
         z ^ (z >> 31)
     }
-    Xoshiro256PlusPlus::seed_from_u64(splitmix(
-        splitmix(seed) ^ sample.wrapping_mul(0xD1B5_4A32_D192_ED03),
-    ))
+    Xoshiro256PlusPlus::seed_from_u64(splitmix(splitmix(seed) ^ sample.wrapping_mul(0xD1B5_4A32_D192_ED03)))
 }
 
 /// One row of the fused step: the coefficients of row `j` of (M − Δt/2 C) and
@@ -70,20 +68,11 @@ impl Sweep {
                 bm_n: if j + 1 < n { bm.off[j] } else { 0.0 },
                 bk_n: if j + 1 < n { bk.off[j] } else { 0.0 },
                 l: fa.l[j],
-                off_dinv: if j + 1 < n {
-                    fa.off[j] * fa.dinv[j]
-                } else {
-                    0.0
-                },
+                off_dinv: if j + 1 < n { fa.off[j] * fa.dinv[j] } else { 0.0 },
                 dinv: fa.dinv[j],
             })
             .collect();
-        Sweep {
-            n,
-            dt,
-            rows,
-            g: dt * fa.dinv[n - 1],
-        }
+        Sweep { n, dt, rows, g: dt * fa.dinv[n - 1] }
     }
 
     /// Fused right-hand side and forward elimination, top to bit, into `y`:
@@ -105,11 +94,7 @@ impl Sweep {
         let (mut q0, mut v0) = (q[0], v[0]);
         for j in 0..n {
             let c = &self.rows[j];
-            let (qp, vp) = if j + 1 < n {
-                (q[j + 1], v[j + 1])
-            } else {
-                (zero, zero)
-            };
+            let (qp, vp) = if j + 1 < n { (q[j + 1], v[j + 1]) } else { (zero, zero) };
             let mut r = [0.0; L];
             for k in 0..L {
                 let mut s = c.bm_d * v0[k];
@@ -141,13 +126,7 @@ impl Sweep {
 
     /// Back substitution, bit to top, given the bit's new velocity; updates q and v.
     #[inline(always)]
-    pub fn back<const L: usize>(
-        &self,
-        q: &mut [[f64; L]],
-        v: &mut [[f64; L]],
-        y: &[[f64; L]],
-        vbit: [f64; L],
-    ) {
+    pub fn back<const L: usize>(&self, q: &mut [[f64; L]], v: &mut [[f64; L]], y: &[[f64; L]], vbit: [f64; L]) {
         let nb = self.n - 1;
         let dt = self.dt;
         v[nb] = vbit;

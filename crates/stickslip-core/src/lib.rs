@@ -29,9 +29,7 @@ pub mod sim;
 pub use bitrock::{BitRock, Friction, StickLaw};
 pub use model::{DrillString, Modes, Section, StringModel, Tridiag};
 pub use montecarlo::{monte_carlo, McOptions, McResult, PdfGrid};
-pub use sim::{
-    simulate, simulate_with, Block, Events, Integrator, Params, SimOptions, StepOut, Trajectory,
-};
+pub use sim::{simulate, simulate_with, Block, Events, Integrator, Params, SimOptions, StepOut, Trajectory};
 
 use std::fmt;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -41,17 +39,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 #[non_exhaustive]
 pub enum Error {
     /// A parameter outside its allowed range.
-    InvalidParameter {
-        field: String,
-        value: f64,
-        allowed: String,
-    },
+    InvalidParameter { field: String, value: f64, allowed: String },
     /// The time step is at or above the central-difference stability limit.
-    UnstableTimeStep {
-        dt_s: f64,
-        limit_s: f64,
-        omega_max_rad_s: f64,
-    },
+    UnstableTimeStep { dt_s: f64, limit_s: f64, omega_max_rad_s: f64 },
     /// The state became non-finite.
     Diverged { time_s: f64, detail: String },
     /// A buffer could not be allocated.
@@ -64,33 +54,21 @@ pub enum Error {
 
 impl Error {
     pub fn invalid(field: &str, value: f64, allowed: impl Into<String>) -> Self {
-        Error::InvalidParameter {
-            field: field.to_string(),
-            value,
-            allowed: allowed.into(),
-        }
+        Error::InvalidParameter { field: field.to_string(), value, allowed: allowed.into() }
     }
 }
 
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Error::InvalidParameter {
-                field,
-                value,
-                allowed,
-            } => {
+            Error::InvalidParameter { field, value, allowed } => {
                 if value.is_nan() {
                     write!(f, "{field} is invalid: {allowed}")
                 } else {
                     write!(f, "{field} = {} is invalid: {allowed}", num(*value))
                 }
             }
-            Error::UnstableTimeStep {
-                dt_s,
-                limit_s,
-                omega_max_rad_s,
-            } => write!(
+            Error::UnstableTimeStep { dt_s, limit_s, omega_max_rad_s } => write!(
                 f,
                 "dt_s = {dt_s} s is unstable: the central difference method needs \
                  dt_s < 2/omega_max = {limit_s} s (omega_max = {omega_max_rad_s} rad/s, eq. 10)"
@@ -103,11 +81,7 @@ impl fmt::Display for Error {
                 }
             }
             Error::OutOfMemory { what, bytes } => {
-                write!(
-                    f,
-                    "out of memory: could not allocate {:.3} GB for {what}",
-                    bytes / 1e9
-                )
+                write!(f, "out of memory: could not allocate {:.3} GB for {what}", bytes / 1e9)
             }
             Error::Numerical(msg) => write!(f, "numerical failure: {msg}"),
             Error::Cancelled => write!(f, "cancelled"),
@@ -181,22 +155,14 @@ pub(crate) mod check {
         if v.is_finite() && v > 0.0 {
             Ok(())
         } else {
-            Err(Error::invalid(
-                field,
-                v,
-                format!("must be finite and > 0 ({unit})"),
-            ))
+            Err(Error::invalid(field, v, format!("must be finite and > 0 ({unit})")))
         }
     }
     pub fn non_negative(field: &str, v: f64, unit: &str) -> Result<()> {
         if v.is_finite() && v >= 0.0 {
             Ok(())
         } else {
-            Err(Error::invalid(
-                field,
-                v,
-                format!("must be finite and >= 0 ({unit})"),
-            ))
+            Err(Error::invalid(field, v, format!("must be finite and >= 0 ({unit})")))
         }
     }
     /// `lo <= v <= hi`.
@@ -204,11 +170,7 @@ pub(crate) mod check {
         if v >= lo && v <= hi {
             Ok(())
         } else {
-            Err(Error::invalid(
-                field,
-                v,
-                format!("must be in [{}, {}] ({unit})", num(lo), num(hi)),
-            ))
+            Err(Error::invalid(field, v, format!("must be in [{}, {}] ({unit})", num(lo), num(hi))))
         }
     }
     /// `lo < v <= hi`.
@@ -216,11 +178,7 @@ pub(crate) mod check {
         if v > lo && v <= hi {
             Ok(())
         } else {
-            Err(Error::invalid(
-                field,
-                v,
-                format!("must be in ({}, {}] ({unit})", num(lo), num(hi)),
-            ))
+            Err(Error::invalid(field, v, format!("must be in ({}, {}] ({unit})", num(lo), num(hi))))
         }
     }
 }

@@ -73,45 +73,18 @@ impl Section {
     /// Checks every field; error messages name fields as `{prefix}{field}`.
     pub fn validate_with(&self, prefix: &str) -> Result<()> {
         let f = |name: &str| format!("{prefix}{name}");
-        check::within(
-            &f("length_m"),
-            self.length_m,
-            MIN_LENGTH_M,
-            MAX_LENGTH_M,
-            "m",
-        )?;
-        check::within(
-            &f("outer_diameter_m"),
-            self.outer_diameter_m,
-            MIN_DIAMETER_M,
-            MAX_DIAMETER_M,
-            "m",
-        )?;
+        check::within(&f("length_m"), self.length_m, MIN_LENGTH_M, MAX_LENGTH_M, "m")?;
+        check::within(&f("outer_diameter_m"), self.outer_diameter_m, MIN_DIAMETER_M, MAX_DIAMETER_M, "m")?;
         check::finite(&f("inner_diameter_m"), self.inner_diameter_m)?;
         if !(self.inner_diameter_m >= 0.0 && self.inner_diameter_m < self.outer_diameter_m) {
             return Err(Error::invalid(
                 &f("inner_diameter_m"),
                 self.inner_diameter_m,
-                format!(
-                    "must be in [0, outer_diameter_m = {}) m",
-                    self.outer_diameter_m
-                ),
+                format!("must be in [0, outer_diameter_m = {}) m", self.outer_diameter_m),
             ));
         }
-        check::within(
-            &f("density_kg_m3"),
-            self.density_kg_m3,
-            1.0,
-            1.0e5,
-            "kg/m^3",
-        )?;
-        check::within(
-            &f("shear_modulus_pa"),
-            self.shear_modulus_pa,
-            1.0e3,
-            1.0e13,
-            "Pa",
-        )?;
+        check::within(&f("density_kg_m3"), self.density_kg_m3, 1.0, 1.0e5, "kg/m^3")?;
+        check::within(&f("shear_modulus_pa"), self.shear_modulus_pa, 1.0e3, 1.0e13, "Pa")?;
         if self.n_elements == 0 || self.n_elements > MAX_ELEMENTS {
             return Err(Error::invalid(
                 &f("n_elements"),
@@ -124,12 +97,7 @@ impl Section {
         let j = self.polar_moment_m4();
         let (k, m) = (self.shear_modulus_pa * j / l, self.density_kg_m3 * j * l);
         let kmax = 12.0 * k / m;
-        for (what, v) in [
-            ("J", j),
-            ("GJ/l", k),
-            ("rho*J*l", m),
-            ("12 GJ/(rho J l^2)", kmax),
-        ] {
+        for (what, v) in [("J", j), ("GJ/l", k), ("rho*J*l", m), ("12 GJ/(rho J l^2)", kmax)] {
             if !(v.is_finite() && v > 1e-280 && v < 1e280) {
                 // with every field in range only a vanishing wall (J -> 0) gets here
                 let (name, value) = if self.inner_diameter_m > 0.0 {
@@ -201,11 +169,7 @@ impl DrillString {
     /// Checks every field; error messages name fields as `{prefix}{field}`.
     pub fn validate_with(&self, prefix: &str) -> Result<()> {
         if self.sections.is_empty() {
-            return Err(Error::invalid(
-                &format!("{prefix}sections"),
-                0.0,
-                "needs at least one section",
-            ));
+            return Err(Error::invalid(&format!("{prefix}sections"), 0.0, "needs at least one section"));
         }
         for (i, s) in self.sections.iter().enumerate() {
             s.validate_with(&format!("{prefix}sections[{i}]."))?;
@@ -225,13 +189,7 @@ impl DrillString {
                 format!("the total must be at most {MAX_ELEMENTS}"),
             ));
         }
-        check::within(
-            &format!("{prefix}tip_inertia_kg_m2"),
-            self.tip_inertia_kg_m2,
-            0.0,
-            1.0e6,
-            "kg*m^2",
-        )
+        check::within(&format!("{prefix}tip_inertia_kg_m2"), self.tip_inertia_kg_m2, 0.0, 1.0e6, "kg*m^2")
     }
 
     /// The elements from the top to the bit.
@@ -241,11 +199,7 @@ impl DrillString {
             let l = s.length_m / s.n_elements as f64;
             let j = s.polar_moment_m4();
             for _ in 0..s.n_elements {
-                out.push(Element {
-                    length_m: l,
-                    gj_nm2: s.shear_modulus_pa * j,
-                    rho_j_kg_m: s.density_kg_m3 * j,
-                });
+                out.push(Element { length_m: l, gj_nm2: s.shear_modulus_pa * j, rho_j_kg_m: s.density_kg_m3 * j });
             }
         }
         out
@@ -261,10 +215,7 @@ impl DrillString {
 
     /// Static torsional compliance from the top to the bit, Σ l/(GJ), rad/(N·m).
     pub fn compliance_rad_per_nm(&self) -> f64 {
-        self.sections
-            .iter()
-            .map(|s| 1.0 / s.stiffness_nm_per_rad())
-            .sum()
+        self.sections.iter().map(|s| 1.0 / s.stiffness_nm_per_rad()).sum()
     }
 
     /// Depth of every node below the top, m (node 0 is the top, the last the bit).
@@ -295,20 +246,14 @@ impl DrillString {
             m.off[e] += me;
         }
         m.diag[n - 1] += self.tip_inertia_kg_m2;
-        FeMatrices {
-            mass: m,
-            stiffness: k,
-        }
+        FeMatrices { mass: m, stiffness: k }
     }
 
     /// Global matrices with the top node clamped (removed): DOF 0 is the
     /// first node below the top, the last DOF is the bit.
     pub fn assemble_clamped(&self) -> FeMatrices {
         let f = self.assemble_free();
-        FeMatrices {
-            mass: f.mass.drop_first(),
-            stiffness: f.stiffness.drop_first(),
-        }
+        FeMatrices { mass: f.mass.drop_first(), stiffness: f.stiffness.drop_first() }
     }
 
     /// The highest natural frequency ω_max of the clamped string, rad/s, in O(n)
@@ -347,10 +292,7 @@ pub struct Tridiag {
 
 impl Tridiag {
     pub fn zeros(n: usize) -> Self {
-        Tridiag {
-            diag: vec![0.0; n],
-            off: vec![0.0; n.saturating_sub(1)],
-        }
+        Tridiag { diag: vec![0.0; n], off: vec![0.0; n.saturating_sub(1)] }
     }
     pub fn len(&self) -> usize {
         self.diag.len()
@@ -359,26 +301,13 @@ impl Tridiag {
         self.diag.is_empty()
     }
     fn drop_first(&self) -> Self {
-        Tridiag {
-            diag: self.diag[1..].to_vec(),
-            off: self.off[1..].to_vec(),
-        }
+        Tridiag { diag: self.diag[1..].to_vec(), off: self.off[1..].to_vec() }
     }
     /// `a·self + b·other`.
     pub fn combine(&self, a: f64, other: &Tridiag, b: f64) -> Tridiag {
         Tridiag {
-            diag: self
-                .diag
-                .iter()
-                .zip(&other.diag)
-                .map(|(x, y)| a * x + b * y)
-                .collect(),
-            off: self
-                .off
-                .iter()
-                .zip(&other.off)
-                .map(|(x, y)| a * x + b * y)
-                .collect(),
+            diag: self.diag.iter().zip(&other.diag).map(|(x, y)| a * x + b * y).collect(),
+            off: self.off.iter().zip(&other.off).map(|(x, y)| a * x + b * y).collect(),
         }
     }
     /// `y = A x`.
@@ -441,11 +370,7 @@ impl TridiagFactor {
             d = a.diag[j] - l[j] * a.off[j - 1];
             dinv[j] = 1.0 / d;
         }
-        TridiagFactor {
-            l,
-            off: a.off.clone(),
-            dinv,
-        }
+        TridiagFactor { l, off: a.off.clone(), dinv }
     }
     pub fn solve(&self, b: &[f64]) -> Vec<f64> {
         let n = b.len();
@@ -539,15 +464,10 @@ pub fn generalized_eigen(m: &Tridiag, k: &Tridiag) -> Result<Modes> {
             format!("the full modal analysis is dense (O(n^3)): at most {MAX_DENSE_DOFS} DOFs"),
         ));
     }
-    let chol = m
-        .to_dense()
-        .cholesky()
-        .ok_or_else(|| Error::Numerical("the mass matrix is not positive definite".into()))?;
+    let chol =
+        m.to_dense().cholesky().ok_or_else(|| Error::Numerical("the mass matrix is not positive definite".into()))?;
     let l = chol.l();
-    let linv = l
-        .clone()
-        .try_inverse()
-        .ok_or_else(|| Error::Numerical("the mass matrix is singular".into()))?;
+    let linv = l.clone().try_inverse().ok_or_else(|| Error::Numerical("the mass matrix is singular".into()))?;
     let a = &linv * k.to_dense() * linv.transpose();
     let a = (&a + a.transpose()) * 0.5;
     let eig = SymmetricEigen::new(a);
@@ -560,25 +480,13 @@ pub fn generalized_eigen(m: &Tridiag, k: &Tridiag) -> Result<Modes> {
         omega.push(eig.eigenvalues[i].max(0.0).sqrt());
         let mut phi = &linv_t * eig.eigenvectors.column(i);
         let (imax, _) =
-            phi.iter().enumerate().fold(
-                (0, 0.0),
-                |acc, (r, v)| {
-                    if v.abs() > acc.1 {
-                        (r, v.abs())
-                    } else {
-                        acc
-                    }
-                },
-            );
+            phi.iter().enumerate().fold((0, 0.0), |acc, (r, v)| if v.abs() > acc.1 { (r, v.abs()) } else { acc });
         if phi[imax] < 0.0 {
             phi = -phi;
         }
         shapes.set_column(c, &phi);
     }
-    Ok(Modes {
-        omega_rad_s: omega,
-        shapes,
-    })
+    Ok(Modes { omega_rad_s: omega, shapes })
 }
 
 /// The end condition at the top of the FE string.
@@ -614,22 +522,12 @@ pub struct StringModel {
 
 impl StringModel {
     /// Validates the string, α, β and Δt against the stability limit of the frame, then assembles.
-    pub fn new(
-        string: &DrillString,
-        alpha_per_s: f64,
-        beta_s: f64,
-        dt_s: f64,
-        frame: Frame,
-    ) -> Result<Self> {
+    pub fn new(string: &DrillString, alpha_per_s: f64, beta_s: f64, dt_s: f64, frame: Frame) -> Result<Self> {
         Self::validate(string, alpha_per_s, beta_s, dt_s, frame)?;
         let free = string.assemble_free();
         let damp = free.mass.combine(alpha_per_s, &free.stiffness, beta_s);
         let (mass, stiffness, damping) = match frame {
-            Frame::Clamped => (
-                free.mass.drop_first(),
-                free.stiffness.drop_first(),
-                damp.drop_first(),
-            ),
+            Frame::Clamped => (free.mass.drop_first(), free.stiffness.drop_first(), damp.drop_first()),
             Frame::FreeTop { inertia_kg_m2 } => {
                 let mut m = free.mass;
                 m.diag[0] += inertia_kg_m2;
@@ -650,13 +548,7 @@ impl StringModel {
     }
 
     /// The checks of [`StringModel::new`] without assembling.
-    pub fn validate(
-        string: &DrillString,
-        alpha_per_s: f64,
-        beta_s: f64,
-        dt_s: f64,
-        frame: Frame,
-    ) -> Result<()> {
+    pub fn validate(string: &DrillString, alpha_per_s: f64, beta_s: f64, dt_s: f64, frame: Frame) -> Result<()> {
         string.validate()?;
         check::within("alpha_per_s", alpha_per_s, 0.0, MAX_RAYLEIGH, "1/s")?;
         check::within("beta_s", beta_s, 0.0, MAX_RAYLEIGH, "s")?;
@@ -666,11 +558,7 @@ impl StringModel {
         }
         let (limit, w) = Self::stability_limit(string, frame)?;
         if dt_s >= limit {
-            return Err(Error::UnstableTimeStep {
-                dt_s,
-                limit_s: limit,
-                omega_max_rad_s: w,
-            });
+            return Err(Error::UnstableTimeStep { dt_s, limit_s: limit, omega_max_rad_s: w });
         }
         Ok(())
     }

@@ -12,8 +12,8 @@ use rayon::prelude::*;
 
 pub use crate::sim::MAX_EVENTS;
 use crate::sim::{
-    check_min_phase, check_record_every, diverged, min_steps, too_many_events, Block, Events,
-    Integrator, Params, Tracker, PAPER_STICK_BAND_RAD_S,
+    check_min_phase, check_record_every, diverged, min_steps, too_many_events, Block, Events, Integrator, Params,
+    Tracker, PAPER_STICK_BAND_RAD_S,
 };
 use crate::{cancelled, check, try_vec, try_with_capacity, Error, Result, CANCEL_CHECK_STEPS};
 
@@ -185,13 +185,7 @@ impl Plan {
         let n_steps = p.n_steps();
         check_record_every(o.record_every, n_steps)?;
         check_min_phase(o.min_phase_s, p)?;
-        check::within_open_low(
-            "paper_stick_band_rad_s",
-            o.paper_stick_band_rad_s,
-            0.0,
-            1.0e3,
-            "rad/s",
-        )?;
+        check::within_open_low("paper_stick_band_rad_s", o.paper_stick_band_rad_s, 0.0, 1.0e3, "rad/s")?;
         let k = o.record_every;
         let n_rec = n_steps / k + 1;
         let n = o.n_samples;
@@ -225,10 +219,7 @@ impl Plan {
             return Err(Error::invalid(
                 "snapshot_times_s",
                 snap_steps.len() as f64,
-                format!(
-                    "{} snapshots x {n} samples is more than {MAX_KEPT_VALUES:e} values",
-                    snap_steps.len()
-                ),
+                format!("{} snapshots x {n} samples is more than {MAX_KEPT_VALUES:e} values", snap_steps.len()),
             ));
         }
         Ok(Plan {
@@ -254,19 +245,11 @@ fn snapshot_steps(times: &[f64], dt: f64, n_steps: usize, duration_s: f64) -> Re
         check::non_negative(&field, t, "s")?;
         let s = (t / dt).round();
         if s > n_steps as f64 {
-            return Err(Error::invalid(
-                &field,
-                t,
-                format!("must be <= duration_s = {duration_s}"),
-            ));
+            return Err(Error::invalid(&field, t, format!("must be <= duration_s = {duration_s}")));
         }
         let s = s as i64;
         if s <= last {
-            return Err(Error::invalid(
-                &field,
-                t,
-                "snapshot times must be strictly increasing (by at least dt_s)",
-            ));
+            return Err(Error::invalid(&field, t, "snapshot times must be strictly increasing (by at least dt_s)"));
         }
         last = s;
         out.push(s as u64);
@@ -275,26 +258,17 @@ fn snapshot_steps(times: &[f64], dt: f64, n_steps: usize, duration_s: f64) -> Re
 }
 
 fn check_grid(g: &PdfGrid) -> Result<()> {
-    for (name, lo, hi, n) in [
-        ("pdf_grid.q", g.q_min_rad, g.q_max_rad, g.n_q),
-        ("pdf_grid.u", g.u_min_rad_s, g.u_max_rad_s, g.n_u),
-    ] {
+    for (name, lo, hi, n) in
+        [("pdf_grid.q", g.q_min_rad, g.q_max_rad, g.n_q), ("pdf_grid.u", g.u_min_rad_s, g.u_max_rad_s, g.n_u)]
+    {
         check::finite(&format!("{name}_min"), lo)?;
         check::finite(&format!("{name}_max"), hi)?;
         if hi <= lo {
-            return Err(Error::invalid(
-                &format!("{name}_max"),
-                hi,
-                format!("must be > {name}_min = {lo}"),
-            ));
+            return Err(Error::invalid(&format!("{name}_max"), hi, format!("must be > {name}_min = {lo}")));
         }
         let width = (hi - lo) / n.max(1) as f64;
         if width.is_nan() || width <= 0.0 {
-            return Err(Error::invalid(
-                &format!("{name}_max"),
-                hi,
-                "the bins must have a representable width",
-            ));
+            return Err(Error::invalid(&format!("{name}_max"), hi, "the bins must have a representable width"));
         }
         if n == 0 || n > MAX_PDF_BINS {
             return Err(Error::invalid(
@@ -319,11 +293,7 @@ fn path_records(
     check::non_negative("path_window_s[0]", t0, "s")?;
     check::finite("path_window_s[1]", t1)?;
     if t1 < t0 {
-        return Err(Error::invalid(
-            "path_window_s[1]",
-            t1,
-            format!("must be >= path_window_s[0] = {t0}"),
-        ));
+        return Err(Error::invalid("path_window_s[1]", t1, format!("must be >= path_window_s[0] = {t0}")));
     }
     let rec = |t: f64| (t / dt / k as f64).clamp(0.0, n_rec as f64);
     let r0 = rec(t0).ceil() as usize;
@@ -333,7 +303,10 @@ fn path_records(
         return Err(Error::invalid(
             "path_window_s",
             t0,
-            format!("the window [{t0}, {t1}] s holds no recorded time (records every {} s up to {duration_s} s)", k as f64 * dt),
+            format!(
+                "the window [{t0}, {t1}] s holds no recorded time (records every {} s up to {duration_s} s)",
+                k as f64 * dt
+            ),
         ));
     }
     if (count as f64) * (n as f64) > MAX_KEPT_VALUES {
@@ -366,15 +339,9 @@ fn run_chunk(
         q: Moments::new(pl.n_rec)?,
         u: Moments::new(pl.n_rec)?,
         n_stuck: try_vec(pl.n_rec, 0, what)?,
-        snap_q: (0..ns)
-            .map(|_| try_with_capacity(m, what))
-            .collect::<Result<_>>()?,
-        snap_u: (0..ns)
-            .map(|_| try_with_capacity(m, what))
-            .collect::<Result<_>>()?,
-        snap_stuck: (0..ns)
-            .map(|_| try_with_capacity(m, what))
-            .collect::<Result<_>>()?,
+        snap_q: (0..ns).map(|_| try_with_capacity(m, what)).collect::<Result<_>>()?,
+        snap_u: (0..ns).map(|_| try_with_capacity(m, what)).collect::<Result<_>>()?,
+        snap_stuck: (0..ns).map(|_| try_with_capacity(m, what)).collect::<Result<_>>()?,
         events: Events::default(),
         path_q: try_vec(m * np, 0.0, "the kept paths")?,
         path_u: try_vec(m * np, 0.0, "the kept paths")?,
@@ -388,9 +355,7 @@ fn run_chunk(
         for i in 0..=pl.n_steps {
             if i % CANCEL_CHECK_STEPS == 0 {
                 cancelled(cancel)?;
-                if block_events.iter().map(Events::len).sum::<usize>() + out.events.len()
-                    > pl.events_per_chunk
-                {
+                if block_events.iter().map(Events::len).sum::<usize>() + out.events.len() > pl.events_per_chunk {
                     return Err(too_many_events(o.min_phase_s));
                 }
             }
@@ -474,10 +439,8 @@ fn merge(chunks: Vec<ChunkOut>, pl: &Plan) -> Result<McResult> {
         let s0 = c * CHUNK;
         for s in 0..n_snap {
             let m = ch.snap_q[s].len();
-            res.snapshot_displacement_rad[s * n + s0..s * n + s0 + m]
-                .copy_from_slice(&ch.snap_q[s]);
-            res.snapshot_relative_velocity_rad_s[s * n + s0..s * n + s0 + m]
-                .copy_from_slice(&ch.snap_u[s]);
+            res.snapshot_displacement_rad[s * n + s0..s * n + s0 + m].copy_from_slice(&ch.snap_q[s]);
+            res.snapshot_relative_velocity_rad_s[s * n + s0..s * n + s0 + m].copy_from_slice(&ch.snap_u[s]);
             res.snapshot_stuck[s * n + s0..s * n + s0 + m].copy_from_slice(&ch.snap_stuck[s]);
         }
         res.events.extend(ch.events);
@@ -507,12 +470,7 @@ fn merge(chunks: Vec<ChunkOut>, pl: &Plan) -> Result<McResult> {
 
 /// Run the Monte Carlo. `progress` counts finished samples; setting `cancel`
 /// stops the run with [`Error::Cancelled`].
-pub fn monte_carlo(
-    p: &Params,
-    o: &McOptions,
-    progress: &AtomicUsize,
-    cancel: &AtomicBool,
-) -> Result<McResult> {
+pub fn monte_carlo(p: &Params, o: &McOptions, progress: &AtomicUsize, cancel: &AtomicBool) -> Result<McResult> {
     let it = Integrator::new(p)?;
     let pl = Plan::new(p, o, it.dt)?;
     let chunks: Vec<ChunkOut> = (0..pl.n_chunks)

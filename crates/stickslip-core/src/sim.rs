@@ -41,9 +41,7 @@ use crate::bitrock::{bit_law, cutting_torque, kinetic_torque, Friction};
 pub use crate::bitrock::{BitRock, StickLaw};
 pub use crate::kernel::sample_rng;
 use crate::model::{white_noise_amplitude, DrillString, Frame, StringModel, Tridiag};
-use crate::{
-    cancelled, check, try_vec, try_with_capacity, Error, Result, CANCEL_CHECK_STEPS, NEVER,
-};
+use crate::{cancelled, check, try_vec, try_with_capacity, Error, Result, CANCEL_CHECK_STEPS, NEVER};
 
 /// Everything a paper-frame simulation needs. Defaults: Tables 1-2 as reconstructed.
 #[derive(Clone, Debug, PartialEq)]
@@ -84,13 +82,7 @@ impl Params {
     pub fn validate(&self) -> Result<()> {
         self.string.validate()?;
         self.bit.validate()?;
-        check::within(
-            "rock_speed_rad_s",
-            self.rock_speed_rad_s,
-            0.0,
-            MAX_ROCK_SPEED_RAD_S,
-            "rad/s",
-        )?;
+        check::within("rock_speed_rad_s", self.rock_speed_rad_s, 0.0, MAX_ROCK_SPEED_RAD_S, "rad/s")?;
         check::positive("duration_s", self.duration_s, "s")?;
         check::positive("dt_s", self.dt_s, "s")?;
         let steps = self.duration_s / self.dt_s;
@@ -101,13 +93,7 @@ impl Params {
                 format!("duration_s/dt_s must be at most {MAX_STEPS} steps"),
             ));
         }
-        StringModel::validate(
-            &self.string,
-            self.alpha_per_s,
-            self.beta_s,
-            self.dt_s,
-            Frame::Clamped,
-        )
+        StringModel::validate(&self.string, self.alpha_per_s, self.beta_s, self.dt_s, Frame::Clamped)
     }
 
     /// The central-difference stability limit 2/ω_max (s) and ω_max (rad/s), eq. 10.
@@ -212,9 +198,7 @@ impl<const L: usize> Block<L> {
             v: vec![[0.0; L]; it.n],
             y: vec![[0.0; L]; it.n],
             stuck: [false; L],
-            rngs: (0..L as u64)
-                .map(|k| sample_rng(seed, first_sample + k))
-                .collect(),
+            rngs: (0..L as u64).map(|k| sample_rng(seed, first_sample + k)).collect(),
             step: 0,
         }
     }
@@ -226,9 +210,7 @@ impl<const L: usize> Block<L> {
             v: try_vec(it.n, [0.0; L], "the string state")?,
             y: try_vec(it.n, [0.0; L], "the string state")?,
             stuck: [false; L],
-            rngs: (0..L as u64)
-                .map(|k| sample_rng(seed, first_sample + k))
-                .collect(),
+            rngs: (0..L as u64).map(|k| sample_rng(seed, first_sample + k)).collect(),
             step: 0,
         })
     }
@@ -278,11 +260,7 @@ impl<const L: usize> Block<L> {
         for k in 0..L {
             u[k] = it.omega - self.v[nb][k];
         }
-        let forced = if self.step == 0 {
-            Some(self.start(it, &other, &u))
-        } else {
-            None
-        };
+        let forced = if self.step == 0 { Some(self.start(it, &other, &u)) } else { None };
 
         let v_free = it.string.sweep.forward(&self.q, &self.v, &mut self.y, None);
 
@@ -299,25 +277,14 @@ impl<const L: usize> Block<L> {
             }
         } else {
             for k in 0..L {
-                let (t, u_next, st) = bit_law(
-                    it.law,
-                    &it.fr,
-                    it.band,
-                    u[k],
-                    it.omega - v_free[k],
-                    g,
-                    other[k],
-                    it.wr,
-                    self.stuck[k],
-                );
+                let (t, u_next, st) =
+                    bit_law(it.law, &it.fr, it.band, u[k], it.omega - v_free[k], g, other[k], it.wr, self.stuck[k]);
                 torque[k] = t;
                 stuck[k] = st;
                 vbit[k] = it.omega - u_next;
             }
         }
-        it.string
-            .sweep
-            .back(&mut self.q, &mut self.v, &self.y, vbit);
+        it.string.sweep.back(&mut self.q, &mut self.v, &self.y, vbit);
         self.stuck = stuck;
         self.step += 1;
         StepOut { u, stuck, torque }
@@ -391,11 +358,8 @@ impl<const L: usize> Tracker<L> {
         if self.paper {
             // the ring holds the last `len` displacements; ring[pos] is the oldest once full
             let len = self.ring.len();
-            let (oldest, span) = if self.filled == len {
-                (self.ring[self.pos], len)
-            } else {
-                (self.ring[0], self.filled)
-            };
+            let (oldest, span) =
+                if self.filled == len { (self.ring[self.pos], len) } else { (self.ring[0], self.filled) };
             self.ring[self.pos] = *q;
             self.pos = if self.pos + 1 == len { 0 } else { self.pos + 1 };
             self.filled = (self.filled + 1).min(len);
@@ -506,11 +470,7 @@ pub const PAPER_STICK_BAND_RAD_S: f64 = 1.5;
 
 impl Default for SimOptions {
     fn default() -> Self {
-        SimOptions {
-            record_every: 1,
-            min_phase_s: 0.05,
-            paper_stick_band_rad_s: PAPER_STICK_BAND_RAD_S,
-        }
+        SimOptions { record_every: 1, min_phase_s: 0.05, paper_stick_band_rad_s: PAPER_STICK_BAND_RAD_S }
     }
 }
 
@@ -519,20 +479,13 @@ pub const MAX_RECORDS: usize = 50_000_000;
 
 pub(crate) fn check_record_every(k: usize, n_steps: usize) -> Result<()> {
     if k == 0 || k > 1_000_000_000 {
-        return Err(Error::invalid(
-            "record_every",
-            k as f64,
-            "must be an integer in [1, 1e9]",
-        ));
+        return Err(Error::invalid("record_every", k as f64, "must be an integer in [1, 1e9]"));
     }
     if n_steps / k + 1 > MAX_RECORDS {
         return Err(Error::invalid(
             "record_every",
             k as f64,
-            format!(
-                "{} records per series is too many (at most {MAX_RECORDS}): raise record_every",
-                n_steps / k + 1
-            ),
+            format!("{} records per series is too many (at most {MAX_RECORDS}): raise record_every", n_steps / k + 1),
         ));
     }
     Ok(())
@@ -556,10 +509,7 @@ pub(crate) fn check_min_phase(min_phase_s: f64, p: &Params) -> Result<()> {
         return Err(Error::invalid(
             "min_phase_s",
             min_phase_s,
-            format!(
-                "must be at most {} time steps of dt_s = {} s",
-                MAX_MIN_PHASE_STEPS, p.dt_s
-            ),
+            format!("must be at most {} time steps of dt_s = {} s", MAX_MIN_PHASE_STEPS, p.dt_s),
         ));
     }
     Ok(())
@@ -569,18 +519,11 @@ pub(crate) fn check_min_phase(min_phase_s: f64, p: &Params) -> Result<()> {
 pub const MAX_EVENTS: usize = 50_000_000;
 
 pub(crate) fn too_many_events(min_phase_s: f64) -> Error {
-    Error::invalid(
-        "min_phase_s",
-        min_phase_s,
-        format!("more than {MAX_EVENTS} stick events in all: raise min_phase_s"),
-    )
+    Error::invalid("min_phase_s", min_phase_s, format!("more than {MAX_EVENTS} stick events in all: raise min_phase_s"))
 }
 
 pub(crate) fn diverged(t: f64) -> Error {
-    Error::Diverged {
-        time_s: t,
-        detail: "the bit displacement is no longer finite".into(),
-    }
+    Error::Diverged { time_s: t, detail: "the bit displacement is no longer finite".into() }
 }
 
 /// Simulate one sample path from rest. `seed` selects the noise stream
@@ -590,22 +533,11 @@ pub fn simulate(p: &Params, seed: u64, opts: &SimOptions) -> Result<Trajectory> 
 }
 
 /// [`simulate`] that stops with [`Error::Cancelled`] soon after `cancel` is set.
-pub fn simulate_with(
-    p: &Params,
-    seed: u64,
-    opts: &SimOptions,
-    cancel: &AtomicBool,
-) -> Result<Trajectory> {
+pub fn simulate_with(p: &Params, seed: u64, opts: &SimOptions, cancel: &AtomicBool) -> Result<Trajectory> {
     let it = Integrator::new(p)?;
     check_record_every(opts.record_every, p.n_steps())?;
     check_min_phase(opts.min_phase_s, p)?;
-    check::within_open_low(
-        "paper_stick_band_rad_s",
-        opts.paper_stick_band_rad_s,
-        0.0,
-        1.0e3,
-        "rad/s",
-    )?;
+    check::within_open_low("paper_stick_band_rad_s", opts.paper_stick_band_rad_s, 0.0, 1.0e3, "rad/s")?;
     let n_steps = p.n_steps();
     let k = opts.record_every;
     let m = min_steps(opts.min_phase_s, it.dt);
@@ -633,9 +565,8 @@ pub fn simulate_with(
         let surface = it.top_k * blk.q[0][0];
         let out = blk.advance(&it);
         let events = &mut tr.events;
-        let stuck = tracker.update(&q, &out.stuck, i as u64, 1, |_, ent, step, qe| {
-            events.push(0, ent, step as f64 * it.dt, qe)
-        })[0];
+        let stuck = tracker
+            .update(&q, &out.stuck, i as u64, 1, |_, ent, step, qe| events.push(0, ent, step as f64 * it.dt, qe))[0];
         if i % k == 0 {
             if !q[0].is_finite() {
                 return Err(diverged(i as f64 * it.dt));

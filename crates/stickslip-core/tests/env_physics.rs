@@ -11,11 +11,7 @@ fn model(f: impl FnOnce(&mut EnvConfig)) -> EnvModel {
 }
 
 fn spec(m: &EnvModel, a: [f64; 2]) -> ResetSpec {
-    ResetSpec {
-        seed: 7,
-        warm_action: a,
-        friction: m.friction(),
-    }
+    ResetSpec { seed: 7, warm_action: a, friction: m.friction() }
 }
 
 /// Run `n` intervals at a fixed action after the warm-up; return the last report.
@@ -49,56 +45,32 @@ fn steady_rotation_torque_balance_and_rop() {
         o.mse_pa += x.mse_pa / k;
         o.wob = x.wob;
     }
-    assert!(
-        (o.surface_speed_mean / speed - 1.0).abs() < 1e-3,
-        "top speed {} vs set {speed}",
-        o.surface_speed_mean
-    );
-    assert!(
-        (o.bit_speed_mean / speed - 1.0).abs() < 1e-3,
-        "bit speed {} vs {speed}",
-        o.bit_speed_mean
-    );
+    assert!((o.surface_speed_mean / speed - 1.0).abs() < 1e-3, "top speed {} vs set {speed}", o.surface_speed_mean);
+    assert!((o.bit_speed_mean / speed - 1.0).abs() < 1e-3, "bit speed {} vs {speed}", o.bit_speed_mean);
     assert!((o.wob / wob - 1.0).abs() < 1e-9);
     // torque balance: motor = bit torque + the mass-proportional (absolute) drag α·J_string·Ω
     let c = &m.cfg;
     let j_string: f64 = c.string.sections.iter().map(|s| s.inertia_kg_m2()).sum();
     let drag = c.alpha_per_s * j_string * speed;
     let expect = o.bit_torque_mean + drag;
-    assert!(
-        (o.motor_torque_mean / expect - 1.0).abs() < 2e-3,
-        "motor {} vs {expect}",
-        o.motor_torque_mean
-    );
+    assert!((o.motor_torque_mean / expect - 1.0).abs() < 2e-3, "motor {} vs {expect}", o.motor_torque_mean);
     // the bit torque is the paper's kinetic law scaled by W/W0
     let b = &c.bit;
     let s = wob / b.wob_n;
     let mu = b.mu_kinetic(speed);
     let law = s * b.cutting_torque_nm + wob * b.bit_radius_m * mu;
-    assert!(
-        (o.bit_torque_mean / law - 1.0).abs() < 0.01,
-        "bit torque {} vs law {law}",
-        o.bit_torque_mean
-    );
+    assert!((o.bit_torque_mean / law - 1.0).abs() < 0.01, "bit torque {} vs law {law}", o.bit_torque_mean);
     // the surface torque sensor (top element) carries bit torque + the drag below the top node
     assert!(o.surface_torque_mean > o.bit_torque_mean && o.surface_torque_mean < expect);
     // ROP = depth of cut x revolutions per second
     let r = &c.rop;
     let d = r.depth_of_cut_ref_m * (wob - r.wob_threshold_n) / (r.wob_ref_n - r.wob_threshold_n);
     let rop = d * speed / (2.0 * std::f64::consts::PI);
-    assert!(
-        (o.rop_m_s / rop - 1.0).abs() < 1e-3,
-        "rop {} vs {rop}",
-        o.rop_m_s
-    );
+    assert!((o.rop_m_s / rop - 1.0).abs() < 1e-3, "rop {} vs {rop}", o.rop_m_s);
     // MSE = W/A + T·Ω/(A·ROP)
     let area = std::f64::consts::PI * r.bit_diameter_m.powi(2) / 4.0;
     let mse = wob / area + o.bit_torque_mean * speed / (area * rop);
-    assert!(
-        (o.mse_pa / mse - 1.0).abs() < 5e-3,
-        "mse {} vs {mse}",
-        o.mse_pa
-    );
+    assert!((o.mse_pa / mse - 1.0).abs() < 5e-3, "mse {} vs {mse}", o.mse_pa);
 }
 
 #[test]
@@ -114,10 +86,7 @@ fn wob_follows_its_command_through_a_first_order_lag() {
     }
     let frac = (o.wob - w0) / (w1 - w0);
     // the discrete lag samples the WOB at the start of each FE step: e^{-1} up to one step
-    assert!(
-        (frac - (1.0 - (-1.0f64).exp())).abs() < 2e-3,
-        "after 1 s the WOB covered {frac} of the step"
-    );
+    assert!((frac - (1.0 - (-1.0f64).exp())).abs() < 2e-3, "after 1 s the WOB covered {frac} of the step");
 }
 
 #[test]
@@ -126,11 +95,7 @@ fn stick_slip_develops_in_the_warm_up_and_a_stiff_drive_keeps_it() {
     // low speed, high WOB: developed stick-slip
     let (b, o) = run(&m, [-0.5, 0.8], [-0.5, 0.8], 300);
     let e = b.episode(&m, 0);
-    assert!(
-        e.stick_fraction > 0.2,
-        "stick fraction {}",
-        e.stick_fraction
-    );
+    assert!(e.stick_fraction > 0.2, "stick fraction {}", e.stick_fraction);
     assert!(e.bit_speed_max > 1.8 * m.setpoints([-0.5, 0.8]).0);
     assert!(o.surface_speed_max - o.surface_speed_min < 0.1 * m.setpoints([-0.5, 0.8]).0);
     // high speed, low WOB: none
@@ -159,31 +124,17 @@ fn every_drive_tracks_its_mean_set_point_and_the_soft_ones_cure_stick_slip() {
         stick.push((mode, e.stick_fraction));
         // the soft drives give way to torque peaks, so their mean speed sags while they cure the cycle
         let tol = if mode == "stiff_pi" { 0.01 } else { 0.05 };
-        assert!(
-            (mean / speed - 1.0).abs() < tol,
-            "{mode}: mean top speed {mean} vs set {speed}"
-        );
+        assert!((mean / speed - 1.0).abs() < tol, "{mode}: mean top speed {mean} vs set {speed}");
         // over the episode the bit turns as fast as the top on average; Z-Torque's
         // high-pass (torque feedback: the 5 s mean) lets the drive sag for a while after it is switched on
-        let tol = if mode == "z_torque" || mode == "torque_feedback" {
-            0.3
-        } else {
-            0.05
-        };
-        assert!(
-            (e.bit_speed_mean / speed - 1.0).abs() < tol,
-            "{mode}: mean bit speed {}",
-            e.bit_speed_mean
-        );
+        let tol = if mode == "z_torque" || mode == "torque_feedback" { 0.3 } else { 0.05 };
+        assert!((e.bit_speed_mean / speed - 1.0).abs() < tol, "{mode}: mean bit speed {}", e.bit_speed_mean);
     }
     println!("stick fraction per drive at {speed} rad/s: {stick:?}");
     let s = |name: &str| stick.iter().find(|x| x.0 == name).unwrap().1;
     assert!(s("stiff_pi") > 0.1);
     for soft in ["z_torque", "torque_feedback"] {
-        assert!(
-            s(soft) < 0.5 * s("stiff_pi"),
-            "{soft} should reduce stick-slip: {stick:?}"
-        );
+        assert!(s(soft) < 0.5 * s("stiff_pi"), "{soft} should reduce stick-slip: {stick:?}");
     }
 }
 
@@ -195,12 +146,7 @@ fn one_lane_and_wide_blocks_are_bit_identical() {
         .map(|i| ResetSpec {
             seed: 100 + i as u64,
             warm_action: [-0.8 + 0.1 * i as f64, 0.5],
-            friction: Friction {
-                mu1: 0.3,
-                mu_cb: 0.2 + 0.005 * i as f64,
-                mu_d: 0.1,
-                gamma: 0.9,
-            },
+            friction: Friction { mu1: 0.3, mu_cb: 0.2 + 0.005 * i as f64, mu_d: 0.1, gamma: 0.9 },
         })
         .collect();
     let idx: Vec<usize> = (0..11).collect();
@@ -208,9 +154,7 @@ fn one_lane_and_wide_blocks_are_bit_identical() {
     let mut singles: Vec<EnvBlock<1>> = specs.iter().map(|r| warm_up(&m, r).unwrap().0).collect();
     let mut out = vec![IntervalOut::default(); 11];
     for step in 0..200 {
-        let acts: Vec<[f64; 2]> = (0..11)
-            .map(|i| [((step * 7 + i) % 13) as f64 / 6.5 - 1.0, 0.3])
-            .collect();
+        let acts: Vec<[f64; 2]> = (0..11).map(|i| [((step * 7 + i) % 13) as f64 / 6.5 - 1.0, 0.3]).collect();
         batch.step(&acts, &mut out).unwrap();
         for i in 0..11 {
             let o1 = singles[i].interval(&m, &[acts[i]])[0];
@@ -252,18 +196,9 @@ fn bad_configs_are_errors() {
         ("dt_s", Box::new(|c| c.dt_s = 0.01)),
         ("speed_max_rad_s", Box::new(|c| c.speed_max_rad_s = 2.0)),
         ("wob_max_n", Box::new(|c| c.wob_max_n = 5.0e4)),
-        (
-            "control_interval_s",
-            Box::new(|c| c.control_interval_s = 0.105),
-        ),
-        (
-            "drive.inertia_kg_m2",
-            Box::new(|c| c.drive.inertia_kg_m2 = f64::NAN),
-        ),
-        (
-            "drive.torque_limit_nm",
-            Box::new(|c| c.drive.torque_limit_nm = -1.0),
-        ),
+        ("control_interval_s", Box::new(|c| c.control_interval_s = 0.105)),
+        ("drive.inertia_kg_m2", Box::new(|c| c.drive.inertia_kg_m2 = f64::NAN)),
+        ("drive.torque_limit_nm", Box::new(|c| c.drive.torque_limit_nm = -1.0)),
         ("rop.wob_ref_n", Box::new(|c| c.rop.wob_ref_n = 5.0e4)),
         ("downhole_delay_s", Box::new(|c| c.downhole_delay_s = 0.05)),
         ("warmup_s", Box::new(|c| c.warmup_s = -1.0)),
@@ -294,21 +229,12 @@ fn the_drive_hand_over_after_the_warm_up_is_bumpless() {
             c.downhole_period_s = 0.002;
         });
         let (mut b, last) = warm_up(&m, &spec(&m, warm)).unwrap();
-        (
-            last.motor_torque_mean,
-            b.interval(&m, &[warm])[0].motor_torque_mean,
-        )
+        (last.motor_torque_mean, b.interval(&m, &[warm])[0].motor_torque_mean)
     };
     let (warm_tm, stiff) = first("stiff_pi");
     for mode in ["soft_speed", "z_torque", "torque_feedback"] {
         let (w, tm) = first(mode);
-        assert_eq!(
-            w, warm_tm,
-            "{mode}: the warm-up must not depend on the drive"
-        );
-        assert!(
-            (tm - stiff).abs() < 0.002 * stiff.abs(),
-            "{mode}: first torque {tm} vs the stiff PI's {stiff}"
-        );
+        assert_eq!(w, warm_tm, "{mode}: the warm-up must not depend on the drive");
+        assert!((tm - stiff).abs() < 0.002 * stiff.abs(), "{mode}: first torque {tm} vs the stiff PI's {stiff}");
     }
 }

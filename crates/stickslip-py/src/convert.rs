@@ -6,9 +6,7 @@
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyList, PyString};
 
-use stickslip_core::env::{
-    DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive,
-};
+use stickslip_core::env::{DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive};
 use stickslip_core::{BitRock, DrillString, Params, Section, StickLaw};
 
 use crate::errors::{invalid, wrong_type};
@@ -25,8 +23,7 @@ impl Field for f64 {
         if v.is_instance_of::<PyBool>() || v.is_instance_of::<PyString>() {
             return Err(wrong_type(path, "a real number (int or float)", v));
         }
-        v.extract::<f64>()
-            .map_err(|_| wrong_type(path, "a real number (int or float)", v))
+        v.extract::<f64>().map_err(|_| wrong_type(path, "a real number (int or float)", v))
     }
     fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         Ok(self.into_pyobject(py)?.into_any())
@@ -39,8 +36,7 @@ impl Field for usize {
             return Err(wrong_type(path, "an integer", v));
         }
         let n: i64 = v.extract().map_err(|_| wrong_type(path, "an integer", v))?;
-        usize::try_from(n)
-            .map_err(|_| invalid(v.py(), path, n as f64, "must be a non-negative integer"))
+        usize::try_from(n).map_err(|_| invalid(v.py(), path, n as f64, "must be a non-negative integer"))
     }
     fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         Ok(self.into_pyobject(py)?.into_any())
@@ -50,8 +46,7 @@ impl Field for usize {
 impl Field for bool {
     fn get(v: &Bound<'_, PyAny>, path: &str) -> PyResult<Self> {
         // True/False (or numpy.bool_) only: a string or a number is not silently a flag
-        v.extract::<bool>()
-            .map_err(|_| wrong_type(path, "True or False", v))
+        v.extract::<bool>().map_err(|_| wrong_type(path, "True or False", v))
     }
     fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         Ok(PyBool::new(py, *self).to_owned().into_any())
@@ -67,10 +62,7 @@ impl Field for (f64, f64) {
         if items.len() != 2 {
             return Err(wrong_type(path, "a pair (low, high)", v));
         }
-        Ok((
-            f64::get(&items[0], &format!("{path}[0]"))?,
-            f64::get(&items[1], &format!("{path}[1]"))?,
-        ))
+        Ok((f64::get(&items[0], &format!("{path}[0]"))?, f64::get(&items[1], &format!("{path}[1]"))?))
     }
     fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         Ok(self.into_pyobject(py)?.into_any())
@@ -82,12 +74,8 @@ impl Field for Vec<Section> {
         if v.is_instance_of::<PyString>() {
             return Err(wrong_type(path, "a sequence of stickslip.Section", v));
         }
-        let it = v
-            .try_iter()
-            .map_err(|_| wrong_type(path, "a sequence of stickslip.Section", v))?;
-        it.enumerate()
-            .map(|(i, s)| Section::get(&s?, &format!("{path}[{i}]")))
-            .collect()
+        let it = v.try_iter().map_err(|_| wrong_type(path, "a sequence of stickslip.Section", v))?;
+        it.enumerate().map(|(i, s)| Section::get(&s?, &format!("{path}[{i}]"))).collect()
     }
     fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let l = PyList::empty(py);
@@ -103,17 +91,9 @@ macro_rules! named {
     ($T:ty) => {
         impl Field for $T {
             fn get(v: &Bound<'_, PyAny>, path: &str) -> PyResult<Self> {
-                let s: String = v
-                    .extract()
-                    .map_err(|_| wrong_type(path, &format!("one of {:?}", <$T>::NAMES), v))?;
-                <$T>::from_name(&s).ok_or_else(|| {
-                    invalid(
-                        v.py(),
-                        path,
-                        f64::NAN,
-                        format!("{s:?} is not one of {:?}", <$T>::NAMES),
-                    )
-                })
+                let s: String = v.extract().map_err(|_| wrong_type(path, &format!("one of {:?}", <$T>::NAMES), v))?;
+                <$T>::from_name(&s)
+                    .ok_or_else(|| invalid(v.py(), path, f64::NAN, format!("{s:?} is not one of {:?}", <$T>::NAMES)))
             }
             fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
                 Ok(PyString::new(py, self.name()).into_any())
@@ -161,18 +141,8 @@ macro_rules! fields {
     };
 }
 
-fields!(Section {
-    length_m,
-    outer_diameter_m,
-    inner_diameter_m,
-    density_kg_m3,
-    shear_modulus_pa,
-    n_elements
-});
-fields!(DrillString {
-    sections,
-    tip_inertia_kg_m2
-});
+fields!(Section { length_m, outer_diameter_m, inner_diameter_m, density_kg_m3, shear_modulus_pa, n_elements });
+fields!(DrillString { sections, tip_inertia_kg_m2 });
 fields!(BitRock {
     cutting_torque_nm,
     cutting_ripple_nm,
@@ -187,15 +157,7 @@ fields!(BitRock {
     noise_intensity,
     stick_law,
 });
-fields!(Params {
-    string,
-    bit,
-    rock_speed_rad_s,
-    alpha_per_s,
-    beta_s,
-    dt_s,
-    duration_s
-});
+fields!(Params { string, bit, rock_speed_rad_s, alpha_per_s, beta_s, dt_s, duration_s });
 fields!(TopDrive {
     mode,
     inertia_kg_m2,
@@ -209,18 +171,8 @@ fields!(TopDrive {
     feedback_gain,
     feedback_lowpass_s,
 });
-fields!(RateOfPenetration {
-    bit_diameter_m,
-    depth_of_cut_ref_m,
-    wob_ref_n,
-    wob_threshold_n
-});
-fields!(RewardWeights {
-    rop,
-    oscillation,
-    stick,
-    action_change
-});
+fields!(RateOfPenetration { bit_diameter_m, depth_of_cut_ref_m, wob_ref_n, wob_threshold_n });
+fields!(RewardWeights { rop, oscillation, stick, action_change });
 fields!(EnvConfig {
     string,
     bit,

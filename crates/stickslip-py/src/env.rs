@@ -20,12 +20,7 @@ pub fn check_env_config(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<(
 }
 
 /// What `step_one` returns: (observation, reward, clipped action entries, info).
-type StepOne<'py> = (
-    Bound<'py, numpy::PyArray1<f32>>,
-    f64,
-    u8,
-    Bound<'py, PyDict>,
-);
+type StepOne<'py> = (Bound<'py, numpy::PyArray1<f32>>, f64, u8, Bound<'py, PyDict>);
 
 fn shared() -> PyErr {
     PyRuntimeError::new_err(
@@ -58,20 +53,11 @@ pub struct EnvBatch {
 #[pymethods]
 impl EnvBatch {
     #[new]
-    fn new(
-        py: Python<'_>,
-        config: &Bound<'_, PyAny>,
-        num_envs: &Bound<'_, PyAny>,
-    ) -> PyResult<Self> {
+    fn new(py: Python<'_>, config: &Bound<'_, PyAny>, num_envs: &Bound<'_, PyAny>) -> PyResult<Self> {
         let c: EnvConfig = from_py(config)?;
         let n: usize = crate::convert::Field::get(num_envs, "num_envs")?;
         if !(1..=1_000_000).contains(&n) {
-            return Err(invalid(
-                py,
-                "num_envs",
-                n as f64,
-                "must be an integer in [1, 1000000]",
-            ));
+            return Err(invalid(py, "num_envs", n as f64, "must be an integer in [1, 1000000]"));
         }
         let obs_dim = c.obs_dim();
         let max_episode_steps = c.max_episode_steps();
@@ -130,26 +116,19 @@ impl EnvBatch {
         let fr = friction.as_array();
         let k = idx.len();
         if seeds.len() != k || wa.shape() != [k, 2] || fr.shape() != [k, 4] {
-            return Err(PyValueError::new_err(
-                "reset: idx, seeds, warm_actions (k, 2) and friction (k, 4) must agree",
-            ));
+            return Err(PyValueError::new_err("reset: idx, seeds, warm_actions (k, 2) and friction (k, 4) must agree"));
         }
         if obs.as_array().shape() != [this.num_envs, this.obs_dim]
             || info.as_array().shape() != [this.num_envs, INFO.len()]
         {
-            return Err(PyValueError::new_err(
-                "reset: the obs or info buffer has the wrong shape",
-            ));
+            return Err(PyValueError::new_err("reset: the obs or info buffer has the wrong shape"));
         }
         let mut specs = Vec::with_capacity(k);
         let mut uidx = Vec::with_capacity(k);
         for j in 0..k {
             let i = idx[j];
             if i < 0 || i as usize >= this.num_envs {
-                return Err(PyValueError::new_err(format!(
-                    "env index {i} is out of range [0, {})",
-                    this.num_envs
-                )));
+                return Err(PyValueError::new_err(format!("env index {i} is out of range [0, {})", this.num_envs)));
             }
             uidx.push(i as usize);
             specs.push(ResetSpec {
@@ -197,19 +176,14 @@ impl EnvBatch {
         let n = this.num_envs;
         let a = actions.as_array();
         if a.shape() != [n, 2] {
-            return Err(PyValueError::new_err(format!(
-                "actions must have shape ({n}, 2), got {:?}",
-                a.shape()
-            )));
+            return Err(PyValueError::new_err(format!("actions must have shape ({n}, 2), got {:?}", a.shape())));
         }
         if obs.as_array().shape() != [n, this.obs_dim]
             || info.as_array().shape() != [n, INFO.len()]
             || reward.as_array().len() != n
             || clipped.as_array().len() != n
         {
-            return Err(PyValueError::new_err(
-                "step: an output buffer has the wrong shape",
-            ));
+            return Err(PyValueError::new_err("step: an output buffer has the wrong shape"));
         }
         let mut clipped = clipped.as_array_mut();
         let mut new_actions = vec![[0.0; 2]; n];
@@ -255,21 +229,14 @@ impl EnvBatch {
 
     /// One control interval of a single environment (num_envs == 1): the fast
     /// path of `DrillStringEnv.step`. Returns (obs, reward, clipped entries, info dict).
-    fn step_one<'py>(
-        slf: &Bound<'py, Self>,
-        py: Python<'py>,
-        a0: f64,
-        a1: f64,
-    ) -> PyResult<StepOne<'py>> {
+    fn step_one<'py>(slf: &Bound<'py, Self>, py: Python<'py>, a0: f64, a1: f64) -> PyResult<StepOne<'py>> {
         let mut this = slf.try_borrow_mut().map_err(|_| shared())?;
         let this = &mut *this;
         if this.num_envs != 1 {
             return Err(PyValueError::new_err("step_one needs num_envs == 1"));
         }
         if !(a0.is_finite() && a1.is_finite()) {
-            return Err(PyValueError::new_err(format!(
-                "action = [{a0}, {a1}] is not finite"
-            )));
+            return Err(PyValueError::new_err(format!("action = [{a0}, {a1}] is not finite")));
         }
         let (b0, b1) = (a0.clamp(-1.0, 1.0), a1.clamp(-1.0, 1.0));
         let clipped = (b0 != a0) as u8 + (b1 != a1) as u8;
@@ -283,26 +250,14 @@ impl EnvBatch {
         for (name, get) in INFO.iter() {
             d.set_item(*name, get(&this.outs[0]))?;
         }
-        Ok((
-            numpy::PyArray1::from_vec(py, row),
-            this.outs[0].reward,
-            clipped,
-            d,
-        ))
+        Ok((numpy::PyArray1::from_vec(py, row), this.outs[0].reward, clipped, d))
     }
 
     /// The episode metrics of environment `i` so far, by name (see `EPISODE_KEYS`).
-    fn episode<'py>(
-        slf: &Bound<'py, Self>,
-        py: Python<'py>,
-        i: usize,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    fn episode<'py>(slf: &Bound<'py, Self>, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
         let this = slf.try_borrow().map_err(|_| shared())?;
         if i >= this.num_envs {
-            return Err(PyValueError::new_err(format!(
-                "env index {i} is out of range [0, {})",
-                this.num_envs
-            )));
+            return Err(PyValueError::new_err(format!("env index {i} is out of range [0, {})", this.num_envs)));
         }
         let e = this.inner.episode(i);
         let d = PyDict::new(py);

@@ -1,8 +1,6 @@
 //! One Python exception per kind of core error, with the error's fields as attributes.
 
-use pyo3::exceptions::{
-    PyKeyboardInterrupt, PyMemoryError, PyRuntimeError, PyTypeError, PyValueError,
-};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyMemoryError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
 use stickslip_core::Error;
@@ -19,12 +17,7 @@ pyo3::create_exception!(
     InvalidParameterError,
     "The time step is at or above the central-difference stability limit `.limit_s` (s)."
 );
-pyo3::create_exception!(
-    _native,
-    SimulationDiverged,
-    PyRuntimeError,
-    "The simulation state became non-finite."
-);
+pyo3::create_exception!(_native, SimulationDiverged, PyRuntimeError, "The simulation state became non-finite.");
 pyo3::create_exception!(
     _native,
     NumericalError,
@@ -46,19 +39,10 @@ pub fn to_py_err(py: Python<'_>, e: Error) -> PyErr {
     };
     let v = err.value(py);
     let _ = match e {
-        Error::InvalidParameter {
-            field,
-            value,
-            allowed,
-        } => v
-            .setattr("field", field)
-            .and(v.setattr("value", value))
-            .and(v.setattr("allowed", allowed)),
-        Error::UnstableTimeStep {
-            dt_s,
-            limit_s,
-            omega_max_rad_s,
-        } => v
+        Error::InvalidParameter { field, value, allowed } => {
+            v.setattr("field", field).and(v.setattr("value", value)).and(v.setattr("allowed", allowed))
+        }
+        Error::UnstableTimeStep { dt_s, limit_s, omega_max_rad_s } => v
             .setattr("field", "dt_s")
             .and(v.setattr("value", dt_s))
             .and(v.setattr("allowed", format!("dt_s < {limit_s} s")))
@@ -77,15 +61,8 @@ pub fn invalid(py: Python<'_>, field: &str, value: f64, allowed: impl Into<Strin
 
 /// A TypeError naming the field, what it must be and what it got.
 pub fn wrong_type(field: &str, expected: &str, got: &Bound<'_, PyAny>) -> PyErr {
-    let r = got
-        .repr()
-        .map(|r| r.to_string())
-        .unwrap_or_else(|_| "?".into());
-    let t = got
-        .get_type()
-        .name()
-        .map(|n| n.to_string())
-        .unwrap_or_else(|_| "?".into());
+    let r = got.repr().map(|r| r.to_string()).unwrap_or_else(|_| "?".into());
+    let t = got.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into());
     PyTypeError::new_err(format!("{field} must be {expected}, got {r} ({t})"))
 }
 

@@ -21,9 +21,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use stickslip_core as core;
-use stickslip_core::env::{
-    DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive,
-};
+use stickslip_core::env::{DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive};
 use stickslip_core::{BitRock, DrillString, Params, StickLaw};
 
 use convert::Field;
@@ -72,18 +70,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // pending Ctrl-C would make that import fail inside Rust).
     let _ = numpy::PyArray1::<f64>::zeros(py, [0], false);
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add(
-        "InvalidParameterError",
-        py.get_type::<errors::InvalidParameterError>(),
-    )?;
-    m.add(
-        "UnstableTimeStepError",
-        py.get_type::<errors::UnstableTimeStepError>(),
-    )?;
-    m.add(
-        "SimulationDiverged",
-        py.get_type::<errors::SimulationDiverged>(),
-    )?;
+    m.add("InvalidParameterError", py.get_type::<errors::InvalidParameterError>())?;
+    m.add("UnstableTimeStepError", py.get_type::<errors::UnstableTimeStepError>())?;
+    m.add("SimulationDiverged", py.get_type::<errors::SimulationDiverged>())?;
     m.add("NumericalError", py.get_type::<errors::NumericalError>())?;
     m.add_function(wrap_pyfunction!(sim::check_section, m)?)?;
     m.add_function(wrap_pyfunction!(sim::check_string, m)?)?;
@@ -99,17 +88,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(env::check_env_config, m)?)?;
     m.add_class::<env::EnvBatch>()?;
     m.add("DEFAULTS", defaults(py)?)?;
-    m.add(
-        "INFO_KEYS",
-        core::env::INFO.iter().map(|(k, _)| *k).collect::<Vec<_>>(),
-    )?;
-    m.add(
-        "EPISODE_KEYS",
-        core::env::EPISODE
-            .iter()
-            .map(|(k, _)| *k)
-            .collect::<Vec<_>>(),
-    )?;
+    m.add("INFO_KEYS", core::env::INFO.iter().map(|(k, _)| *k).collect::<Vec<_>>())?;
+    m.add("EPISODE_KEYS", core::env::EPISODE.iter().map(|(k, _)| *k).collect::<Vec<_>>())?;
     m.add("OBS_BOUND", core::env::OBS_BOUND)?;
     m.add("OBS_BASE_DIM", core::env::OBS_BASE)?;
     m.add("DRIVE_MODES", DriveMode::NAMES.to_vec())?;

@@ -16,25 +16,19 @@ use crate::work::{run_abandonable, run_detached, run_interruptible};
 /// Validate a `Section` (field names unprefixed).
 #[pyfunction]
 pub fn check_section(py: Python<'_>, section: &Bound<'_, PyAny>) -> PyResult<()> {
-    from_py::<Section>(section)?
-        .validate_with("")
-        .map_err(|e| to_py_err(py, e))
+    from_py::<Section>(section)?.validate_with("").map_err(|e| to_py_err(py, e))
 }
 
 /// Validate a `DrillString`.
 #[pyfunction]
 pub fn check_string(py: Python<'_>, string: &Bound<'_, PyAny>) -> PyResult<()> {
-    from_py::<DrillString>(string)?
-        .validate_with("")
-        .map_err(|e| to_py_err(py, e))
+    from_py::<DrillString>(string)?.validate_with("").map_err(|e| to_py_err(py, e))
 }
 
 /// Validate a `BitRock`.
 #[pyfunction]
 pub fn check_bit(py: Python<'_>, bit: &Bound<'_, PyAny>) -> PyResult<()> {
-    from_py::<BitRock>(bit)?
-        .validate_with("")
-        .map_err(|e| to_py_err(py, e))
+    from_py::<BitRock>(bit)?.validate_with("").map_err(|e| to_py_err(py, e))
 }
 
 /// Validate a `Params` completely, including the time step's stability.
@@ -80,10 +74,7 @@ fn events_into<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, e: core::Events) ->
     d.set_item("event_sample", e.sample.into_pyarray(py))?;
     d.set_item("event_entering", e.entering.into_pyarray(py))?;
     d.set_item("event_time_s", e.time_s.into_pyarray(py))?;
-    d.set_item(
-        "event_displacement_rad",
-        e.displacement_rad.into_pyarray(py),
-    )?;
+    d.set_item("event_displacement_rad", e.displacement_rad.into_pyarray(py))?;
     Ok(())
 }
 
@@ -99,26 +90,12 @@ pub fn simulate<'py>(
     paper_stick_band_rad_s: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p: Params = from_py(params)?;
-    let opts = core::SimOptions {
-        record_every,
-        min_phase_s,
-        paper_stick_band_rad_s,
-    };
-    let tr = run_interruptible(
-        py,
-        |cancel| core::simulate_with(&p, seed, &opts, cancel),
-        |_| Ok(()),
-    )?;
+    let opts = core::SimOptions { record_every, min_phase_s, paper_stick_band_rad_s };
+    let tr = run_interruptible(py, |cancel| core::simulate_with(&p, seed, &opts, cancel), |_| Ok(()))?;
     let d = PyDict::new(py);
     d.set_item("t_s", tr.t_s.into_pyarray(py))?;
-    d.set_item(
-        "bit_displacement_rad",
-        tr.bit_displacement_rad.into_pyarray(py),
-    )?;
-    d.set_item(
-        "bit_relative_velocity_rad_s",
-        tr.bit_relative_velocity_rad_s.into_pyarray(py),
-    )?;
+    d.set_item("bit_displacement_rad", tr.bit_displacement_rad.into_pyarray(py))?;
+    d.set_item("bit_relative_velocity_rad_s", tr.bit_relative_velocity_rad_s.into_pyarray(py))?;
     d.set_item("stuck", tr.stuck.into_pyarray(py))?;
     d.set_item("bit_torque_nm", tr.bit_torque_nm.into_pyarray(py))?;
     d.set_item("surface_torque_nm", tr.surface_torque_nm.into_pyarray(py))?;
@@ -181,64 +158,26 @@ pub fn monte_carlo<'py>(
     let d = PyDict::new(py);
     d.set_item("n_samples", n)?;
     d.set_item("t_s", res.t_s.into_pyarray(py))?;
-    d.set_item(
-        "mean_displacement_rad",
-        res.mean_displacement_rad.into_pyarray(py),
-    )?;
-    d.set_item(
-        "std_displacement_rad",
-        res.std_displacement_rad.into_pyarray(py),
-    )?;
-    d.set_item(
-        "mean_relative_velocity_rad_s",
-        res.mean_relative_velocity_rad_s.into_pyarray(py),
-    )?;
-    d.set_item(
-        "std_relative_velocity_rad_s",
-        res.std_relative_velocity_rad_s.into_pyarray(py),
-    )?;
+    d.set_item("mean_displacement_rad", res.mean_displacement_rad.into_pyarray(py))?;
+    d.set_item("std_displacement_rad", res.std_displacement_rad.into_pyarray(py))?;
+    d.set_item("mean_relative_velocity_rad_s", res.mean_relative_velocity_rad_s.into_pyarray(py))?;
+    d.set_item("std_relative_velocity_rad_s", res.std_relative_velocity_rad_s.into_pyarray(py))?;
     d.set_item("stuck_fraction", res.stuck_fraction.into_pyarray(py))?;
     d.set_item("snapshot_t_s", res.snapshot_t_s.into_pyarray(py))?;
-    d.set_item(
-        "snapshot_displacement_rad",
-        res.snapshot_displacement_rad
-            .into_pyarray(py)
-            .reshape([ns, n])?,
-    )?;
+    d.set_item("snapshot_displacement_rad", res.snapshot_displacement_rad.into_pyarray(py).reshape([ns, n])?)?;
     d.set_item(
         "snapshot_relative_velocity_rad_s",
-        res.snapshot_relative_velocity_rad_s
-            .into_pyarray(py)
-            .reshape([ns, n])?,
+        res.snapshot_relative_velocity_rad_s.into_pyarray(py).reshape([ns, n])?,
     )?;
-    d.set_item(
-        "snapshot_stuck",
-        res.snapshot_stuck.into_pyarray(py).reshape([ns, n])?,
-    )?;
+    d.set_item("snapshot_stuck", res.snapshot_stuck.into_pyarray(py).reshape([ns, n])?)?;
     if let Some(g) = &opts.pdf_grid {
-        d.set_item(
-            "pdf_slip",
-            res.pdf_slip.into_pyarray(py).reshape([ns, g.n_q, g.n_u])?,
-        )?;
-        d.set_item(
-            "pdf_stick",
-            res.pdf_stick.into_pyarray(py).reshape([ns, g.n_q])?,
-        )?;
+        d.set_item("pdf_slip", res.pdf_slip.into_pyarray(py).reshape([ns, g.n_q, g.n_u])?)?;
+        d.set_item("pdf_stick", res.pdf_stick.into_pyarray(py).reshape([ns, g.n_q])?)?;
     }
     events_into(py, &d, res.events)?;
     d.set_item("path_t_s", res.path_t_s.into_pyarray(py))?;
-    d.set_item(
-        "path_displacement_rad",
-        res.path_displacement_rad
-            .into_pyarray(py)
-            .reshape([n, npt])?,
-    )?;
-    d.set_item(
-        "path_relative_velocity_rad_s",
-        res.path_relative_velocity_rad_s
-            .into_pyarray(py)
-            .reshape([n, npt])?,
-    )?;
+    d.set_item("path_displacement_rad", res.path_displacement_rad.into_pyarray(py).reshape([n, npt])?)?;
+    d.set_item("path_relative_velocity_rad_s", res.path_relative_velocity_rad_s.into_pyarray(py).reshape([n, npt])?)?;
     Ok(d)
 }
 
@@ -246,14 +185,6 @@ pub fn monte_carlo<'py>(
 /// a bit-speed record given its min, max and mean (rad/s); infinite when the
 /// mean is not positive. The environment's episode metric uses the same function.
 #[pyfunction]
-pub fn severity_index(
-    bit_speed_min_rad_s: f64,
-    bit_speed_max_rad_s: f64,
-    bit_speed_mean_rad_s: f64,
-) -> (f64, f64) {
-    core::env::severity_index(
-        bit_speed_min_rad_s,
-        bit_speed_max_rad_s,
-        bit_speed_mean_rad_s,
-    )
+pub fn severity_index(bit_speed_min_rad_s: f64, bit_speed_max_rad_s: f64, bit_speed_mean_rad_s: f64) -> (f64, f64) {
+    core::env::severity_index(bit_speed_min_rad_s, bit_speed_max_rad_s, bit_speed_mean_rad_s)
 }

@@ -20,10 +20,7 @@ pub const SIGNAL_POLL: Duration = Duration::from_millis(50);
 pub const INTERRUPTIBLE_WORK: f64 = 2.0e7;
 
 /// Run `f` without the GIL on the calling thread (short work).
-pub fn run_detached<T: Send>(
-    py: Python<'_>,
-    f: impl FnOnce() -> core::Result<T> + Send,
-) -> PyResult<T> {
+pub fn run_detached<T: Send>(py: Python<'_>, f: impl FnOnce() -> core::Result<T> + Send) -> PyResult<T> {
     match py.detach(|| catch_unwind(AssertUnwindSafe(f))) {
         Ok(Ok(v)) => Ok(v),
         Ok(Err(e)) => Err(to_py_err(py, e)),
