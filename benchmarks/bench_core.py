@@ -15,11 +15,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import os
 import sys
 import time
 from pathlib import Path
-
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -63,10 +63,12 @@ def main() -> int:
 
     # --- Monte Carlo
     for n in (200, 2000):
-        t_rs = best_of(1 if n == 2000 else reps, lambda: ss.monte_carlo(p, n_samples=n, seed=0, record_every=5))
+        # functools.partial binds this iteration's n and k (best_of calls it right away)
+        mc = functools.partial(ss.monte_carlo, p, n_samples=n, seed=0, record_every=5)
+        t_rs = best_of(1 if n == 2000 else reps, mc)
         rs = n * steps / t_rs
         k = 300 if a.quick else 1000
-        t_np = best_of(1, lambda: npref.simulate_batch(model, n, k, seed=0, law="paper", record_every=5))
+        t_np = best_of(1, functools.partial(npref.simulate_batch, model, n, k, seed=0, law="paper", record_every=5))
         nps = n * k / t_np
         rows.append((f"{n} samples, sample-steps/s", rs, nps))
         print(f"  Monte Carlo {n} x {dur:g} s: Rust {t_rs:.2f} s; NumPy would take {n * steps / nps:.1f} s")

@@ -13,15 +13,16 @@ of one env, as a share of its step time). It asserts nothing.
 from __future__ import annotations
 
 import argparse
+import functools
 import time
 
 import gymnasium as gym
 import numpy as np
 
 import stickslip as ss
-from stickslip.vector import DrillStringVectorEnv
 from stickslip import _native
 from stickslip.env import INFO_KEYS
+from stickslip.vector import DrillStringVectorEnv
 
 
 def rate(step, n_steps: int, per_call: int, reps: int) -> float:
@@ -65,7 +66,7 @@ def main() -> int:
         v = DrillStringVectorEnv(n, config=cfg)
         v.reset(seed=0)
         an = np.tile(act, (n, 1))
-        native[n] = rate(lambda: v.step(an), max(steps // 4, 10), n, reps)
+        native[n] = rate(functools.partial(v.step, an), max(steps // 4, 10), n, reps)  # binds this v, an
         rows.append((f"native vector env, {n} envs", native[n]))
 
     # raw Rust: the batch called directly
@@ -77,7 +78,8 @@ def main() -> int:
         b.reset(np.arange(n), np.arange(n, dtype=np.uint64), np.zeros((n, 2)), np.tile([0.3, 0.3, 0.21, 0.9], (n, 1)), obs, info)
         r, c = np.zeros(n), np.zeros(n, np.uint8)
         an = np.tile(act.astype(np.float64), (n, 1))
-        raw[n] = rate(lambda: b.step(an, obs, r, info, c), steps if n == 1 else max(steps // 4, 10), n, reps)
+        step = functools.partial(b.step, an, obs, r, info, c)  # binds this iteration's batch and buffers
+        raw[n] = rate(step, steps if n == 1 else max(steps // 4, 10), n, reps)
         rows.append((f"raw Rust batch, {n} envs", raw[n]))
 
     print(f"control interval {cfg.control_interval_s} s = {int(round(cfg.control_interval_s / cfg.dt_s))} FE steps")

@@ -45,20 +45,20 @@ def _tri_mul(a: Tri, x: Arr) -> Arr:
 def _factor(a: Tri) -> tuple[Arr, Arr]:
     """TridiagFactor::new -> (l, dinv): forward y_j -= l_j y_{j-1}, back (y_j - off_j x_{j+1}) dinv_j."""
     d, o = a
-    l, dinv, p = np.zeros(len(d)), np.zeros(len(d)), float(d[0])
+    low, dinv, p = np.zeros(len(d)), np.zeros(len(d)), float(d[0])  # low: the factor's l
     dinv[0] = 1.0 / p
     for j in range(1, len(d)):
-        l[j] = o[j - 1] / p
-        p = d[j] - l[j] * o[j - 1]
+        low[j] = o[j - 1] / p
+        p = d[j] - low[j] * o[j - 1]
         dinv[j] = 1.0 / p
-    return l, dinv
+    return low, dinv
 
 
 def _solve(a: Tri, b: Arr) -> Arr:
     """Tridiag::solve (Thomas) on [n, S] columns."""
-    (l, dinv), y, n = _factor(a), b.copy(), len(b)
+    (low, dinv), y, n = _factor(a), b.copy(), len(b)
     for j in range(1, n):
-        y[j] -= l[j] * y[j - 1]
+        y[j] -= low[j] * y[j - 1]
     y[n - 1] *= dinv[n - 1]
     for j in range(n - 2, -1, -1):
         y[j] = (y[j] - a[1][j] * y[j + 1]) * dinv[j]
@@ -80,7 +80,7 @@ def build(params: dict[str, Any] | None = None) -> Model:
     if unknown := set(params or {}) - set(PAPER):
         raise KeyError(f"unknown parameters {sorted(unknown)}")
     p = {**PAPER, **(params or {})}
-    els: list[tuple[float, float, float]] = []          # (l, GJ, rho J) per element
+    els: list[tuple[float, float, float]] = []          # (le, GJ, rho J) per element
     for L, od, id_, ne, *rest in p["sections"]:
         rho, G = rest or (p["density_kg_m3"], p["shear_modulus_pa"])
         od2, id2 = od * od, id_ * id_
@@ -88,8 +88,8 @@ def build(params: dict[str, Any] | None = None) -> Model:
         els += [(L / ne, G * j, rho * j)] * int(ne)
     n = len(els)
     md, mo, kd, ko = np.zeros(n + 1), np.zeros(n), np.zeros(n + 1), np.zeros(n)
-    for e, (l, gj, rj) in enumerate(els):               # assemble_free, same accumulation order
-        ke, me = gj / l, rj * l / 6.0
+    for e, (le, gj, rj) in enumerate(els):              # assemble_free, same accumulation order
+        ke, me = gj / le, rj * le / 6.0
         kd[e] += ke; kd[e + 1] += ke; ko[e] -= ke
         md[e] += 2.0 * me; md[e + 1] += 2.0 * me; mo[e] += me
     md[n] += p["tip_inertia_kg_m2"]

@@ -1,8 +1,15 @@
 #!/usr/bin/env bash
-# All set-up, then every test: the Rust tests (cargo test) and the Python tests (pytest).
+# All set-up, the lint checks, then every test: the Rust tests (cargo test) and the Python tests (pytest).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
+# lint first (each step fails the script): Rust formatting and clippy, ruff, mypy, the stub check
+echo "== lint"
+cargo fmt --all --check
+cargo clippy --all-targets --release -- -D warnings
+.venv/bin/ruff check envs training tests benchmarks docs/hooks.py
+.venv/bin/python -m mypy
+.venv/bin/python -m mypy.stubtest stickslip._native
 echo "== cargo test"
 cargo test --workspace --exclude stickslip-py
 echo "== pytest"

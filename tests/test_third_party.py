@@ -45,7 +45,10 @@ def _one_torch_thread():
 # --------------------------------------------------------------------------------------
 
 
-def layer_init(layer, std=np.sqrt(2), bias_const=0.0):
+SQRT2 = np.sqrt(2)  # CleanRL's default orthogonal gain, computed once (not in the signature)
+
+
+def layer_init(layer, std=SQRT2, bias_const=0.0):
     torch.nn.init.orthogonal_(layer.weight, std)
     torch.nn.init.constant_(layer.bias, bias_const)
     return layer

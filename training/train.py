@@ -160,7 +160,7 @@ def train(
     except KeyboardInterrupt:
         model.save(final)
         print(f"\ninterrupted: saved {final} after {model.num_timesteps} steps", file=sys.stderr)
-        raise SystemExit(130)
+        raise SystemExit(130) from None  # the interrupt is handled: exit status 130, no chained traceback
     finally:
         env.close()
         eval_env.close()

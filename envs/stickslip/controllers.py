@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .env import DRIVE_MODES, EnvConfig
+from .env import DRIVE_MODES, DriveMode, EnvConfig
 
 __all__ = ["FixedSetting", "Controller", "BASELINES", "baseline", "fixed_sweep"]
 
@@ -40,7 +40,7 @@ class FixedSetting:
         self.action = a
 
     @classmethod
-    def at(cls, config: EnvConfig, speed_rad_s: float, wob_n: float) -> "FixedSetting":
+    def at(cls, config: EnvConfig, speed_rad_s: float, wob_n: float) -> FixedSetting:
         """The fixed setting commanding ``speed_rad_s`` (rad/s) and ``wob_n`` (N)."""
         return cls(config.action_for(speed_rad_s, wob_n))
 
@@ -67,7 +67,7 @@ class Controller:
     name: str
     policy: Any
     """Anything with ``predict(obs, deterministic=True) -> (actions, state)``: an SB3 model or a baseline."""
-    drive_mode: str = "stiff_pi"
+    drive_mode: DriveMode = "stiff_pi"
 
     def config(self, base: EnvConfig) -> EnvConfig:
         """``base`` with this controller's drive mode."""
@@ -80,6 +80,10 @@ class Controller:
 BASELINES: tuple[str, ...] = ("fixed",) + DRIVE_MODES
 
 
+def _is_drive_mode(name: str) -> TypeGuard[DriveMode]:
+    return name in DRIVE_MODES
+
+
 def baseline(name: str, config: EnvConfig, action: Any = None, speed_rad_s: float | None = None, wob_n: float | None = None) -> Controller:
     """The baseline ``name`` at a fixed set-point: ``action`` in [−1, 1]², or
     ``speed_rad_s`` and ``wob_n``; default the middle of the action box."""
@@ -88,10 +92,13 @@ def baseline(name: str, config: EnvConfig, action: Any = None, speed_rad_s: floa
     if action is None:
         if (speed_rad_s is None) != (wob_n is None):
             raise ValueError("give both speed_rad_s and wob_n, or an action")
-        pol = FixedSetting.at(config, speed_rad_s, wob_n) if speed_rad_s is not None else FixedSetting([0.0, 0.0])
+        if speed_rad_s is not None and wob_n is not None:  # both given or neither (checked above)
+            pol = FixedSetting.at(config, speed_rad_s, wob_n)
+        else:
+            pol = FixedSetting([0.0, 0.0])
     else:
         pol = FixedSetting(action)
-    mode = "stiff_pi" if name == "fixed" else name
+    mode: DriveMode = name if _is_drive_mode(name) else "stiff_pi"  # "fixed" runs the stiff drive
     return Controller(name, pol, mode)
 
 

@@ -8,8 +8,9 @@ The physics runs in Rust (:class:`stickslip._native.EnvBatch`); see
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable, Literal
+from typing import Any, Literal
 
 import gymnasium as gym
 import numpy as np

@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -133,7 +134,7 @@ def evaluate(
         assert ep is not None, "the episodes did not end together"
         ep["surface_speed_rad_s"] = surf
         ep["wob_n"] = wob
-        trace["t_s"] = (np.arange(steps) + 1) * cfg.control_interval_s
+        trace["t_s"] = np.arange(1, steps + 1, dtype=np.float64) * cfg.control_interval_s
         out.append(EpisodeResults(c.name, c.drive_mode, seeds, ep, trace))
         venv.close()
         if bar is not None:
@@ -273,7 +274,7 @@ def write_report(
     safe_rows = [{k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in r.items()} for r in rows]
     paths["json"].write_text(json.dumps({"summary": safe_rows, "episodes": per_episode}, indent=1))
     plot_bars(rows, paths["bars"])
-    firsts = {}
+    firsts: dict[str, EpisodeResults] = {}
     for r in results:
         firsts.setdefault(r.name, r)
     plot_traces(list(firsts.values()), paths["traces"])

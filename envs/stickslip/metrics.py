@@ -300,7 +300,7 @@ def cycle_table(
     for s, r in enumerate(rows):
         if r:
             a[s, : len(r)] = np.array(r)
-    micro = np.where(np.isfinite(a[:, :, 7]), a[:, :, 7], -1).astype(np.int64)
+    n_micro = np.where(np.isfinite(a[:, :, 7]), a[:, :, 7], -1).astype(np.int64)
     return CycleTable(
         min_main_slip_s=float(min_main_slip_s),
         stick_enter_s=a[:, :, 0],
@@ -310,7 +310,7 @@ def cycle_table(
         leave_displacement_rad=a[:, :, 4],
         enter_s=a[:, :, 5],
         enter_displacement_rad=a[:, :, 6],
-        n_micro_slips=micro,
+        n_micro_slips=n_micro,
     )
 
 

@@ -26,8 +26,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Literal, Sequence
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -233,7 +234,7 @@ class Params:
         """Number of time steps, round(duration_s / dt_s)."""
         return max(1, math.floor(self.duration_s / self.dt_s + 0.5))  # as the core: half away from zero
 
-    def with_bit(self, **changes: object) -> "Params":
+    def with_bit(self, **changes: object) -> Params:
         """A copy with fields of :attr:`bit` changed, e.g. ``p.with_bit(stick_law="karnopp")``."""
         return dataclasses.replace(self, bit=dataclasses.replace(self.bit, **changes))  # type: ignore[arg-type]
 
@@ -275,7 +276,7 @@ class Events:
     def __len__(self) -> int:
         return int(self.time_s.shape[0])
 
-    def of_sample(self, i: int) -> "Events":
+    def of_sample(self, i: int) -> Events:
         m = self.sample == i
         return Events(self.sample[m], self.entering[m], self.time_s[m], self.displacement_rad[m])
 
@@ -352,7 +353,7 @@ class Modes:
         return self.omega_rad_s / (2.0 * np.pi)
 
 
-def invalid_parameter(field: str, value: object, allowed: str) -> InvalidParameterError:
+def invalid_parameter(field: str, value: float, allowed: str) -> InvalidParameterError:
     """An :class:`InvalidParameterError` with its ``field``, ``value`` and ``allowed`` attributes."""
     e = InvalidParameterError(f"{field} = {value!r} is invalid: {allowed}")
     e.field, e.value, e.allowed = field, value, allowed

@@ -27,12 +27,21 @@ import sys
 import textwrap
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
 from . import metrics
-from .model import MonteCarloResult, Params, PdfGrid, Trajectory, monte_carlo, natural_frequencies, simulate, stability_limit
+from .model import (
+    MonteCarloResult,
+    Params,
+    PdfGrid,
+    Trajectory,
+    monte_carlo,
+    natural_frequencies,
+    simulate,
+    stability_limit,
+)
 
 PAPER_LEAVE_S = 184.2
 PAPER_ENTER_S = 186.7
@@ -305,7 +314,14 @@ def _fig_switching(
     plt.close(fig)
 
 
-def _kw(min_phase_s: float = MIN_PHASE_S) -> dict[str, float]:
+class _EventRule(TypedDict):
+    """The event-rule keywords of :func:`~stickslip.model.simulate` and :func:`~stickslip.model.monte_carlo`."""
+
+    min_phase_s: float
+    paper_stick_band_rad_s: float
+
+
+def _kw(min_phase_s: float = MIN_PHASE_S) -> _EventRule:
     return {"min_phase_s": min_phase_s, "paper_stick_band_rad_s": PAPER_LAW_STICK_BAND_RAD_S}
 
 
@@ -337,7 +353,7 @@ def band_sweep(base: Params, n_samples: int, seed: int, duration_s: float) -> li
     rows = []
     tail0 = duration_s - 50.0
     for band in SWEEP_BANDS_RAD_S:
-        kw = {"min_phase_s": MIN_PHASE_S, "paper_stick_band_rad_s": band}
+        kw: _EventRule = {"min_phase_s": MIN_PHASE_S, "paper_stick_band_rad_s": band}
         tr = simulate(base.with_bit(noise_intensity=0.0, stick_law="paper"), record_every=1000, **kw)
         c = metrics.cycle_statistics(tr.events, tail0, duration_s)
         mc = monte_carlo(base.with_bit(stick_law="paper"), n_samples=n_samples, seed=seed, record_every=1000, **kw)
@@ -438,9 +454,9 @@ def reproduce(out: Path, n_samples: int = 2000, duration_s: float = 200.0, seed:
         t_enter = float(np.nanmedian(psw["enter_time_s"]))
         if not np.isfinite(t_enter):
             t_enter = t_leave + 2.5
-        w = tr.t_s >= duration_s - 50.0
-        qmin, qmax = tr.bit_displacement_rad[w].min(), tr.bit_displacement_rad[w].max()
-        umax = tr.bit_relative_velocity_rad_s[w].max()
+        last50 = tr.t_s >= duration_s - 50.0
+        qmin, qmax = tr.bit_displacement_rad[last50].min(), tr.bit_displacement_rad[last50].max()
+        umax = tr.bit_relative_velocity_rad_s[last50].max()
         pad = 0.15 * (qmax - qmin)
         grid = PdfGrid(qmin - pad, qmax + pad, 90, -1.0, umax * 1.25 + 1.0, 90)
         snaps = np.round(np.linspace(t_leave - 0.6, t_enter + 0.6, 10), 3)

@@ -14,7 +14,8 @@ RuntimeError, as the single env does.
 
 from __future__ import annotations
 
-from typing import Any, Iterable, Sequence
+from collections.abc import Iterable, Sequence
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
@@ -83,7 +84,7 @@ class DrillStringVecEnv(VecEnv):
         dones = b.t >= b.max_steps
         infos = [self._info(i) for i in range(self.num_envs)]
         done_idx = np.flatnonzero(dones)
-        for i in done_idx:
+        for i in done_idx.tolist():
             infos[i]["terminal_observation"] = obs[i].copy()
             infos[i]["TimeLimit.truncated"] = True
             for k, v in b.episode(i).items():
@@ -91,7 +92,7 @@ class DrillStringVecEnv(VecEnv):
         if done_idx.size:
             b.reset(done_idx, [None] * done_idx.size, [None] * done_idx.size)
             obs[done_idx] = b.obs[done_idx]
-            for i in done_idx:
+            for i in done_idx.tolist():
                 self.reset_infos[i] = self._info(i)
         return obs, rewards, dones.copy(), infos
 

@@ -13,7 +13,8 @@ follows exactly the trajectory of a single :class:`~stickslip.env.DrillStringEnv
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
@@ -123,7 +124,9 @@ def check_actions(actions: Any, n: int) -> NDArray[np.float64]:
 def _seed_list(seed: int | Sequence[int | None] | None, n: int) -> list[int | None]:
     if seed is None:
         return [None] * n
-    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+    if isinstance(seed, (int, np.integer)):
+        if isinstance(seed, bool):  # TypeError as before (list(True) raised it), now naming the value
+            raise TypeError(f"seed = {seed!r} is invalid: must be an int, a sequence of int or None, or None")
         return [int(seed) + i for i in range(n)]
     seeds = list(seed)
     if len(seeds) != n:
@@ -295,7 +298,7 @@ class DrillStringVectorEnv(VectorEnv):
         infos["_action_clipped"] = have
         if ended is not None and ended.any():
             ep = {k: np.zeros(self.num_envs) for k in EPISODE_KEYS}
-            for i in np.flatnonzero(ended):
+            for i in np.flatnonzero(ended).tolist():
                 for k, v in b.episode(i).items():
                     ep[k][i] = v
             for k in EPISODE_KEYS:
@@ -338,9 +341,9 @@ def stick_slip_map(
     ``warm_from_setting`` each cell's warm-up runs at its own setting (the
     question "does this setting stick-slip?"); otherwise at the env's random
     reset setting (the question "does holding this setting cure it?")."""
-    for name, v in (("n_speed", n_speed), ("n_wob", n_wob)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= 1000:
-            raise ValueError(f"{name} = {v!r} is invalid: must be an integer in [1, 1000]")
+    for name, count in (("n_speed", n_speed), ("n_wob", n_wob)):
+        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or not 1 <= count <= 1000:
+            raise ValueError(f"{name} = {count!r} is invalid: must be an integer in [1, 1000]")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed = {seed!r} is invalid: must be an integer >= 0")
     cfg = config if config is not None else EnvConfig()
