@@ -916,7 +916,7 @@ def test_randomized_friction_differs_per_episode_and_is_reproducible():
     assert not np.array_equal(fixed[0], e1[0])
     # the friction drawn from np_random (in the documented ranges) is what the episode uses
     cfg = env.config
-    noise_seed, warm, fr = draw_reset(np.random.default_rng(4), cfg, None)
+    noise_seed, warm, fr = draw_reset(np.random.default_rng(4), cfg, None)[:3]
     mu_sb, _, mu_cb, gamma = fr
     assert fr[0] == mu_sb and cfg.mu_static_range[0] <= mu_sb <= cfg.mu_static_range[1]
     assert cfg.mu_kinetic_ratio_range[0] <= mu_cb / mu_sb <= cfg.mu_kinetic_ratio_range[1]

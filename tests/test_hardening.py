@@ -704,7 +704,7 @@ def _check_field(kind: str, target: str, value: Any) -> None:
             # MSE is +inf where the bit did not advance, the severity index where the bit's mean
             # speed over the episode is not positive (both documented); everything else finite
             not_turning = info.get("episode_bit_speed_mean_rad_s", 1.0) <= 0.0
-            bad = [k for k, v in info.items() if np.ndim(v) == 0 and not (
+            bad = [k for k, v in info.items() if np.ndim(v) == 0 and not isinstance(v, str) and not (
                 np.isfinite(v) or k.endswith("mse_pa") and v == np.inf
                 or not_turning and k.startswith("episode_severity_index") and v == np.inf)]
             assert np.all(np.isfinite(obs)) and np.isfinite(r) and not bad, (

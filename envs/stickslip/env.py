@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -130,8 +130,9 @@ class EnvConfig:
     """action[1] ∈ [−1, 1] maps linearly to [wob_min, wob_max] N."""
     noise_correlation_s: float = _ENV['noise_correlation_s']
     """0: white friction noise (eq. 13); > 0: Ornstein–Uhlenbeck with this correlation time."""
-    observation: Literal["full", "surface"] = _ENV['observation']
-    """"surface": rig measurements only; "full": also the downhole bit-speed channel."""
+    observation: Literal["full", "surface", "telemetry"] = _ENV['observation']
+    """"surface": rig measurements only; "full": also the downhole mean bit speed; "telemetry": the
+    downhole mean, min and max bit speed of each period (a mud-pulse summary)."""
     downhole_delay_s: float = _ENV['downhole_delay_s']
     downhole_period_s: float = _ENV['downhole_period_s']
     """The downhole channel is the mean bit speed over each period, available after the delay."""
@@ -153,6 +154,31 @@ class EnvConfig:
     """μ_cb = μ_sb × a ratio drawn from this range."""
     gamma_range: tuple[float, float] = _ENV['gamma_range']
     """γ_b (s/rad) drawn from this range."""
+    surface_speed_noise_rad_s: float = _ENV['surface_speed_noise_rad_s']
+    """White measurement noise (standard deviation) on each observed surface speed, rad/s."""
+    surface_torque_noise_nm: float = _ENV['surface_torque_noise_nm']
+    """... on each observed surface torque, N·m."""
+    wob_noise_n: float = _ENV['wob_noise_n']
+    """... on the observed WOB (from the hook load), N."""
+    downhole_noise_rad_s: float = _ENV['downhole_noise_rad_s']
+    """... on each downhole value when it arrives, rad/s."""
+    start_smooth_probability: float = _ENV['start_smooth_probability']
+    """Probability of a start in smooth rotation: a warm-up under torque feedback at a setting drawn
+    from ``smooth_speed_action × smooth_wob_action``."""
+    start_rest_probability: float = _ENV['start_rest_probability']
+    """Probability of a start at rest (no warm-up); the rest start in developed stick-slip."""
+    smooth_speed_action: tuple[float, float] = _ENV['smooth_speed_action']
+    smooth_wob_action: tuple[float, float] = _ENV['smooth_wob_action']
+    formation_change_rate_per_s: float = _ENV['formation_change_rate_per_s']
+    """Unannounced formation changes within an episode: mean number per second (Poisson); 0 for none."""
+    formation_mu_static_range: tuple[float, float] = _ENV['formation_mu_static_range']
+    """A new formation's μ1 = μ_sb is drawn from this range."""
+    formation_mu_kinetic_ratio_range: tuple[float, float] = _ENV['formation_mu_kinetic_ratio_range']
+    """... its μ_cb/μ_sb from this range."""
+    formation_gamma_range: tuple[float, float] = _ENV['formation_gamma_range']
+    """... its velocity-weakening rate γ_b (s/rad) from this range."""
+    formation_cutting_scale_range: tuple[float, float] = _ENV['formation_cutting_scale_range']
+    """... and the factor on the cutting torque ``a`` (and its ripple) from this range."""
 
     def __post_init__(self) -> None:
         for name, cls in (("string", DrillString), ("bit", BitRock), ("drive", TopDrive),
@@ -161,7 +187,9 @@ class EnvConfig:
             if not isinstance(v, cls):
                 raise TypeError(f"{name} must be a stickslip.{cls.__name__}, got {v!r}")
         _native.check_env_config(self)  # types and ranges of every field, in Rust
-        for name in ("warmup_speed_action", "warmup_wob_action", "mu_static_range", "mu_kinetic_ratio_range", "gamma_range"):
+        for name in ("warmup_speed_action", "warmup_wob_action", "mu_static_range", "mu_kinetic_ratio_range", "gamma_range",
+                     "smooth_speed_action", "smooth_wob_action", "formation_mu_static_range",
+                     "formation_mu_kinetic_ratio_range", "formation_gamma_range", "formation_cutting_scale_range"):
             lo, hi = getattr(self, name)
             object.__setattr__(self, name, (float(lo), float(hi)))
 
@@ -230,16 +258,40 @@ def with_overrides(config: EnvConfig, overrides: dict[str, Any]) -> EnvConfig:
     return dataclasses.replace(config, **overrides)
 
 
-def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any] | None) -> tuple[int, NDArray, NDArray]:
-    """Draw one reset (noise seed, warm-up action, friction row) from ``rng``.
+#: The kinds of episode start (``reset(options={"start": ...})`` fixes one).
+START_KINDS: tuple[str, ...] = ("stick_slip", "smooth", "rest")
+_DRIVE_INDEX = {m: i for i, m in enumerate(DRIVE_MODES)}
 
-    ``options`` may fix ``warm_action`` (a pair in [−1, 1]) and ``friction``
-    (mu_static, mu_sb, mu_cb, gamma_b_s_per_rad) or the noise ``noise_seed``.
+
+class Reset(NamedTuple):
+    """One episode's start, drawn from the env's ``np_random`` (see :func:`draw_reset`)."""
+
+    seed: int
+    """Seed of the Rust noise streams (friction noise; sensor noise)."""
+    warm_action: NDArray[np.float64]
+    friction: NDArray[np.float64]
+    """(mu_static, mu_sb, mu_cb, gamma_b_s_per_rad) at the start."""
+    start: NDArray[np.float64]
+    """(warm-up intervals or -1 for the config's, the warm-up drive's index in DRIVE_MODES, cutting-torque factor)."""
+    formations: NDArray[np.float64]
+    """[change, (interval, mu_static, mu_sb, mu_cb, gamma_b_s_per_rad, cutting factor)]."""
+    kind: str
+    """The start's kind, one of :data:`START_KINDS`."""
+
+
+def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any] | None) -> Reset:
+    """Draw one reset from ``rng``: the noise seed, the warm-up action, the friction, the
+    start's kind and, with ``formation_change_rate_per_s > 0``, the formation changes.
+
+    The draws are made in a fixed order, and a configuration without start kinds or
+    formation changes draws exactly what earlier versions drew (same seed, same episode).
+    ``options`` may fix ``warm_action`` (a pair in [−1, 1]), ``friction`` (mu_static,
+    mu_sb, mu_cb, gamma_b_s_per_rad), the noise ``noise_seed`` and the ``start`` kind.
     """
     opts = dict(options or {})
-    unknown = set(opts) - {"warm_action", "friction", "noise_seed"}
+    unknown = set(opts) - {"warm_action", "friction", "noise_seed", "start"}
     if unknown:
-        raise ValueError(f"unknown reset options {sorted(unknown)}: allowed are warm_action, friction, noise_seed")
+        raise ValueError(f"unknown reset options {sorted(unknown)}: allowed are warm_action, friction, noise_seed, start")
     seed = int(rng.integers(0, 2**63, dtype=np.int64))
     lo0, hi0 = cfg.warmup_speed_action
     lo1, hi1 = cfg.warmup_wob_action
@@ -250,6 +302,30 @@ def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any]
         fr = np.array([mu_sb, mu_sb, mu_sb * rng.uniform(*cfg.mu_kinetic_ratio_range), rng.uniform(*cfg.gamma_range)])
     else:
         fr = np.array([b.mu_static, b.mu_sb, b.mu_cb, b.gamma_b_s_per_rad], dtype=float)
+    kind = "stick_slip"
+    p_smooth, p_rest = cfg.start_smooth_probability, cfg.start_rest_probability
+    if p_smooth + p_rest > 0:
+        u = rng.uniform()
+        kind = "rest" if u < p_rest else "smooth" if u < p_rest + p_smooth else "stick_slip"
+        smooth_warm = np.array([rng.uniform(*cfg.smooth_speed_action), rng.uniform(*cfg.smooth_wob_action)])
+    formations = np.zeros((0, 6))
+    if cfg.formation_change_rate_per_s > 0:
+        rows = []
+        t = rng.exponential(1.0 / cfg.formation_change_rate_per_s)
+        while t < cfg.episode_s:
+            mu = rng.uniform(*cfg.formation_mu_static_range)
+            rows.append([np.floor(t / cfg.control_interval_s), mu, mu, mu * rng.uniform(*cfg.formation_mu_kinetic_ratio_range),
+                         rng.uniform(*cfg.formation_gamma_range), rng.uniform(*cfg.formation_cutting_scale_range)])
+            t += rng.exponential(1.0 / cfg.formation_change_rate_per_s)
+        formations = np.array(rows, dtype=float).reshape(-1, 6)
+    if "start" in opts:
+        if opts["start"] not in START_KINDS:
+            raise ValueError(f"options['start'] = {opts['start']!r} is invalid: must be one of {START_KINDS}")
+        kind = opts["start"]
+        if kind == "smooth" and p_smooth + p_rest == 0:
+            smooth_warm = np.array([rng.uniform(*cfg.smooth_speed_action), rng.uniform(*cfg.smooth_wob_action)])
+    if kind == "smooth":
+        warm = smooth_warm
     if "warm_action" in opts:
         warm = np.asarray(opts["warm_action"], dtype=float).reshape(-1)
         if warm.shape != (2,) or not np.all(np.isfinite(warm)) or np.any(np.abs(warm) > 1):
@@ -270,7 +346,12 @@ def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any]
         if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or not 0 <= int(s) < 2**64:
             raise ValueError(f"options['noise_seed'] = {s!r} is invalid: must be an integer in [0, 2**64)")
         seed = int(s)
-    return seed, warm, fr
+    start = np.array([
+        0.0 if kind == "rest" else -1.0,
+        _DRIVE_INDEX["torque_feedback" if kind == "smooth" else "stiff_pi"],
+        1.0,
+    ])
+    return Reset(seed, warm, fr, start, formations, kind)
 
 
 class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -411,15 +492,17 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        s, warm, fr = draw_reset(self.np_random, self.config, options)
+        r = draw_reset(self.np_random, self.config, options)
         self._needs_reset = True
         self._batch.reset(
-            np.zeros(1, np.int64), np.array([s], np.uint64), warm[None, :], fr[None, :], self._obs, self._info
+            np.zeros(1, np.int64), np.array([r.seed], np.uint64), r.warm_action[None, :], r.friction[None, :],
+            self._obs, self._info, r.start[None, :], [r.formations],
         )
         self._t = 0
         self._needs_reset = False
         info = self._info_dict(0)
-        info["warm_action"] = warm.copy()
+        info["warm_action"] = r.warm_action.copy()
+        info["start"] = r.kind
         if self.render_mode is not None:
             self._history = [self._record(info)]
         if self.render_mode == "human":
@@ -452,6 +535,10 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             if self.render_mode == "human":
                 self.render()
         return obs, reward, False, truncated, info
+
+    def formation(self) -> dict[str, float]:
+        """The friction coefficients and cutting-torque factor the bit meets now (read back from Rust)."""
+        return self._batch.formation(0)
 
     def episode_metrics(self) -> dict[str, float]:
         """The episode's metrics so far (:data:`EPISODE_KEYS`, prefixed ``episode_``).

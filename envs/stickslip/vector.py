@@ -67,6 +67,7 @@ class NativeBatch:
         self.clipped = np.zeros(n, np.uint8)
         self.t = np.zeros(n, np.int64)
         self.warm = np.zeros((n, 2))
+        self.start_kind: list[str] = ["stick_slip"] * n
         self.rngs: list[np.random.Generator | None] = [None] * n
 
     def reset(self, idx: NDArray[np.int64], seeds: Sequence[int | None], options: Sequence[dict[str, Any] | None]) -> None:
@@ -75,12 +76,20 @@ class NativeBatch:
         seed_col = np.zeros(k, np.uint64)
         warm = np.zeros((k, 2))
         fric = np.zeros((k, 4))
+        starts = np.zeros((k, 3))
+        formations = []
+        kinds = []
         for j, i in enumerate(idx):
             s = seeds[j]
             if s is not None or self.rngs[i] is None:
                 self.rngs[i], _ = seeding.np_random(s)
-            seed_col[j], warm[j], fric[j] = draw_reset(self.rngs[i], self.config, options[j])
-        self.engine.reset(np.asarray(idx, np.int64), seed_col, warm, fric, self.obs, self.info)
+            r = draw_reset(self.rngs[i], self.config, options[j])
+            seed_col[j], warm[j], fric[j], starts[j] = r.seed, r.warm_action, r.friction, r.start
+            formations.append(r.formations)
+            kinds.append(r.kind)
+        self.engine.reset(np.asarray(idx, np.int64), seed_col, warm, fric, self.obs, self.info, starts, formations)
+        for j, i in enumerate(idx):
+            self.start_kind[i] = kinds[j]
         self.t[idx] = 0
         self.clipped[idx] = 0
         self.warm[idx] = warm
@@ -282,6 +291,10 @@ class DrillStringVectorEnv(VectorEnv):
         warm = np.zeros((self.num_envs, 2))
         warm[have] = self._b.warm[have]
         infos["warm_action"], infos["_warm_action"] = warm, have.copy()
+        start = np.full(self.num_envs, None, dtype=object)
+        for i in np.flatnonzero(have):
+            start[i] = self._b.start_kind[i]
+        infos["start"], infos["_start"] = start, have.copy()
 
     def _infos(self, have: NDArray[np.bool_], ended: NDArray[np.bool_] | None = None) -> dict[str, Any]:
         # one copy of the info block; every key is a row of it (0 outside ``have``), and

@@ -14,7 +14,7 @@ fn main() {
         let mut line = String::new();
         for j in 0..9 {
             let a1 = -1.0 + 0.25 * j as f64;
-            let r = ResetSpec { seed: 1, warm_action: [a0, a1], friction: m.friction() };
+            let r = ResetSpec::new(1, [a0, a1], m.friction());
             let (mut b, _) = warm_up(&m, &r).unwrap();
             let mut o = IntervalOut::default();
             for _ in 0..600 {

@@ -212,6 +212,33 @@ pub struct EnvConfig {
     pub mu_kinetic_ratio_range: (f64, f64),
     /// γ_b drawn from this range, s/rad.
     pub gamma_range: (f64, f64),
+    /// Standard deviation of the white measurement noise on the observed surface speeds, rad/s.
+    pub surface_speed_noise_rad_s: f64,
+    /// ... on the observed surface torques, N·m.
+    pub surface_torque_noise_nm: f64,
+    /// ... on the observed WOB (hook-load based), N.
+    pub wob_noise_n: f64,
+    /// ... on each downhole (telemetry) value when it arrives, rad/s.
+    pub downhole_noise_rad_s: f64,
+    /// Probability that an episode starts in smooth rotation (a warm-up under torque feedback
+    /// at a setting drawn from `smooth_speed_action × smooth_wob_action`).
+    pub start_smooth_probability: f64,
+    /// Probability that an episode starts at rest (no warm-up).
+    pub start_rest_probability: f64,
+    /// The smooth start's speed action range.
+    pub smooth_speed_action: (f64, f64),
+    /// The smooth start's WOB action range.
+    pub smooth_wob_action: (f64, f64),
+    /// Formation changes within an episode: mean number per second (Poisson), 0 for none.
+    pub formation_change_rate_per_s: f64,
+    /// A new formation's μ1 = μ_sb is drawn from this range.
+    pub formation_mu_static_range: (f64, f64),
+    /// ... its μ_cb/μ_sb from this range.
+    pub formation_mu_kinetic_ratio_range: (f64, f64),
+    /// ... its γ_b (s/rad) from this range.
+    pub formation_gamma_range: (f64, f64),
+    /// ... and the factor on the cutting torque `a` (and its ripple `b`) from this range.
+    pub formation_cutting_scale_range: (f64, f64),
 }
 
 impl Default for EnvConfig {
@@ -246,6 +273,19 @@ impl Default for EnvConfig {
             mu_static_range: (0.25, 0.35),
             mu_kinetic_ratio_range: (0.6, 0.8),
             gamma_range: (0.5, 1.5),
+            surface_speed_noise_rad_s: 0.0,
+            surface_torque_noise_nm: 0.0,
+            wob_noise_n: 0.0,
+            downhole_noise_rad_s: 0.0,
+            start_smooth_probability: 0.0,
+            start_rest_probability: 0.0,
+            smooth_speed_action: (0.5, 1.0),
+            smooth_wob_action: (-1.0, 0.0),
+            formation_change_rate_per_s: 0.0,
+            formation_mu_static_range: (0.25, 0.4),
+            formation_mu_kinetic_ratio_range: (0.55, 0.8),
+            formation_gamma_range: (0.5, 2.0),
+            formation_cutting_scale_range: (0.6, 1.6),
         }
     }
 }
@@ -266,6 +306,12 @@ pub mod limits {
     pub const SPEED_MAX_RAD_S: f64 = 100.0;
     /// Largest WOB, N.
     pub const WOB_MAX_N: f64 = 1.0e7;
+    /// Largest factor on the cutting torque of a formation.
+    pub const CUTTING_SCALE_MAX: f64 = 100.0;
+    /// Most formation changes per second.
+    pub const FORMATION_RATE_MAX_PER_S: f64 = 1.0;
+    /// Most formation changes in one episode.
+    pub const FORMATION_CHANGES_MAX: usize = 10_000;
     /// Smallest reference WOB W_0 (`bit.wob_n`) of the earth frame, N.
     pub const REFERENCE_WOB_MIN_N: f64 = 1.0e3;
     /// Smallest and largest motor torque limit, N·m.
@@ -418,6 +464,36 @@ impl EnvConfig {
             check::within(&format!("{name}[0]"), lo, lo_ok, hi_ok, "-")?;
             check::within(&format!("{name}[1]"), hi, lo, hi_ok, &format!("and >= {name}[0] = {lo}"))?;
         }
+        for (name, (lo, hi), lo_ok, hi_ok) in [
+            ("smooth_speed_action", self.smooth_speed_action, -1.0, 1.0),
+            ("smooth_wob_action", self.smooth_wob_action, -1.0, 1.0),
+            ("formation_mu_static_range", self.formation_mu_static_range, 0.0, crate::bitrock::MU_MAX),
+            ("formation_mu_kinetic_ratio_range", self.formation_mu_kinetic_ratio_range, 0.0, 1.0),
+            ("formation_gamma_range", self.formation_gamma_range, 0.0, crate::bitrock::GAMMA_MAX_S_PER_RAD),
+            ("formation_cutting_scale_range", self.formation_cutting_scale_range, 0.0, CUTTING_SCALE_MAX),
+        ] {
+            check::within(&format!("{name}[0]"), lo, lo_ok, hi_ok, "-")?;
+            check::within(&format!("{name}[1]"), hi, lo, hi_ok, &format!("and >= {name}[0] = {lo}"))?;
+        }
+        check::within("surface_speed_noise_rad_s", self.surface_speed_noise_rad_s, 0.0, SPEED_MAX_RAD_S, "rad/s")?;
+        check::within("surface_torque_noise_nm", self.surface_torque_noise_nm, 0.0, TORQUE_LIMIT_NM.1, "N*m")?;
+        check::within("wob_noise_n", self.wob_noise_n, 0.0, WOB_MAX_N, "N")?;
+        check::within("downhole_noise_rad_s", self.downhole_noise_rad_s, 0.0, SPEED_MAX_RAD_S, "rad/s")?;
+        check::within("start_smooth_probability", self.start_smooth_probability, 0.0, 1.0, "-")?;
+        check::within(
+            "start_rest_probability",
+            self.start_rest_probability,
+            0.0,
+            1.0 - self.start_smooth_probability,
+            "- (with start_smooth_probability at most 1)",
+        )?;
+        check::within(
+            "formation_change_rate_per_s",
+            self.formation_change_rate_per_s,
+            0.0,
+            FORMATION_RATE_MAX_PER_S,
+            "1/s",
+        )?;
         Ok(())
     }
 
@@ -428,7 +504,7 @@ impl EnvConfig {
 
     /// Length of the observation vector.
     pub fn obs_dim(&self) -> usize {
-        OBS_BASE + (self.observation == Observation::Full) as usize
+        OBS_BASE + self.observation.downhole_entries()
     }
 
     /// Steps of an episode (`episode_s / control_interval_s`).
@@ -441,17 +517,31 @@ impl EnvConfig {
 /// bit-speed channel (delayed, at a lower rate).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Observation {
+    /// Surface measurements and the downhole mean bit speed.
     Full,
+    /// Surface measurements only.
     Surface,
+    /// Surface measurements and the downhole mean, min and max bit speed over each period
+    /// (a mud-pulse telemetry summary).
+    Telemetry,
 }
 
 impl Observation {
-    pub const NAMES: [&'static str; 2] = ["full", "surface"];
+    pub const NAMES: [&'static str; 3] = ["full", "surface", "telemetry"];
     pub fn from_name(name: &str) -> Option<Self> {
         match name {
             "full" => Some(Observation::Full),
             "surface" => Some(Observation::Surface),
+            "telemetry" => Some(Observation::Telemetry),
             _ => None,
+        }
+    }
+    /// How many downhole entries the observation has.
+    pub fn downhole_entries(self) -> usize {
+        match self {
+            Observation::Full => 1,
+            Observation::Surface => 0,
+            Observation::Telemetry => 3,
         }
     }
     pub fn name(self) -> &'static str {
@@ -465,14 +555,39 @@ pub const OBS_BASE: usize = 9;
 pub const OBS_BOUND: f64 = 10.0;
 
 /// How one environment starts an episode; drawn by the caller from its seeded RNG.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ResetSpec {
-    /// Seed of the friction-noise stream.
+    /// Seed of the friction-noise stream (the sensor noise uses stream 1 of the same seed).
     pub seed: u64,
     /// The fixed action of the warm-up (and the episode's "last action").
     pub warm_action: [f64; 2],
     /// This episode's friction coefficients (domain randomisation), or the config's.
     pub friction: Friction,
+    /// The start: warm-up length in control intervals (`None`: the config's `warmup_s`;
+    /// 0: the episode starts at rest) and the drive it runs under.
+    pub warmup_intervals: Option<usize>,
+    pub warmup_drive: DriveMode,
+    /// The factor on the cutting torque at the start.
+    pub cutting_scale: f64,
+    /// Formation changes: (control interval of the episode at whose start it applies,
+    /// new friction, new cutting-torque factor), in increasing interval order.
+    pub formations: Vec<(u64, Friction, f64)>,
+}
+
+impl ResetSpec {
+    /// A start of the configuration's kind: the configured warm-up under the stiff PI, the
+    /// configuration's cutting torque, no formation change.
+    pub fn new(seed: u64, warm_action: [f64; 2], friction: Friction) -> Self {
+        ResetSpec {
+            seed,
+            warm_action,
+            friction,
+            warmup_intervals: None,
+            warmup_drive: DriveMode::StiffPi,
+            cutting_scale: 1.0,
+            formations: Vec::new(),
+        }
+    }
 }
 
 /// Precomputed constants shared by all environments of a configuration.
@@ -512,6 +627,11 @@ pub struct EnvModel {
     rop_max: f64,
     dh_delay: usize,
     dh_period: usize,
+    noise_speed: f64,
+    noise_torque: f64,
+    noise_wob: f64,
+    noise_dh: f64,
+    sensor_noise: bool,
 }
 
 fn map(a: f64, lo: f64, hi: f64) -> f64 {
@@ -592,6 +712,14 @@ impl EnvModel {
             rop_max: rop_max.max(f64::MIN_POSITIVE),
             dh_delay: (c.downhole_delay_s / iv).round() as usize,
             dh_period: (c.downhole_period_s / iv).round() as usize,
+            noise_speed: c.surface_speed_noise_rad_s,
+            noise_torque: c.surface_torque_noise_nm,
+            noise_wob: c.wob_noise_n,
+            noise_dh: c.downhole_noise_rad_s,
+            sensor_noise: c.surface_speed_noise_rad_s > 0.0
+                || c.surface_torque_noise_nm > 0.0
+                || c.wob_noise_n > 0.0
+                || c.downhole_noise_rad_s > 0.0,
             cfg: c,
         })
     }
@@ -749,11 +877,22 @@ pub struct EnvBlock<const L: usize> {
     ep_tmax: [f64; L],
     /// control intervals since the episode began
     ep_intervals: [u64; L],
-    // downhole channel: ring of interval means, newest at `dh_pos - 1`
+    // downhole channel: rings of interval mean/min/max bit speed, newest at `dh_pos - 1`
     dh_hist: Vec<[f64; L]>,
+    dh_hist_min: Vec<[f64; L]>,
+    dh_hist_max: Vec<[f64; L]>,
     dh_pos: usize,
     intervals: [u64; L],
     dh_value: [f64; L],
+    dh_min: [f64; L],
+    dh_max: [f64; L],
+    // measurement noise of the last interval's observed surface values (3 speeds, 3 torques, WOB)
+    srngs: Vec<Xoshiro256PlusPlus>,
+    meas_noise: [[f64; 7]; L],
+    // the formation: factor on the cutting torque, and the changes still to come
+    cut_scale: [f64; L],
+    formations: Vec<Vec<(u64, Friction, f64)>>,
+    next_formation: [usize; L],
 }
 
 impl<const L: usize> EnvBlock<L> {
@@ -795,9 +934,18 @@ impl<const L: usize> EnvBlock<L> {
             ep_tmax: [f64::NEG_INFINITY; L],
             ep_intervals: [0; L],
             dh_hist: try_vec(m.history_len().max(1), [0.0; L], "the downhole channel's history")?,
+            dh_hist_min: try_vec(m.history_len().max(1), [0.0; L], "the downhole channel's history")?,
+            dh_hist_max: try_vec(m.history_len().max(1), [0.0; L], "the downhole channel's history")?,
             dh_pos: 0,
             intervals: [0; L],
             dh_value: [0.0; L],
+            dh_min: [0.0; L],
+            dh_max: [0.0; L],
+            srngs: (0..L as u64).map(|k| sample_rng(0, k)).collect(),
+            meas_noise: [[0.0; 7]; L],
+            cut_scale: [1.0; L],
+            formations: vec![Vec::new(); L],
+            next_formation: [0; L],
         })
     }
 
@@ -809,7 +957,12 @@ impl<const L: usize> EnvBlock<L> {
         }
         self.stuck[k] = false;
         self.rngs[k] = sample_rng(r.seed, 0);
+        self.srngs[k] = sample_rng(r.seed, 1);
         self.fr[k] = r.friction;
+        self.cut_scale[k] = r.cutting_scale;
+        self.formations[k] = r.formations.clone();
+        self.next_formation[k] = 0;
+        self.meas_noise[k] = [0.0; 7];
         let (w, wob) = m.setpoints(r.warm_action);
         self.omega_set[k] = w;
         self.wob_cmd[k] = wob;
@@ -825,10 +978,12 @@ impl<const L: usize> EnvBlock<L> {
             &mut self.vtop_prev,
             &mut self.ou,
             &mut self.dh_value,
+            &mut self.dh_min,
+            &mut self.dh_max,
         ] {
             x[k] = 0.0;
         }
-        for h in self.dh_hist.iter_mut() {
+        for h in self.dh_hist.iter_mut().chain(self.dh_hist_min.iter_mut()).chain(self.dh_hist_max.iter_mut()) {
             h[k] = 0.0;
         }
         self.intervals[k] = 0;
@@ -838,7 +993,10 @@ impl<const L: usize> EnvBlock<L> {
     /// Hand lane `k` over from the warm-up's stiff PI to the configured drive
     /// without a bump: the integral torque, the Z-Torque filter input and the
     /// torque-feedback mean start from their current values.
-    fn switch_on(&mut self, m: &EnvModel, k: usize) {
+    fn switch_on(&mut self, m: &EnvModel, k: usize, from: DriveMode) {
+        if from == m.cfg.drive.mode {
+            return;
+        }
         match m.cfg.drive.mode {
             DriveMode::StiffPi => {}
             DriveMode::SoftSpeed => {
@@ -884,7 +1042,7 @@ impl<const L: usize> EnvBlock<L> {
 
     /// One FE step of all lanes; accumulates into `acc`.
     #[inline]
-    fn fe_step(&mut self, m: &EnvModel, acc: &mut Acc<L>, warm: bool) {
+    fn fe_step(&mut self, m: &EnvModel, acc: &mut Acc<L>, mode: DriveMode) {
         let nb = m.n - 1;
         let dt = m.sweep.dt;
         // measurements at the step's start
@@ -896,7 +1054,6 @@ impl<const L: usize> EnvBlock<L> {
         }
         // the drive's controller
         let mut tm = [0.0; L];
-        let mode = if warm { DriveMode::StiffPi } else { m.cfg.drive.mode };
         match mode {
             DriveMode::StiffPi => {
                 for k in 0..L {
@@ -945,7 +1102,8 @@ impl<const L: usize> EnvBlock<L> {
                 m.white_amp * z[k]
             };
             let s = self.wob[k] * m.inv_w0;
-            other[k] = s * (cutting_torque(m.a, m.b, m.n_cut, self.q[nb][k]) + xi);
+            let c = self.cut_scale[k];
+            other[k] = s * (cutting_torque(c * m.a, c * m.b, m.n_cut, self.q[nb][k]) + xi);
         }
         let v_free = m.sweep.forward(&self.q, &self.v, &mut self.y, Some(&tm));
         let g = m.sweep.g;
@@ -971,14 +1129,25 @@ impl<const L: usize> EnvBlock<L> {
     /// One control interval of all lanes; `actions` are clipped to [−1, 1].
     /// Returns each lane's interval report (with its reward).
     pub fn interval(&mut self, m: &EnvModel, actions: &[[f64; 2]; L]) -> [IntervalOut; L] {
-        self.interval_with(m, actions, false)
+        // formation changes due at the start of this interval of the episode
+        for k in 0..L {
+            while let Some(&(at, fr, cut)) = self.formations[k].get(self.next_formation[k]) {
+                if at > self.ep_intervals[k] {
+                    break;
+                }
+                self.fr[k] = fr;
+                self.cut_scale[k] = cut;
+                self.next_formation[k] += 1;
+            }
+        }
+        self.interval_with(m, actions, m.cfg.drive.mode)
     }
 
-    fn interval_with(&mut self, m: &EnvModel, actions: &[[f64; 2]; L], warm: bool) -> [IntervalOut; L] {
+    fn interval_with(&mut self, m: &EnvModel, actions: &[[f64; 2]; L], mode: DriveMode) -> [IntervalOut; L] {
         self.command(m, actions);
         let mut acc = Acc::<L>::new();
         for _ in 0..m.steps_per_interval {
-            self.fe_step(m, &mut acc, warm);
+            self.fe_step(m, &mut acc, mode);
         }
         let mut out = acc.finish(m);
         let w = &m.cfg.reward;
@@ -1010,23 +1179,56 @@ impl<const L: usize> EnvBlock<L> {
         let h = self.dh_hist.len();
         for k in 0..L {
             self.dh_hist[self.dh_pos][k] = out[k].bit_speed_mean;
+            self.dh_hist_min[self.dh_pos][k] = out[k].bit_speed_min;
+            self.dh_hist_max[self.dh_pos][k] = out[k].bit_speed_max;
         }
         self.dh_pos = (self.dh_pos + 1) % h;
         for k in 0..L {
             self.intervals[k] += 1;
             if self.intervals[k].is_multiple_of(m.dh_period as u64) {
-                // mean of the `period` interval means that ended `delay` intervals ago
+                // mean (min, max) of the `period` intervals that ended `delay` intervals ago
                 let avail = (self.intervals[k] as usize).min(h);
-                let mut s = 0.0;
-                let mut cnt = 0.0;
+                let (mut s, mut lo, mut hi, mut cnt) = (0.0, f64::INFINITY, f64::NEG_INFINITY, 0.0);
                 for i in m.dh_delay..m.dh_delay + m.dh_period {
                     if i < avail {
-                        s += self.dh_hist[(self.dh_pos + h - 1 - i) % h][k];
+                        let j = (self.dh_pos + h - 1 - i) % h;
+                        s += self.dh_hist[j][k];
+                        lo = lo.min(self.dh_hist_min[j][k]);
+                        hi = hi.max(self.dh_hist_max[j][k]);
                         cnt += 1.0;
                     }
                 }
                 if cnt > 0.0 {
-                    self.dh_value[k] = s / cnt;
+                    let mut v = [s / cnt, lo, hi];
+                    if m.noise_dh > 0.0 {
+                        for x in v.iter_mut() {
+                            let z: f64 = self.srngs[k].sample(StandardNormal);
+                            *x = m.noise_dh.mul_add(z, *x);
+                        }
+                    }
+                    (self.dh_value[k], self.dh_min[k], self.dh_max[k]) = (v[0], v[1], v[2]);
+                }
+            }
+        }
+        // measurement noise of what the surface sensors report for this interval
+        if m.sensor_noise {
+            for k in 0..L {
+                let sd = [
+                    m.noise_speed,
+                    m.noise_speed,
+                    m.noise_speed,
+                    m.noise_torque,
+                    m.noise_torque,
+                    m.noise_torque,
+                    m.noise_wob,
+                ];
+                for (x, s) in self.meas_noise[k].iter_mut().zip(sd) {
+                    *x = if s > 0.0 {
+                        let z: f64 = self.srngs[k].sample(StandardNormal);
+                        s * z
+                    } else {
+                        0.0
+                    };
                 }
             }
         }
@@ -1038,19 +1240,23 @@ impl<const L: usize> EnvBlock<L> {
         let c = &m.cfg;
         let ws = 1.0 / c.speed_max_rad_s;
         let ts = 1.0 / c.drive.torque_limit_nm;
+        let e = &self.meas_noise[k];
         let vals = [
-            o.surface_speed_mean * ws,
-            o.surface_speed_min * ws,
-            o.surface_speed_max * ws,
-            o.surface_torque_mean * ts,
-            o.surface_torque_min * ts,
-            o.surface_torque_max * ts,
-            o.wob / c.wob_max_n,
+            (o.surface_speed_mean + e[0]) * ws,
+            (o.surface_speed_min + e[1]) * ws,
+            (o.surface_speed_max + e[2]) * ws,
+            (o.surface_torque_mean + e[3]) * ts,
+            (o.surface_torque_min + e[4]) * ts,
+            (o.surface_torque_max + e[5]) * ts,
+            (o.wob + e[6]) / c.wob_max_n,
             self.action[k][0],
             self.action[k][1],
             self.dh_value[k] * ws,
+            self.dh_min[k] * ws,
+            self.dh_max[k] * ws,
         ];
-        for (dst, v) in obs.iter_mut().zip(vals.iter()) {
+        let n = OBS_BASE + c.observation.downhole_entries();
+        for (dst, v) in obs.iter_mut().zip(vals.iter()).take(n) {
             *dst = v.clamp(-OBS_BOUND, OBS_BOUND) as f32;
         }
     }
@@ -1096,6 +1302,8 @@ impl<const L: usize> EnvBlock<L> {
                 o.bit_speed_mean,
                 o.rop_m_s,
                 self.dh_value[k],
+                self.dh_min[k],
+                self.dh_max[k],
             ]
             .iter()
             .all(|x| x.is_finite())
@@ -1109,7 +1317,9 @@ impl<const L: usize> EnvBlock<L> {
         }
         self.stuck[k] = src.stuck[sk];
         self.rngs[k] = src.rngs[sk].clone();
+        self.srngs[k] = src.srngs[sk].clone();
         self.fr[k] = src.fr[sk];
+        self.formations[k] = src.formations[sk].clone();
         macro_rules! cp {
             ($($f:ident),*) => { $( self.$f[k] = src.$f[sk]; )* };
         }
@@ -1137,12 +1347,20 @@ impl<const L: usize> EnvBlock<L> {
             ep_tmax,
             ep_intervals,
             intervals,
-            dh_value
+            dh_value,
+            dh_min,
+            dh_max,
+            meas_noise,
+            cut_scale,
+            next_formation
         );
         // the downhole history is stored newest-last relative to each block's ring position
         let h = self.dh_hist.len();
         for i in 0..h {
-            self.dh_hist[(self.dh_pos + h - 1 - i) % h][k] = src.dh_hist[(src.dh_pos + h - 1 - i) % h][sk];
+            let (a, b) = ((self.dh_pos + h - 1 - i) % h, (src.dh_pos + h - 1 - i) % h);
+            self.dh_hist[a][k] = src.dh_hist[b][sk];
+            self.dh_hist_min[a][k] = src.dh_hist_min[b][sk];
+            self.dh_hist_max[a][k] = src.dh_hist_max[b][sk];
         }
     }
 }
@@ -1295,9 +1513,9 @@ impl<const L: usize> Acc<L> {
 }
 
 /// Reset one environment: at rest, then `warmup_intervals` control intervals
-/// at the fixed warm-up action under the stiff PI drive (the rig before any
-/// mitigation is switched on), in a one-lane block; then the configured drive
-/// takes over without a bump. The episode's accumulators start after the warm-up.
+/// at the fixed warm-up action under the warm-up drive (by default the stiff PI,
+/// the rig before any mitigation is switched on), in a one-lane block; then the
+/// configured drive takes over without a bump. The episode's accumulators start after the warm-up.
 pub fn warm_up(m: &EnvModel, r: &ResetSpec) -> Result<(EnvBlock<1>, IntervalOut)> {
     warm_up_with(m, r, &NEVER)
 }
@@ -1312,18 +1530,49 @@ pub fn warm_up_with(m: &EnvModel, r: &ResetSpec, cancel: &AtomicBool) -> Result<
             format!("{:?} must be two finite numbers in [-1, 1]", r.warm_action),
         ));
     }
+    check::within("cutting_scale", r.cutting_scale, 0.0, CUTTING_SCALE_MAX, "-")?;
+    if r.formations.len() > FORMATION_CHANGES_MAX {
+        return Err(Error::invalid(
+            "formations",
+            r.formations.len() as f64,
+            format!("at most {FORMATION_CHANGES_MAX} changes per episode"),
+        ));
+    }
+    for (i, (at, fr, cut)) in r.formations.iter().enumerate() {
+        fr.validate_with(&format!("formations[{i}]."))?;
+        check::within(&format!("formations[{i}].cutting_scale"), *cut, 0.0, CUTTING_SCALE_MAX, "-")?;
+        if i > 0 && *at < r.formations[i - 1].0 {
+            return Err(Error::invalid(
+                &format!("formations[{i}].interval"),
+                *at as f64,
+                "the changes must be in time order",
+            ));
+        }
+    }
+    let n_warm = r.warmup_intervals.unwrap_or(m.warmup_intervals);
+    if n_warm as f64 * m.cfg.control_interval_s > WARMUP_MAX_S + 1e-9 {
+        return Err(Error::invalid(
+            "warmup_intervals",
+            n_warm as f64,
+            format!("the warm-up must be at most {WARMUP_MAX_S} s"),
+        ));
+    }
     let mut b = EnvBlock::<1>::try_new(m)?;
     b.rest_lane(m, 0, r);
     let a = [r.warm_action];
     let mut last = IntervalOut::default();
     let every = (CANCEL_CHECK_STEPS / m.steps_per_interval).max(1);
-    for i in 0..m.warmup_intervals.max(1) {
+    for i in 0..n_warm {
         if i % every == 0 {
             cancelled(cancel)?;
         }
-        last = b.interval_with(m, &a, true)[0];
+        last = b.interval_with(m, &a, r.warmup_drive)[0];
     }
-    b.switch_on(m, 0);
+    if n_warm == 0 {
+        // at rest: what the sensors read before anything moves
+        last = IntervalOut { wob: b.wob[0], mse_pa: f64::INFINITY, ..Default::default() };
+    }
+    b.switch_on(m, 0, r.warmup_drive);
     if !b.healthy(0, &last) {
         return Err(Error::Diverged { time_s: m.cfg.warmup_s, detail: "non-finite state in the warm-up".into() });
     }
@@ -1506,6 +1755,15 @@ impl EnvBatch {
             EnvBatch::One(m, b) => b[0].observe(m, 0, o, obs),
             EnvBatch::Wide8(m, b) => b[i / 8].observe(m, i % 8, o, obs),
             EnvBatch::Wide16(m, b) => b[i / 16].observe(m, i % 16, o, obs),
+        }
+    }
+
+    /// The friction and cutting-torque factor environment `i` drills with now.
+    pub fn formation(&self, i: usize) -> (Friction, f64) {
+        match self {
+            EnvBatch::One(_, b) => (b[0].fr[0], b[0].cut_scale[0]),
+            EnvBatch::Wide8(_, b) => (b[i / 8].fr[i % 8], b[i / 8].cut_scale[i % 8]),
+            EnvBatch::Wide16(_, b) => (b[i / 16].fr[i % 16], b[i / 16].cut_scale[i % 16]),
         }
     }
 

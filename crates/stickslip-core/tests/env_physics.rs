@@ -11,7 +11,7 @@ fn model(f: impl FnOnce(&mut EnvConfig)) -> EnvModel {
 }
 
 fn spec(m: &EnvModel, a: [f64; 2]) -> ResetSpec {
-    ResetSpec { seed: 7, warm_action: a, friction: m.friction() }
+    ResetSpec::new(7, a, m.friction())
 }
 
 /// Run `n` intervals at a fixed action after the warm-up; return the last report.
@@ -140,13 +140,28 @@ fn every_drive_tracks_its_mean_set_point_and_the_soft_ones_cure_stick_slip() {
 
 #[test]
 fn one_lane_and_wide_blocks_are_bit_identical() {
-    let m = model(|c| c.noise_correlation_s = 0.3);
+    // with every per-lane feature on: coloured noise, sensor noise, telemetry, starts, formations
+    let m = model(|c| {
+        c.noise_correlation_s = 0.3;
+        c.observation = Observation::Telemetry;
+        c.downhole_period_s = 1.0;
+        c.downhole_delay_s = 0.5;
+        c.surface_torque_noise_nm = 300.0;
+        c.surface_speed_noise_rad_s = 0.05;
+        c.downhole_noise_rad_s = 0.2;
+    });
     let mut batch = EnvBatch::new(&m.cfg, 11).unwrap();
     let specs: Vec<ResetSpec> = (0..11)
         .map(|i| ResetSpec {
-            seed: 100 + i as u64,
-            warm_action: [-0.8 + 0.1 * i as f64, 0.5],
-            friction: Friction { mu1: 0.3, mu_cb: 0.2 + 0.005 * i as f64, mu_d: 0.1, gamma: 0.9 },
+            warmup_intervals: Some([0, 50, 300][i % 3]),
+            warmup_drive: if i % 2 == 0 { DriveMode::StiffPi } else { DriveMode::TorqueFeedback },
+            cutting_scale: 0.8 + 0.05 * i as f64,
+            formations: vec![(5 + i as u64, Friction::new(0.35, 0.35, 0.22, 1.2), 1.3)],
+            ..ResetSpec::new(
+                100 + i as u64,
+                [-0.8 + 0.1 * i as f64, 0.5],
+                Friction { mu1: 0.3, mu_cb: 0.2 + 0.005 * i as f64, mu_d: 0.1, gamma: 0.9 },
+            )
         })
         .collect();
     let idx: Vec<usize> = (0..11).collect();
@@ -159,8 +174,46 @@ fn one_lane_and_wide_blocks_are_bit_identical() {
         for i in 0..11 {
             let o1 = singles[i].interval(&m, &[acts[i]])[0];
             assert_eq!(o1, out[i], "env {i} differs at step {step}");
+            let (mut a, mut b) = ([0f32; 12], [0f32; 12]);
+            singles[i].observe(&m, 0, &o1, &mut a);
+            batch.observe(i, &out[i], &mut b);
+            assert_eq!(a, b, "env {i}'s observation differs at step {step}");
         }
     }
+    // the formation change happened in the kernel
+    for i in 0..11 {
+        assert_eq!(batch.formation(i), (Friction::new(0.35, 0.35, 0.22, 1.2), 1.3));
+    }
+}
+
+#[test]
+fn a_formation_change_changes_the_friction_the_bit_meets() {
+    // a smooth setting (15 rad/s, 260 kN, no noise); at interval 100 the rock changes: the
+    // cutting torque grows by half and the Coulomb level falls. In steady sliding the bit torque
+    // is (W/W_0)·c·a + W r_b μ2(Ω) (the ripple averages out): the change must be exactly that.
+    let m = model(|c| c.bit.noise_intensity = 0.0);
+    let new = Friction::new(0.45, 0.45, 0.2, 2.0);
+    let r = ResetSpec { formations: vec![(100, new, 1.5)], ..ResetSpec::new(3, [1.0, -0.2], m.friction()) };
+    let (mut b, _) = warm_up(&m, &r).unwrap();
+    let mean_torque = |b: &mut EnvBlock<1>, n: usize| {
+        let mut s = 0.0;
+        for _ in 0..n {
+            let o = b.interval(&m, &[[1.0, -0.2]])[0];
+            assert_eq!(o.stuck_fraction, 0.0);
+            s += o.bit_torque_mean;
+        }
+        s / n as f64
+    };
+    let _ = mean_torque(&mut b, 40);
+    let before = mean_torque(&mut b, 60); // intervals 40..100
+    let _ = mean_torque(&mut b, 100);
+    let after = mean_torque(&mut b, 60);
+    let (w, w0, a, r_b, omega) = (2.6e5, 4.0e5, 5.0e3, 0.22, 15.0);
+    let mu = |f: Friction| f.mu_cb + f.mu_d * (-f.gamma * omega).exp();
+    let expected = w / w0 * a * 0.5 + w * r_b * (mu(new) - mu(m.friction()));
+    println!("bit torque {before:.1} -> {after:.1} N*m, change {:.1}, expected {expected:.1}", after - before);
+    assert!(((after - before) - expected).abs() < 0.05 * expected.abs(), "{} vs {expected}", after - before);
+    assert_eq!(b.interval(&m, &[[1.0, -0.2]]).len(), 1);
 }
 
 #[test]

@@ -201,6 +201,19 @@ fields!(EnvConfig {
     mu_static_range,
     mu_kinetic_ratio_range,
     gamma_range,
+    surface_speed_noise_rad_s,
+    surface_torque_noise_nm,
+    wob_noise_n,
+    downhole_noise_rad_s,
+    start_smooth_probability,
+    start_rest_probability,
+    smooth_speed_action,
+    smooth_wob_action,
+    formation_change_rate_per_s,
+    formation_mu_static_range,
+    formation_mu_kinetic_ratio_range,
+    formation_gamma_range,
+    formation_cutting_scale_range,
 });
 
 /// Read a top-level parameter object.

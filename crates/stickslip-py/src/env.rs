@@ -5,7 +5,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use stickslip_core::env::{EnvConfig, IntervalOut, ResetSpec, EPISODE, INFO};
+use stickslip_core::env::{DriveMode, EnvConfig, IntervalOut, ResetSpec, EPISODE, INFO};
 use stickslip_core::Friction;
 
 use crate::convert::from_py;
@@ -95,9 +95,13 @@ impl EnvBatch {
 
     /// Reset environments `idx` (warm-ups in parallel, GIL released).
     /// `friction` rows are (mu_static, mu_sb, mu_cb, gamma_b_s_per_rad), checked
-    /// as `BitRock` checks them; writes the first observations into rows `idx`
-    /// of `obs` and info into rows of `info`.
+    /// as `BitRock` checks them; `starts` rows are (warm-up intervals, -1 for the
+    /// config's; the warm-up drive's index in DRIVE_MODES; the cutting-torque factor);
+    /// `formations[j]` has rows (interval of the episode, mu_static, mu_sb, mu_cb,
+    /// gamma_b_s_per_rad, cutting-torque factor). Writes the first observations into
+    /// rows `idx` of `obs` and info into rows of `info`.
     #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (idx, seeds, warm_actions, friction, obs, info, starts=None, formations=None))]
     fn reset(
         slf: &Bound<'_, Self>,
         py: Python<'_>,
@@ -107,6 +111,8 @@ impl EnvBatch {
         friction: PyReadonlyArray2<'_, f64>,
         mut obs: PyReadwriteArray2<'_, f32>,
         mut info: PyReadwriteArray2<'_, f64>,
+        starts: Option<PyReadonlyArray2<'_, f64>>,
+        formations: Option<Vec<PyReadonlyArray2<'_, f64>>>,
     ) -> PyResult<()> {
         let mut this = slf.try_borrow_mut().map_err(|_| shared())?;
         let this = &mut *this;
@@ -123,6 +129,20 @@ impl EnvBatch {
         {
             return Err(PyValueError::new_err("reset: the obs or info buffer has the wrong shape"));
         }
+        let starts = starts.as_ref().map(|a| a.as_array());
+        if let Some(st) = &starts {
+            if st.shape() != [k, 3] {
+                return Err(PyValueError::new_err(format!(
+                    "reset: starts must have shape ({k}, 3), got {:?}",
+                    st.shape()
+                )));
+            }
+        }
+        if let Some(f) = &formations {
+            if f.len() != k {
+                return Err(PyValueError::new_err(format!("reset: formations must hold {k} arrays, got {}", f.len())));
+            }
+        }
         let mut specs = Vec::with_capacity(k);
         let mut uidx = Vec::with_capacity(k);
         for j in 0..k {
@@ -131,11 +151,56 @@ impl EnvBatch {
                 return Err(PyValueError::new_err(format!("env index {i} is out of range [0, {})", this.num_envs)));
             }
             uidx.push(i as usize);
-            specs.push(ResetSpec {
-                seed: seeds[j],
-                warm_action: [wa[[j, 0]], wa[[j, 1]]],
-                friction: Friction::new(fr[[j, 0]], fr[[j, 1]], fr[[j, 2]], fr[[j, 3]]),
-            });
+            let mut spec = ResetSpec::new(
+                seeds[j],
+                [wa[[j, 0]], wa[[j, 1]]],
+                Friction::new(fr[[j, 0]], fr[[j, 1]], fr[[j, 2]], fr[[j, 3]]),
+            );
+            if let Some(st) = &starts {
+                let n = st[[j, 0]];
+                if n >= 0.0 {
+                    if !(n.fract() == 0.0 && n <= 1e9) {
+                        return Err(invalid(py, "starts[:, 0] (warm-up intervals)", n, "must be -1 or a whole number"));
+                    }
+                    spec.warmup_intervals = Some(n as usize);
+                }
+                let d = st[[j, 1]];
+                spec.warmup_drive = match DriveMode::NAMES.get(d as usize) {
+                    Some(name) if d.fract() == 0.0 && d >= 0.0 => {
+                        DriveMode::from_name(name).unwrap_or(DriveMode::StiffPi)
+                    }
+                    _ => {
+                        return Err(invalid(
+                            py,
+                            "starts[:, 1] (warm-up drive)",
+                            d,
+                            format!("must index {:?}", DriveMode::NAMES),
+                        ))
+                    }
+                };
+                spec.cutting_scale = st[[j, 2]];
+            }
+            if let Some(f) = &formations {
+                let a = f[j].as_array();
+                if a.ndim() != 2 || (a.shape()[0] > 0 && a.shape()[1] != 6) {
+                    return Err(PyValueError::new_err(format!(
+                        "reset: formations[{j}] must have shape (n, 6), got {:?}",
+                        a.shape()
+                    )));
+                }
+                for r in 0..a.shape()[0] {
+                    let at = a[[r, 0]];
+                    if !(at >= 0.0 && at.fract() == 0.0 && at < 1e15) {
+                        return Err(invalid(py, "formations[:, 0] (interval)", at, "must be a whole number >= 0"));
+                    }
+                    spec.formations.push((
+                        at as u64,
+                        Friction::new(a[[r, 1]], a[[r, 2]], a[[r, 3]], a[[r, 4]]),
+                        a[[r, 5]],
+                    ));
+                }
+            }
+            specs.push(spec);
         }
         let work = k as f64 * this.inner.warmup_work();
         let inner = &mut this.inner;
@@ -251,6 +316,23 @@ impl EnvBatch {
             d.set_item(*name, get(&this.outs[0]))?;
         }
         Ok((numpy::PyArray1::from_vec(py, row), this.outs[0].reward, clipped, d))
+    }
+
+    /// The formation environment `i` drills in now: its friction coefficients and the
+    /// factor on the cutting torque (read back from the kernel).
+    fn formation<'py>(slf: &Bound<'py, Self>, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
+        let this = slf.try_borrow().map_err(|_| shared())?;
+        if i >= this.num_envs {
+            return Err(PyValueError::new_err(format!("env index {i} is out of range [0, {})", this.num_envs)));
+        }
+        let (f, c) = this.inner.formation(i);
+        let d = PyDict::new(py);
+        d.set_item("mu_static", f.mu1)?;
+        d.set_item("mu_sb", f.mu_sb())?;
+        d.set_item("mu_cb", f.mu_cb)?;
+        d.set_item("gamma_b_s_per_rad", f.gamma)?;
+        d.set_item("cutting_scale", c)?;
+        Ok(d)
     }
 
     /// The episode metrics of environment `i` so far, by name (see `EPISODE_KEYS`).
