@@ -10,7 +10,8 @@ The physics runs in Rust (``stickslip._native``); this package is its Python API
 * :mod:`stickslip.paper`: ``python -m stickslip.paper --out DIR`` reproduces the
   figures of Qiu, Yang & Butt (2016).
 * :mod:`stickslip.env`: the Gymnasium environment ``stickslip/DrillString-v0``
-  (registered on import) and its :class:`EnvConfig`; :mod:`stickslip.vector`:
+  (registered on import) and its :class:`EnvConfig`; :mod:`stickslip.scenarios`:
+  the benchmark suite's scenarios, registered as ``stickslip/<Name>-v0``; :mod:`stickslip.vector`:
   the native vector env; :mod:`stickslip.sb3`: its stable-baselines3 adapter.
 """
 
@@ -49,9 +50,15 @@ if ENV_ID not in _gym.registry:
         max_episode_steps=EnvConfig().max_episode_steps,
     )
 
+from .scenarios import SCENARIOS, Scenario, register as _register_scenarios  # noqa: E402
+
+_register_scenarios()
+
 __all__ = [
     "__version__",
     "ENV_ID",
+    "SCENARIOS",
+    "Scenario",
     "DrillStringEnv",
     "EnvConfig",
     "RateOfPenetration",

@@ -1,11 +1,40 @@
 """Type stubs of the Rust extension module (kept by hand, checked by mypy.stubtest in CI)."""
 
-from typing import Any, Callable
+from typing import Any, Callable, final
 
 import numpy as np
 from numpy.typing import NDArray
 
 __version__: str
+__all__ = [
+    "DEFAULTS",
+    "DRIVE_MODES",
+    "EPISODE_KEYS",
+    "EnvBatch",
+    "INFO_KEYS",
+    "InvalidParameterError",
+    "NumericalError",
+    "OBSERVATIONS",
+    "OBS_DIMS",
+    "OBS_BASE_DIM",
+    "OBS_BOUND",
+    "STICK_LAWS",
+    "SimulationDiverged",
+    "UnstableTimeStepError",
+    "__version__",
+    "check_bit",
+    "check_env_config",
+    "check_params",
+    "check_section",
+    "check_string",
+    "layout",
+    "modes",
+    "monte_carlo",
+    "omega_max",
+    "severity_index",
+    "simulate",
+    "stability_limit",
+]
 
 class InvalidParameterError(ValueError):
     """A parameter outside its allowed range."""
@@ -36,6 +65,7 @@ OBS_BASE_DIM: int
 DRIVE_MODES: list[str]
 STICK_LAWS: list[str]
 OBSERVATIONS: list[str]
+OBS_DIMS: dict[str, int]
 
 def check_section(section: Any) -> None: ...
 def check_string(string: Any) -> None: ...
@@ -86,6 +116,7 @@ def severity_index(
 def layout() -> tuple[int, int]:
     """(SIMD lanes, samples per parallel task)."""
 
+@final
 class EnvBatch:
     """`num_envs` drilling environments stepped in Rust (see stickslip.env / stickslip.vector)."""
 

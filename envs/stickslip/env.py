@@ -179,6 +179,11 @@ class EnvConfig:
     """... its velocity-weakening rate γ_b (s/rad) from this range."""
     formation_cutting_scale_range: tuple[float, float] = _ENV['formation_cutting_scale_range']
     """... and the factor on the cutting torque ``a`` (and its ripple) from this range."""
+    pipe_length_range_m: tuple[float, float] = _ENV['pipe_length_range_m']
+    """Per-episode length of the first section (the drill pipe), m, drawn uniformly with its element
+    length kept (so the mesh, the stability limit and the time step stay valid); (0, 0): fixed."""
+    sensor_noise_scale_range: tuple[float, float] = _ENV['sensor_noise_scale_range']
+    """Per-episode factor on every sensor-noise level, drawn uniformly from this range."""
 
     def __post_init__(self) -> None:
         for name, cls in (("string", DrillString), ("bit", BitRock), ("drive", TopDrive),
@@ -189,9 +194,15 @@ class EnvConfig:
         _native.check_env_config(self)  # types and ranges of every field, in Rust
         for name in ("warmup_speed_action", "warmup_wob_action", "mu_static_range", "mu_kinetic_ratio_range", "gamma_range",
                      "smooth_speed_action", "smooth_wob_action", "formation_mu_static_range",
-                     "formation_mu_kinetic_ratio_range", "formation_gamma_range", "formation_cutting_scale_range"):
+                     "formation_mu_kinetic_ratio_range", "formation_gamma_range", "formation_cutting_scale_range",
+                     "pipe_length_range_m", "sensor_noise_scale_range"):
             lo, hi = getattr(self, name)
             object.__setattr__(self, name, (float(lo), float(hi)))
+
+    @property
+    def varies_per_episode(self) -> bool:
+        """Whether each episode draws its own string or sensor-noise level (see :func:`episode_config`)."""
+        return self.pipe_length_range_m != (0.0, 0.0) or self.sensor_noise_scale_range[0] != self.sensor_noise_scale_range[1]
 
     @property
     def max_episode_steps(self) -> int:
@@ -200,7 +211,7 @@ class EnvConfig:
     @property
     def obs_dim(self) -> int:
         """Length of the observation vector."""
-        return _native.OBS_BASE_DIM + (self.observation == "full")
+        return int(_native.OBS_DIMS[self.observation])
 
     def setpoints(self, action: NDArray[np.floating] | tuple[float, float]) -> tuple[float, float]:
         """(surface speed rad/s, WOB N) commanded by an action in [−1, 1]²."""
@@ -277,6 +288,26 @@ class Reset(NamedTuple):
     """[change, (interval, mu_static, mu_sb, mu_cb, gamma_b_s_per_rad, cutting factor)]."""
     kind: str
     """The start's kind, one of :data:`START_KINDS`."""
+
+
+def episode_config(rng: np.random.Generator, cfg: EnvConfig) -> EnvConfig:
+    """The concrete configuration of one episode of a configuration that varies per episode:
+    the pipe's length (its element length kept) and the sensor-noise factor drawn from ``rng``
+    (in this order; nothing is drawn for what does not vary). The result varies no more."""
+    changes: dict[str, Any] = {"pipe_length_range_m": (0.0, 0.0), "sensor_noise_scale_range": (1.0, 1.0)}
+    lo, hi = cfg.pipe_length_range_m
+    if (lo, hi) != (0.0, 0.0):
+        s0 = cfg.string.sections[0]
+        length = float(rng.uniform(lo, hi))
+        n = max(1, round(length / (s0.length_m / s0.n_elements)))
+        first = dataclasses.replace(s0, length_m=length, n_elements=n)
+        changes["string"] = dataclasses.replace(cfg.string, sections=(first, *cfg.string.sections[1:]))
+    a, b = cfg.sensor_noise_scale_range
+    if a != b or a != 1.0:
+        k = float(rng.uniform(a, b)) if a != b else a
+        for name in ("surface_speed_noise_rad_s", "surface_torque_noise_nm", "wob_noise_n", "downhole_noise_rad_s"):
+            changes[name] = k * getattr(cfg, name)
+    return dataclasses.replace(cfg, **changes)
 
 
 def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any] | None) -> Reset:
@@ -469,6 +500,7 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def _build(self) -> None:
         cfg = self.config
         self._batch = _native.EnvBatch(cfg, 1)
+        self._engine_config = cfg
         self._obs = np.zeros((1, cfg.obs_dim), np.float32)
         self._info = np.zeros((1, len(INFO_KEYS)))
         self._t = 0
@@ -492,8 +524,14 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        r = draw_reset(self.np_random, self.config, options)
+        cfg = self.config
         self._needs_reset = True
+        if cfg.varies_per_episode:
+            cfg = episode_config(self.np_random, cfg)
+            if cfg != self._engine_config:
+                self._batch = _native.EnvBatch(cfg, 1)
+                self._engine_config = cfg
+        r = draw_reset(self.np_random, cfg, options)
         self._batch.reset(
             np.zeros(1, np.int64), np.array([r.seed], np.uint64), r.warm_action[None, :], r.friction[None, :],
             self._obs, self._info, r.start[None, :], [r.formations],

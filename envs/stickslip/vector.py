@@ -24,7 +24,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from . import _native
-from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, with_overrides
+from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, episode_config, with_overrides
 
 __all__ = ["DrillStringVectorEnv", "NativeBatch", "StickSlipMap", "check_actions", "stick_slip_map"]
 
@@ -60,7 +60,10 @@ class NativeBatch:
         self.config = cfg
         self.n = n = int(num_envs)
         self.max_steps = steps
-        self.engine = _native.EnvBatch(cfg, n)
+        # a configuration that varies per episode gets one engine per sub-env, rebuilt at its resets
+        self.per_env = cfg.varies_per_episode
+        self.engine = _native.EnvBatch(cfg, n) if not self.per_env else None
+        self.engines: list[Any] = [None] * n
         self.obs = np.zeros((n, cfg.obs_dim), np.float32)
         self.reward = np.zeros(n)
         self.info = np.zeros((n, len(INFO_KEYS)))
@@ -83,11 +86,21 @@ class NativeBatch:
             s = seeds[j]
             if s is not None or self.rngs[i] is None:
                 self.rngs[i], _ = seeding.np_random(s)
-            r = draw_reset(self.rngs[i], self.config, options[j])
+            cfg = self.config
+            if self.per_env:
+                cfg = episode_config(self.rngs[i], cfg)
+                self.engines[i] = _native.EnvBatch(cfg, 1)
+            r = draw_reset(self.rngs[i], cfg, options[j])
             seed_col[j], warm[j], fric[j], starts[j] = r.seed, r.warm_action, r.friction, r.start
             formations.append(r.formations)
             kinds.append(r.kind)
-        self.engine.reset(np.asarray(idx, np.int64), seed_col, warm, fric, self.obs, self.info, starts, formations)
+        if self.per_env:
+            one = np.zeros(1, np.int64)
+            for j, i in enumerate(idx):
+                self.engines[i].reset(one, seed_col[j:j + 1], warm[j:j + 1], fric[j:j + 1], self.obs[i:i + 1],
+                                      self.info[i:i + 1], starts[j:j + 1], [formations[j]])
+        else:
+            self.engine.reset(np.asarray(idx, np.int64), seed_col, warm, fric, self.obs, self.info, starts, formations)
         for j, i in enumerate(idx):
             self.start_kind[i] = kinds[j]
         self.t[idx] = 0
@@ -96,7 +109,11 @@ class NativeBatch:
 
     def step(self, actions: Any) -> None:
         a = check_actions(actions, self.n)
-        self.engine.step(a, self.obs, self.reward, self.info, self.clipped)  # ValueError if not finite
+        if self.per_env:
+            for i, e in enumerate(self.engines):
+                e.step(a[i:i + 1], self.obs[i:i + 1], self.reward[i:i + 1], self.info[i:i + 1], self.clipped[i:i + 1])
+        else:
+            self.engine.step(a, self.obs, self.reward, self.info, self.clipped)  # ValueError if not finite
         self.t += 1
         if self.reward_fn is not None:
             cols = {k: self.info[:, c] for c, k in enumerate(INFO_KEYS)}
@@ -107,7 +124,11 @@ class NativeBatch:
 
     def episode(self, i: int) -> dict[str, float]:
         """The episode metrics of sub-env ``i`` by name (:data:`~stickslip.env.EPISODE_KEYS`)."""
-        return self.engine.episode(int(i))
+        return self.engines[i].episode(0) if self.per_env else self.engine.episode(int(i))
+
+    def formation(self, i: int) -> dict[str, float]:
+        """The friction and cutting-torque factor sub-env ``i`` drills with now (read back from Rust)."""
+        return self.engines[i].formation(0) if self.per_env else self.engine.formation(int(i))
 
 
 def check_actions(actions: Any, n: int) -> NDArray[np.float64]:

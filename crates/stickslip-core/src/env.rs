@@ -239,6 +239,11 @@ pub struct EnvConfig {
     pub formation_gamma_range: (f64, f64),
     /// ... and the factor on the cutting torque `a` (and its ripple `b`) from this range.
     pub formation_cutting_scale_range: (f64, f64),
+    /// Per-episode length of the first section (the drill pipe), m, drawn from this range with
+    /// its element length kept; (0, 0) keeps the string as it is. Drawn by the Python package.
+    pub pipe_length_range_m: (f64, f64),
+    /// Per-episode factor on every sensor-noise level, drawn from this range.
+    pub sensor_noise_scale_range: (f64, f64),
 }
 
 impl Default for EnvConfig {
@@ -286,6 +291,8 @@ impl Default for EnvConfig {
             formation_mu_kinetic_ratio_range: (0.55, 0.8),
             formation_gamma_range: (0.5, 2.0),
             formation_cutting_scale_range: (0.6, 1.6),
+            pipe_length_range_m: (0.0, 0.0),
+            sensor_noise_scale_range: (1.0, 1.0),
         }
     }
 }
@@ -475,6 +482,43 @@ impl EnvConfig {
             check::within(&format!("{name}[0]"), lo, lo_ok, hi_ok, "-")?;
             check::within(&format!("{name}[1]"), hi, lo, hi_ok, &format!("and >= {name}[0] = {lo}"))?;
         }
+        let (p0, p1) = self.pipe_length_range_m;
+        if (p0, p1) != (0.0, 0.0) {
+            use crate::model::{MAX_LENGTH_M, MIN_LENGTH_M};
+            check::within(
+                "pipe_length_range_m[0]",
+                p0,
+                MIN_LENGTH_M,
+                MAX_LENGTH_M,
+                "m (or (0, 0) for a fixed string)",
+            )?;
+            check::within(
+                "pipe_length_range_m[1]",
+                p1,
+                p0,
+                MAX_LENGTH_M,
+                &format!("m, and >= pipe_length_range_m[0] = {p0}"),
+            )?;
+            let s0 = &self.string.sections[0];
+            let el = s0.length_m / s0.n_elements as f64;
+            let most = (p1 / el).round() + (self.string.n_elements() - s0.n_elements) as f64;
+            if most > crate::model::MAX_ELEMENTS as f64 {
+                return Err(Error::invalid(
+                    "pipe_length_range_m[1]",
+                    p1,
+                    format!("{most} elements (of {el} m) are more than {}", crate::model::MAX_ELEMENTS),
+                ));
+            }
+        }
+        let (n0, n1) = self.sensor_noise_scale_range;
+        check::within("sensor_noise_scale_range[0]", n0, 0.0, 100.0, "-")?;
+        check::within(
+            "sensor_noise_scale_range[1]",
+            n1,
+            n0,
+            100.0,
+            &format!("and >= sensor_noise_scale_range[0] = {n0}"),
+        )?;
         check::within("surface_speed_noise_rad_s", self.surface_speed_noise_rad_s, 0.0, SPEED_MAX_RAD_S, "rad/s")?;
         check::within("surface_torque_noise_nm", self.surface_torque_noise_nm, 0.0, TORQUE_LIMIT_NM.1, "N*m")?;
         check::within("wob_noise_n", self.wob_noise_n, 0.0, WOB_MAX_N, "N")?;

@@ -214,6 +214,8 @@ fields!(EnvConfig {
     formation_mu_kinetic_ratio_range,
     formation_gamma_range,
     formation_cutting_scale_range,
+    pipe_length_range_m,
+    sensor_noise_scale_range,
 });
 
 /// Read a top-level parameter object.

@@ -95,5 +95,11 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DRIVE_MODES", DriveMode::NAMES.to_vec())?;
     m.add("STICK_LAWS", StickLaw::NAMES.to_vec())?;
     m.add("OBSERVATIONS", Observation::NAMES.to_vec())?;
+    let dims = PyDict::new(py);
+    for name in Observation::NAMES {
+        let o = Observation::from_name(name).expect("a listed name");
+        dims.set_item(name, core::env::OBS_BASE + o.downhole_entries())?;
+    }
+    m.add("OBS_DIMS", dims)?;
     Ok(())
 }

@@ -1,0 +1,135 @@
+"""The benchmark suite: scenarios that tell stick-slip controllers apart.
+
+Each scenario is one :class:`~stickslip.env.EnvConfig`, defined here and nowhere
+else, registered on import as the Gymnasium id ``stickslip/<Name>-v0`` (the
+single env :class:`~stickslip.env.DrillStringEnv` and the native vector env):
+
+| id | string | sensing | friction and rock | what makes it hard |
+|---|---|---|---|---|
+| ``stickslip/Paper-v0`` | the paper's 1000 m of 5" pipe + 200 m of collars (f₁ = 0.28 Hz) | surface + the bit speed downhole, live | the paper's law, white noise, fixed | the start: developed stick-slip (= ``DrillString-v0``) |
+| ``stickslip/RealisticSensing-v0`` | the paper's | surface speed, torque and WOB only, with measurement noise | the paper's | no downhole data; three kinds of start (stick-slip, smooth, rest) |
+| ``stickslip/Telemetry-v0`` | the paper's | noisy surface + a mud-pulse summary (mean, min, max bit speed of 4 s, 6 s late, noisy) | the paper's | the downhole data are slow, late and noisy |
+| ``stickslip/FormationChange-v0`` | the paper's | noisy surface only | unannounced formation changes (friction, velocity weakening, cutting torque) about once a minute | a smooth string is thrown back into stick-slip: the controller must recover, not just start well |
+| ``stickslip/DeepWell-v0`` | 5000 m of 5" pipe + 200 m of collars (f₁ = 0.10 Hz), WOB 200–500 kN | noisy surface only | the paper's | every fixed setting stick-slips under the stiff drive |
+| ``stickslip/Randomised-v0`` | pipe 1–5 km drawn per episode | noisy surface, noise level ×0.5–2 per episode | friction drawn per episode, formation changes | everything varies: for training a generalist |
+
+All but ``Paper-v0`` run 180–240 s episodes whose metrics (``episode_*``) cover the
+episode from ``metrics_start_s`` on, and draw the start per episode: developed
+stick-slip (60 %), smooth rotation (20 %) or rest (20 %). What a fixed setting does
+in each scenario is measured by ``python -m training.benchmark`` and shown on its
+stick-slip maps (``docs/benchmark/``).
+
+``gymnasium.make("stickslip/DeepWell-v0", episode_s=60.0)`` overrides any field;
+:func:`config` gives a scenario's configuration, :data:`SCENARIOS` all of them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from .env import EnvConfig
+from .model import DrillString, Section
+
+__all__ = ["Scenario", "SCENARIOS", "config", "scenario", "register"]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A named, versioned environment configuration of the benchmark suite."""
+
+    name: str
+    version: int
+    config: EnvConfig
+    summary: str
+    """One sentence: what makes it hard."""
+    history: tuple[str, ...] = ("v0: first version.",)
+    """The version history (a changed default is a new version)."""
+
+    @property
+    def id(self) -> str:
+        """The Gymnasium id, ``stickslip/<name>-v<version>``."""
+        return f"stickslip/{self.name}-v{self.version}"
+
+
+#: Realistic rig sensors: white noise on each observed interval statistic.
+SURFACE_SENSORS: dict[str, Any] = dict(
+    observation="surface",
+    surface_speed_noise_rad_s=0.05,  # ~0.5 rpm
+    surface_torque_noise_nm=300.0,  # ~2 % of the drilling torque
+    wob_noise_n=5.0e3,  # hook-load based WOB
+)
+#: Three kinds of start, minutes-long episodes, metrics after the first minute.
+SUITE_EPISODES: dict[str, Any] = dict(
+    episode_s=180.0,
+    metrics_start_s=60.0,
+    start_smooth_probability=0.2,
+    start_rest_probability=0.2,
+)
+
+_PIPE = Section(length_m=1000.0, outer_diameter_m=0.127, inner_diameter_m=0.095, n_elements=20)
+_COLLAR = Section(length_m=200.0, outer_diameter_m=0.2286, inner_diameter_m=0.0762, n_elements=10)
+#: 5000 m of 5" drill pipe (50 m elements) over 200 m of collars: f₁ = 0.10 Hz.
+DEEP_STRING = DrillString(sections=(dataclasses.replace(_PIPE, length_m=5000.0, n_elements=100), _COLLAR))
+
+
+def _scenarios() -> dict[str, Scenario]:
+    base = EnvConfig()
+    out = [
+        Scenario("Paper", 0, base, "The paper's string and friction with a live downhole bit speed; starts in "
+                 "developed stick-slip. The same configuration as stickslip/DrillString-v0, kept for continuity."),
+        Scenario("RealisticSensing", 0, dataclasses.replace(base, **SURFACE_SENSORS, **SUITE_EPISODES),
+                 "Only what a rig measures in real time, with noise: surface speed, surface torque and WOB."),
+        Scenario("Telemetry", 0, dataclasses.replace(
+            base, **dict(SURFACE_SENSORS, observation="telemetry"), **SUITE_EPISODES, downhole_period_s=4.0,
+            downhole_delay_s=6.0, downhole_noise_rad_s=0.5),
+            "Noisy surface data and a mud-pulse summary of the bit speed (mean, min, max of 4 s) 6 s late."),
+        Scenario("FormationChange", 0, dataclasses.replace(
+            base, **SURFACE_SENSORS, **dict(SUITE_EPISODES, episode_s=240.0), formation_change_rate_per_s=1.0 / 60.0),
+            "New rock about once a minute, unannounced: a smooth string can be thrown back into stick-slip."),
+        Scenario("DeepWell", 0, dataclasses.replace(
+            base, **SURFACE_SENSORS, **dict(SUITE_EPISODES, episode_s=240.0, metrics_start_s=90.0),
+            string=DEEP_STRING, wob_min_n=2.0e5, warmup_s=60.0),
+            "A 5.2 km soft string (first natural frequency 0.10 Hz) on which every fixed setting stick-slips "
+            "under the stiff drive."),
+        Scenario("Randomised", 0, dataclasses.replace(
+            base, **SURFACE_SENSORS, **dict(SUITE_EPISODES, episode_s=240.0), randomize_friction=True,
+            pipe_length_range_m=(1000.0, 5000.0), sensor_noise_scale_range=(0.5, 2.0),
+            formation_change_rate_per_s=1.0 / 90.0),
+            "String length, friction, formation changes and sensor noise drawn per episode: for a generalist."),
+    ]
+    return {s.name: s for s in out}
+
+
+#: The suite, by name.
+SCENARIOS: dict[str, Scenario] = _scenarios()
+
+
+def scenario(name: str) -> Scenario:
+    """The scenario ``name`` (e.g. ``"DeepWell"``) or its id (``"stickslip/DeepWell-v0"``)."""
+    for s in SCENARIOS.values():
+        if name in (s.name, s.id):
+            return s
+    raise ValueError(f"unknown scenario {name!r}: must be one of {[s.name for s in SCENARIOS.values()]}")
+
+
+def config(name: str, **overrides: Any) -> EnvConfig:
+    """The configuration of scenario ``name``, with fields replaced by ``overrides``."""
+    cfg = scenario(name).config
+    return dataclasses.replace(cfg, **overrides) if overrides else cfg
+
+
+def register() -> None:
+    """Register every scenario with Gymnasium (done on ``import stickslip``)."""
+    import gymnasium as gym
+
+    for s in SCENARIOS.values():
+        if s.id not in gym.registry:
+            gym.register(
+                id=s.id,
+                entry_point="stickslip.env:DrillStringEnv",
+                vector_entry_point="stickslip.vector:DrillStringVectorEnv",
+                max_episode_steps=s.config.max_episode_steps,
+                kwargs={"config": s.config},
+            )
