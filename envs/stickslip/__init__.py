@@ -50,7 +50,8 @@ if ENV_ID not in _gym.registry:
         max_episode_steps=EnvConfig().max_episode_steps,
     )
 
-from .scenarios import SCENARIOS, Scenario, register as _register_scenarios  # noqa: E402
+from .scenarios import SCENARIOS, Scenario  # noqa: E402
+from .scenarios import register as _register_scenarios  # noqa: E402
 
 _register_scenarios()
 

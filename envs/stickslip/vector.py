@@ -94,7 +94,7 @@ class NativeBatch:
             seed_col[j], warm[j], fric[j], starts[j] = r.seed, r.warm_action, r.friction, r.start
             formations.append(r.formations)
             kinds.append(r.kind)
-        if self.per_env:
+        if self.engine is None:  # per_env: one engine per sub-env
             one = np.zeros(1, np.int64)
             for j, i in enumerate(idx):
                 self.engines[i].reset(one, seed_col[j:j + 1], warm[j:j + 1], fric[j:j + 1], self.obs[i:i + 1],
@@ -109,7 +109,7 @@ class NativeBatch:
 
     def step(self, actions: Any) -> None:
         a = check_actions(actions, self.n)
-        if self.per_env:
+        if self.engine is None:  # per_env
             for i, e in enumerate(self.engines):
                 e.step(a[i:i + 1], self.obs[i:i + 1], self.reward[i:i + 1], self.info[i:i + 1], self.clipped[i:i + 1])
         else:
@@ -124,11 +124,11 @@ class NativeBatch:
 
     def episode(self, i: int) -> dict[str, float]:
         """The episode metrics of sub-env ``i`` by name (:data:`~stickslip.env.EPISODE_KEYS`)."""
-        return self.engines[i].episode(0) if self.per_env else self.engine.episode(int(i))
+        return self.engines[i].episode(0) if self.engine is None else self.engine.episode(int(i))
 
     def formation(self, i: int) -> dict[str, float]:
         """The friction and cutting-torque factor sub-env ``i`` drills with now (read back from Rust)."""
-        return self.engines[i].formation(0) if self.per_env else self.engine.formation(int(i))
+        return self.engines[i].formation(0) if self.engine is None else self.engine.formation(int(i))
 
 
 def check_actions(actions: Any, n: int) -> NDArray[np.float64]:
