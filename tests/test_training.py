@@ -39,7 +39,7 @@ def tiny_config(tmp_path: Path, algo: str) -> Path:
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_short_training_saves_reloads_and_evaluates(tmp_path, algo):
     out = tmp_path / "run"
-    final = tr.train(algo, tiny_config(tmp_path, algo), out, seed=1, env_config=FAST, eval_freq=200,
+    final = tr.train(algo, tiny_config(tmp_path, algo), out, seed=1, env_config_override=FAST, eval_freq=200,
                      n_eval_episodes=2, progress_bar=False)
     assert final.is_file() and (out / "best_model.zip").is_file()
     run = json.loads((out / "run.json").read_text())

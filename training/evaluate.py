@@ -103,9 +103,11 @@ def load_policy_weights_only(path: Path) -> tuple[str, Any]:
     act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
     saved_obs = data.get("observation_space")
     dim = (saved_obs or {}).get("_shape", [None])[0] if isinstance(saved_obs, dict) else None
-    obs_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (dim if dim in (9, 10) else 10,), np.float32)
+    from stickslip import _native
+
+    obs_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (dim if dim in set(_native.OBS_DIMS.values()) else 10,), np.float32)
     if not (_space_matches(saved_obs, obs_space) and _space_matches(data.get("action_space"), act_space)):
-        raise ValueError(f"{path} is not a model of stickslip/DrillString-v0 (its observation or action space differs)")
+        raise ValueError(f"{path} is not a model of a stickslip environment (its observation or action space differs)")
     kwargs = dict(pk)
     if algo == "ppo":
         kwargs.setdefault("use_sde", bool(data.get("use_sde", False)))

@@ -1,15 +1,23 @@
 """Train a PPO or SAC controller on the native vector env.
 
-    python -m training.train --algo ppo --config training/configs/ppo.yaml [--seed 0] [--timesteps N] [--out runs/ppo_s0]
+    python -m training.train --algo ppo [--env stickslip/RealisticSensing-v0] [--config training/configs/ppo.yaml]
+        [--env-kwargs '{"episode_s": 120}'] [--seed 0] [--timesteps N] [--torch-threads 1] [--out runs/ppo_s0]
 
-Hyperparameters come from a YAML file in rl_zoo3's format (a mapping from the env
-id to ``n_envs``, ``n_timesteps``, ``policy``, ``policy_kwargs`` and the
-algorithm's own arguments). The run folder gets: ``model.zip`` (final),
-``best_model.zip`` (best on the validation episodes of the evaluation callback,
-a separate env with seeds disjoint from training and from the held-out test
-seeds), ``checkpoints/``, tensorboard logs in ``tb/``, and ``run.json`` with the
-configuration, the command line and the package versions. A progress bar shows
-the training; Ctrl-C saves ``model.zip`` before exiting.
+Hyperparameters come from a YAML file in rl_zoo3's format: a mapping from the env
+id to ``n_envs``, ``n_timesteps``, ``policy``, ``policy_kwargs``, ``env_kwargs``
+(the scenario's options: any :class:`stickslip.EnvConfig` field) and the
+algorithm's own arguments. ``--env-kwargs`` (JSON) adds to the YAML's. The run
+folder gets: ``model.zip`` (final), ``best_model.zip`` (best on the validation
+episodes of the evaluation callback, a separate env with seeds disjoint from
+training and from the held-out test seeds), ``checkpoints/``, tensorboard logs in
+``tb/``, and ``run.json`` with the env id and options, the full env configuration,
+the hyperparameters, torch's thread count, the command line and the package
+versions (``training.evaluate`` rebuilds exactly that env from it). A progress bar
+shows the training; Ctrl-C saves ``model.zip`` before exiting.
+
+torch runs with ``--torch-threads`` threads (default 1): with other work beside it
+(another run, the env's own threads) the default thread count made PPO several
+times slower than 1 thread on the 2-core machines here.
 """
 
 from __future__ import annotations
@@ -30,10 +38,13 @@ import yaml
 import stickslip
 from stickslip.env import EnvConfig
 from stickslip.evaluation import TRAIN_SEED_MAX, validation_seeds
+from stickslip.scenarios import env_config
 
 ALGOS = ("ppo", "sac")
+CONFIGS = Path(__file__).parent / "configs"
 #: rl_zoo3 keys that are not constructor arguments of the algorithm.
-_ZOO_KEYS = {"n_envs", "n_timesteps", "policy", "policy_kwargs", "normalize", "env_wrapper", "frame_stack", "callback"}
+_ZOO_KEYS = {"n_envs", "n_timesteps", "policy", "policy_kwargs", "normalize", "env_wrapper", "frame_stack", "callback",
+             "env_kwargs"}
 
 
 def load_hyperparams(path: Path, env_id: str = stickslip.ENV_ID) -> dict[str, Any]:
@@ -42,11 +53,14 @@ def load_hyperparams(path: Path, env_id: str = stickslip.ENV_ID) -> dict[str, An
         raise FileNotFoundError(f"config file {path} does not exist")
     doc = yaml.safe_load(path.read_text())
     if not isinstance(doc, dict) or env_id not in doc:
-        raise ValueError(f"{path} has no entry for {env_id!r} (rl_zoo3 format: a mapping from env id to hyperparameters)")
+        keys = sorted(doc) if isinstance(doc, dict) else []
+        raise ValueError(f"{path} has no entry for {env_id!r} (it has {keys}; rl_zoo3 format: env id -> hyperparameters)")
     hp = dict(doc[env_id])
     for k in ("normalize", "env_wrapper", "frame_stack", "callback"):
         if hp.get(k):
             raise ValueError(f"{path}: {k!r} is not supported by training.train (the env is already normalised)")
+    if not isinstance(hp.get("env_kwargs", {}), dict):
+        raise ValueError(f"{path}: env_kwargs of {env_id} must be a mapping of EnvConfig fields")
     return hp
 
 
@@ -73,7 +87,8 @@ def versions() -> dict[str, str]:
     import torch
 
     try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=Path(__file__).parent).stdout.strip()
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=False,
+                                cwd=Path(__file__).parent).stdout.strip()
     except OSError:
         commit = ""
     return {
@@ -96,19 +111,34 @@ def make_model(algo: str, hp: dict[str, Any], env: Any, seed: int, tb: str | Non
                policy_kwargs=policy_kwargs(hp.get("policy_kwargs")), **kwargs)
 
 
+def set_torch_threads(n: int) -> int:
+    """Set torch's intra-op thread count for this process; returns what torch reports."""
+    import torch
+
+    if not isinstance(n, int) or n < 1:
+        raise ValueError(f"torch threads = {n!r} is invalid: must be an integer >= 1")
+    torch.set_num_threads(n)
+    return int(torch.get_num_threads())
+
+
 def train(
     algo: str,
     config_path: Path,
     out: Path,
     seed: int = 0,
     timesteps: int | None = None,
-    env_config: EnvConfig | None = None,
+    env_config_override: EnvConfig | None = None,
     eval_freq: int = 10_000,
     n_eval_episodes: int = 16,
     progress_bar: bool = True,
     checkpoint_freq: int = 50_000,
+    env_id: str = stickslip.ENV_ID,
+    env_kwargs: dict[str, Any] | None = None,
+    torch_threads: int = 1,
 ) -> Path:
-    """Train and save; returns the path of the final model."""
+    """Train and save; returns the path of the final model. The env is ``env_id`` with
+    the YAML's ``env_kwargs`` and then ``env_kwargs`` applied (``env_config_override``
+    replaces the whole configuration, for tests)."""
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecMonitor
 
@@ -118,14 +148,17 @@ def train(
         raise ValueError(f"algo = {algo!r} is invalid: must be one of {ALGOS}")
     if not 0 <= seed < TRAIN_SEED_MAX // 1000:
         raise ValueError(f"seed = {seed} is invalid: must be in [0, {TRAIN_SEED_MAX // 1000})")
-    hp = load_hyperparams(Path(config_path))
+    hp = load_hyperparams(Path(config_path), env_id)
     n_envs = int(hp.get("n_envs", 1))
     if not 1 <= n_envs <= 1000:
         raise ValueError(f"n_envs = {n_envs} is invalid: must be in [1, 1000]")
     total = int(timesteps if timesteps is not None else hp.get("n_timesteps", 1e5))
     if total < 1:
         raise ValueError(f"timesteps = {total} is invalid: must be >= 1")
-    cfg = env_config if env_config is not None else EnvConfig()
+    kwargs = dict(hp.get("env_kwargs") or {})
+    kwargs.update(env_kwargs or {})
+    cfg = env_config_override if env_config_override is not None else env_config(env_id, kwargs)
+    threads = set_torch_threads(torch_threads)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -140,32 +173,37 @@ def train(
         "algo": algo,
         "seed": seed,
         "timesteps": total,
+        "env_id": env_id,
+        "env_kwargs": kwargs if env_config_override is None else None,
+        "env_config": dataclasses.asdict(cfg),
+        "torch_threads": threads,
         "hyperparams": hp,
         "config_file": str(config_path),
-        "env_config": dataclasses.asdict(cfg),
         "command": sys.argv,
         "versions": versions(),
         "started": time.strftime("%Y-%m-%d %H:%M:%S"),
     }
-    (out / "config.yaml").write_text(yaml.safe_dump({stickslip.ENV_ID: hp}))
+    (out / "config.yaml").write_text(yaml.safe_dump({env_id: hp}))
     callbacks = CallbackList([
         CheckpointCallback(max(checkpoint_freq // n_envs, 1), str(out / "checkpoints"), name_prefix=algo),
         EvalCallback(eval_env, n_eval_episodes=n_eval_episodes, eval_freq=max(eval_freq // n_envs, 1),
                      best_model_save_path=str(out), log_path=str(out / "eval"), deterministic=True, verbose=0),
     ])
     final = out / "model.zip"
+    t0 = time.perf_counter()
     try:
         (out / "run.json").write_text(json.dumps(run, indent=1, default=str))
         model.learn(total_timesteps=total, callback=callbacks, progress_bar=progress_bar, tb_log_name=algo)
     except KeyboardInterrupt:
         model.save(final)
         print(f"\ninterrupted: saved {final} after {model.num_timesteps} steps", file=sys.stderr)
-        raise SystemExit(130) from None  # the interrupt is handled: exit status 130, no chained traceback
+        raise SystemExit(130) from None
     finally:
         env.close()
         eval_env.close()
     model.save(final)
     run["finished"] = time.strftime("%Y-%m-%d %H:%M:%S")
+    run["train_seconds"] = time.perf_counter() - t0
     run["num_timesteps"] = int(model.num_timesteps)
     (out / "run.json").write_text(json.dumps(run, indent=1, default=str))
     return final
@@ -174,18 +212,25 @@ def train(
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m training.train", description=__doc__.splitlines()[0])
     ap.add_argument("--algo", required=True, choices=ALGOS)
+    ap.add_argument("--env", default=stickslip.ENV_ID, help="registered env id, e.g. stickslip/DeepWell-v0")
     ap.add_argument("--config", type=Path, default=None, help="rl_zoo3-format YAML (default training/configs/<algo>.yaml)")
+    ap.add_argument("--env-kwargs", default=None, help="JSON object of EnvConfig fields, added to the YAML's env_kwargs")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--timesteps", type=int, default=None, help="override n_timesteps of the config")
+    ap.add_argument("--torch-threads", type=int, default=1, help="torch threads of this process (default 1)")
     ap.add_argument("--out", type=Path, default=None, help="run folder (default runs/<algo>_s<seed>)")
     ap.add_argument("--eval-freq", type=int, default=10_000, help="env steps between validation evaluations")
     ap.add_argument("--no-progress", action="store_true")
     a = ap.parse_args(argv)
-    cfg_path = a.config or Path(__file__).parent / "configs" / f"{a.algo}.yaml"
+    cfg_path = a.config or CONFIGS / f"{a.algo}.yaml"
     out = a.out or Path("runs") / f"{a.algo}_s{a.seed}"
     try:
-        final = train(a.algo, cfg_path, out, a.seed, a.timesteps, eval_freq=a.eval_freq, progress_bar=not a.no_progress)
-    except (ValueError, FileNotFoundError) as e:
+        kw = json.loads(a.env_kwargs) if a.env_kwargs else {}
+        if not isinstance(kw, dict):
+            raise ValueError(f"--env-kwargs = {a.env_kwargs!r} must be a JSON object")
+        final = train(a.algo, cfg_path, out, a.seed, a.timesteps, eval_freq=a.eval_freq, progress_bar=not a.no_progress,
+                      env_id=a.env, env_kwargs=kw, torch_threads=a.torch_threads)
+    except (ValueError, TypeError, FileNotFoundError, json.JSONDecodeError) as e:
         ap.error(str(e))
     print(f"saved {final} (best on validation: {out / 'best_model.zip'})")
     return 0

@@ -1,6 +1,7 @@
 """Type stubs of the Rust extension module (kept by hand, checked by mypy.stubtest in CI)."""
 
-from typing import Any, Callable, final
+from collections.abc import Callable
+from typing import Any, final
 
 import numpy as np
 from numpy.typing import NDArray
@@ -139,8 +140,12 @@ class EnvBatch:
         friction: NDArray[np.float64],
         obs: NDArray[np.float32],
         info: NDArray[np.float64],
+        starts: NDArray[np.float64] | None = None,
+        formations: list[NDArray[np.float64]] | None = None,
     ) -> None:
-        """Reset envs `idx` (friction rows: mu_static, mu_sb, mu_cb, gamma_b); writes their obs and info rows."""
+        """Reset envs `idx` (friction rows: mu_static, mu_sb, mu_cb, gamma_b; starts rows: warm-up
+        intervals or -1, warm-up drive index, cutting factor; formations: (n, 6) per env); writes their
+        obs and info rows."""
     def step(
         self,
         actions: NDArray[np.float64],
@@ -152,5 +157,7 @@ class EnvBatch:
         """One control interval of every env; actions (num_envs, 2) finite, clipped to [-1, 1]; writes in place."""
     def step_one(self, a0: float, a1: float) -> tuple[NDArray[np.float32], float, int, dict[str, float]]:
         """The single-env fast path: (obs, reward, clipped entries, info dict)."""
+    def formation(self, i: int) -> dict[str, float]:
+        """The friction coefficients and cutting-torque factor env `i` drills with now."""
     def episode(self, i: int) -> dict[str, float]:
         """The episode metrics of env `i` by name (see EPISODE_KEYS)."""

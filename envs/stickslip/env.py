@@ -484,6 +484,10 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         cfg = config if config is not None else EnvConfig()
         if not isinstance(cfg, EnvConfig):
             raise TypeError(f"config must be a stickslip.EnvConfig, got {cfg!r}")
+        overrides = dict(overrides)
+        frameskip = overrides.pop("frameskip", 1)  # passed by some wrappers (e.g. TorchRL's GymEnv)
+        if frameskip != 1:
+            raise ValueError(f"frameskip = {frameskip!r} is invalid: must be 1 (lengthen control_interval_s instead)")
         if overrides:
             cfg = with_overrides(cfg, overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:

@@ -16,6 +16,7 @@ three sets are disjoint.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -73,6 +74,10 @@ METRICS: tuple[tuple[str, str, float, str, bool], ...] = (
     ("surface_torque_max_nm", "peak surface torque", 1e-3, "kN·m", True),
     ("surface_speed_rad_s", "mean surface speed", 1.0, "rad/s", False),
     ("wob_n", "mean WOB", 1e-3, "kN", False),
+    ("time_to_suppress_s", "time to suppress", 1.0, "s", True),
+    ("stick_time_s", "stick time (whole episode)", 1.0, "s", True),
+    ("torque_cycles_per_min", "torque cycles ≥ 2 kN·m", 1.0, "1/min", True),
+    ("peak_bit_speed_rad_s", "peak bit speed (whole episode)", 1.0, "rad/s", True),
 )
 
 
@@ -89,6 +94,55 @@ class EpisodeResults:
     """Per-step info of the first episode (INFO_KEYS and t_s)."""
     run: str = ""
     """The training run (seed) of an agent, for the IQM across runs."""
+    hardest: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    """Per-step traces of the episode with the highest steady-state severity (and its ``seed``)."""
+    traces: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    """Per-step traces [episode, step] of every episode (with ``keep_traces``)."""
+
+
+#: Window of the severity index behind "time to suppress", s (longer than a stick-slip period).
+SUPPRESS_WINDOW_S = 20.0
+#: Severity at or below which stick-slip counts as suppressed (the drillers' rule uses it too).
+SUPPRESS_THRESHOLD = 0.1
+#: Smallest surface-torque range that counts as a fatigue cycle, N·m.
+TORQUE_CYCLE_MIN_NM = 2.0e3
+#: The per-step info recorded for every episode (whole-episode metrics and traces).
+TRACE_KEYS = ("bit_speed_rad_s", "bit_speed_min_rad_s", "bit_speed_max_rad_s", "stuck_fraction",
+              "surface_speed_rad_s", "surface_torque_nm", "wob_n", "rop_m_s")
+
+
+def controller_config(c: Controller, base: EnvConfig) -> EnvConfig:
+    """``base`` with the controller's drive mode and its tuned drive parameters (``c.drive``, if any)."""
+    cfg = c.config(base)
+    over = dict(getattr(c, "drive", None) or {})
+    if over:
+        cfg = dataclasses.replace(cfg, drive=dataclasses.replace(cfg.drive, **over))
+    return cfg
+
+
+def whole_episode_metrics(tr: dict[str, NDArray[np.float64]], interval_s: float) -> dict[str, NDArray[np.float64]]:
+    """Metrics over the whole episode from per-step traces ``[episode, step]``:
+    ``time_to_suppress_s`` (until the :data:`SUPPRESS_WINDOW_S` severity stays
+    ≤ :data:`SUPPRESS_THRESHOLD`; inf if it never does), ``stick_time_s``,
+    ``torque_cycles_per_min`` (rainflow, ranges ≥ :data:`TORQUE_CYCLE_MIN_NM`),
+    ``peak_bit_speed_rad_s``, and the mean ``surface_speed_rad_s`` and ``wob_n``."""
+    from . import metrics
+
+    n, steps = tr["bit_speed_rad_s"].shape
+    window = max(1, min(steps, round(SUPPRESS_WINDOW_S / interval_s)))
+    out = {k: np.zeros(n) for k in ("time_to_suppress_s", "stick_time_s", "torque_cycles_per_min",
+                                    "peak_bit_speed_rad_s", "surface_speed_rad_s", "wob_n")}
+    minutes = steps * interval_s / 60.0
+    for i in range(n):
+        w = metrics.windowed_severity(tr["bit_speed_min_rad_s"][i], tr["bit_speed_max_rad_s"][i], tr["bit_speed_rad_s"][i],
+                                      window)
+        out["time_to_suppress_s"][i] = metrics.time_to_suppress(w, interval_s, SUPPRESS_THRESHOLD)
+        out["stick_time_s"][i] = tr["stuck_fraction"][i].sum() * interval_s
+        out["torque_cycles_per_min"][i] = metrics.torque_cycles(tr["surface_torque_nm"][i], TORQUE_CYCLE_MIN_NM) / minutes
+        out["peak_bit_speed_rad_s"][i] = tr["bit_speed_max_rad_s"][i].max()
+        out["surface_speed_rad_s"][i] = tr["surface_speed_rad_s"][i].mean()
+        out["wob_n"][i] = tr["wob_n"][i].mean()
+    return out
 
 
 def evaluate(
@@ -96,46 +150,64 @@ def evaluate(
     config: EnvConfig | None = None,
     n_episodes: int = 100,
     progress: bool | Callable[[str, int, int], None] = False,
+    seeds: Sequence[int] | None = None,
+    keep_traces: bool = False,
 ) -> list[EpisodeResults]:
-    """Run every controller for ``n_episodes`` held-out episodes (seeds
-    :func:`eval_seeds`), deterministic actions, one vector env per controller."""
-    if isinstance(n_episodes, bool) or not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1:
-        raise ValueError(f"n_episodes = {n_episodes!r} is invalid: must be an integer >= 1")
+    """Run every controller on the same episodes — the held-out seeds :func:`eval_seeds`
+    (``n_episodes``) unless ``seeds`` are given — with deterministic actions, all
+    episodes of a controller at once in the native vector env. Each result holds the
+    steady-state metrics (``episode_*`` of the env, from ``metrics_start_s`` on) and the
+    whole-episode metrics (:func:`whole_episode_metrics`), and the per-step traces of
+    its first and hardest episodes (of all episodes with ``keep_traces``). A policy with
+    a ``reset(n_envs)`` method is reset at the start."""
+    if seeds is None:
+        if isinstance(n_episodes, bool) or not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1:
+            raise ValueError(f"n_episodes = {n_episodes!r} is invalid: must be an integer >= 1")
+        seeds = eval_seeds(int(n_episodes))
+    seeds = [int(x) for x in seeds]
+    if not seeds:
+        raise ValueError("seeds is empty: give at least one episode")
     if not controllers:
         raise ValueError("controllers is empty: give at least one")
     base = config if config is not None else EnvConfig()
-    seeds = eval_seeds(int(n_episodes))
     bar = None
     if progress is True:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=len(controllers), unit="controller", desc="evaluating")
     out = []
+    col = {k: INFO_KEYS.index(k) for k in TRACE_KEYS}
     for c in controllers:
-        cfg = c.config(base)
+        cfg = controller_config(c, base)
         venv = DrillStringVectorEnv(len(seeds), config=cfg)
         obs, _ = venv.reset(seed=seeds)
-        steps = venv._b.max_steps
-        surf = np.zeros(len(seeds))
-        wob = np.zeros(len(seeds))
-        trace = {k: np.zeros(steps) for k in INFO_KEYS}
-        ep = None
+        b = venv._b
+        steps = b.max_steps
+        if hasattr(c.policy, "reset"):
+            c.policy.reset(len(seeds))
+        tr = {k: np.zeros((len(seeds), steps)) for k in TRACE_KEYS}
         for t in range(steps):
             act, _ = c.policy.predict(obs, deterministic=True)
-            obs, _, _, trunc, infos = venv.step(act)  # shape (episodes, 2), checked by the env
-            surf += infos["surface_speed_rad_s"] / steps
-            wob += infos["wob_n"] / steps
-            for k in INFO_KEYS:
-                trace[k][t] = infos[k][0]
-            if trunc.all():
-                ep = {k: infos["episode_" + k].copy() for k in EPISODE_KEYS}
+            b.step(act)  # shape (episodes, 2), checked by the env
+            obs = b.obs.copy()
+            for k, j in col.items():
+                tr[k][:, t] = b.info[:, j]
             if callable(progress):
                 progress(c.name, t + 1, steps)
-        assert ep is not None, "the episodes did not end together"
-        ep["surface_speed_rad_s"] = surf
-        ep["wob_n"] = wob
-        trace["t_s"] = np.arange(1, steps + 1, dtype=np.float64) * cfg.control_interval_s
-        out.append(EpisodeResults(c.name, c.drive_mode, seeds, ep, trace))
+        if not np.all(b.t >= steps):
+            raise RuntimeError("the episodes did not end together")
+        eps = [b.episode(i) for i in range(len(seeds))]
+        ep = {k: np.array([e[k] for e in eps]) for k in EPISODE_KEYS}
+        ep.update(whole_episode_metrics(tr, cfg.control_interval_s))
+        hardest = int(np.argmax(np.nan_to_num(ep["severity_index"], posinf=1e300)))
+        t_s = np.arange(1, steps + 1, dtype=np.float64) * cfg.control_interval_s
+        trace = {k: v[0].copy() for k, v in tr.items()} | {"t_s": t_s}
+        hard = {k: v[hardest].copy() for k, v in tr.items()} | {"t_s": t_s, "seed": np.array([seeds[hardest]])}
+        r = EpisodeResults(c.name, cfg.drive.mode, seeds, ep, trace)
+        r.hardest = hard
+        if keep_traces:
+            r.traces = tr
+        out.append(r)
         venv.close()
         if bar is not None:
             bar.update(1)
@@ -174,7 +246,7 @@ def bootstrap_ci(
     with np.errstate(invalid="ignore"):
         boots = np.array([stat(v[i]) for i in idx])
     a = (1 - level) / 2
-    return float(stat(v)), float(np.quantile(boots, a)), float(np.quantile(boots, 1 - a))
+    return float(stat(v)), float(np.quantile(boots, a, method="inverted_cdf")), float(np.quantile(boots, 1 - a, method="inverted_cdf"))
 
 
 def iqm(runs: Sequence[Any], n_boot: int = 2000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
@@ -193,7 +265,7 @@ def iqm(runs: Sequence[Any], n_boot: int = 2000, level: float = 0.95, seed: int 
         pick = rng.integers(0, len(rs), len(rs))
         boots[b] = iqm_of(np.concatenate([rs[j][rng.integers(0, rs[j].size, rs[j].size)] for j in pick]))
     a = (1 - level) / 2
-    return point, float(np.quantile(boots, a)), float(np.quantile(boots, 1 - a))
+    return point, float(np.quantile(boots, a, method="inverted_cdf")), float(np.quantile(boots, 1 - a, method="inverted_cdf"))
 
 
 def summarise(results: Sequence[EpisodeResults]) -> list[dict[str, Any]]:
@@ -322,3 +394,179 @@ def matched_fixed(agent: EpisodeResults, config: EnvConfig) -> Controller:
     s = float(np.clip(np.mean(agent.metrics["surface_speed_rad_s"]), config.speed_min_rad_s, config.speed_max_rad_s))
     w = float(np.clip(np.mean(agent.metrics["wob_n"]), config.wob_min_n, config.wob_max_n))
     return Controller(f"fixed at {agent.name}'s set-point ({s:.1f} rad/s, {w / 1e3:.0f} kN)", FixedSetting.at(config, s, w))
+
+
+# ------------------------------------------------------------------ baseline tuning
+
+
+class _Stacked:
+    """Several policies side by side: rows ``[start_j, start_j + n_j)`` of a batch go to policy ``j``."""
+
+    def __init__(self, parts: Sequence[tuple[Any, int]]) -> None:
+        self.parts = list(parts)
+
+    def reset(self, n_envs: int) -> None:
+        if n_envs != sum(n for _, n in self.parts):
+            raise ValueError(f"reset({n_envs}): the stacked policies hold {sum(n for _, n in self.parts)} envs")
+        for p, n in self.parts:
+            if hasattr(p, "reset"):
+                p.reset(n)
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
+        obs = np.asarray(observation)
+        out, i = [], 0
+        for p, n in self.parts:
+            a, _ = p.predict(obs[i:i + n], deterministic=deterministic)
+            out.append(np.asarray(a, dtype=np.float32).reshape(n, 2))
+            i += n
+        return np.concatenate(out), None
+
+
+def stick_slip_frequency_hz(config: EnvConfig, seed: int = 0, n_episodes: int = 4) -> float:
+    """The string's stick-slip frequency, Hz, measured: the dominant frequency of the
+    surface torque under the stiff drive at the slowest speed and largest WOB of the
+    action box, after a warm-up there (the setting where stick-slip is fully developed)."""
+    cfg = dataclasses.replace(config, drive=dataclasses.replace(config.drive, mode="stiff_pi"), metrics_start_s=0.0,
+                              start_smooth_probability=0.0, start_rest_probability=0.0, formation_change_rate_per_s=0.0)
+    v = DrillStringVectorEnv(n_episodes, config=cfg)
+    b = v._b
+    a = np.tile([-1.0, 1.0], (n_episodes, 1))
+    b.reset(np.arange(n_episodes), [seed + i for i in range(n_episodes)], [{"warm_action": a[0]}] * n_episodes)
+    j = INFO_KEYS.index("surface_torque_nm")
+    x = np.zeros((n_episodes, b.max_steps))
+    for t in range(b.max_steps):
+        b.step(a)
+        x[:, t] = b.info[:, j]
+    x = x - x.mean(axis=1, keepdims=True)
+    spec = (np.abs(np.fft.rfft(x, axis=1)) ** 2).mean(axis=0)
+    f = np.fft.rfftfreq(x.shape[1], cfg.control_interval_s)
+    spec[0] = 0.0
+    return float(f[int(np.argmax(spec))])
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One tuning candidate: a baseline family at a set-point with its parameters."""
+
+    family: str
+    speed_rad_s: float
+    wob_n: float
+    params: dict[str, float]
+    """The family's tuned parameters (drive fields, or the policy's)."""
+
+    @property
+    def label(self) -> str:
+        p = ", ".join(f"{k} {v:g}" for k, v in self.params.items())
+        return f"{self.family} ({self.speed_rad_s:.1f} rad/s, {self.wob_n / 1e3:.0f} kN{', ' + p if p else ''})"
+
+
+#: The baseline families the suite tunes, and what each one's search sweeps.
+FAMILIES: tuple[str, ...] = ("fixed", "soft_speed", "z_torque", "torque_feedback", "startup", "driller")
+
+
+def candidates(family: str, config: EnvConfig, stick_slip_hz: float | None = None) -> list[Candidate]:
+    """The search grid of a family: set-points (speed × WOB) and its own parameters.
+
+    * ``fixed``: 5 speeds × 5 WOB over the whole action box, the stiff drive;
+    * the others: set-points {60, 80, 100} % of the speed range's top × {50, 75, 100} % of
+      the WOB range (the productive corner where the drilling is), and
+    * ``soft_speed``: K_p ∈ {0.25, 0.5, 1, 2} ζ, tuned at the measured stick-slip frequency;
+    * ``z_torque``: κ ∈ {0.1, 0.25, 0.5, 1}; ``torque_feedback``: k ∈ {0.1, 0.25, 0.5, 1};
+    * ``startup``: WOB ramps of 10, 30 or 60 s after 10 s at the lowest WOB;
+    * ``driller``: the rule's detection threshold 0.1 or 0.2.
+    """
+    s0, s1, w0, w1 = config.speed_min_rad_s, config.speed_max_rad_s, config.wob_min_n, config.wob_max_n
+    if family == "fixed":
+        pts = [(s, w) for s in np.linspace(s0, s1, 5) for w in np.linspace(w0, w1, 5)]
+        return [Candidate("fixed", float(s), float(w), {}) for s, w in pts]
+    pts = [(s0 + f * (s1 - s0), w0 + g * (w1 - w0)) for f in (0.6, 0.8, 1.0) for g in (0.5, 0.75, 1.0)]
+    grids: dict[str, list[dict[str, float]]] = {
+        "soft_speed": [{"soft_kp_impedances": k, "soft_tuning_hz": float(stick_slip_hz or 0.0)} for k in (0.25, 0.5, 1.0, 2.0)],
+        "z_torque": [{"ztorque_kappa": k} for k in (0.1, 0.25, 0.5, 1.0)],
+        "torque_feedback": [{"feedback_gain": k} for k in (0.1, 0.25, 0.5, 1.0)],
+        "startup": [{"wob_ramp_s": r} for r in (10.0, 30.0, 60.0)],
+        "driller": [{"threshold": t} for t in (0.1, 0.2)],
+    }
+    if family not in grids:
+        raise ValueError(f"unknown baseline family {family!r}: must be one of {FAMILIES}")
+    return [Candidate(family, float(s), float(w), p) for s, w in pts for p in grids[family]]
+
+
+def _controller(cands: Sequence[Candidate], config: EnvConfig, n: int, name: str) -> Controller:
+    """One controller running every candidate (which share the drive parameters) on ``n`` episodes each."""
+    from . import controllers as ctl
+
+    fam = cands[0].family
+    parts: list[tuple[Any, int]] = []
+    for c in cands:
+        if fam == "startup":
+            pol: Any = ctl.StartupSchedule(config, c.speed_rad_s, c.wob_n, wob_ramp_s=c.params["wob_ramp_s"])
+        elif fam == "driller":
+            pol = ctl.DrillerRule(config, c.speed_rad_s, c.wob_n, threshold=c.params["threshold"])
+        else:
+            pol = ctl.FixedSetting.at(config, c.speed_rad_s, c.wob_n)
+        parts.append((pol, n))
+    mode = fam if fam in ("soft_speed", "z_torque", "torque_feedback") else "stiff_pi"
+    drive = dict(cands[0].params) if mode != "stiff_pi" else {}
+    return Controller(name, _Stacked(parts), mode, drive=drive)  # type: ignore[arg-type,call-arg]
+
+
+def run_candidates(cands: Sequence[Candidate], config: EnvConfig, seeds: Sequence[int]) -> list[EpisodeResults]:
+    """Every candidate on the episodes ``seeds`` (the same for all), batched: one vector
+    env per distinct drive parameter set, all set-points as parallel lanes."""
+    groups: dict[tuple, list[Candidate]] = {}
+    for c in cands:
+        key = tuple(sorted(c.params.items())) if c.family in ("soft_speed", "z_torque", "torque_feedback") else ()
+        groups.setdefault(key, []).append(c)
+    results: dict[Candidate, EpisodeResults] = {}
+    n = len(seeds)
+    for group in groups.values():
+        ctrl = _controller(group, config, n, group[0].family)
+        r = evaluate([ctrl], config, seeds=[s for _ in group for s in seeds])[0]
+        for j, c in enumerate(group):
+            sl = slice(j * n, (j + 1) * n)
+            results[c] = EpisodeResults(c.label, r.drive_mode, list(seeds), {k: v[sl] for k, v in r.metrics.items()})
+    return [results[c] for c in cands]
+
+
+def drillers_choice(cands: Sequence[Candidate], results: Sequence[EpisodeResults]) -> tuple[int, bool]:
+    """The driller's selection rule: the highest mean ROP among the candidates whose
+    steady-state severity index (IQM over the episodes) is at most 0.1 and whose bit
+    never sticks in steady state (stick fraction 0 in every episode). Returns the index
+    and whether any candidate met the rule; if none did, the lowest severity wins."""
+    ok = []
+    for i, r in enumerate(results):
+        ssi = iqm_of(r.metrics["severity_index"])
+        if ssi <= SUPPRESS_THRESHOLD and np.all(r.metrics["stick_fraction"] == 0.0):
+            ok.append((float(np.mean(r.metrics["mean_rop_m_s"])), -ssi, -i, i))
+    if ok:
+        return max(ok)[3], True
+    sev = [(iqm_of(r.metrics["severity_index"]), -float(np.mean(r.metrics["mean_rop_m_s"])), i) for i, r in enumerate(results)]
+    return min(sev)[2], False
+
+
+def tune(family: str, config: EnvConfig, seeds: Sequence[int], stick_slip_hz: float | None = None) -> dict[str, Any]:
+    """Tune one baseline family on the validation episodes ``seeds`` by the grid of
+    :func:`candidates` and :func:`drillers_choice`. Deterministic: the same inputs give
+    the same choice. Returns the chosen candidate, whether it met the rule, and the table
+    of every candidate's validation metrics."""
+    cands = candidates(family, config, stick_slip_hz)
+    res = run_candidates(cands, config, seeds)
+    best, met = drillers_choice(cands, res)
+    table = [
+        {"label": c.label, "speed_rad_s": c.speed_rad_s, "wob_n": c.wob_n, "params": c.params,
+         "severity_index": iqm_of(r.metrics["severity_index"]),
+         "stick_fraction": float(np.mean(r.metrics["stick_fraction"])),
+         "mean_rop_m_s": float(np.mean(r.metrics["mean_rop_m_s"]))}
+        for c, r in zip(cands, res)
+    ]
+    c = cands[best]
+    return {"family": family, "speed_rad_s": c.speed_rad_s, "wob_n": c.wob_n, "params": c.params, "label": c.label,
+            "met_rule": met, "validation_seeds": list(seeds), "candidates": table}
+
+
+def tuned_controller(choice: dict[str, Any], config: EnvConfig, name: str | None = None) -> Controller:
+    """The controller a :func:`tune` choice describes (for the held-out evaluation)."""
+    c = Candidate(choice["family"], choice["speed_rad_s"], choice["wob_n"], dict(choice["params"]))
+    ctrl = _controller([c], config, 1, name or c.label)
+    return Controller(ctrl.name, ctrl.policy.parts[0][0], ctrl.drive_mode, drive=ctrl.drive)  # type: ignore[attr-defined,call-arg]

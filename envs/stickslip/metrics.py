@@ -39,6 +39,10 @@ __all__ = [
     "main_slip_threshold",
     "Distribution",
     "distribution",
+    "windowed_severity",
+    "time_to_suppress",
+    "rainflow",
+    "torque_cycles",
 ]
 
 
@@ -55,6 +59,78 @@ def severity(bit_speed_rad_s: ArrayLike) -> tuple[float, float]:
     if w.size == 0 or not np.all(np.isfinite(w)):
         raise ValueError("bit_speed_rad_s must be a non-empty array of finite values")
     return _native.severity_index(float(w.min()), float(w.max()), float(w.mean()))
+
+
+def windowed_severity(
+    bit_speed_min_rad_s: ArrayLike, bit_speed_max_rad_s: ArrayLike, bit_speed_mean_rad_s: ArrayLike, window: int
+) -> NDArray[np.float64]:
+    """The severity index ``(max − min)/(2·mean)`` of every window of ``window``
+    consecutive control intervals, from the intervals' bit-speed min, max and mean
+    (``info["bit_speed_min_rad_s"]`` etc.): entry ``t`` covers intervals ``t … t+window−1``.
+    Infinite where the window's mean is not positive."""
+    lo, hi, mean = (np.asarray(x, dtype=float) for x in (bit_speed_min_rad_s, bit_speed_max_rad_s, bit_speed_mean_rad_s))
+    if not (lo.shape == hi.shape == mean.shape and lo.ndim == 1):
+        raise ValueError("the bit-speed min, max and mean must be 1-D arrays of the same length")
+    if not 1 <= window <= lo.size:
+        raise ValueError(f"window = {window} is invalid: must be in [1, {lo.size}] intervals")
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    wmin = sliding_window_view(lo, window).min(axis=1)
+    wmax = sliding_window_view(hi, window).max(axis=1)
+    wmean = sliding_window_view(mean, window).mean(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(wmean > 0, (wmax - wmin) / (2.0 * wmean), np.inf)
+
+
+def time_to_suppress(windowed: ArrayLike, interval_s: float, threshold: float = 0.1) -> float:
+    """Time (s) from the start until the windowed severity stays at or below
+    ``threshold`` for the rest of the episode: the start of the first window after
+    which no window exceeds it. ``inf`` if the last window exceeds it (never suppressed)."""
+    w = np.asarray(windowed, dtype=float)
+    if w.size == 0:
+        raise ValueError("windowed must be non-empty")
+    bad = np.flatnonzero(~(w <= threshold))
+    if bad.size == 0:
+        return 0.0
+    if bad[-1] == w.size - 1:
+        return float("inf")
+    return float((bad[-1] + 1) * interval_s)
+
+
+def rainflow(series: ArrayLike) -> list[tuple[float, float]]:
+    """Rainflow counting (ASTM E1049, four-point rule) of a load history: a list of
+    (range, count) with count 1 for full cycles and 0.5 for the residual half cycles."""
+    x = np.asarray(series, dtype=float)
+    if x.ndim != 1 or not np.all(np.isfinite(x)):
+        raise ValueError("series must be a 1-D array of finite values")
+    # turning points
+    tp: list[float] = []
+    for v in x:
+        if tp and v == tp[-1]:
+            continue
+        if len(tp) >= 2 and (tp[-1] - tp[-2]) * (v - tp[-1]) > 0:
+            tp[-1] = v
+        else:
+            tp.append(float(v))
+    out: list[tuple[float, float]] = []
+    stack: list[float] = []
+    for p in tp:
+        stack.append(p)
+        while len(stack) >= 4:
+            r_inner = abs(stack[-2] - stack[-3])
+            if r_inner <= abs(stack[-1] - stack[-2]) and r_inner <= abs(stack[-3] - stack[-4]):
+                out.append((r_inner, 1.0))
+                del stack[-3:-1]
+            else:
+                break
+    out.extend((abs(b - a), 0.5) for a, b in zip(stack[:-1], stack[1:]))
+    return out
+
+
+def torque_cycles(surface_torque_nm: ArrayLike, min_range_nm: float = 2.0e3) -> float:
+    """Torque-fluctuation cycles (a fatigue proxy): the rainflow count of the surface
+    torque's cycles whose range is at least ``min_range_nm`` (N·m)."""
+    return float(sum(c for r, c in rainflow(surface_torque_nm) if r >= min_range_nm))
 
 
 def stick_fraction(stuck: ArrayLike) -> float:

@@ -133,3 +133,29 @@ def register() -> None:
                 max_episode_steps=s.config.max_episode_steps,
                 kwargs={"config": s.config},
             )
+
+
+#: The id of the original environment (the same configuration as ``Paper-v0``).
+DRILLSTRING_ID = "stickslip/DrillString-v0"
+_NESTED = ("bit", "drive", "rop", "reward")
+
+
+def env_config(env_id: str, env_kwargs: dict[str, Any] | None = None) -> EnvConfig:
+    """The configuration behind a registered id with ``env_kwargs`` applied, as
+    ``gymnasium.make(env_id, **env_kwargs)`` builds it. Values may come from JSON or
+    YAML: lists stand for pairs, and a dict for ``bit``, ``drive``, ``rop`` or
+    ``reward`` replaces some of that part's fields (e.g. ``{"drive": {"mode": "z_torque"}}``)."""
+    from .env import with_overrides
+
+    base = EnvConfig() if env_id == DRILLSTRING_ID else scenario(env_id).config
+    kw = dict(env_kwargs or {})
+    for name in _NESTED:
+        if isinstance(kw.get(name), dict):
+            kw[name] = dataclasses.replace(getattr(base, name), **kw[name])
+    for k, v in kw.items():
+        if isinstance(v, list):
+            kw[k] = tuple(v)
+    return with_overrides(base, kw) if kw else base
+
+
+__all__ += ["DRILLSTRING_ID", "env_config"]

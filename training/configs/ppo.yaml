@@ -1,6 +1,7 @@
-# PPO on stickslip/DrillString-v0, rl_zoo3's hyperparameter format
+# PPO on the stickslip environments, rl_zoo3's hyperparameter format: one entry per env id
 # (python -m rl_zoo3.train --algo ppo --env stickslip/DrillString-v0 --gym-packages stickslip --conf-file training/configs/ppo.yaml)
-stickslip/DrillString-v0:
+# The scenario ids carry their whole configuration; env_kwargs (EnvConfig fields) would override parts of it.
+stickslip/DrillString-v0: &ppo
   n_envs: 16
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
@@ -15,3 +16,23 @@ stickslip/DrillString-v0:
   vf_coef: 0.5
   max_grad_norm: 0.5
   policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), log_std_init=-1.0)"
+stickslip/Paper-v0:
+  <<: *ppo
+  n_timesteps: !!float 1e6
+stickslip/RealisticSensing-v0:
+  <<: *ppo
+  n_timesteps: !!float 1e6
+stickslip/Telemetry-v0:
+  <<: *ppo
+  n_timesteps: !!float 1e6
+stickslip/FormationChange-v0:
+  <<: *ppo
+  n_timesteps: !!float 1e6
+stickslip/DeepWell-v0:
+  <<: *ppo
+  n_timesteps: !!float 1e6
+  gamma: 0.99  # a stick-slip period here is 10 s = 100 steps
+stickslip/Randomised-v0:
+  <<: *ppo
+  n_timesteps: !!float 2e6
+  gamma: 0.99

@@ -1,5 +1,5 @@
-# SAC on stickslip/DrillString-v0, rl_zoo3's hyperparameter format
-stickslip/DrillString-v0:
+# SAC on the stickslip environments, rl_zoo3's hyperparameter format: one entry per env id
+stickslip/DrillString-v0: &sac
   n_envs: 4
   n_timesteps: !!float 5e4
   policy: 'MlpPolicy'
@@ -13,3 +13,23 @@ stickslip/DrillString-v0:
   gradient_steps: 2
   ent_coef: 'auto'
   policy_kwargs: "dict(net_arch=[128, 128], log_std_init=-2.0)"
+stickslip/Paper-v0:
+  <<: *sac
+  n_timesteps: !!float 6e4
+stickslip/RealisticSensing-v0:
+  <<: *sac
+  n_timesteps: !!float 6e4
+stickslip/Telemetry-v0:
+  <<: *sac
+  n_timesteps: !!float 6e4
+stickslip/FormationChange-v0:
+  <<: *sac
+  n_timesteps: !!float 6e4
+stickslip/DeepWell-v0:
+  <<: *sac
+  n_timesteps: !!float 6e4
+  gamma: 0.99
+stickslip/Randomised-v0:
+  <<: *sac
+  n_timesteps: !!float 6e4
+  gamma: 0.99
