@@ -75,12 +75,14 @@ class Controller:
     policy: Any
     """Anything with ``predict(obs, deterministic=True) -> (actions, state)``: an SB3 model or a baseline."""
     drive_mode: DriveMode = "stiff_pi"
+    drive: dict[str, float] = dataclasses.field(default_factory=dict)
+    """Tuned :class:`~stickslip.TopDrive` fields (e.g. ``{"feedback_gain": 0.5}``)."""
 
     def config(self, base: EnvConfig) -> EnvConfig:
-        """``base`` with this controller's drive mode."""
-        if base.drive.mode == self.drive_mode:
+        """``base`` with this controller's drive mode and drive fields."""
+        if base.drive.mode == self.drive_mode and not self.drive:
             return base
-        return dataclasses.replace(base, drive=dataclasses.replace(base.drive, mode=self.drive_mode))
+        return dataclasses.replace(base, drive=dataclasses.replace(base.drive, mode=self.drive_mode, **self.drive))
 
 
 #: The baseline names: fixed speed and WOB under the stiff drive, and each top-drive mode.

@@ -113,11 +113,7 @@ TRACE_KEYS = ("bit_speed_rad_s", "bit_speed_min_rad_s", "bit_speed_max_rad_s", "
 
 def controller_config(c: Controller, base: EnvConfig) -> EnvConfig:
     """``base`` with the controller's drive mode and its tuned drive parameters (``c.drive``, if any)."""
-    cfg = c.config(base)
-    over = dict(getattr(c, "drive", None) or {})
-    if over:
-        cfg = dataclasses.replace(cfg, drive=dataclasses.replace(cfg.drive, **over))
-    return cfg
+    return c.config(base)
 
 
 def whole_episode_metrics(tr: dict[str, NDArray[np.float64]], interval_s: float) -> dict[str, NDArray[np.float64]]:
@@ -424,13 +420,14 @@ class _Stacked:
 
 def stick_slip_frequency_hz(config: EnvConfig, seed: int = 0, n_episodes: int = 4) -> float:
     """The string's stick-slip frequency, Hz, measured: the dominant frequency of the
-    surface torque under the stiff drive at the slowest speed and largest WOB of the
-    action box, after a warm-up there (the setting where stick-slip is fully developed)."""
+    surface torque under the stiff drive at the middle speed and the largest WOB of the
+    action box, after a warm-up there (where the tuned drives will work, in developed
+    stick-slip)."""
     cfg = dataclasses.replace(config, drive=dataclasses.replace(config.drive, mode="stiff_pi"), metrics_start_s=0.0,
                               start_smooth_probability=0.0, start_rest_probability=0.0, formation_change_rate_per_s=0.0)
     v = DrillStringVectorEnv(n_episodes, config=cfg)
     b = v._b
-    a = np.tile([-1.0, 1.0], (n_episodes, 1))
+    a = np.tile([0.0, 1.0], (n_episodes, 1))
     b.reset(np.arange(n_episodes), [seed + i for i in range(n_episodes)], [{"warm_action": a[0]}] * n_episodes)
     j = INFO_KEYS.index("surface_torque_nm")
     x = np.zeros((n_episodes, b.max_steps))
@@ -508,7 +505,7 @@ def _controller(cands: Sequence[Candidate], config: EnvConfig, n: int, name: str
         parts.append((pol, n))
     mode = fam if fam in ("soft_speed", "z_torque", "torque_feedback") else "stiff_pi"
     drive = dict(cands[0].params) if mode != "stiff_pi" else {}
-    return Controller(name, _Stacked(parts), mode, drive=drive)  # type: ignore[arg-type,call-arg]
+    return Controller(name, _Stacked(parts), mode, drive=drive)  # type: ignore[arg-type]
 
 
 def run_candidates(cands: Sequence[Candidate], config: EnvConfig, seeds: Sequence[int]) -> list[EpisodeResults]:
@@ -518,15 +515,16 @@ def run_candidates(cands: Sequence[Candidate], config: EnvConfig, seeds: Sequenc
     for c in cands:
         key = tuple(sorted(c.params.items())) if c.family in ("soft_speed", "z_torque", "torque_feedback") else ()
         groups.setdefault(key, []).append(c)
-    results: dict[Candidate, EpisodeResults] = {}
+    results: dict[int, EpisodeResults] = {}
     n = len(seeds)
+    index = {id(c): i for i, c in enumerate(cands)}
     for group in groups.values():
         ctrl = _controller(group, config, n, group[0].family)
         r = evaluate([ctrl], config, seeds=[s for _ in group for s in seeds])[0]
         for j, c in enumerate(group):
             sl = slice(j * n, (j + 1) * n)
-            results[c] = EpisodeResults(c.label, r.drive_mode, list(seeds), {k: v[sl] for k, v in r.metrics.items()})
-    return [results[c] for c in cands]
+            results[index[id(c)]] = EpisodeResults(c.label, r.drive_mode, list(seeds), {k: v[sl] for k, v in r.metrics.items()})
+    return [results[i] for i in range(len(cands))]
 
 
 def drillers_choice(cands: Sequence[Candidate], results: Sequence[EpisodeResults]) -> tuple[int, bool]:
@@ -569,4 +567,4 @@ def tuned_controller(choice: dict[str, Any], config: EnvConfig, name: str | None
     """The controller a :func:`tune` choice describes (for the held-out evaluation)."""
     c = Candidate(choice["family"], choice["speed_rad_s"], choice["wob_n"], dict(choice["params"]))
     ctrl = _controller([c], config, 1, name or c.label)
-    return Controller(ctrl.name, ctrl.policy.parts[0][0], ctrl.drive_mode, drive=ctrl.drive)  # type: ignore[attr-defined,call-arg]
+    return Controller(ctrl.name, ctrl.policy.parts[0][0], ctrl.drive_mode, drive=ctrl.drive)

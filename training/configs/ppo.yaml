@@ -34,5 +34,5 @@ stickslip/DeepWell-v0:
   gamma: 0.99  # a stick-slip period here is 10 s = 100 steps
 stickslip/Randomised-v0:
   <<: *ppo
-  n_timesteps: !!float 2e6
+  n_timesteps: !!float 1e6
   gamma: 0.99
