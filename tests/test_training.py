@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import torch
 
+import stickslip
 import stickslip as ss
 from stickslip import controllers as C
 from stickslip import evaluation as E
@@ -24,7 +25,7 @@ FAST = ss.EnvConfig(episode_s=10.0, warmup_s=5.0, metrics_start_s=2.0)
 torch.set_num_threads(1)
 
 
-def tiny_config(tmp_path: Path, algo: str) -> Path:
+def tiny_config(tmp_path: Path, algo: str, env_id: str = "stickslip/DrillString-v0") -> Path:
     hp = {
         "ppo": "n_envs: 4\nn_timesteps: 1024\npolicy: MlpPolicy\nn_steps: 128\nbatch_size: 128\nn_epochs: 2\n"
         "policy_kwargs: \"dict(net_arch=[16, 16])\"\n",
@@ -32,7 +33,7 @@ def tiny_config(tmp_path: Path, algo: str) -> Path:
         "train_freq: 2\ngradient_steps: 1\npolicy_kwargs: \"dict(net_arch=[16, 16])\"\n",
     }[algo]
     p = tmp_path / f"{algo}.yaml"
-    p.write_text("stickslip/DrillString-v0:\n" + "".join("  " + line + "\n" for line in hp.splitlines()))
+    p.write_text(f"{env_id}:\n" + "".join("  " + line + "\n" for line in hp.splitlines()))
     return p
 
 
@@ -186,3 +187,30 @@ def test_training_envs_use_their_own_seeds_and_validation_is_fixed():
     assert np.array_equal(val.reset(), first)  # the same validation episodes at every evaluation
     src = (ROOT / "training" / "train.py").read_text()
     assert src.index("make_model(algo") < src.index("env.seed(seed * 1000)")
+
+
+def test_train_records_the_env_and_evaluate_rebuilds_it(tmp_path):
+    # a surface-observation scenario with an option from the command line
+    out = tmp_path / "run"
+    r = subprocess.run(
+        [sys.executable, "-m", "training.train", "--algo", "ppo", "--env", "stickslip/RealisticSensing-v0",
+         "--env-kwargs", '{"episode_s": 6.0, "metrics_start_s": 0.0, "warmup_s": 2.0}', "--timesteps", "512",
+         "--config", str(tiny_config(tmp_path, "ppo", "stickslip/RealisticSensing-v0")), "--no-progress",
+         "--torch-threads", "1", "--out", str(out)],
+        capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-3000:]
+    run = json.loads((out / "run.json").read_text())
+    assert run["env_id"] == "stickslip/RealisticSensing-v0" and run["env_kwargs"]["episode_s"] == 6.0
+    assert run["torch_threads"] == 1 and run["env_config"]["observation"] == "surface"
+    from training.evaluate import run_config
+
+    cfg = run_config(out / "model.zip")
+    assert cfg is not None and cfg.observation == "surface" and cfg.episode_s == 6.0 and cfg.surface_torque_noise_nm > 0
+    assert stickslip.EnvConfig.from_dict(run["env_config"]) == cfg
+    # evaluate with no env option: it uses the run's own env (9 observations), and a baseline beside it
+    rep = tmp_path / "report"
+    r = subprocess.run([sys.executable, "-m", "training.evaluate", str(out / "model.zip"), "torque_feedback",
+                        "--episodes", "2", "--no-map", "--out", str(rep)], capture_output=True, text=True, timeout=300,
+                       cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "PPO" in (rep / "report.md").read_text() and "observation 'surface'" in (rep / "report.md").read_text()

@@ -25,6 +25,8 @@ need ``--allow-pickle`` (SB3's full ``load``, which unpickles: trusted files onl
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -143,6 +145,30 @@ def load_agent(path: Path, allow_pickle: bool = False) -> tuple[str, Any]:
     raise ValueError(f"{path} is neither a PPO nor a SAC model ({'; '.join(errors)})")
 
 
+def run_config(model: Path) -> EnvConfig | None:
+    """The environment configuration a model was trained on, from the ``run.json`` beside it
+    (written by ``training.train``), or None if there is none."""
+    import json
+
+    path = Path(model).parent / "run.json"
+    if not path.is_file():
+        return None
+    run = json.loads(path.read_text())
+    if run.get("env_id") and run.get("env_kwargs") is not None:
+        from stickslip.scenarios import env_config
+
+        cfg = env_config(run["env_id"], run["env_kwargs"])
+        stored = run.get("env_config")
+        if stored is not None and EnvConfig.from_dict(stored) != cfg:
+            raise ValueError(f"{path}: the env {run['env_id']} with {run['env_kwargs']} is no longer the configuration "
+                             "the model was trained on (a default changed): evaluating on the stored configuration "
+                             "needs --env-kwargs")
+        return cfg
+    if run.get("env_config") is not None:
+        return EnvConfig.from_dict(run["env_config"])
+    return None
+
+
 def run(
     items: list[str],
     out: Path,
@@ -160,9 +186,8 @@ def run(
         raise ValueError(f"--episodes = {n_episodes} is invalid: must be at least 1")
     if not items:
         raise ValueError("give at least one model file or baseline name")
-    cfg = config if config is not None else EnvConfig()
     names: list[str] = []
-    agents: list[tuple[str, str, Any]] = []
+    agents: list[tuple[str, str, Any, EnvConfig | None]] = []
     for it in items:
         if it == "all":
             names += [b for b in BASELINES if b != "stiff_pi"]
@@ -170,12 +195,18 @@ def run(
             names.append(it)
         elif it.endswith(".zip") or Path(it).exists():
             algo, model = load_agent(Path(it), allow_pickle=allow_pickle)
-            agents.append((algo, it, model))
+            agents.append((algo, it, model, run_config(Path(it))))
         else:
             raise ValueError(f"{it!r} is neither a model file nor a baseline name (baselines: {', '.join(BASELINES)}, all)")
+    # the evaluation env: the one given, else the first agent's own (from its run.json), else the default
+    own = next((c for *_, c in agents if c is not None), None)
+    cfg = config if config is not None else own if own is not None else EnvConfig()
     results: list[EpisodeResults] = []
-    for algo, path, model in agents:
-        r = evaluate([Controller(algo.upper(), model, cfg.drive.mode)], cfg, n_episodes, progress=progress)[0]
+    for algo, path, model, acfg in agents:
+        # an agent sees the observation it was trained with (e.g. the surface channels of a telemetry scenario)
+        ecfg = cfg if acfg is None or acfg.observation == cfg.observation else dataclasses.replace(
+            cfg, observation=acfg.observation)
+        r = evaluate([Controller(algo.upper(), model, ecfg.drive.mode)], ecfg, n_episodes, progress=progress)[0]
         r.run = str(path)
         results.append(r)
     groups: dict[str, list[EpisodeResults]] = {}
@@ -233,6 +264,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--speed", type=float, default=None, help="baseline surface speed set-point, rad/s")
     ap.add_argument("--wob", type=float, default=None, help="baseline WOB, N")
     ap.add_argument("--no-map", action="store_true", help="skip the fixed-setting stick-slip map")
+    ap.add_argument("--env", default=None,
+                    help="the env id to evaluate on (default: the first model's own env from its run.json, else "
+                    "stickslip/DrillString-v0)")
+    ap.add_argument("--env-kwargs", default=None, help="JSON object of EnvConfig fields for --env")
     ap.add_argument("--randomize-friction", action="store_true",
                     help="draw the friction coefficients per episode (EnvConfig.randomize_friction)")
     ap.add_argument("--allow-pickle", action="store_true",
@@ -240,9 +275,14 @@ def main(argv: list[str] | None = None) -> int:
                     "in it (only for model files you trust; needed when policy_kwargs hold Python objects)")
     a = ap.parse_args(argv)
     try:
-        cfg = EnvConfig(randomize_friction=a.randomize_friction)
+        from stickslip.scenarios import env_config
+
+        kw = json.loads(a.env_kwargs) if a.env_kwargs else {}
+        if a.randomize_friction:
+            kw["randomize_friction"] = True
+        cfg = env_config(a.env, kw) if a.env else (EnvConfig(**kw) if kw else None)
         run(a.items, a.out, a.episodes, a.speed, a.wob, config=cfg, with_map=not a.no_map, allow_pickle=a.allow_pickle)
-    except (ValueError, FileNotFoundError) as e:
+    except (ValueError, TypeError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     return 0

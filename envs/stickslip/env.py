@@ -199,6 +199,17 @@ class EnvConfig:
             lo, hi = getattr(self, name)
             object.__setattr__(self, name, (float(lo), float(hi)))
 
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> EnvConfig:
+        """The configuration ``dataclasses.asdict`` (or its JSON) gave ``d`` from."""
+        d = dict(d)
+        st = d.pop("string")
+        string = DrillString(tuple(Section(**x) for x in st["sections"]), st["tip_inertia_kg_m2"])
+        parts = {"bit": BitRock, "drive": TopDrive, "rop": RateOfPenetration, "reward": RewardWeights}
+        kw: dict[str, Any] = {k: c(**d.pop(k)) for k, c in parts.items()}
+        kw.update({k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+        return cls(string=string, **kw)
+
     @property
     def varies_per_episode(self) -> bool:
         """Whether each episode draws its own string or sensor-noise level (see :func:`episode_config`)."""
