@@ -20,13 +20,17 @@ nav:
   - Environments:
       - envs/index.md
       - stickslip/DrillString-v0: envs/drillstring-v0.md
-  - Benchmark leaderboard: benchmark/report.md
+      - The scenario suite: envs/scenarios.md
+  - The benchmark suite: suite.md
+  # docs/hooks.py adds "Benchmark leaderboard: benchmark/leaderboard.md" here once that generated file exists
+  - "Earlier benchmark (DrillString-v0)": benchmark/report.md
   - Training with other libraries: other-libraries.md
   - Running on a cluster: cluster.md
   - API reference:
       - api/index.md
       - stickslip.model: api/model.md
       - stickslip.env: api/env.md
+      - stickslip.scenarios: api/scenarios.md
       - stickslip.vector: api/vector.md
       - stickslip.sb3: api/sb3.md
       - stickslip.metrics: api/metrics.md
