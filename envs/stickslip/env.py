@@ -267,15 +267,16 @@ RewardFn = Callable[[dict[str, Any]], float]
 
 def with_overrides(config: EnvConfig, overrides: dict[str, Any]) -> EnvConfig:
     """``config`` with some fields replaced (validated again); an unknown name is a
-    TypeError naming it (``autoreset_mode`` belongs to the vector env: pass it in
-    ``gymnasium.make_vec(..., vector_kwargs={"autoreset_mode": ...})``)."""
+    TypeError naming it (``autoreset_mode`` belongs to the native vector env:
+    ``gymnasium.make_vec(id, num_envs=N, autoreset_mode=...)``)."""
     names = {f.name for f in dataclasses.fields(EnvConfig)}
     unknown = sorted(set(overrides) - names)
     if unknown:
         hint = ""
         if "autoreset_mode" in unknown:
-            hint = (" (autoreset_mode is an argument of the vector env: gymnasium.make_vec(..., "
-                    "vector_kwargs={'autoreset_mode': ...}) or DrillStringVectorEnv(autoreset_mode=...))")
+            hint = (" (autoreset_mode is an argument of the native vector env: gymnasium.make_vec(id, num_envs=N, "
+                    "autoreset_mode=AutoresetMode.SAME_STEP) with the default vectorization_mode, or "
+                    "DrillStringVectorEnv(autoreset_mode=...))")
         raise TypeError(f"unknown EnvConfig field(s) {unknown}{hint}; the fields are {sorted(names)}")
     return dataclasses.replace(config, **overrides)
 
