@@ -392,7 +392,7 @@ def test_weights_only_load_refuses_pickled_policy_kwargs_and_foreign_files(tmp_p
     data["observation_space"]["_shape"] = [5]
     other = tmp_path / "other.zip"
     _rewrite_zip(good, other, {"data": json.dumps(data).encode()})
-    with pytest.raises(ValueError, match="not a model of stickslip/DrillString-v0"):
+    with pytest.raises(ValueError, match="not a model of a stickslip environment"):
         ev.load_agent(other)
     with pytest.raises(FileNotFoundError):
         ev.load_agent(tmp_path / "missing.zip")

@@ -23,6 +23,14 @@ import stickslip as ss
 
 ROOT = Path(__file__).resolve().parent.parent
 
+
+def default_sigint() -> None:
+    """In a child before exec: SIGINT back to its default disposition."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 CHILD = textwrap.dedent("""
     import os, signal, sys, threading, time
     import stickslip as ss
@@ -64,8 +72,10 @@ CHILD = textwrap.dedent("""
 @pytest.mark.parametrize("case", ["simulate", "monte_carlo", "reset", "modes"])
 def test_ctrl_c_raises_keyboard_interrupt_promptly_and_leaves_the_process_usable(case):
     # each child's interrupted call is its first of the process: where the numpy-capsule panic was
+    # SIG_DFL in the child, so that Python installs its Ctrl-C handler even when this run
+    # was started with SIGINT ignored (a background job)
     r = subprocess.run([sys.executable, "-c", CHILD, case], capture_output=True, text=True, timeout=600, cwd=ROOT,
-                       env=dict(os.environ, RAYON_NUM_THREADS="2"))
+                       env=dict(os.environ, RAYON_NUM_THREADS="2"), preexec_fn=default_sigint)
     assert r.returncode == 0, r.stderr[-3000:]
     out = r.stdout
     assert "PanicException" not in r.stderr, r.stderr[-3000:]

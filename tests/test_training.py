@@ -149,6 +149,9 @@ def test_ctrl_c_saves_the_model(tmp_path):
         [sys.executable, "-m", "training.train", "--algo", "ppo", "--timesteps", "100000000", "--out", str(out),
          "--no-progress"],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        # SIGINT at its default in the child, so that Python installs its Ctrl-C handler even when
+        # the tests run with SIGINT ignored (started as a background job)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.time() + 120
     while not (out / "run.json").exists() and time.time() < deadline and p.poll() is None:
