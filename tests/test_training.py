@@ -153,12 +153,17 @@ def test_ctrl_c_saves_the_model(tmp_path):
         # the tests run with SIGINT ignored (started as a background job)
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
-    deadline = time.time() + 120
-    while not (out / "run.json").exists() and time.time() < deadline and p.poll() is None:
-        time.sleep(0.2)
-    time.sleep(2.0)
-    p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=120)
+    try:
+        deadline = time.time() + 120
+        while not (out / "run.json").exists() and time.time() < deadline and p.poll() is None:
+            time.sleep(0.2)
+        time.sleep(2.0)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:  # never leave a 1e8-step training behind
+            p.kill()
+            p.wait()
     assert p.returncode == 130, err[-2000:]
     assert (out / "model.zip").is_file() and "interrupted" in err
 
