@@ -28,6 +28,8 @@ COLUMNS: tuple[tuple[str, str, float, str], ...] = (
     ("peak_bit_speed_rad_s", "peak bit speed", 1.0, "rad/s"),
 )
 AGENTS = ("PPO", "SAC", "generalist PPO")
+#: Below this steady ROP (1 m/h) a controller does not drill: it ranks last, whatever its severity.
+MIN_DRILLING_ROP_M_S = 1.0 / 3600.0
 
 
 def _metrics(c: dict[str, Any]) -> dict[str, np.ndarray]:
@@ -54,9 +56,12 @@ def rows_of(doc: dict[str, Any]) -> list[dict[str, Any]]:
         rows.append(row)
 
     def rank(r: dict[str, Any]) -> tuple:
-        # the driller's rule first (highest ROP among those that meet it), then severity, stick time, MSE
-        if r["meets_rule"]:
-            return (0, -r["mean_rop_m_s"][0], r["severity_index"][0])
+        # the driller's rule first (highest ROP among those that meet it), then severity, stick time, MSE;
+        # a controller that does not drill (steady ROP below MIN_DRILLING_ROP) ranks last
+        if r["mean_rop_m_s"][0] < MIN_DRILLING_ROP_M_S:
+            return (2, r["severity_index"][0])
+        if r["meets_rule"]:  # ROP equal to 0.1 m/h counts as equal: then the lower severity ranks first
+            return (0, -round(r["mean_rop_m_s"][0] * 3600.0, 1), r["severity_index"][0])
         return (1, r["severity_index"][0], r["stick_time_s"][0], r["mse_pa"][0])
 
     rows.sort(key=rank)
@@ -97,7 +102,8 @@ def sentence(name: str, rows: list[dict[str, Any]]) -> str:
     s = (f"**{name}**: {best['controller']} wins among the tuned baselines (severity {_fmt(best['severity_index'], 1)}, "
          f"ROP {best['mean_rop_m_s'][0] * 3600:.1f} m/h{'' if best['meets_rule'] else ', not meeting the rule'})")
     if agents:
-        ag = min(agents, key=lambda r: (not r["meets_rule"], -r["mean_rop_m_s"][0] if r["meets_rule"] else r["severity_index"][0]))
+        ag = min(agents, key=lambda r: (not r["meets_rule"], -round(r["mean_rop_m_s"][0] * 3600, 1) if r["meets_rule"]
+                                        else r["severity_index"][0], r["severity_index"][0]))
         if _disjoint(ag["severity_index"], best["severity_index"]):
             verdict = "lower" if ag["severity_index"][0] < best["severity_index"][0] else "higher"
             cmp = f"a {verdict} severity than it, with disjoint intervals"
@@ -187,7 +193,7 @@ def write_leaderboard(evals: dict[str, dict[str, Any]], tunings: dict[str, dict[
           "bootstrap interval; for agents stratified over training runs, then episodes]. *Steady* metrics cover each "
           "episode from the scenario's `metrics_start_s` on; the others the whole episode. Ranking: the driller's "
           "rule first (the highest ROP among controllers with a steady severity ≤ 0.1 and no sticking), then the "
-          "severity, the stick time and the MSE. ROP here is depth of cut × bit revolutions, so it ranks "
+          "severity, the stick time and the MSE; a controller that does not drill (ROP below 1 m/h) ranks last. ROP here is depth of cut × bit revolutions, so it ranks "
           "controllers only through their mean speed and WOB; it does not fall with vibration. Agents in bold.", ""]
     sentences = []
     for name, ev in evals.items():

@@ -531,7 +531,8 @@ def drillers_choice(cands: Sequence[Candidate], results: Sequence[EpisodeResults
     """The driller's selection rule: the highest mean ROP among the candidates whose
     steady-state severity index (IQM over the episodes) is at most 0.1 and whose bit
     never sticks in steady state (stick fraction 0 in every episode). Returns the index
-    and whether any candidate met the rule; if none did, the lowest severity wins."""
+    and whether any candidate met the rule; if none did, the lowest severity among the
+    candidates that drill (mean ROP ≥ 1 m/h) wins."""
     ok = []
     for i, r in enumerate(results):
         ssi = iqm_of(r.metrics["severity_index"])
@@ -539,7 +540,11 @@ def drillers_choice(cands: Sequence[Candidate], results: Sequence[EpisodeResults
             ok.append((float(np.mean(r.metrics["mean_rop_m_s"])), -ssi, -i, i))
     if ok:
         return max(ok)[3], True
-    sev = [(iqm_of(r.metrics["severity_index"]), -float(np.mean(r.metrics["mean_rop_m_s"])), i) for i, r in enumerate(results)]
+    # none met it: the lowest severity among the candidates that drill (ROP >= 1 m/h), if any do
+    drilling = [i for i, r in enumerate(results) if float(np.mean(r.metrics["mean_rop_m_s"])) >= 1.0 / 3600.0]
+    pool = drilling or list(range(len(results)))
+    sev = [(iqm_of(results[i].metrics["severity_index"]), -float(np.mean(results[i].metrics["mean_rop_m_s"])), i)
+           for i in pool]
     return min(sev)[2], False
 
 
