@@ -126,7 +126,8 @@ def _pareto(name: str, rows: list[dict[str, Any]], tuning: dict[str, Any], path:
     fig, ax = plt.subplots(figsize=(8.5, 5.5))
     for fam, ch in tuning["families"].items():
         c = ch["candidates"]
-        ax.scatter([max(x["severity_index"], 1e-3) for x in c], [x["mean_rop_m_s"] * 3600 for x in c], s=8, alpha=0.35,
+        sev = [10.0 if x["severity_index"] is None else max(x["severity_index"], 1e-3) for x in c]  # None: infinite
+        ax.scatter(sev, [x["mean_rop_m_s"] * 3600 for x in c], s=8, alpha=0.35,
                    label=f"{fam} grid (validation)")
     for r in rows:
         m, lo, hi = r["severity_index"]
