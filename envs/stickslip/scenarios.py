@@ -4,14 +4,17 @@ Each scenario is one :class:`~stickslip.env.EnvConfig`, defined here and nowhere
 else, registered on import as the Gymnasium id ``stickslip/<Name>-v0`` (the
 single env :class:`~stickslip.env.DrillStringEnv` and the native vector env):
 
-| id | string | sensing | friction and rock | what makes it hard |
-|---|---|---|---|---|
-| ``stickslip/Paper-v0`` | the paper's 1000 m of 5" pipe + 200 m of collars (f₁ = 0.28 Hz) | surface + the bit speed downhole, live | the paper's law, white noise, fixed | the start: developed stick-slip (= ``DrillString-v0``) |
-| ``stickslip/RealisticSensing-v0`` | the paper's | surface speed, torque and WOB only, with measurement noise | the paper's | no downhole data; three kinds of start (stick-slip, smooth, rest) |
-| ``stickslip/Telemetry-v0`` | the paper's | noisy surface + a mud-pulse summary (mean, min, max bit speed of 4 s, 6 s late, noisy) | the paper's | the downhole data are slow, late and noisy |
-| ``stickslip/FormationChange-v0`` | the paper's | noisy surface only | unannounced formation changes (friction, velocity weakening, cutting torque) about once a minute | a smooth string is thrown back into stick-slip: the controller must recover, not just start well |
-| ``stickslip/DeepWell-v0`` | 5000 m of 5" pipe + 200 m of collars (f₁ = 0.10 Hz), WOB 200–500 kN | noisy surface only | the paper's | every fixed setting stick-slips under the stiff drive |
-| ``stickslip/Randomised-v0`` | pipe 1–5 km drawn per episode | noisy surface, noise level ×0.5–2 per episode | friction drawn per episode, formation changes | everything varies: for training a generalist |
+| id | string | sensing | friction and rock | what makes it hard | a fixed setting under the stiff drive |
+|---|---|---|---|---|---|
+| ``stickslip/Paper-v0`` | the paper's 1000 m of 5" pipe + 200 m of collars (f₁ = 0.28 Hz) | surface + the bit speed downhole, live | the paper's law, white noise, fixed | the start: developed stick-slip (= ``DrillString-v0``) | stick-slips in 69 % of the action box |
+| ``stickslip/RealisticSensing-v0`` | the paper's | surface speed, torque and WOB only, with measurement noise | the paper's | no downhole data; three kinds of start (stick-slip, smooth, rest) | 69 % |
+| ``stickslip/Telemetry-v0`` | the paper's | noisy surface + a mud-pulse summary (mean, min, max bit speed of 4 s, 6 s late, noisy) | the paper's | the downhole data are slow, late and noisy | 69 % |
+| ``stickslip/FormationChange-v0`` | the paper's | noisy surface only | unannounced formation changes (friction, velocity weakening, cutting torque) about once a minute | a smooth string is thrown back into stick-slip: the controller must recover, not just start well | 69 % (before any change) |
+| ``stickslip/DeepWell-v0`` | 5000 m of 5" pipe + 200 m of collars (f₁ = 0.10 Hz), WOB 200–500 kN | noisy surface only | the paper's | every fixed setting stick-slips under the stiff drive | 100 % |
+| ``stickslip/Randomised-v0`` | pipe 1–5 km drawn per episode | noisy surface, noise level ×0.5–2 per episode | friction drawn per episode, formation changes | everything varies: for training a generalist | 86 % |
+
+(The last column: the share of a 7×7 grid of fixed settings that stick-slips over an episode
+after a warm-up at that setting, from ``docs/benchmark/<Name>_map.png``.)
 
 All but ``Paper-v0`` run 180–240 s episodes whose metrics (``episode_*``) cover the
 episode from ``metrics_start_s`` on, and draw the start per episode: developed
