@@ -84,3 +84,7 @@ __all__ = [
     "simulate",
     "stability_limit",
 ]
+
+from .rllib import _install_ray_hook  # noqa: E402  (RLlib env names; never imports ray)
+
+_install_ray_hook()
