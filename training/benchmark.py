@@ -1,7 +1,8 @@
 """The benchmark suite: tuned baselines and trained agents on every scenario, one leaderboard.
 
     python -m training.benchmark [--suite all|NAME[,NAME...]] [--seeds 5] [--algos ppo,sac]
-        [--ppo-steps N] [--sac-steps N] [--episodes 100] [--validation 16] [--workers 2] [--out out/benchmark]
+        [--ppo-steps N] [--sac-steps N] [--episodes 100] [--validation 16] [--workers 2]
+        [--address ADDR | --serial] [--out out/benchmark] [--models DIR]
 
 For each scenario of :mod:`stickslip.scenarios` (``--suite``):
 
@@ -12,9 +13,9 @@ For each scenario of :mod:`stickslip.scenarios` (``--suite``):
    validation episodes and chosen by the driller's rule — the highest ROP with a
    steady-state severity index ≤ 0.1 and no sticking (:func:`~stickslip.evaluation.tune`).
 2. **Agents**: PPO and SAC with ``--seeds`` training seeds each (hyperparameters per
-   scenario in ``training/configs/<algo>.yaml``); each run is a separate process with
-   one torch thread, ``--workers`` at a time. The PPO agents of ``Randomised`` are the
-   generalist, evaluated on every scenario (on its surface observation).
+   scenario in ``training/configs/<algo>.yaml``), each run with one torch thread. The PPO
+   agents of ``Randomised`` are the generalist, evaluated on every scenario (on its
+   surface observation).
 3. **Held-out evaluation** of everything on the same ``--episodes`` test seeds, and the
    tuned drives also at the agents' own mean set-point.
 4. **Leaderboard** (``leaderboard.md`` and ``.json``): every metric as the
@@ -23,21 +24,41 @@ For each scenario of :mod:`stickslip.scenarios` (``--suite``):
    scenario, the fixed-setting stick-slip map, and one sentence per scenario saying which
    controller wins and by how much.
 
-Everything is cached in ``--out`` (tuning, runs, evaluations): a second call resumes
-where the first stopped. ROP in this model depends only on the mean speed and WOB, so
-controllers are ranked by severity, then stick time, then MSE; ROP is reported.
+**Where the work runs.** The work units are the tuning of a scenario, each training run
+and the evaluation of a scenario; each is a `Ray <https://docs.ray.io>`_ task (``pip
+install 'stickslip[ray]'``) declaring its CPUs: :data:`TRAIN_CPUS` for a training run,
+:data:`EVAL_CPUS` for a tuning or an evaluation (their episodes run in parallel in the
+native vector env); inside a task torch has one thread and ``RAYON_NUM_THREADS`` is its
+CPU count. By default Ray starts inside this process with ``--workers`` CPUs (no server
+needed); ``--address ADDR`` (e.g. ``auto`` or ``ray://head:10001``) runs the tasks on a
+running Ray cluster instead, whose every node needs the same stickslip installed
+(``--workers`` is then ignored). ``--serial`` (or ``--workers 1``) runs the tasks one
+after the other in this process, without Ray; so does a missing Ray, with a message. The
+same seeds give the same numbers in every mode: the tasks get the same arguments, and the
+results are written per task and aggregated in a fixed order, never in completion order.
+
+Tasks share no file system with this process: a task returns its outputs (a run's
+files as bytes, a tuning or evaluation as a dict), a training run's model reaches the
+evaluations as bytes, and only this process reads and writes ``--out``. Everything is
+cached there (tuning, runs, evaluations): this process checks the cache before
+submitting anything, so a second call resumes where the first stopped. One progress
+bar counts the tasks and names the last one finished.
+
+ROP in this model depends only on the mean speed and WOB, so controllers are ranked by
+severity, then stick time, then MSE; ROP is reported.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
-import multiprocessing
-import os
 import shutil
 import sys
+import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -47,16 +68,14 @@ CONFIGS = Path(__file__).parent / "configs"
 ALGOS = ("ppo", "sac")
 #: The scenario whose PPO agents are the generalist, evaluated everywhere.
 GENERALIST = "Randomised"
-
-
-def _train_task(algo: str, scenario_id: str, seed: int, steps: int | None, out: str) -> str:
-    """One training run in a fresh process (one torch thread; no progress bar)."""
-    os.environ.setdefault("RAYON_NUM_THREADS", "1")
-    from training.train import train
-
-    train(algo, CONFIGS / f"{algo}.yaml", Path(out), seed=seed, timesteps=steps, progress_bar=False,
-          env_id=scenario_id, torch_threads=1)
-    return out
+#: CPUs of a training task (one torch thread, one rayon thread: PPO's and SAC's small
+#: networks and 16-env batches gain nothing from more).
+TRAIN_CPUS = 1
+#: CPUs of a tuning or evaluation task (at most ``--workers`` locally): its episodes run in
+#: parallel blocks in the native vector env.
+EVAL_CPUS = 2
+#: Names of the files of a run folder that hold the model an evaluation uses, best first.
+MODEL_FILES = ("best_model.zip", "model.zip")
 
 
 def _finished(run_dir: Path) -> bool:
@@ -84,34 +103,75 @@ def _metrics_from_json(d: dict[str, list[float | None]]) -> dict[str, np.ndarray
     return {k: np.array([np.inf if v is None else v for v in vs], dtype=float) for k, vs in d.items()}
 
 
-def tune_scenario(name: str, out: Path, n_val: int, log: Any) -> dict[str, Any]:
-    """Tune every baseline family of scenario ``name`` (cached in ``out/<name>/tuning.json``)."""
+def _one_torch_thread() -> None:
+    from training.train import set_torch_threads
+
+    set_torch_threads(1)
+
+
+# -- the work units: functions of their arguments only (no file of --out); each returns a pair --
+
+
+def tune_task(name: str, n_val: int) -> tuple[dict[str, Any], list[str]]:
+    """Tune every baseline family of scenario ``name`` on ``n_val`` validation episodes:
+    (the tuning document, JSON-safe; its log lines)."""
     from stickslip import evaluation as E
     from stickslip import scenarios
 
-    path = out / name / "tuning.json"
-    if path.exists():
-        return json.loads(path.read_text())
+    _one_torch_thread()
     cfg = scenarios.config(name)
     t0 = time.perf_counter()
     f_ss = E.stick_slip_frequency_hz(cfg)
     doc: dict[str, Any] = {"scenario": name, "stick_slip_frequency_hz": f_ss, "families": {}}
+    logs = []
     for fam in E.FAMILIES:
         doc["families"][fam] = E.tune(fam, cfg, E.validation_seeds(n_val), f_ss)
-        log(f"{name}: tuned {fam}: {doc['families'][fam]['label']} (met the rule: {doc['families'][fam]['met_rule']})")
+        logs.append(f"{name}: tuned {fam}: {doc['families'][fam]['label']} (met the rule: {doc['families'][fam]['met_rule']})")
     doc["seconds"] = time.perf_counter() - t0
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(_json_safe(doc), indent=1))
-    return doc
+    return _json_safe(doc), logs
+
+
+def train_task(algo: str, name: str, seed: int, steps: int | None, config_yaml: str, config_file: str,
+               command: list[str]) -> tuple[dict[str, bytes], bytes]:
+    """One training run of ``algo`` with ``seed`` on scenario ``name`` with the hyperparameters
+    ``config_yaml`` (the text of ``config_file``), in a temporary folder: (every file of the run
+    folder by relative path, as bytes; the bytes of the model to evaluate). Its ``run.json``
+    names ``config_file`` and the benchmark's ``command``."""
+    from stickslip import scenarios
+    from training.train import train
+
+    with tempfile.TemporaryDirectory(prefix="stickslip-run-") as tmp:
+        cfg, run = Path(tmp) / f"{algo}.yaml", Path(tmp) / "run"
+        cfg.write_text(config_yaml)
+        train(algo, cfg, run, seed=seed, timesteps=steps, progress_bar=False, env_id=scenarios.scenario(name).id,
+              torch_threads=1)
+        doc = json.loads((run / "run.json").read_text())
+        doc.update(config_file=config_file, command=command)
+        (run / "run.json").write_text(json.dumps(doc, indent=1, default=str))
+        files = {p.relative_to(run).as_posix(): p.read_bytes() for p in sorted(run.rglob("*")) if p.is_file()}
+    model = next(files[f] for f in MODEL_FILES if f in files)
+    return files, model
 
 
 def agent_runs(out: Path, name: str, algo: str, seeds: int) -> list[Path]:
     return [out / "runs" / name / f"{algo}_s{s}" for s in range(seeds)]
 
 
-def evaluate_scenario(name: str, out: Path, tuning: dict[str, Any], algos: list[str], seeds: int, n_ep: int,
-                      log: Any) -> dict[str, Any]:
-    """Held-out evaluation of scenario ``name`` (cached in ``out/<name>/results.json``)."""
+def eval_runs(name: str, algos: list[str], seeds: int) -> list[tuple[str, str, str]]:
+    """The agents the evaluation of scenario ``name`` uses, in its fixed order:
+    (label, scenario trained on, run name)."""
+    runs = [(algo.upper(), name, f"{algo}_s{s}") for algo in algos for s in range(seeds)]
+    if name != GENERALIST and "ppo" in algos:
+        runs += [("generalist PPO", GENERALIST, f"ppo_s{s}") for s in range(seeds)]
+    return runs
+
+
+def evaluate_task(name: str, tuning: dict[str, Any], n_ep: int, runs: list[tuple[str, str, str]],
+                  *models: bytes | None) -> tuple[dict[str, Any], list[str]]:
+    """Held-out evaluation of scenario ``name`` on ``n_ep`` episodes: the tuned drives of
+    ``tuning``, the agents ``runs`` (:func:`eval_runs`) whose model files are ``models``
+    (None: no model, skipped), and the tuned drives at PPO's mean set-point. Returns (the
+    results document, JSON-safe; its log lines)."""
     import dataclasses
 
     from stickslip import controllers as ctl
@@ -119,29 +179,28 @@ def evaluate_scenario(name: str, out: Path, tuning: dict[str, Any], algos: list[
     from stickslip import scenarios
     from training.evaluate import load_agent
 
-    path = out / name / "results.json"
-    if path.exists():
-        return json.loads(path.read_text())
+    if len(models) != len(runs):
+        raise ValueError(f"{len(models)} model files for {len(runs)} runs: give one per run (None if it has none)")
+    _one_torch_thread()
     cfg = scenarios.config(name)
+    gcfg = dataclasses.replace(cfg, observation=scenarios.config(GENERALIST).observation)
     results: list[E.EpisodeResults] = []
+    logs = []
     t0 = time.perf_counter()
     tuned = {fam: E.tuned_controller(ch, cfg, f"{fam}: {ch['label'].split(' ', 1)[1]}")
              for fam, ch in tuning["families"].items()}
     results += E.evaluate(list(tuned.values()), cfg, n_ep)
-    groups = [(algo.upper(), agent_runs(out, name, algo, seeds), cfg) for algo in algos]
-    if name != GENERALIST and "ppo" in algos:
-        gcfg = dataclasses.replace(cfg, observation=scenarios.config(GENERALIST).observation)
-        groups.append(("generalist PPO", agent_runs(out, GENERALIST, "ppo", seeds), gcfg))
-    for label, runs, acfg in groups:
-        for run in runs:
-            # the best on the validation episodes; the final model if no evaluation happened (tiny budgets)
-            model = run / "best_model.zip" if (run / "best_model.zip").exists() else run / "model.zip"
-            if not model.exists():
-                log(f"{name}: {run} has no model; skipped")
+    with tempfile.TemporaryDirectory(prefix="stickslip-eval-") as tmp:
+        for (label, trained_on, run), model in zip(runs, models):
+            if model is None:
+                logs.append(f"{name}: {trained_on}/{run} has no model; skipped")
                 continue
-            _, policy = load_agent(model)
+            path = Path(tmp) / f"{trained_on}_{run}.zip"
+            path.write_bytes(model)
+            _, policy = load_agent(path)
+            acfg = gcfg if label == "generalist PPO" else cfg
             r = E.evaluate([ctl.Controller(label, policy, acfg.drive.mode)], acfg, n_ep)[0]
-            r.run = run.name
+            r.run = run
             results.append(r)
     # the tuned drives at the agents' own mean set-point (PPO's pooled over its runs)
     ppo = [r for r in results if r.name == "PPO"]
@@ -165,9 +224,76 @@ def evaluate_scenario(name: str, out: Path, tuning: dict[str, Any], algos: list[
             for r in results
         ],
     }
-    path.write_text(json.dumps(_json_safe(doc)))
-    log(f"{name}: evaluated {len(results)} controllers x {n_ep} episodes in {doc['seconds']:.0f} s")
-    return doc
+    logs.append(f"{name}: evaluated {len(results)} controllers x {n_ep} episodes in {doc['seconds']:.0f} s")
+    return _json_safe(doc), logs
+
+
+# -- the driver: plans the tasks not in the cache, runs them (Ray or serially), writes their outputs --
+
+
+@dataclass(frozen=True)
+class Output:
+    """An argument of a task that is output ``index`` of the earlier task ``key``."""
+
+    key: str
+    index: int
+
+
+@dataclass
+class Task:
+    key: str  # e.g. "tune Paper", "train Paper ppo_s0", "evaluate Paper"
+    fn: Callable[..., tuple[Any, Any]]
+    args: tuple[Any, ...]
+    cpus: int
+    done: Callable[[tuple[Any, Any]], None]  # writes the outputs under --out
+
+
+def run_serial(tasks: list[Task], bar: Any) -> None:
+    """Run ``tasks`` in their order in this process."""
+    outputs: dict[str, tuple[Any, Any]] = {}
+    for t in tasks:
+        bar.set_postfix_str(t.key)
+        args = [outputs[a.key][a.index] if isinstance(a, Output) else a for a in t.args]
+        outputs[t.key] = t.fn(*args)
+        t.done(outputs[t.key])
+        bar.update(1)
+
+
+def run_ray(tasks: list[Task], bar: Any, log: Callable[[str], None], max_cpus: int | None) -> None:
+    """Submit ``tasks`` to the running Ray (a dependency passes as an ObjectRef, resolved by
+    Ray), then write each task's outputs as it finishes. ``max_cpus`` caps a task's CPUs.
+    A failed task (and those that need it) is reported and the others finish; then
+    RuntimeError."""
+    import ray
+
+    remote: dict[Callable[..., Any], Any] = {}
+    refs: dict[str, list[Any]] = {}
+    pending: dict[Any, Task] = {}
+    for t in tasks:
+        f = remote.setdefault(t.fn, ray.remote(t.fn))
+        cpus = t.cpus if max_cpus is None else min(t.cpus, max_cpus)
+        args = [refs[a.key][a.index] if isinstance(a, Output) else a for a in t.args]
+        refs[t.key] = f.options(num_cpus=cpus, num_returns=2, name=t.key,
+                                runtime_env={"env_vars": {"RAYON_NUM_THREADS": str(cpus)}}).remote(*args)
+        pending[refs[t.key][0]] = t
+    failed = []
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        for ref in ready:
+            t = pending.pop(ref)
+            try:
+                # every task is submitted: its dependents hold their own references to its outputs
+                out = ray.get(refs.pop(t.key))
+            except ray.exceptions.RayError as e:
+                failed.append(t.key)
+                log(f"{t.key} failed: {e}")
+            else:
+                t.done(tuple(out))
+            bar.set_postfix_str(t.key)
+            bar.update(1)
+    if failed:
+        raise RuntimeError(f"{len(failed)} of {len(tasks)} tasks failed ({', '.join(failed)}); the others are "
+                           "cached in --out and a second call resumes")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -179,10 +305,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sac-steps", type=int, default=None, help="override the YAML's n_timesteps for SAC")
     ap.add_argument("--episodes", type=int, default=100, help="held-out episodes per controller (default 100)")
     ap.add_argument("--validation", type=int, default=16, help="validation episodes for the baseline tuning")
-    ap.add_argument("--workers", type=int, default=2, help="training processes at a time (one torch thread each)")
+    ap.add_argument("--workers", type=int, default=2,
+                    help="CPUs of the Ray started in this process (default 2; 1 runs serially); ignored with --address")
+    mode = ap.add_mutually_exclusive_group()
+    mode.add_argument("--address", default=None,
+                      help="run the tasks on this running Ray cluster (ray.init(address=...), e.g. 'auto')")
+    mode.add_argument("--serial", action="store_true", help="run the tasks one after the other in this process, no Ray")
     ap.add_argument("--out", type=Path, default=Path("out/benchmark"))
     ap.add_argument("--models", type=Path, default=None, help="also copy each run's best_model.zip and run.json here")
     a = ap.parse_args(argv)
+    command = sys.argv[:1] + (list(argv) if argv is not None else sys.argv[1:])  # for each run.json
     from stickslip import scenarios
     from training.report import write_leaderboard
 
@@ -193,42 +325,128 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"--algos: {x!r} is not one of {ALGOS}")
     if a.seeds < 1 or a.episodes < 1 or a.validation < 1 or a.workers < 1:
         ap.error("--seeds, --episodes, --validation and --workers must be at least 1")
+    serial = a.serial or (a.workers == 1 and a.address is None)
+    ray: Any = None
+    if not serial:
+        try:
+            import ray
+        except ImportError:
+            if a.address is not None:
+                ap.error("--address needs Ray, which is not installed: pip install 'stickslip[ray]'")
+            print("training.benchmark: Ray is not installed (pip install 'stickslip[ray]' for parallel runs): "
+                  "running every task serially in this process", file=sys.stderr)
+            serial = True
     a.out.mkdir(parents=True, exist_ok=True)
     logf = open(a.out / "benchmark.log", "a")
 
     from tqdm.auto import tqdm
 
+    # the tasks' functions from the importable module (not __main__ under python -m), so that
+    # Ray's workers import them instead of unpickling copies
+    me = importlib.import_module("training.benchmark")
     train_names = list(dict.fromkeys(names + ([GENERALIST] if "ppo" in algos and GENERALIST not in names else [])))
     jobs = [(algo, n, s) for n in train_names for algo in algos for s in range(a.seeds)
             if not (n == GENERALIST and n not in names and algo != "ppo")]
     todo = [(algo, n, s) for algo, n, s in jobs if not _finished(a.out / "runs" / n / f"{algo}_s{s}")]
-    bar = tqdm(total=len(names) * 2 + len(todo), unit="task", desc="benchmark", file=sys.stdout)
+    tunings: dict[str, dict[str, Any]] = {}
+    evals: dict[str, dict[str, Any]] = {}
+    tasks: list[Task] = []
+    bar: Any = None
 
     def log(msg: str) -> None:
         logf.write(time.strftime("%H:%M:%S ") + msg + "\n")
         logf.flush()
-        bar.write(msg)
+        if bar is not None:
+            bar.write(msg)
+        else:
+            print(msg)
 
-    log(f"suite {names}; {len(todo)} of {len(jobs)} training runs to do; {a.workers} workers")
-    tunings = {}
-    for n in names:
-        tunings[n] = tune_scenario(n, a.out, a.validation, log)
-        bar.update(1)
-    steps = {"ppo": a.ppo_steps, "sac": a.sac_steps}
-    # spawn, not fork: this process has a rayon thread pool by now, and a fork would inherit its locks
-    with ProcessPoolExecutor(max_workers=a.workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futs = {pool.submit(_train_task, algo, scenarios.scenario(n).id, s, steps[algo],
-                            str(a.out / "runs" / n / f"{algo}_s{s}")): (algo, n, s) for algo, n, s in todo}
-        for f in as_completed(futs):
-            algo, n, s = futs[f]
-            f.result()
+    def tuned(n: str) -> Callable[[tuple[Any, Any]], None]:
+        def done(out: tuple[Any, Any]) -> None:
+            doc, logs = out
+            for m in logs:
+                log(m)
+            path = a.out / n / "tuning.json"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(doc, indent=1))
+            tunings[n] = doc
+        return done
+
+    def trained(algo: str, n: str, s: int) -> Callable[[tuple[Any, Any]], None]:
+        def done(out: tuple[Any, Any]) -> None:
+            files, _ = out
+            run = a.out / "runs" / n / f"{algo}_s{s}"
+            shutil.rmtree(run, ignore_errors=True)  # an unfinished earlier attempt
+            # run.json last: it marks the run as finished
+            for rel in sorted(files, key=lambda f: f == "run.json"):
+                (run / rel).parent.mkdir(parents=True, exist_ok=True)
+                (run / rel).write_bytes(files[rel])
             log(f"trained {algo} seed {s} on {n}")
-            bar.update(1)
-    evals = {}
+        return done
+
+    def evaluated(n: str) -> Callable[[tuple[Any, Any]], None]:
+        def done(out: tuple[Any, Any]) -> None:
+            doc, logs = out
+            for m in logs:
+                log(m)
+            (a.out / n).mkdir(parents=True, exist_ok=True)
+            (a.out / n / "results.json").write_text(json.dumps(doc))
+            evals[n] = doc
+        return done
+
     for n in names:
-        evals[n] = evaluate_scenario(n, a.out, tunings[n], algos, a.seeds, a.episodes, log)
-        bar.update(1)
-    bar.close()
+        path = a.out / n / "tuning.json"
+        if path.exists():
+            tunings[n] = json.loads(path.read_text())
+        else:
+            tasks.append(Task(f"tune {n}", me.tune_task, (n, a.validation), EVAL_CPUS, tuned(n)))
+    steps = {"ppo": a.ppo_steps, "sac": a.sac_steps}
+    for algo, n, s in todo:
+        cfg_file = CONFIGS / f"{algo}.yaml"
+        tasks.append(Task(f"train {n} {algo}_s{s}", me.train_task,
+                          (algo, n, s, steps[algo], cfg_file.read_text(), str(cfg_file), command),
+                          TRAIN_CPUS, trained(algo, n, s)))
+    for n in names:
+        path = a.out / n / "results.json"
+        if path.exists():
+            evals[n] = json.loads(path.read_text())
+            continue
+        runs = eval_runs(n, algos, a.seeds)
+        models: list[Any] = []
+        for _, trained_on, run in runs:
+            key = f"train {trained_on} {run}"
+            if any(t.key == key for t in tasks):
+                models.append(Output(key, 1))
+            else:
+                found = [a.out / "runs" / trained_on / run / f for f in MODEL_FILES]
+                models.append(next((p.read_bytes() for p in found if p.exists()), None))
+        tuning = tunings[n] if n in tunings else Output(f"tune {n}", 0)
+        tasks.append(Task(f"evaluate {n}", me.evaluate_task, (n, tuning, a.episodes, runs, *models), EVAL_CPUS,
+                          evaluated(n)))
+
+    where = ("serially in this process" if serial else
+             f"on the Ray cluster at {a.address}" if a.address is not None else f"on a local Ray with {a.workers} CPUs")
+    log(f"suite {names}; {len(todo)} of {len(jobs)} training runs to do; {len(tasks)} tasks to run {where}")
+    bar = tqdm(total=len(tasks), unit="task", desc="benchmark", file=sys.stdout)
+    try:
+        if serial:
+            run_serial(tasks, bar)
+        elif tasks:
+            started = False
+            if not ray.is_initialized():
+                if a.address is not None:
+                    ray.init(address=a.address)
+                else:
+                    ray.init(num_cpus=a.workers, include_dashboard=False)
+                started = True
+            try:
+                run_ray(tasks, bar, log, None if a.address is not None else a.workers)
+            finally:
+                if started:
+                    ray.shutdown()
+    finally:
+        bar.close()
+        bar = None
     if a.models is not None:
         for algo, n, s in jobs:
             run = a.out / "runs" / n / f"{algo}_s{s}"
@@ -239,7 +457,7 @@ def main(argv: list[str] | None = None) -> int:
                     continue
                 if (run / f).exists():
                     shutil.copy2(run / f, dst / f)
-    paths = write_leaderboard(evals, tunings, a.out)
+    paths = write_leaderboard({n: evals[n] for n in names}, {n: tunings[n] for n in names}, a.out)
     log(f"leaderboard: {paths['markdown']}")
     print(paths["markdown"].read_text())
     return 0
