@@ -113,11 +113,6 @@ def test_every_id_resolves_in_a_remote_worker(local_ray):
         assert math.isfinite(reward), env_id
 
 
-def _runner_env(runner: Any) -> tuple[str, float]:
-    env = runner.env.unwrapped
-    return type(env).__name__, env.config.episode_s
-
-
 def test_ppo_one_iteration_with_a_remote_env_runner(local_ray):
     config = (
         PPOConfig()
@@ -126,12 +121,16 @@ def test_ppo_one_iteration_with_a_remote_env_runner(local_ray):
         .training(train_batch_size_per_learner=400, minibatch_size=100, num_epochs=1)
         .debugging(seed=0)
     )
+    def runner_env(runner: Any) -> tuple[str, float]:  # nested: pickled by value for the runner
+        env = runner.env.unwrapped
+        return type(env).__name__, env.config.episode_s
+
     algo = config.build_algo()
     try:
         result = algo.train()
         group = algo.env_runner_group
         assert group is not None
-        kinds = group.foreach_env_runner(_runner_env, local_env_runner=False)
+        kinds = group.foreach_env_runner(runner_env, local_env_runner=False)
     finally:
         algo.stop()
     assert kinds == [("DrillStringVectorEnv", 10.0)]
