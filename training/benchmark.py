@@ -425,7 +425,9 @@ def main(argv: list[str] | None = None) -> int:
                           evaluated(n)))
 
     where = ("serially in this process" if serial else
-             f"on the Ray cluster at {a.address}" if a.address is not None else f"on a local Ray with {a.workers} CPUs")
+             f"on the Ray cluster at {a.address}" if a.address is not None else
+             "on the Ray already running in this process" if ray.is_initialized() else
+             f"on a local Ray with {a.workers} CPUs")
     log(f"suite {names}; {len(todo)} of {len(jobs)} training runs to do; {len(tasks)} tasks to run {where}")
     bar = tqdm(total=len(tasks), unit="task", desc="benchmark", file=sys.stdout)
     try:
