@@ -147,11 +147,14 @@ def test_ppo_one_iteration_with_a_remote_env_runner(local_ray):
 def test_rllib_train_main_writes_run_json_and_checkpoint(local_ray, tmp_path):
     from training.rllib_train import main
 
+    def run(out: Path) -> dict[str, Any]:
+        return main(["--env", "stickslip/Paper-v0", "--env-kwargs", json.dumps(SHORT), "--iterations", "2",
+                     "--num-env-runners", "1", "--envs-per-runner", "2", "--vectorize-mode", "sync",
+                     "--train-batch-size", "200", "--minibatch-size", "100", "--num-epochs", "1",
+                     "--torch-threads", "1", "--seed", "1", "--out", str(out)])
+
     out = tmp_path / "run"
-    run = main(["--env", "stickslip/Paper-v0", "--env-kwargs", json.dumps(SHORT), "--iterations", "2",
-                "--num-env-runners", "1", "--envs-per-runner", "2", "--vectorize-mode", "sync",
-                "--train-batch-size", "200", "--minibatch-size", "100", "--num-epochs", "1",
-                "--torch-threads", "1", "--seed", "1", "--out", str(out)])
+    first = run(out)
     saved = json.loads((out / "run.json").read_text())
     assert saved["env_id"] == "stickslip/Paper-v0" and saved["env_config"]["episode_s"] == 10.0
     assert [it["iteration"] for it in saved["iterations"]] == [1, 2]
@@ -161,8 +164,12 @@ def test_rllib_train_main_writes_run_json_and_checkpoint(local_ray, tmp_path):
     assert saved["torch_threads"] == {"learner": 1, "env_runners": [1]}
     assert saved["config"]["vectorize_mode"] == "sync" and saved["config"]["seed"] == 1
     assert (out / "checkpoint" / "rllib_checkpoint.json").is_file()
-    assert run["checkpoint"] == saved["checkpoint"]
+    assert first["checkpoint"] == saved["checkpoint"]
     assert ray.is_initialized()  # main leaves a Ray it did not start running
+    # the same seed, the same numbers
+    second = run(tmp_path / "again")
+    keys = ("episode_return_mean", "total_loss", "policy_loss", "vf_loss", "env_steps_sampled")
+    assert [[it[k] for k in keys] for it in second["iterations"]] == [[it[k] for k in keys] for it in first["iterations"]]
 
 
 @pytest.mark.parametrize("argv, message", [
