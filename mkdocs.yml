@@ -25,6 +25,7 @@ nav:
   # docs/hooks.py adds "Benchmark leaderboard: benchmark/leaderboard.md" here once that generated file exists
   - "Earlier benchmark (DrillString-v0)": benchmark/report.md
   - Training with other libraries: other-libraries.md
+  - Training with RLlib: rllib.md
   - Running on a cluster: cluster.md
   - API reference:
       - api/index.md

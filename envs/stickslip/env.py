@@ -606,7 +606,7 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return np.array([self._t * self.config.control_interval_s, info["surface_speed_rad_s"],
                          info["bit_speed_rad_s"], info["surface_torque_nm"]])
 
-    def render(self) -> NDArray[np.uint8] | None:
+    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]  # gymnasium 1.2 types it with a TypeVar
         if self.render_mode is None:
             gym.logger.warn("render() was called without a render_mode")
             return None

@@ -1,36 +1,52 @@
-//! Raw stepping speed of the integrator kernel for several SIMD block widths,
-//! one thread: `cargo run --release --example bench_kernel`. Prints figures; asserts nothing.
+//! Raw stepping speed of the paper model's kernel, one thread, for every SIMD
+//! path this CPU has and several block widths:
+//! `cargo run --release --example bench_kernel [elements]`. Prints figures; asserts nothing.
+//!
+//! A DOF-step is one degree of freedom of one sample advanced one time step;
+//! the paper's 30-element string has 31 DOFs.
 use std::time::Instant;
+use stickslip_core::kernel::Simd;
 use stickslip_core::*;
 
-fn rate<const L: usize>(p: &Params, steps: usize) -> f64 {
-    let it = Integrator::new(p).unwrap();
-    let mut b = Block::<L>::from_rest(&it, 0, 0);
+#[inline(always)]
+fn rate<const L: usize>(it: &Integrator, steps: usize) -> f64 {
+    let mut b = Block::<L>::from_rest(it, 0, 0);
     let t = Instant::now();
     let mut acc = 0.0;
     for _ in 0..steps {
-        acc += b.advance(&it).u[0];
+        acc += b.advance(it).u[0];
     }
     let el = t.elapsed().as_secs_f64();
     std::hint::black_box(acc);
-    (steps * L) as f64 / el / 1e6
+    (steps * L * it.n) as f64 / el / 1e9
 }
 
 fn main() {
-    println!("million sample-steps per second, one thread, paper model (30 elements)");
+    let elements: usize = std::env::args().nth(1).map(|s| s.parse().expect("elements")).unwrap_or(30);
+    println!("G DOF-steps per second, one thread, paper model ({elements} elements)");
     for s in [0.0, 15.0] {
-        for law in [StickLaw::Paper, StickLaw::Karnopp] {
-            let mut p = Params::paper();
-            p.bit.noise_intensity = s;
-            p.bit.stick_law = law;
+        let mut p = Params::paper();
+        p.bit.noise_intensity = s;
+        let ratio = elements as f64 / 30.0;
+        for sec in p.string.sections.iter_mut() {
+            sec.n_elements = ((sec.n_elements as f64) * ratio).round().max(1.0) as usize;
+        }
+        p.dt_s = 0.002 / ratio.max(1.0);
+        let it = Integrator::new(&p).unwrap();
+        let steps = (40_000_000 / it.n).max(1000);
+        for simd in [Simd::Scalar, Simd::Avx2, Simd::Avx512].into_iter().filter(|s| s.supported()) {
+            let n = if simd == Simd::Scalar { steps / 10 } else { steps };
+            let r = simd.run(
+                #[inline(always)]
+                || [rate::<4>(&it, n * 4), rate::<8>(&it, n * 2), rate::<16>(&it, n), rate::<32>(&it, n / 2)],
+            );
             println!(
-                "S={s:>4} {:8}: L=1 {:5.1}  L=4 {:5.1}  L=8 {:5.1}  L=16 {:5.1}  L=32 {:5.1}",
-                law.name(),
-                rate::<1>(&p, 300_000),
-                rate::<4>(&p, 150_000),
-                rate::<8>(&p, 100_000),
-                rate::<16>(&p, 60_000),
-                rate::<32>(&p, 30_000)
+                "S={s:>4} {:7}: L=4 {:5.2}  L=8 {:5.2}  L=16 {:5.2}  L=32 {:5.2}",
+                simd.name(),
+                r[0],
+                r[1],
+                r[2],
+                r[3]
             );
         }
     }

@@ -43,11 +43,9 @@
 use std::sync::atomic::AtomicBool;
 
 use rand::rngs::Xoshiro256PlusPlus;
-use rand::RngExt;
-use rand_distr::StandardNormal;
 
 use crate::bitrock::{bit_law, cutting_torque, BitRock, Friction, StickLaw};
-use crate::kernel::{sample_rng, Sweep};
+use crate::kernel::{sample_rng, standard_normal, stream_seed, LaneRng, Simd, Sweep};
 use crate::model::{white_noise_amplitude, DrillString, Frame, StringModel};
 use crate::{cancelled, check, try_vec, Error, Result, CANCEL_CHECK_STEPS, NEVER};
 
@@ -638,6 +636,8 @@ impl ResetSpec {
 #[derive(Clone, Debug)]
 pub struct EnvModel {
     pub cfg: EnvConfig,
+    /// the SIMD path the kernels run on (read from [`crate::kernel::simd`] when the model is built)
+    pub simd: Simd,
     sweep: Sweep,
     n: usize,
     /// FE steps per control interval
@@ -724,6 +724,7 @@ impl EnvModel {
             d_slope * (c.wob_max_n - r.wob_threshold_n).max(0.0) * c.speed_max_rad_s / (2.0 * std::f64::consts::PI);
         let iv = c.control_interval_s;
         Ok(EnvModel {
+            simd: crate::kernel::simd()?,
             n: string.n,
             sweep: string.sweep,
             steps_per_interval: m,
@@ -895,7 +896,7 @@ pub struct EnvBlock<const L: usize> {
     v: Vec<[f64; L]>,
     y: Vec<[f64; L]>,
     stuck: [bool; L],
-    rngs: Vec<Xoshiro256PlusPlus>,
+    rng: LaneRng<L>,
     fr: [Friction; L],
     omega_set: [f64; L],
     wob_cmd: [f64; L],
@@ -953,7 +954,7 @@ impl<const L: usize> EnvBlock<L> {
             v: try_vec(m.n, [0.0; L], what)?,
             y: try_vec(m.n, [0.0; L], what)?,
             stuck: [false; L],
-            rngs: (0..L as u64).map(|k| sample_rng(0, k)).collect(),
+            rng: LaneRng::new(0, 0),
             fr: [f; L],
             omega_set: [0.0; L],
             wob_cmd: [0.0; L],
@@ -1000,7 +1001,7 @@ impl<const L: usize> EnvBlock<L> {
             self.v[j][k] = 0.0;
         }
         self.stuck[k] = false;
-        self.rngs[k] = sample_rng(r.seed, 0);
+        self.rng.seed_lane(k, stream_seed(r.seed, 0));
         self.srngs[k] = sample_rng(r.seed, 1);
         self.fr[k] = r.friction;
         self.cut_scale[k] = r.cutting_scale;
@@ -1085,8 +1086,8 @@ impl<const L: usize> EnvBlock<L> {
     }
 
     /// One FE step of all lanes; accumulates into `acc`.
-    #[inline]
-    fn fe_step(&mut self, m: &EnvModel, acc: &mut Acc<L>, mode: DriveMode) {
+    #[inline(always)]
+    fn fe_step(&mut self, m: &EnvModel, acc: &mut Acc<L>, mode: DriveMode, z: &[f64; L]) {
         let nb = m.n - 1;
         let dt = m.sweep.dt;
         // measurements at the step's start
@@ -1130,12 +1131,6 @@ impl<const L: usize> EnvBlock<L> {
             }
         }
         // the bit torque besides friction, scaled by W/W_0
-        let mut z = [0.0; L];
-        if m.white_amp > 0.0 || m.ou_innov > 0.0 {
-            for (zk, r) in z.iter_mut().zip(self.rngs.iter_mut()) {
-                *zk = r.sample(StandardNormal);
-            }
-        }
         let mut other = [0.0; L];
         let ou = m.ou_innov > 0.0;
         for k in 0..L {
@@ -1172,6 +1167,7 @@ impl<const L: usize> EnvBlock<L> {
 
     /// One control interval of all lanes; `actions` are clipped to [−1, 1].
     /// Returns each lane's interval report (with its reward).
+    #[inline(always)]
     pub fn interval(&mut self, m: &EnvModel, actions: &[[f64; 2]; L]) -> [IntervalOut; L] {
         // formation changes due at the start of this interval of the episode
         for k in 0..L {
@@ -1187,11 +1183,25 @@ impl<const L: usize> EnvBlock<L> {
         self.interval_with(m, actions, m.cfg.drive.mode)
     }
 
+    #[inline(always)]
     fn interval_with(&mut self, m: &EnvModel, actions: &[[f64; 2]; L], mode: DriveMode) -> [IntervalOut; L] {
         self.command(m, actions);
         let mut acc = Acc::<L>::new();
-        for _ in 0..m.steps_per_interval {
-            self.fe_step(m, &mut acc, mode);
+        // the noise: one Box–Muller pair per lane every second step of the interval
+        // (pairs start afresh with each interval, so a lane's draws never depend on the batch)
+        let noisy = m.white_amp > 0.0 || m.ou_innov > 0.0;
+        let mut spare = [0.0; L];
+        for s in 0..m.steps_per_interval {
+            let z = if !noisy {
+                [0.0; L]
+            } else if s.is_multiple_of(2) {
+                let (z, next) = self.rng.normal_pair();
+                spare = next;
+                z
+            } else {
+                spare
+            };
+            self.fe_step(m, &mut acc, mode, &z);
         }
         let mut out = acc.finish(m);
         let w = &m.cfg.reward;
@@ -1246,7 +1256,7 @@ impl<const L: usize> EnvBlock<L> {
                     let mut v = [s / cnt, lo, hi];
                     if m.noise_dh > 0.0 {
                         for x in v.iter_mut() {
-                            let z: f64 = self.srngs[k].sample(StandardNormal);
+                            let z = standard_normal(&mut self.srngs[k]);
                             *x = m.noise_dh.mul_add(z, *x);
                         }
                     }
@@ -1268,7 +1278,7 @@ impl<const L: usize> EnvBlock<L> {
                 ];
                 for (x, s) in self.meas_noise[k].iter_mut().zip(sd) {
                     *x = if s > 0.0 {
-                        let z: f64 = self.srngs[k].sample(StandardNormal);
+                        let z = standard_normal(&mut self.srngs[k]);
                         s * z
                     } else {
                         0.0
@@ -1360,7 +1370,7 @@ impl<const L: usize> EnvBlock<L> {
             self.v[j][k] = src.v[j][sk];
         }
         self.stuck[k] = src.stuck[sk];
-        self.rngs[k] = src.rngs[sk].clone();
+        self.rng.copy_lane(k, &src.rng, sk);
         self.srngs[k] = src.srngs[sk].clone();
         self.fr[k] = src.fr[sk];
         self.formations[k] = src.formations[sk].clone();
@@ -1610,7 +1620,7 @@ pub fn warm_up_with(m: &EnvModel, r: &ResetSpec, cancel: &AtomicBool) -> Result<
         if i % every == 0 {
             cancelled(cancel)?;
         }
-        last = b.interval_with(m, &a, r.warmup_drive)[0];
+        last = m.simd.run(#[inline(always)] || b.interval_with(m, &a, r.warmup_drive))[0];
     }
     if n_warm == 0 {
         // at rest: what the sensors read before anything moves
@@ -1652,7 +1662,7 @@ fn step_blocks<const L: usize>(
                 *ak = *x;
             }
         }
-        let r = blk.interval(m, &a);
+        let r = m.simd.run(#[inline(always)] || blk.interval(m, &a));
         let active = o.len();
         o.copy_from_slice(&r[..active]);
         match (0..active).find(|&k| !blk.healthy(k, &r[k])) {

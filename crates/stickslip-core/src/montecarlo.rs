@@ -320,6 +320,7 @@ fn path_records(
 }
 
 /// Run chunk `c` (samples `c·CHUNK ..`) block by block.
+#[inline(always)]
 fn run_chunk(
     it: &Integrator,
     o: &McOptions,
@@ -473,9 +474,10 @@ fn merge(chunks: Vec<ChunkOut>, pl: &Plan) -> Result<McResult> {
 pub fn monte_carlo(p: &Params, o: &McOptions, progress: &AtomicUsize, cancel: &AtomicBool) -> Result<McResult> {
     let it = Integrator::new(p)?;
     let pl = Plan::new(p, o, it.dt)?;
+    let simd = crate::kernel::simd()?;
     let chunks: Vec<ChunkOut> = (0..pl.n_chunks)
         .into_par_iter()
-        .map(|c| run_chunk(&it, o, &pl, c, progress, cancel))
+        .map(|c| simd.run(#[inline(always)] || run_chunk(&it, o, &pl, c, progress, cancel)))
         .collect::<Result<Vec<_>>>()?;
     let mut res = merge(chunks, &pl)?;
     if let Some(g) = &o.pdf_grid {

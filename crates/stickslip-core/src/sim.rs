@@ -33,13 +33,10 @@
 
 use std::sync::atomic::AtomicBool;
 
-use rand::rngs::Xoshiro256PlusPlus;
-use rand::RngExt;
-use rand_distr::StandardNormal;
-
 use crate::bitrock::{bit_law, cutting_torque, kinetic_torque, Friction};
 pub use crate::bitrock::{BitRock, StickLaw};
 pub use crate::kernel::sample_rng;
+use crate::kernel::LaneRng;
 use crate::model::{white_noise_amplitude, DrillString, Frame, StringModel, Tridiag};
 use crate::{cancelled, check, try_vec, try_with_capacity, Error, Result, CANCEL_CHECK_STEPS, NEVER};
 
@@ -183,7 +180,9 @@ pub struct Block<const L: usize> {
     pub v: Vec<[f64; L]>,
     y: Vec<[f64; L]>,
     pub stuck: [bool; L],
-    rngs: Vec<Xoshiro256PlusPlus>,
+    rng: LaneRng<L>,
+    /// the second normal draw of the pair drawn at the last even step
+    spare: [f64; L],
     /// index i of the next step (its start time is i·Δt)
     pub step: u64,
 }
@@ -198,7 +197,8 @@ impl<const L: usize> Block<L> {
             v: vec![[0.0; L]; it.n],
             y: vec![[0.0; L]; it.n],
             stuck: [false; L],
-            rngs: (0..L as u64).map(|k| sample_rng(seed, first_sample + k)).collect(),
+            rng: LaneRng::new(seed, first_sample),
+            spare: [0.0; L],
             step: 0,
         }
     }
@@ -210,7 +210,8 @@ impl<const L: usize> Block<L> {
             v: try_vec(it.n, [0.0; L], "the string state")?,
             y: try_vec(it.n, [0.0; L], "the string state")?,
             stuck: [false; L],
-            rngs: (0..L as u64).map(|k| sample_rng(seed, first_sample + k)).collect(),
+            rng: LaneRng::new(seed, first_sample),
+            spare: [0.0; L],
             step: 0,
         })
     }
@@ -244,16 +245,23 @@ impl<const L: usize> Block<L> {
     }
 
     /// Advance every lane by one time step.
-    #[inline]
+    #[inline(always)]
     pub fn advance(&mut self, it: &Integrator) -> StepOut<L> {
         let nb = it.n - 1;
         let t = self.step as f64 * it.dt;
         let t0 = cutting_torque(it.a, it.b, it.n_cut, it.omega * t);
         let mut other = [t0; L];
         if it.noise_amp > 0.0 {
-            for (o, r) in other.iter_mut().zip(self.rngs.iter_mut()) {
-                let z: f64 = r.sample(StandardNormal);
-                *o = it.noise_amp.mul_add(z, *o);
+            // one Box–Muller pair per lane every second step
+            let z = if self.step.is_multiple_of(2) {
+                let (z, spare) = self.rng.normal_pair();
+                self.spare = spare;
+                z
+            } else {
+                self.spare
+            };
+            for k in 0..L {
+                other[k] = it.noise_amp.mul_add(z[k], other[k]);
             }
         }
         let mut u = [0.0; L];
@@ -345,7 +353,7 @@ impl<const L: usize> Tracker<L> {
     /// Feed step `step` (bit displacement `q` at its start and the law's stick
     /// decision); returns the indicator and calls `event(lane, entering, step, q)`
     /// for every confirmed phase change of the first `active` lanes.
-    #[inline]
+    #[inline(always)]
     pub fn update(
         &mut self,
         q: &[f64; L],
@@ -541,6 +549,7 @@ pub fn simulate_with(p: &Params, seed: u64, opts: &SimOptions, cancel: &AtomicBo
     let n_steps = p.n_steps();
     let k = opts.record_every;
     let m = min_steps(opts.min_phase_s, it.dt);
+    let simd = crate::kernel::simd()?;
     let mut blk = Block::<1>::try_from_rest(&it, seed, 0)?;
     let mut tracker = Tracker::<1>::new(&it, m, opts.paper_stick_band_rad_s)?;
     let cap = n_steps / k + 1;
@@ -554,31 +563,35 @@ pub fn simulate_with(p: &Params, seed: u64, opts: &SimOptions, cancel: &AtomicBo
         surface_torque_nm: try_with_capacity(cap, what)?,
         events: Events::default(),
     };
-    for i in 0..=n_steps {
-        if i % CANCEL_CHECK_STEPS == 0 {
-            cancelled(cancel)?;
-            if tr.events.len() > MAX_EVENTS {
-                return Err(too_many_events(opts.min_phase_s));
+    simd.run(#[inline(always)] || -> Result<()> {
+        for i in 0..=n_steps {
+            if i % CANCEL_CHECK_STEPS == 0 {
+                cancelled(cancel)?;
+                if tr.events.len() > MAX_EVENTS {
+                    return Err(too_many_events(opts.min_phase_s));
+                }
+            }
+            let q = blk.bit_q();
+            let surface = it.top_k * blk.q[0][0];
+            let out = blk.advance(&it);
+            let events = &mut tr.events;
+            let stuck = tracker
+                .update(&q, &out.stuck, i as u64, 1, |_, ent, step, qe| events.push(0, ent, step as f64 * it.dt, qe))
+                [0];
+            if i % k == 0 {
+                if !q[0].is_finite() {
+                    return Err(diverged(i as f64 * it.dt));
+                }
+                tr.t_s.push(i as f64 * it.dt);
+                tr.bit_displacement_rad.push(q[0]);
+                tr.bit_relative_velocity_rad_s.push(out.u[0]);
+                tr.stuck.push(stuck);
+                tr.bit_torque_nm.push(out.torque[0]);
+                tr.surface_torque_nm.push(surface);
             }
         }
-        let q = blk.bit_q();
-        let surface = it.top_k * blk.q[0][0];
-        let out = blk.advance(&it);
-        let events = &mut tr.events;
-        let stuck = tracker
-            .update(&q, &out.stuck, i as u64, 1, |_, ent, step, qe| events.push(0, ent, step as f64 * it.dt, qe))[0];
-        if i % k == 0 {
-            if !q[0].is_finite() {
-                return Err(diverged(i as f64 * it.dt));
-            }
-            tr.t_s.push(i as f64 * it.dt);
-            tr.bit_displacement_rad.push(q[0]);
-            tr.bit_relative_velocity_rad_s.push(out.u[0]);
-            tr.stuck.push(stuck);
-            tr.bit_torque_nm.push(out.torque[0]);
-            tr.surface_torque_nm.push(surface);
-        }
-    }
+        Ok(())
+    })?;
     // a non-finite state never becomes finite again: checking the end catches any step
     if !blk.q.iter().chain(blk.v.iter()).all(|x| x[0].is_finite()) {
         return Err(diverged(n_steps as f64 * it.dt));
