@@ -1620,7 +1620,10 @@ pub fn warm_up_with(m: &EnvModel, r: &ResetSpec, cancel: &AtomicBool) -> Result<
         if i % every == 0 {
             cancelled(cancel)?;
         }
-        last = m.simd.run(#[inline(always)] || b.interval_with(m, &a, r.warmup_drive))[0];
+        last = m.simd.run(
+            #[inline(always)]
+            || b.interval_with(m, &a, r.warmup_drive),
+        )[0];
     }
     if n_warm == 0 {
         // at rest: what the sensors read before anything moves
@@ -1662,7 +1665,10 @@ fn step_blocks<const L: usize>(
                 *ak = *x;
             }
         }
-        let r = m.simd.run(#[inline(always)] || blk.interval(m, &a));
+        let r = m.simd.run(
+            #[inline(always)]
+            || blk.interval(m, &a),
+        );
         let active = o.len();
         o.copy_from_slice(&r[..active]);
         match (0..active).find(|&k| !blk.healthy(k, &r[k])) {

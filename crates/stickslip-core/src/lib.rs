@@ -28,7 +28,7 @@ pub mod sim;
 
 pub use bitrock::{BitRock, Friction, StickLaw};
 pub use model::{DrillString, Modes, Section, StringModel, Tridiag};
-pub use montecarlo::{monte_carlo, McOptions, McResult, PdfGrid};
+pub use montecarlo::{monte_carlo, monte_carlo_chunks, monte_carlo_merge, McOptions, McResult, Partial, PdfGrid};
 pub use sim::{simulate, simulate_with, Block, Events, Integrator, Params, SimOptions, StepOut, Trajectory};
 
 use std::fmt;

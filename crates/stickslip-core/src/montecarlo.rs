@@ -1,14 +1,16 @@
 //! Monte Carlo simulation: many seeded sample paths run in parallel (rayon),
 //! reduced to the statistics of the paper's Section 3.2 and Figs. 5-9.
 //!
-//! Samples are grouped into fixed chunks of [`CHUNK`] samples; each chunk is
-//! one rayon task and its partial sums are combined in chunk order. Sample `s`
+//! Samples are grouped into fixed chunks of [`CHUNK`] samples, the leaves of a
+//! fixed binary tree: node `(level h, index k)` holds chunks `[k·2^h, (k+1)·2^h)`
+//! and is the combination of its two children, left then right. Sample `s`
 //! always draws its noise from stream `(seed, s)`. The results are therefore
-//! bit-identical whatever the number of threads.
+//! bit-identical whatever the number of threads, and whatever the shards a run
+//! is split into ([`monte_carlo_chunks`] runs any range of chunks and returns
+//! the tree's nodes that tile it, [`monte_carlo_merge`] combines nodes from
+//! anywhere: the order of additions is the tree's, never the shards').
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-
-use rayon::prelude::*;
 
 pub use crate::sim::MAX_EVENTS;
 use crate::sim::{
@@ -96,7 +98,7 @@ pub struct McResult {
 
 /// Running mean and sum of squared deviations (Welford; Chan et al. to combine):
 /// exact zero spread for identical samples, no cancellation.
-#[derive(Clone, Default)]
+#[derive(Clone, Debug, Default)]
 struct Moments {
     mean: Vec<f64>,
     m2: Vec<f64>,
@@ -132,11 +134,13 @@ impl Moments {
     }
 }
 
+/// The statistics of the samples of one node of the tree.
+#[derive(Clone, Debug)]
 struct ChunkOut {
     n: usize,
     q: Moments,
     u: Moments,
-    n_stuck: Vec<u32>,
+    n_stuck: Vec<u64>,
     snap_q: Vec<Vec<f64>>, // [snap][sample in chunk]
     snap_u: Vec<Vec<f64>>,
     snap_stuck: Vec<Vec<bool>>,
@@ -153,7 +157,7 @@ pub const MAX_PDF_BINS: usize = 100_000;
 pub const MAX_PDF_CELLS: f64 = 5.0e7;
 /// Most kept values of snapshots or of paths (each).
 pub const MAX_KEPT_VALUES: f64 = 2.0e8;
-/// Most bytes of per-chunk statistics held until the ordered merge.
+/// Most bytes of per-node statistics held at once by the tree's reduction.
 pub const MAX_STATS_BYTES: f64 = 4.0e9;
 /// Bytes of statistics per record and chunk (two Welford pairs and a stuck count).
 const STATS_BYTES_PER_RECORD: f64 = 36.0;
@@ -207,7 +211,10 @@ impl Plan {
         };
         let n_chunks = n.div_ceil(CHUNK);
         // memory: every chunk's statistics are kept until the ordered merge
-        let stats_bytes = n_chunks as f64 * n_rec as f64 * STATS_BYTES_PER_RECORD;
+        // memory: the tree's reduction holds at most two nodes per level on each of
+        // (at most 64) threads at once; counted for 64 threads so the limit never depends on the machine
+        let live = 2.0 * (height(n_chunks) as f64 + 2.0) * n_chunks.min(64) as f64;
+        let stats_bytes = live * n_rec as f64 * STATS_BYTES_PER_RECORD;
         if stats_bytes > MAX_STATS_BYTES {
             return Err(Error::invalid(
                 "record_every",
@@ -374,7 +381,7 @@ fn run_chunk(
                     let count = (b0 - s0 + l + 1) as f64;
                     out.q.push(r, q[l], count);
                     out.u.push(r, st.u[l], count);
-                    out.n_stuck[r] += stuck[l] as u32;
+                    out.n_stuck[r] += stuck[l] as u64;
                 }
                 if let Some((ra, rb)) = pl.path_rec {
                     if r >= ra && r < rb {
@@ -412,41 +419,272 @@ fn run_chunk(
     Ok(out)
 }
 
-/// Combine the chunks in chunk order (the order of additions never depends on the threads).
-fn merge(chunks: Vec<ChunkOut>, pl: &Plan) -> Result<McResult> {
-    let (n, n_rec, n_snap) = (pl.n, pl.n_rec, pl.snap_steps.len());
-    let mut mq = Moments::new(n_rec)?;
-    let mut mu = Moments::new(n_rec)?;
-    let mut n_done = 0.0;
-    let mut n_stuck = try_vec(n_rec, 0u64, "the Monte Carlo statistics")?;
+impl ChunkOut {
+    /// `self` (the left node) followed by `right`, the samples in order.
+    fn combine(mut self, right: ChunkOut) -> ChunkOut {
+        let (na, nb) = (self.n as f64, right.n as f64);
+        self.q.merge(na, &right.q, nb);
+        self.u.merge(na, &right.u, nb);
+        self.n += right.n;
+        for (a, b) in self.n_stuck.iter_mut().zip(&right.n_stuck) {
+            *a += *b;
+        }
+        for (s, (q, (u, st))) in
+            right.snap_q.into_iter().zip(right.snap_u.into_iter().zip(right.snap_stuck)).enumerate()
+        {
+            self.snap_q[s].extend(q);
+            self.snap_u[s].extend(u);
+            self.snap_stuck[s].extend(st);
+        }
+        self.events.extend(right.events);
+        self.path_q.extend(right.path_q);
+        self.path_u.extend(right.path_u);
+        self
+    }
+}
+
+/// The tree's height for `n_chunks` leaves: the root is node `(height, 0)`.
+fn height(n_chunks: usize) -> u32 {
+    n_chunks.next_power_of_two().trailing_zeros()
+}
+
+/// Chunks `[first, end)` of node `(level, index)`, cut at the last chunk.
+fn node_range(level: u32, index: usize, n_chunks: usize) -> (usize, usize) {
+    let first = index << level;
+    (first, ((index + 1) << level).min(n_chunks))
+}
+
+/// Reduce node `(level, index)` from its leaves: the two halves in parallel
+/// (rayon's join), then combined left to right.
+fn reduce(
+    level: u32,
+    index: usize,
+    leaf: &(dyn Fn(usize) -> Result<ChunkOut> + Sync),
+    n_chunks: usize,
+) -> Result<ChunkOut> {
+    if level == 0 {
+        return leaf(index);
+    }
+    let right_first = (2 * index + 1) << (level - 1);
+    if right_first >= n_chunks {
+        return reduce(level - 1, 2 * index, leaf, n_chunks);
+    }
+    let (a, b) = rayon::join(
+        || reduce(level - 1, 2 * index, leaf, n_chunks),
+        || reduce(level - 1, 2 * index + 1, leaf, n_chunks),
+    );
+    Ok(a?.combine(b?))
+}
+
+/// The tree's nodes that exactly tile chunks `[first, end)`, largest first, left to right.
+fn tiling(first: usize, end: usize, n_chunks: usize) -> Vec<(u32, usize)> {
+    let h = height(n_chunks);
+    // past the last chunk the tree's leaves are empty: a range that ends there may use the cut nodes
+    let end_p = if end == n_chunks { 1usize << h } else { end };
+    let mut out = vec![];
+    let mut a = first;
+    while a < end_p && a < n_chunks {
+        let mut level = 0;
+        while level < h && a.is_multiple_of(1 << (level + 1)) && a + (1 << (level + 1)) <= end_p {
+            level += 1;
+        }
+        out.push((level, a >> level));
+        a += 1 << level;
+    }
+    out
+}
+
+/// The statistics of a node of the tree, for a run split over processes or
+/// machines: made by [`monte_carlo_chunks`], turned into bytes with
+/// [`Partial::to_bytes`], and combined by [`monte_carlo_merge`].
+#[derive(Clone, Debug)]
+pub struct Partial {
+    fingerprint: u64,
+    level: u32,
+    index: usize,
+    out: ChunkOut,
+}
+
+/// A stable 64-bit fingerprint (FNV-1a) of everything that shapes a run.
+fn fingerprint(p: &Params, o: &McOptions) -> u64 {
+    let text = format!("{p:?}|{o:?}|chunk={CHUNK}");
+    text.bytes().fold(0xCBF2_9CE4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01B3))
+}
+
+const PARTIAL_MAGIC: &[u8; 8] = b"SSMCPRT1";
+
+impl Partial {
+    /// Samples this node holds.
+    pub fn n_samples(&self) -> usize {
+        self.out.n
+    }
+
+    /// Chunks `[first, end)` this node holds.
+    pub fn chunks(&self) -> (usize, usize) {
+        let first = self.index << self.level;
+        (first, first + self.out.n.div_ceil(CHUNK))
+    }
+
+    /// A portable byte string (little-endian) of the node.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let c = &self.out;
+        let mut w = Writer(Vec::new());
+        w.0.extend_from_slice(PARTIAL_MAGIC);
+        w.u64(self.fingerprint);
+        w.u64(self.level as u64);
+        w.u64(self.index as u64);
+        w.u64(c.n as u64);
+        for v in [&c.q.mean, &c.q.m2, &c.u.mean, &c.u.m2] {
+            w.f64s(v);
+        }
+        w.u64s(&c.n_stuck);
+        w.u64(c.snap_q.len() as u64);
+        for s in 0..c.snap_q.len() {
+            w.f64s(&c.snap_q[s]);
+            w.f64s(&c.snap_u[s]);
+            w.bools(&c.snap_stuck[s]);
+        }
+        let e = &c.events;
+        w.u64s(&e.sample.iter().map(|&x| x as u64).collect::<Vec<_>>());
+        w.bools(&e.entering);
+        w.f64s(&e.time_s);
+        w.f64s(&e.displacement_rad);
+        w.f64s(&c.path_q);
+        w.f64s(&c.path_u);
+        w.0
+    }
+
+    /// Reads [`Partial::to_bytes`]'s output; anything else is an error.
+    pub fn from_bytes(b: &[u8]) -> Result<Partial> {
+        let bad = |why: &str| Error::invalid("partial", f64::NAN, format!("not a Monte Carlo partial result: {why}"));
+        if b.len() < 8 || &b[..8] != PARTIAL_MAGIC {
+            return Err(bad("wrong header"));
+        }
+        let mut r = Reader { b, pos: 8 };
+        let fingerprint = r.u64().ok_or_else(|| bad("truncated"))?;
+        let level = r.u64().ok_or_else(|| bad("truncated"))?;
+        let index = r.u64().ok_or_else(|| bad("truncated"))?;
+        let n = r.u64().ok_or_else(|| bad("truncated"))?;
+        let mut f = || r.f64s().ok_or_else(|| bad("truncated"));
+        let (qm, q2, um, u2) = (f()?, f()?, f()?, f()?);
+        let n_stuck = r.u64s().ok_or_else(|| bad("truncated"))?;
+        let ns = r.u64().ok_or_else(|| bad("truncated"))? as usize;
+        if ns > b.len() {
+            return Err(bad("corrupt snapshot count"));
+        }
+        let (mut snap_q, mut snap_u, mut snap_stuck) = (vec![], vec![], vec![]);
+        for _ in 0..ns {
+            snap_q.push(r.f64s().ok_or_else(|| bad("truncated"))?);
+            snap_u.push(r.f64s().ok_or_else(|| bad("truncated"))?);
+            snap_stuck.push(r.bools().ok_or_else(|| bad("truncated"))?);
+        }
+        let sample: Vec<u32> = r.u64s().ok_or_else(|| bad("truncated"))?.into_iter().map(|x| x as u32).collect();
+        let entering = r.bools().ok_or_else(|| bad("truncated"))?;
+        let time_s = r.f64s().ok_or_else(|| bad("truncated"))?;
+        let displacement_rad = r.f64s().ok_or_else(|| bad("truncated"))?;
+        let path_q = r.f64s().ok_or_else(|| bad("truncated"))?;
+        let path_u = r.f64s().ok_or_else(|| bad("truncated"))?;
+        if r.pos != b.len() {
+            return Err(bad("trailing bytes"));
+        }
+        let nr = qm.len();
+        if [q2.len(), um.len(), u2.len(), n_stuck.len()].iter().any(|&l| l != nr)
+            || [entering.len(), time_s.len(), displacement_rad.len()].iter().any(|&l| l != sample.len())
+            || level > 63
+        {
+            return Err(bad("inconsistent lengths"));
+        }
+        Ok(Partial {
+            fingerprint,
+            level: level as u32,
+            index: index as usize,
+            out: ChunkOut {
+                n: n as usize,
+                q: Moments { mean: qm, m2: q2 },
+                u: Moments { mean: um, m2: u2 },
+                n_stuck,
+                snap_q,
+                snap_u,
+                snap_stuck,
+                events: Events { sample, entering, time_s, displacement_rad },
+                path_q,
+                path_u,
+            },
+        })
+    }
+}
+
+struct Writer(Vec<u8>);
+impl Writer {
+    fn u64(&mut self, x: u64) {
+        self.0.extend_from_slice(&x.to_le_bytes());
+    }
+    fn u64s(&mut self, v: &[u64]) {
+        self.u64(v.len() as u64);
+        for x in v {
+            self.u64(*x);
+        }
+    }
+    fn f64s(&mut self, v: &[f64]) {
+        self.u64(v.len() as u64);
+        for x in v {
+            self.0.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    fn bools(&mut self, v: &[bool]) {
+        self.u64(v.len() as u64);
+        self.0.extend(v.iter().map(|&x| x as u8));
+    }
+}
+
+struct Reader<'a> {
+    b: &'a [u8],
+    pos: usize,
+}
+impl Reader<'_> {
+    fn take(&mut self, n: usize) -> Option<&[u8]> {
+        let end = self.pos.checked_add(n)?;
+        let s = self.b.get(self.pos..end)?;
+        self.pos = end;
+        Some(s)
+    }
+    fn u64(&mut self) -> Option<u64> {
+        Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
+    }
+    fn len(&mut self, size: usize) -> Option<usize> {
+        let n = self.u64()? as usize;
+        // never allocate more than the bytes that are there
+        (n.checked_mul(size)? <= self.b.len() - self.pos).then_some(n)
+    }
+    fn u64s(&mut self) -> Option<Vec<u64>> {
+        let n = self.len(8)?;
+        (0..n).map(|_| self.u64()).collect()
+    }
+    fn f64s(&mut self) -> Option<Vec<f64>> {
+        let n = self.len(8)?;
+        (0..n).map(|_| self.u64().map(f64::from_bits)).collect()
+    }
+    fn bools(&mut self) -> Option<Vec<bool>> {
+        let n = self.len(1)?;
+        Some(self.take(n)?.iter().map(|&x| x != 0).collect())
+    }
+}
+
+/// Turn the root node into the result.
+fn finish(root: ChunkOut, pl: &Plan, o: &McOptions) -> Result<McResult> {
+    let (n, n_snap) = (pl.n, pl.snap_steps.len());
     let what = "the snapshots";
     let mut res = McResult {
         n_samples: n,
-        snapshot_displacement_rad: try_vec(n_snap * n, 0.0, what)?,
-        snapshot_relative_velocity_rad_s: try_vec(n_snap * n, 0.0, what)?,
-        snapshot_stuck: try_vec(n_snap * n, false, what)?,
+        snapshot_displacement_rad: try_with_capacity(n_snap * n, what)?,
+        snapshot_relative_velocity_rad_s: try_with_capacity(n_snap * n, what)?,
+        snapshot_stuck: try_with_capacity(n_snap * n, what)?,
         ..Default::default()
     };
-    let np = pl.path_rec.map(|(a, b)| b - a).unwrap_or(0);
-    res.path_displacement_rad = try_with_capacity(n * np, "the kept paths")?;
-    res.path_relative_velocity_rad_s = try_with_capacity(n * np, "the kept paths")?;
-    for (c, ch) in chunks.into_iter().enumerate() {
-        mq.merge(n_done, &ch.q, ch.n as f64);
-        mu.merge(n_done, &ch.u, ch.n as f64);
-        n_done += ch.n as f64;
-        for r in 0..n_rec {
-            n_stuck[r] += ch.n_stuck[r] as u64;
-        }
-        let s0 = c * CHUNK;
-        for s in 0..n_snap {
-            let m = ch.snap_q[s].len();
-            res.snapshot_displacement_rad[s * n + s0..s * n + s0 + m].copy_from_slice(&ch.snap_q[s]);
-            res.snapshot_relative_velocity_rad_s[s * n + s0..s * n + s0 + m].copy_from_slice(&ch.snap_u[s]);
-            res.snapshot_stuck[s * n + s0..s * n + s0 + m].copy_from_slice(&ch.snap_stuck[s]);
-        }
-        res.events.extend(ch.events);
-        res.path_displacement_rad.extend(ch.path_q);
-        res.path_relative_velocity_rad_s.extend(ch.path_u);
+    for s in 0..n_snap {
+        res.snapshot_displacement_rad.extend_from_slice(&root.snap_q[s]);
+        res.snapshot_relative_velocity_rad_s.extend_from_slice(&root.snap_u[s]);
+        res.snapshot_stuck.extend_from_slice(&root.snap_stuck[s]);
     }
     let nf = n as f64;
     let sd = |m2: &f64| {
@@ -456,15 +694,23 @@ fn merge(chunks: Vec<ChunkOut>, pl: &Plan) -> Result<McResult> {
             0.0
         }
     };
-    res.t_s = (0..n_rec).map(|r| (r * pl.k) as f64 * pl.dt).collect();
-    res.std_displacement_rad = mq.m2.iter().map(sd).collect();
-    res.std_relative_velocity_rad_s = mu.m2.iter().map(sd).collect();
-    res.mean_displacement_rad = mq.mean;
-    res.mean_relative_velocity_rad_s = mu.mean;
-    res.stuck_fraction = n_stuck.iter().map(|&c| c as f64 / nf).collect();
+    res.t_s = (0..pl.n_rec).map(|r| (r * pl.k) as f64 * pl.dt).collect();
+    res.std_displacement_rad = root.q.m2.iter().map(sd).collect();
+    res.std_relative_velocity_rad_s = root.u.m2.iter().map(sd).collect();
+    res.mean_displacement_rad = root.q.mean;
+    res.mean_relative_velocity_rad_s = root.u.mean;
+    res.stuck_fraction = root.n_stuck.iter().map(|&c| c as f64 / nf).collect();
     res.snapshot_t_s = pl.snap_steps.iter().map(|&s| s as f64 * pl.dt).collect();
     if let Some((ra, rb)) = pl.path_rec {
         res.path_t_s = (ra..rb).map(|r| (r * pl.k) as f64 * pl.dt).collect();
+    }
+    res.events = root.events;
+    res.path_displacement_rad = root.path_q;
+    res.path_relative_velocity_rad_s = root.path_u;
+    if let Some(g) = &o.pdf_grid {
+        let (pdf_slip, pdf_stick) = densities(&res, g);
+        res.pdf_slip = pdf_slip;
+        res.pdf_stick = pdf_stick;
     }
     Ok(res)
 }
@@ -475,17 +721,119 @@ pub fn monte_carlo(p: &Params, o: &McOptions, progress: &AtomicUsize, cancel: &A
     let it = Integrator::new(p)?;
     let pl = Plan::new(p, o, it.dt)?;
     let simd = crate::kernel::simd()?;
-    let chunks: Vec<ChunkOut> = (0..pl.n_chunks)
-        .into_par_iter()
-        .map(|c| simd.run(#[inline(always)] || run_chunk(&it, o, &pl, c, progress, cancel)))
-        .collect::<Result<Vec<_>>>()?;
-    let mut res = merge(chunks, &pl)?;
-    if let Some(g) = &o.pdf_grid {
-        let (pdf_slip, pdf_stick) = densities(&res, g);
-        res.pdf_slip = pdf_slip;
-        res.pdf_stick = pdf_stick;
+    let leaf = |c: usize| {
+        simd.run(
+            #[inline(always)]
+            || run_chunk(&it, o, &pl, c, progress, cancel),
+        )
+    };
+    let root = reduce(height(pl.n_chunks), 0, &leaf, pl.n_chunks)?;
+    finish(root, &pl, o)
+}
+
+/// The number of chunks (of [`CHUNK`] samples) a run of `o.n_samples` has.
+pub fn n_chunks(o: &McOptions) -> usize {
+    o.n_samples.div_ceil(CHUNK)
+}
+
+/// Run chunks `[first, end)` of the Monte Carlo `(p, o)` (a shard of it) and
+/// return the nodes of the fixed tree that tile them; [`monte_carlo_merge`]
+/// of the nodes of shards that together cover every chunk equals
+/// [`monte_carlo`] bit for bit.
+pub fn monte_carlo_chunks(
+    p: &Params,
+    o: &McOptions,
+    (first, end): (usize, usize),
+    progress: &AtomicUsize,
+    cancel: &AtomicBool,
+) -> Result<Vec<Partial>> {
+    let it = Integrator::new(p)?;
+    let pl = Plan::new(p, o, it.dt)?;
+    if first >= end || end > pl.n_chunks {
+        return Err(Error::invalid(
+            "chunks",
+            end as f64,
+            format!(
+                "must be a range [first, end) with first < end <= {} (the run's chunks of {CHUNK} samples)",
+                pl.n_chunks
+            ),
+        ));
     }
-    Ok(res)
+    let simd = crate::kernel::simd()?;
+    let leaf = |c: usize| {
+        simd.run(
+            #[inline(always)]
+            || run_chunk(&it, o, &pl, c, progress, cancel),
+        )
+    };
+    let fp = fingerprint(p, o);
+    tiling(first, end, pl.n_chunks)
+        .into_iter()
+        .map(|(level, index)| {
+            Ok(Partial { fingerprint: fp, level, index, out: reduce(level, index, &leaf, pl.n_chunks)? })
+        })
+        .collect()
+}
+
+/// Combine the nodes of a run split into shards (in any order, from any
+/// machines) into the run's result, in the fixed tree's order. The nodes must
+/// come from the same `(p, o)` and tile every chunk exactly once.
+pub fn monte_carlo_merge(p: &Params, o: &McOptions, parts: Vec<Partial>) -> Result<McResult> {
+    let it = Integrator::new(p)?;
+    let pl = Plan::new(p, o, it.dt)?;
+    let fp = fingerprint(p, o);
+    let n_chunks = pl.n_chunks;
+    let mut nodes = std::collections::HashMap::new();
+    for (i, part) in parts.into_iter().enumerate() {
+        if part.fingerprint != fp {
+            return Err(Error::invalid(
+                &format!("parts[{i}]"),
+                f64::NAN,
+                "comes from a run with other parameters or options (its fingerprint differs)",
+            ));
+        }
+        let (a, b) = node_range(part.level, part.index, n_chunks);
+        let expect = pl.n.min(b * CHUNK).saturating_sub(a * CHUNK);
+        if a >= n_chunks || part.out.n != expect || part.out.q.mean.len() != pl.n_rec {
+            return Err(Error::invalid(&format!("parts[{i}]"), f64::NAN, "is not a node of this run's tree"));
+        }
+        if nodes.insert((part.level, part.index), part.out).is_some() {
+            return Err(Error::invalid(&format!("parts[{i}]"), f64::NAN, "repeats a node already given"));
+        }
+    }
+    let total = nodes.len();
+    let mut used = 0usize;
+    let root = assemble(height(n_chunks), 0, &mut nodes, &mut used, n_chunks)?;
+    if used != total {
+        return Err(Error::invalid("parts", total as f64, "some nodes overlap others (a chunk is covered twice)"));
+    }
+    finish(root, &pl, o)
+}
+
+fn assemble(
+    level: u32,
+    index: usize,
+    nodes: &mut std::collections::HashMap<(u32, usize), ChunkOut>,
+    used: &mut usize,
+    n_chunks: usize,
+) -> Result<ChunkOut> {
+    if let Some(n) = nodes.remove(&(level, index)) {
+        *used += 1;
+        return Ok(n);
+    }
+    if level == 0 {
+        return Err(Error::invalid(
+            "parts",
+            index as f64,
+            format!("chunk {index} (samples {}..{}) is missing", index * CHUNK, (index + 1) * CHUNK),
+        ));
+    }
+    let left = assemble(level - 1, 2 * index, nodes, used, n_chunks)?;
+    if (2 * index + 1) << (level - 1) >= n_chunks {
+        return Ok(left);
+    }
+    let right = assemble(level - 1, 2 * index + 1, nodes, used, n_chunks)?;
+    Ok(left.combine(right))
 }
 
 /// The densities of eqs. 14 (slip, per unit area of the (q, u) plane) and

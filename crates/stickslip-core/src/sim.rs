@@ -563,35 +563,38 @@ pub fn simulate_with(p: &Params, seed: u64, opts: &SimOptions, cancel: &AtomicBo
         surface_torque_nm: try_with_capacity(cap, what)?,
         events: Events::default(),
     };
-    simd.run(#[inline(always)] || -> Result<()> {
-        for i in 0..=n_steps {
-            if i % CANCEL_CHECK_STEPS == 0 {
-                cancelled(cancel)?;
-                if tr.events.len() > MAX_EVENTS {
-                    return Err(too_many_events(opts.min_phase_s));
+    simd.run(
+        #[inline(always)]
+        || -> Result<()> {
+            for i in 0..=n_steps {
+                if i % CANCEL_CHECK_STEPS == 0 {
+                    cancelled(cancel)?;
+                    if tr.events.len() > MAX_EVENTS {
+                        return Err(too_many_events(opts.min_phase_s));
+                    }
+                }
+                let q = blk.bit_q();
+                let surface = it.top_k * blk.q[0][0];
+                let out = blk.advance(&it);
+                let events = &mut tr.events;
+                let stuck = tracker.update(&q, &out.stuck, i as u64, 1, |_, ent, step, qe| {
+                    events.push(0, ent, step as f64 * it.dt, qe)
+                })[0];
+                if i % k == 0 {
+                    if !q[0].is_finite() {
+                        return Err(diverged(i as f64 * it.dt));
+                    }
+                    tr.t_s.push(i as f64 * it.dt);
+                    tr.bit_displacement_rad.push(q[0]);
+                    tr.bit_relative_velocity_rad_s.push(out.u[0]);
+                    tr.stuck.push(stuck);
+                    tr.bit_torque_nm.push(out.torque[0]);
+                    tr.surface_torque_nm.push(surface);
                 }
             }
-            let q = blk.bit_q();
-            let surface = it.top_k * blk.q[0][0];
-            let out = blk.advance(&it);
-            let events = &mut tr.events;
-            let stuck = tracker
-                .update(&q, &out.stuck, i as u64, 1, |_, ent, step, qe| events.push(0, ent, step as f64 * it.dt, qe))
-                [0];
-            if i % k == 0 {
-                if !q[0].is_finite() {
-                    return Err(diverged(i as f64 * it.dt));
-                }
-                tr.t_s.push(i as f64 * it.dt);
-                tr.bit_displacement_rad.push(q[0]);
-                tr.bit_relative_velocity_rad_s.push(out.u[0]);
-                tr.stuck.push(stuck);
-                tr.bit_torque_nm.push(out.torque[0]);
-                tr.surface_torque_nm.push(surface);
-            }
-        }
-        Ok(())
-    })?;
+            Ok(())
+        },
+    )?;
     // a non-finite state never becomes finite again: checking the end catches any step
     if !blk.q.iter().chain(blk.v.iter()).all(|x| x[0].is_finite()) {
         return Err(diverged(n_steps as f64 * it.dt));
