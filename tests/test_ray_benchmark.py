@@ -116,3 +116,19 @@ def test_bad_flags_are_refused():
         benchmark.main([*SMALL, "--serial", "--address", "auto"])
     with pytest.raises(SystemExit):
         benchmark.main(["--workers", "0"])
+
+
+def test_a_failed_task_and_its_dependents_are_reported_and_the_others_finish(local_ray):
+    from tqdm import tqdm
+
+    written, logs = {}, []
+    tasks = [
+        benchmark.Task("tune Moon", benchmark.tune_task, ("Moon", 1), 1, lambda out: written.update(moon=out)),
+        benchmark.Task("evaluate Moon", benchmark.evaluate_task, ("Moon", benchmark.Output("tune Moon", 0), 1, []), 1,
+                       lambda out: written.update(moon_eval=out)),
+        benchmark.Task("tune Paper", benchmark.tune_task, ("Paper", 1), 1, lambda out: written.update(paper=out)),
+    ]
+    with tqdm(total=3, disable=True) as bar, pytest.raises(RuntimeError, match=r"2 of 3 tasks failed \(.*Moon"):
+        benchmark.run_ray(tasks, bar, logs.append, max_cpus=1)
+    assert set(written) == {"paper"} and written["paper"][0]["scenario"] == "Paper"
+    assert any("tune Moon failed" in m and "unknown scenario" in m for m in logs)

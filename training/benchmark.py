@@ -28,7 +28,7 @@ For each scenario of :mod:`stickslip.scenarios` (``--suite``):
 and the evaluation of a scenario; each is a `Ray <https://docs.ray.io>`_ task (``pip
 install 'stickslip[ray]'``) declaring its CPUs: :data:`TRAIN_CPUS` for a training run,
 :data:`EVAL_CPUS` for a tuning or an evaluation (their episodes run in parallel in the
-native vector env); inside a task torch has one thread and ``RAYON_NUM_THREADS`` is its
+native vector env; fewer if no node has that many); inside a task torch has one thread and ``RAYON_NUM_THREADS`` is its
 CPU count. By default Ray starts inside this process with ``--workers`` CPUs (no server
 needed); ``--address ADDR`` (e.g. ``auto`` or ``ray://head:10001``) runs the tasks on a
 running Ray cluster instead, whose every node needs the same stickslip installed
@@ -71,8 +71,8 @@ GENERALIST = "Randomised"
 #: CPUs of a training task (one torch thread, one rayon thread: PPO's and SAC's small
 #: networks and 16-env batches gain nothing from more).
 TRAIN_CPUS = 1
-#: CPUs of a tuning or evaluation task (at most ``--workers`` locally): its episodes run in
-#: parallel blocks in the native vector env.
+#: CPUs of a tuning or evaluation task (at most the CPUs of Ray's largest node, ``--workers``
+#: locally): its episodes run in parallel blocks in the native vector env.
 EVAL_CPUS = 2
 #: Names of the files of a run folder that hold the model an evaluation uses, best first.
 MODEL_FILES = ("best_model.zip", "model.zip")
@@ -259,7 +259,7 @@ def run_serial(tasks: list[Task], bar: Any) -> None:
         bar.update(1)
 
 
-def run_ray(tasks: list[Task], bar: Any, log: Callable[[str], None], max_cpus: int | None) -> None:
+def run_ray(tasks: list[Task], bar: Any, log: Callable[[str], None], max_cpus: int | None = None) -> None:
     """Submit ``tasks`` to the running Ray (a dependency passes as an ObjectRef, resolved by
     Ray), then write each task's outputs as it finishes. ``max_cpus`` caps a task's CPUs.
     A failed task (and those that need it) is reported and the others finish; then
@@ -442,7 +442,9 @@ def main(argv: list[str] | None = None) -> int:
                     ray.init(num_cpus=a.workers, include_dashboard=False)
                 started = True
             try:
-                run_ray(tasks, bar, log, None if a.address is not None else a.workers)
+                # a task never asks for more CPUs than the largest node has (it would never start)
+                node_cpus = max((int(nd["Resources"].get("CPU", 0)) for nd in ray.nodes() if nd.get("Alive")), default=1)
+                run_ray(tasks, bar, log, max(node_cpus, 1))
             finally:
                 if started:
                     ray.shutdown()
