@@ -19,6 +19,7 @@ __all__ = [
     "OBS_DIMS",
     "OBS_BASE_DIM",
     "OBS_BOUND",
+    "MC_CHUNK_SAMPLES",
     "STICK_LAWS",
     "SimulationDiverged",
     "UnstableTimeStepError",
@@ -31,6 +32,9 @@ __all__ = [
     "layout",
     "modes",
     "monte_carlo",
+    "monte_carlo_chunks",
+    "monte_carlo_merge",
+    "simd_path",
     "omega_max",
     "severity_index",
     "simulate",
@@ -62,6 +66,7 @@ DEFAULTS: dict[str, dict[str, Any]]
 INFO_KEYS: list[str]
 EPISODE_KEYS: list[str]
 OBS_BOUND: float
+MC_CHUNK_SAMPLES: int
 OBS_BASE_DIM: int
 DRIVE_MODES: list[str]
 STICK_LAWS: list[str]
@@ -108,6 +113,39 @@ def monte_carlo(
     """Keys: n_samples, t_s, mean/std_displacement_rad, mean/std_relative_velocity_rad_s,
     stuck_fraction, snapshot_* [snapshot, sample], pdf_slip [snapshot, q, u] and
     pdf_stick [snapshot, q] (with a grid), event_*, path_t_s, path_* [sample, time]."""
+
+def monte_carlo_chunks(
+    params: Any,
+    n_samples: int,
+    seed: int,
+    record_every: int,
+    snapshot_times_s: list[float],
+    pdf_grid: tuple[float, float, int, float, float, int] | None,
+    path_window_s: tuple[float, float] | None,
+    min_phase_s: float,
+    paper_stick_band_rad_s: float,
+    first_chunk: int,
+    end_chunk: int,
+    progress: Callable[[int], object] | None = None,
+) -> list[bytes]:
+    """Chunks [first_chunk, end_chunk) of MC_CHUNK_SAMPLES samples: the reduction tree's nodes tiling them."""
+
+def monte_carlo_merge(
+    params: Any,
+    n_samples: int,
+    seed: int,
+    record_every: int,
+    snapshot_times_s: list[float],
+    pdf_grid: tuple[float, float, int, float, float, int] | None,
+    path_window_s: tuple[float, float] | None,
+    min_phase_s: float,
+    paper_stick_band_rad_s: float,
+    parts: list[bytes],
+) -> dict[str, Any]:
+    """The nodes of every shard combined in the tree's order: monte_carlo's dictionary."""
+
+def simd_path() -> tuple[str, list[str]]:
+    """(the path the kernels run on, the paths this CPU supports)."""
 
 def severity_index(
     bit_speed_min_rad_s: float, bit_speed_max_rad_s: float, bit_speed_mean_rad_s: float

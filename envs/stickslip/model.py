@@ -28,7 +28,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -440,6 +440,49 @@ def monte_carlo(
     finished samples. Ctrl-C cancels the run (KeyboardInterrupt).
     """
     p = params if params is not None else Params()
+    args = _mc_args(p, n_samples, seed, record_every, snapshot_times_s, pdf_grid, path_window_s, min_phase_s,
+                    paper_stick_band_rad_s)
+    bar = None
+    callback: Callable[[int], object] | None
+    if progress is True:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n_samples, unit="sample", desc=f"Monte Carlo ω={p.rock_speed_rad_s:g} rad/s")
+
+        def callback(done: int) -> None:
+            bar.n = done
+            bar.refresh()
+
+    elif callable(progress):
+        callback = progress
+    else:
+        callback = None
+    try:
+        d = _native.monte_carlo(p, *args, callback)
+    finally:
+        if bar is not None:
+            bar.close()
+    return _mc_result(d, p, args[1], pdf_grid)
+
+
+_McArgs = tuple[
+    int, int, int, list[float], "tuple[float, float, int, float, float, int] | None", "tuple[float, float] | None",
+    float, float,
+]
+
+
+def _mc_args(
+    p: Params,
+    n_samples: int,
+    seed: int,
+    record_every: int,
+    snapshot_times_s: Sequence[float],
+    pdf_grid: PdfGrid | None,
+    path_window_s: tuple[float, float] | None,
+    min_phase_s: float,
+    paper_stick_band_rad_s: float,
+) -> _McArgs:
+    """The checked positional arguments of the native Monte Carlo functions (after ``params``)."""
     n_samples = _check_int("n_samples", n_samples, 1, 10**8)
     seed = _check_int("seed", seed, 0, _SEED_MAX)
     record_every = _check_int("record_every", record_every, 1, 10**9)
@@ -468,28 +511,11 @@ def monte_carlo(
     min_phase_s = _check_float("min_phase_s", min_phase_s)
     band = _check_float("paper_stick_band_rad_s", paper_stick_band_rad_s)
 
-    bar = None
-    callback: Callable[[int], object] | None
-    if progress is True:
-        from tqdm.auto import tqdm
+    return (n_samples, seed, record_every, snaps, grid, window, min_phase_s, band)
 
-        bar = tqdm(total=n_samples, unit="sample", desc=f"Monte Carlo ω={p.rock_speed_rad_s:g} rad/s")
 
-        def callback(done: int) -> None:
-            bar.n = done
-            bar.refresh()
-
-    elif callable(progress):
-        callback = progress
-    else:
-        callback = None
-    try:
-        d = _native.monte_carlo(
-            p, n_samples, seed, record_every, snaps, grid, window, min_phase_s, band, callback
-        )
-    finally:
-        if bar is not None:
-            bar.close()
+def _mc_result(d: dict[str, Any], p: Params, seed: int, pdf_grid: PdfGrid | None) -> MonteCarloResult:
+    """The native result dictionary as a :class:`MonteCarloResult`."""
     return MonteCarloResult(
         n_samples=int(d["n_samples"]),
         t_s=d["t_s"],

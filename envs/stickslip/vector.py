@@ -383,17 +383,39 @@ def stick_slip_map(
     cfg = config if config is not None else EnvConfig()
     if not isinstance(cfg, EnvConfig):
         raise ValueError(f"config = {cfg!r} is invalid: must be a stickslip.EnvConfig")
+    grid = map_grid(n_speed, n_wob)
+    return assemble_map(cfg, n_speed, n_wob, warm_from_setting, run_map_cells(cfg, grid, seed, warm_from_setting))
+
+
+def map_grid(n_speed: int, n_wob: int) -> NDArray[np.float64]:
+    """The ``[n_speed * n_wob, 2]`` fixed actions of a stick-slip map, speed-major."""
     sp = np.linspace(-1.0, 1.0, n_speed)
     wb = np.linspace(-1.0, 1.0, n_wob)
-    grid = np.array([[a, b] for a in sp for b in wb])
-    v = DrillStringVectorEnv(len(grid), config=cfg)
+    return np.array([[a, b] for a in sp for b in wb])
+
+
+def run_map_cells(
+    cfg: EnvConfig, cells: NDArray[np.float64], seed: int, warm_from_setting: bool
+) -> dict[str, NDArray[np.float64]]:
+    """One episode per fixed action of ``cells`` ``[n, 2]`` (all at once in one
+    native batch): the episode metrics by name, ``[n]`` each. A cell's episode
+    depends only on its config, seed and action, never on the other cells."""
+    v = DrillStringVectorEnv(len(cells), config=cfg)
     b = v._b
-    opts = [{"warm_action": g} if warm_from_setting else None for g in grid]
-    b.reset(np.arange(len(grid)), [seed] * len(grid), opts)
+    opts = [{"warm_action": g} if warm_from_setting else None for g in cells]
+    b.reset(np.arange(len(cells)), [seed] * len(cells), opts)
     for _ in range(b.max_steps):
-        b.step(grid)
-    eps = [b.episode(i) for i in range(len(grid))]
-    col = {k: np.array([e[k] for e in eps]) for k in EPISODE_KEYS}
+        b.step(cells)
+    eps = [b.episode(i) for i in range(len(cells))]
+    return {k: np.array([e[k] for e in eps]) for k in EPISODE_KEYS}
+
+
+def assemble_map(
+    cfg: EnvConfig, n_speed: int, n_wob: int, warm_from_setting: bool, col: dict[str, NDArray[np.float64]]
+) -> StickSlipMap:
+    """The map from the episode metrics of every cell of :func:`map_grid`."""
+    sp = np.linspace(-1.0, 1.0, n_speed)
+    wb = np.linspace(-1.0, 1.0, n_wob)
     shape = (n_speed, n_wob)
     return StickSlipMap(
         drive_mode=cfg.drive.mode,

@@ -83,6 +83,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::omega_max, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(sim::monte_carlo, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::monte_carlo_chunks, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::monte_carlo_merge, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::simd_path, m)?)?;
+    m.add("MC_CHUNK_SAMPLES", core::montecarlo::CHUNK)?;
     m.add_function(wrap_pyfunction!(sim::severity_index, m)?)?;
     m.add_function(wrap_pyfunction!(layout, m)?)?;
     m.add_function(wrap_pyfunction!(env::check_env_config, m)?)?;

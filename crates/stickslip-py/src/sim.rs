@@ -4,7 +4,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use numpy::{IntoPyArray, PyArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict};
 
 use stickslip_core as core;
 use stickslip_core::{BitRock, DrillString, Params, Section};
@@ -106,6 +106,57 @@ pub fn simulate<'py>(
 /// Monte Carlo; see `stickslip.monte_carlo`. `progress(done_samples)` is
 /// called every 50 ms from the calling thread while the workers run without
 /// the GIL; an exception it raises (or Ctrl-C) cancels the run.
+/// The options of a Monte Carlo run, from the binding's positional arguments.
+#[allow(clippy::too_many_arguments)]
+fn mc_options(
+    n_samples: usize,
+    seed: u64,
+    record_every: usize,
+    snapshot_times_s: Vec<f64>,
+    pdf_grid: Option<(f64, f64, usize, f64, f64, usize)>,
+    path_window_s: Option<(f64, f64)>,
+    min_phase_s: f64,
+    paper_stick_band_rad_s: f64,
+) -> core::McOptions {
+    core::McOptions {
+        n_samples,
+        seed,
+        record_every,
+        snapshot_times_s,
+        pdf_grid: pdf_grid.map(|(a, b, c, d, e, f)| core::PdfGrid {
+            q_min_rad: a,
+            q_max_rad: b,
+            n_q: c,
+            u_min_rad_s: d,
+            u_max_rad_s: e,
+            n_u: f,
+        }),
+        path_window_s,
+        min_phase_s,
+        paper_stick_band_rad_s,
+    }
+}
+
+/// Run `work` on worker threads (progress reported every 50 ms as finished samples).
+fn with_progress<'py, T: Send>(
+    py: Python<'py>,
+    progress: &Option<Bound<'py, PyAny>>,
+    work: impl FnOnce(&AtomicUsize, &std::sync::atomic::AtomicBool) -> core::Result<T> + Send,
+) -> PyResult<T> {
+    let done = AtomicUsize::new(0);
+    run_interruptible(
+        py,
+        |cancel| work(&done, cancel),
+        |_| match progress {
+            Some(cb) => cb.call1((done.load(Ordering::Relaxed),)).map(|_| ()),
+            None => Ok(()),
+        },
+    )
+}
+
+/// Run a Monte Carlo. `progress(done)` (optional) is
+/// called every 50 ms from the calling thread while the workers run without
+/// the GIL; an exception it raises (or Ctrl-C) cancels the run.
 #[pyfunction]
 #[pyo3(signature = (params, n_samples, seed, record_every, snapshot_times_s, pdf_grid, path_window_s, min_phase_s, paper_stick_band_rad_s, progress=None))]
 #[allow(clippy::too_many_arguments)]
@@ -123,35 +174,107 @@ pub fn monte_carlo<'py>(
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p: Params = from_py(params)?;
-    let opts = core::McOptions {
+    let opts = mc_options(
         n_samples,
         seed,
         record_every,
         snapshot_times_s,
-        pdf_grid: pdf_grid.map(|(a, b, c, d, e, f)| core::PdfGrid {
-            q_min_rad: a,
-            q_max_rad: b,
-            n_q: c,
-            u_min_rad_s: d,
-            u_max_rad_s: e,
-            n_u: f,
-        }),
+        pdf_grid,
         path_window_s,
         min_phase_s,
         paper_stick_band_rad_s,
-    };
-    let done = AtomicUsize::new(0);
-    let res = run_interruptible(
-        py,
-        |cancel| core::monte_carlo(&p, &opts, &done, cancel),
-        |_| match &progress {
-            Some(cb) => cb.call1((done.load(Ordering::Relaxed),)).map(|_| ()),
-            None => Ok(()),
-        },
-    )?;
+    );
+    let res = with_progress(py, &progress, |done, cancel| core::monte_carlo(&p, &opts, done, cancel))?;
     if let Some(cb) = &progress {
         cb.call1((res.n_samples,))?;
     }
+    mc_dict(py, res, &opts)
+}
+
+/// Run chunks `[first, end)` (of `MC_CHUNK_SAMPLES` samples) of a Monte Carlo:
+/// a shard. Returns the fixed reduction tree's nodes that tile the range, each
+/// as portable bytes for `monte_carlo_merge`.
+#[pyfunction]
+#[pyo3(signature = (params, n_samples, seed, record_every, snapshot_times_s, pdf_grid, path_window_s, min_phase_s, paper_stick_band_rad_s, first_chunk, end_chunk, progress=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn monte_carlo_chunks<'py>(
+    py: Python<'py>,
+    params: &Bound<'py, PyAny>,
+    n_samples: usize,
+    seed: u64,
+    record_every: usize,
+    snapshot_times_s: Vec<f64>,
+    pdf_grid: Option<(f64, f64, usize, f64, f64, usize)>,
+    path_window_s: Option<(f64, f64)>,
+    min_phase_s: f64,
+    paper_stick_band_rad_s: f64,
+    first_chunk: usize,
+    end_chunk: usize,
+    progress: Option<Bound<'py, PyAny>>,
+) -> PyResult<Vec<Bound<'py, PyBytes>>> {
+    let p: Params = from_py(params)?;
+    let opts = mc_options(
+        n_samples,
+        seed,
+        record_every,
+        snapshot_times_s,
+        pdf_grid,
+        path_window_s,
+        min_phase_s,
+        paper_stick_band_rad_s,
+    );
+    let parts = with_progress(py, &progress, |done, cancel| {
+        core::monte_carlo_chunks(&p, &opts, (first_chunk, end_chunk), done, cancel)
+            .map(|v| v.iter().map(core::Partial::to_bytes).collect::<Vec<_>>())
+    })?;
+    Ok(parts.iter().map(|b| PyBytes::new(py, b)).collect())
+}
+
+/// Combine the nodes (bytes from `monte_carlo_chunks`, in any order) of a run
+/// split into shards into the run's result, exactly as `monte_carlo` returns it.
+#[pyfunction]
+#[pyo3(signature = (params, n_samples, seed, record_every, snapshot_times_s, pdf_grid, path_window_s, min_phase_s, paper_stick_band_rad_s, parts))]
+#[allow(clippy::too_many_arguments)]
+pub fn monte_carlo_merge<'py>(
+    py: Python<'py>,
+    params: &Bound<'py, PyAny>,
+    n_samples: usize,
+    seed: u64,
+    record_every: usize,
+    snapshot_times_s: Vec<f64>,
+    pdf_grid: Option<(f64, f64, usize, f64, f64, usize)>,
+    path_window_s: Option<(f64, f64)>,
+    min_phase_s: f64,
+    paper_stick_band_rad_s: f64,
+    parts: Vec<Vec<u8>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let p: Params = from_py(params)?;
+    let opts = mc_options(
+        n_samples,
+        seed,
+        record_every,
+        snapshot_times_s,
+        pdf_grid,
+        path_window_s,
+        min_phase_s,
+        paper_stick_band_rad_s,
+    );
+    let res = run_detached(py, || {
+        let nodes = parts.iter().map(|b| core::Partial::from_bytes(b)).collect::<core::Result<Vec<_>>>()?;
+        core::monte_carlo_merge(&p, &opts, nodes)
+    })?;
+    mc_dict(py, res, &opts)
+}
+
+/// The SIMD path this process's kernels run on (`STICKSLIP_SIMD` or the fastest
+/// the CPU has), and the paths the CPU supports.
+#[pyfunction]
+pub fn simd_path(py: Python<'_>) -> PyResult<(&'static str, Vec<&'static str>)> {
+    let s = core::kernel::simd().map_err(|e| to_py_err(py, e))?;
+    Ok((s.name(), core::kernel::Simd::available()))
+}
+
+fn mc_dict<'py>(py: Python<'py>, res: core::McResult, opts: &core::McOptions) -> PyResult<Bound<'py, PyDict>> {
     let n = res.n_samples;
     let ns = res.snapshot_t_s.len();
     let npt = res.path_t_s.len();
