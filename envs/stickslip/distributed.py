@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 
 from . import _native
 from .env import EnvConfig
-from .model import MonteCarloResult, Params, PdfGrid, _mc_args, _mc_result
+from .model import MonteCarloResult, Params, PdfGrid, _mc_args, _mc_result, _McArgs
 from .vector import StickSlipMap, assemble_map, map_grid, run_map_cells
 
 #: Samples per chunk, the leaves of the reduction tree (a shard is a range of chunks).
@@ -117,7 +117,7 @@ def _wait_all(refs: list[Any], progress: bool, total: float, unit: str, desc: st
     return out
 
 
-def _mc_shard(params: Params, args: tuple[Any, ...], first: int, end: int) -> list[bytes]:
+def _mc_shard(params: Params, args: _McArgs, first: int, end: int) -> list[bytes]:
     """A Ray task: chunks ``[first, end)`` of the run, as the tree's nodes (bytes)."""
     return _native.monte_carlo_chunks(params, *args, first, end)
 
