@@ -141,21 +141,31 @@ def main(argv: list[str] | None = None) -> int:
           f"(min {min(rtts) * 1e3:.2f}, max {max(rtts) * 1e3:.2f}); 200 at once: "
           f"{t_batch / 200 * 1e3:.2f} ms per task")
 
-    print(f"\n    {'shards':>6} {'wall s':>8} {'/ local':>8} {'overhead/shard s':>17}  bit-identical")
+    print(f"\n    {'shards':>6} {'wall s':>8} {'/ local':>8} {'(Ray-local)/shards s':>21}  bit-identical")
     per_shard, ray_s = {}, {}
     for s in shard_counts:
         t_ray, r_ray = timed(lambda s=s: distributed.monte_carlo(p, n_samples=n, seed=seed, shards=s))
         same = digest(r_ray) == ref
         per_shard[s] = (t_ray - t_local) / s
         ray_s[s] = t_ray
-        print(f"    {s:>6} {t_ray:>8.2f} {t_ray / t_local:>8.3f} {per_shard[s]:>17.3f}  {same}")
+        print(f"    {s:>6} {t_ray:>8.2f} {t_ray / t_local:>8.3f} {per_shard[s]:>21.3f}  {same}")
 
     # (c) the model
-    # CPU time per chunk on one core: the local run's wall time on `cores` threads × cores / chunks
-    # (the RAYON_NUM_THREADS=1 run gives the same within its speed-up)
-    t_chunk = t_local * cores / n_chunks
-    t_chunk_1 = thr[1] / math.ceil(n_thr / distributed.CHUNK_SAMPLES)
-    over = statistics.median(max(v, 0.0) for v in per_shard.values())
+    # Ray's fixed cost per shard, without the compute: S shards of one chunk of a 0.1 s run (the
+    # compute is a few ms), Ray wall time minus the local run of the same samples, / S
+    p_tiny = ss.Params(duration_s=0.1)
+    s_tiny = 32
+    n_tiny = s_tiny * distributed.CHUNK_SAMPLES
+    distributed.monte_carlo(p_tiny, n_samples=n_tiny, seed=3, shards=s_tiny)  # warm
+    fixed = []
+    for _ in range(3):
+        t_l, _ = timed(lambda: ss.monte_carlo(p_tiny, n_samples=n_tiny, seed=3))
+        t_r, _ = timed(lambda: distributed.monte_carlo(p_tiny, n_samples=n_tiny, seed=3, shards=s_tiny))
+        fixed.append((t_r - t_l) / s_tiny)
+    o_shard = statistics.median(fixed)
+    # time per chunk on one core: the RAYON_NUM_THREADS=1 run (the local run on `cores` threads, × cores, too)
+    t_chunk = thr[1] / math.ceil(n_thr / distributed.CHUNK_SAMPLES)
+    t_chunk_all = t_local * cores / n_chunks
     # bytes a shard sends back (the tree nodes tiling its chunks), measured on one shard of the largest count
     s_big = max(shard_counts)
     first, end = distributed.shard_ranges(n_chunks, s_big)[0]
@@ -165,27 +175,31 @@ def main(argv: list[str] | None = None) -> int:
     t_one, nodes = timed(lambda: _native.monte_carlo_chunks(p, *args, first, end))
     shard_bytes = sum(len(b) for b in nodes)
     print(f"\n(c) time per chunk of {distributed.CHUNK_SAMPLES} samples on one core: {t_chunk * 1e3:.1f} ms "
-          f"(from the local run; {t_chunk_1 * 1e3:.1f} ms from the RAYON_NUM_THREADS=1 run)")
-    print(f"    overhead per shard (median over shard counts, ≥ 0): {over * 1e3:.1f} ms; "
-          f"one shard of {s_big} ({end - first} chunks) returns {shard_bytes / 1e3:.0f} kB "
-          f"({len(nodes)} tree nodes), computed locally in {t_one:.2f} s")
-    bw = 1e9 / 8  # an ASSUMED 1 Gbit/s to the driver (not measured here)
-    print("    model: T(N) ≈ t_chunk · ceil(chunks/S) · ceil(S/(N·C))   [compute: S = N·C shards of 1 core]\n"
-          "                + S · o_shard                                [per-shard overhead, counted serially on the driver]\n"
-          "                + S · bytes_shard / 1 Gbit/s                 [results to the driver; bandwidth ASSUMED]\n"
-          f"    with t_chunk = {t_chunk * 1e3:.1f} ms, o_shard = {over * 1e3:.1f} ms, bytes_shard ≈ "
-          f"{shard_bytes / 1e3:.0f} kB (measured at S = {s_big}; a shard returns the few tree nodes tiling its range), C = {cores}, chunks = {n_chunks}; "
-          "ray.init/connect and worker start not included")
+          f"(RAYON_NUM_THREADS=1 run; the local run on {cores} threads gives {t_chunk_all * 1e3:.1f} ms × core)")
+    print(f"    Ray's fixed cost per shard ({s_tiny} shards of one chunk of a {p_tiny.duration_s:g} s run, "
+          f"Ray − local, / shards; 3 runs): {', '.join(f'{x * 1e3:.1f}' for x in fixed)} ms -> o_shard = "
+          f"{o_shard * 1e3:.1f} ms")
+    print(f"    one shard of {s_big} ({end - first} chunks) returns {shard_bytes / 1e3:.0f} kB "
+          f"({len(nodes)} tree nodes) for a {duration_s:g} s run, computed locally in {t_one:.2f} s")
+    bw = 1e9 / 8  # an ASSUMED 1 Gbit/s into the driver (not measured here)
+    print("    model: T(N) ≈ t_chunk · ceil(chunks/S) · ceil(S/(N·C))   [compute: S = N·C shards of one core each]\n"
+          "                + S · o_shard                                [fixed cost per shard, counted serially on the driver]\n"
+          "                + S · bytes_shard / (1 Gbit/s)               [results into the driver; the bandwidth is ASSUMED]\n"
+          f"    with t_chunk = {t_chunk * 1e3:.1f} ms, o_shard = {o_shard * 1e3:.1f} ms, bytes_shard ≈ "
+          f"{shard_bytes / 1e3:.0f} kB (measured at S = {s_big}), C = {cores}, chunks = {n_chunks}; "
+          "ray.init / connecting and worker start (b) not included")
     print(f"    {'nodes':>5} {'cores':>6} {'compute s':>10} {'overhead s':>11} {'network s':>10} {'T s':>8} "
-          f"{'speed-up vs local':>18}")
+          f"{'T(1)/T(N)':>10}")
+    t1 = None
     for nodes_n in (1, 2, 4, 8, 16, 32):
         shards = min(nodes_n * cores, n_chunks)
         compute = t_chunk * math.ceil(n_chunks / shards) * math.ceil(shards / (nodes_n * cores))
-        ov = shards * over
+        ov = shards * o_shard
         net = shards * shard_bytes / bw
         total = compute + ov + net
-        print(f"    {nodes_n:>5} {nodes_n * cores:>6} {compute:>10.2f} {ov:>11.2f} {net:>10.3f} {total:>8.2f} "
-              f"{t_local / total:>18.1f}")
+        t1 = t1 or total
+        print(f"    {nodes_n:>5} {nodes_n * cores:>6} {compute:>10.2f} {ov:>11.3f} {net:>10.3f} {total:>8.2f} "
+              f"{t1 / total:>10.1f}")
 
     # the sweep: 3 configs × 5×5 cells
     base = ss.EnvConfig()
