@@ -21,7 +21,42 @@ fn rate<const L: usize>(it: &Integrator, steps: usize) -> f64 {
     (steps * L * it.n) as f64 / el / 1e9
 }
 
+/// Peak fused multiply-add throughput of one core: `W`-wide lanes in `C`
+/// independent chains (enough to cover the FMA latency), GFLOP/s (2 flops per FMA).
+#[inline(always)]
+fn peak_gflops<const W: usize, const C: usize>(iters: usize) -> f64 {
+    let mut acc = [[0.0f64; W]; C];
+    let (a, b) = (std::hint::black_box(0.999_999_9), std::hint::black_box(1e-9));
+    let t = Instant::now();
+    for _ in 0..iters {
+        for c in acc.iter_mut() {
+            for x in c.iter_mut() {
+                *x = x.mul_add(a, b);
+            }
+        }
+    }
+    let el = t.elapsed().as_secs_f64();
+    std::hint::black_box(acc);
+    let sum: f64 = acc.iter().flatten().sum();
+    std::hint::black_box(sum);
+    (iters * C * W * 2) as f64 / el / 1e9
+}
+
 fn main() {
+    for simd in [Simd::Avx2, Simd::Avx512].into_iter().filter(|s| s.supported()) {
+        let g = simd.run(
+            #[inline(always)]
+            || {
+                let r = if simd == Simd::Avx512 {
+                    [peak_gflops::<8, 8>(20_000_000), peak_gflops::<8, 12>(20_000_000)]
+                } else {
+                    [peak_gflops::<4, 8>(20_000_000), peak_gflops::<4, 12>(20_000_000)]
+                };
+                r[0].max(r[1])
+            },
+        );
+        println!("peak FMA throughput, one core, {:7}: {g:6.1} GFLOP/s", simd.name());
+    }
     let elements: usize = std::env::args().nth(1).map(|s| s.parse().expect("elements")).unwrap_or(30);
     println!("G DOF-steps per second, one thread, paper model ({elements} elements)");
     for s in [0.0, 15.0] {

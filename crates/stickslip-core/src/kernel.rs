@@ -377,12 +377,15 @@ impl Sweep {
         top_force: Option<&[f64; L]>,
     ) -> [f64; L] {
         let n = self.n;
+        // slices of the known length n: the loops below carry no bounds checks
+        let (rows, q, v, y) = (&self.rows[..n], &q[..n], &v[..n], &mut y[..n]);
         let zero = [0.0; L];
         let mut ym = zero;
         let (mut qm, mut vm) = (zero, zero);
         let (mut q0, mut v0) = (q[0], v[0]);
+        let mut top = top_force;
         for j in 0..n {
-            let c = &self.rows[j];
+            let c = &rows[j];
             let (qp, vp) = if j + 1 < n { (q[j + 1], v[j + 1]) } else { (zero, zero) };
             let mut r = [0.0; L];
             for k in 0..L {
@@ -394,18 +397,16 @@ impl Sweep {
                 s = c.bk_n.mul_add(qp[k], s);
                 r[k] = (-c.l).mul_add(ym[k], s);
             }
-            if j == 0 {
-                if let Some(f) = top_force {
-                    for k in 0..L {
-                        r[k] = self.dt.mul_add(f[k], r[k]);
-                    }
+            if let Some(f) = top.take() {
+                for k in 0..L {
+                    r[k] = self.dt.mul_add(f[k], r[k]);
                 }
             }
             y[j] = r;
             ym = r;
             (qm, vm, q0, v0) = (q0, v0, qp, vp);
         }
-        let d = self.rows[n - 1].dinv;
+        let d = rows[n - 1].dinv;
         let mut v_free = [0.0; L];
         for k in 0..L {
             v_free[k] = y[n - 1][k] * d;
@@ -416,15 +417,17 @@ impl Sweep {
     /// Back substitution, bit to top, given the bit's new velocity; updates q and v.
     #[inline(always)]
     pub fn back<const L: usize>(&self, q: &mut [[f64; L]], v: &mut [[f64; L]], y: &[[f64; L]], vbit: [f64; L]) {
-        let nb = self.n - 1;
+        let n = self.n;
+        let nb = n - 1;
         let dt = self.dt;
+        let (rows, q, v, y) = (&self.rows[..n], &mut q[..n], &mut v[..n], &y[..n]);
         v[nb] = vbit;
         for k in 0..L {
             q[nb][k] = dt.mul_add(vbit[k], q[nb][k]);
         }
         let mut xp = vbit;
         for j in (0..nb).rev() {
-            let c = &self.rows[j];
+            let c = &rows[j];
             let yj = &y[j];
             let mut x = [0.0; L];
             for k in 0..L {

@@ -125,6 +125,16 @@ pub fn try_with_capacity<T>(n: usize, what: &str) -> Result<Vec<T>> {
     Ok(v)
 }
 
+/// Append `b` to `a`, growing `a` fallibly.
+pub fn try_extend<T>(a: &mut Vec<T>, b: Vec<T>, what: &str) -> Result<()> {
+    a.try_reserve(b.len()).map_err(|_| Error::OutOfMemory {
+        what: what.to_string(),
+        bytes: (a.len() + b.len()) as f64 * std::mem::size_of::<T>() as f64,
+    })?;
+    a.extend(b);
+    Ok(())
+}
+
 /// A cancellation flag that is never set, for calls that cannot be cancelled.
 pub static NEVER: AtomicBool = AtomicBool::new(false);
 

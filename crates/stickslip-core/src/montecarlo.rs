@@ -12,16 +12,23 @@
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
+use crate::kernel::Simd;
 pub use crate::sim::MAX_EVENTS;
 use crate::sim::{
     check_min_phase, check_record_every, diverged, min_steps, too_many_events, Block, Events, Integrator, Params,
     Tracker, PAPER_STICK_BAND_RAD_S,
 };
-use crate::{cancelled, check, try_vec, try_with_capacity, Error, Result, CANCEL_CHECK_STEPS};
+use crate::{cancelled, check, try_extend, try_vec, try_with_capacity, Error, Result, CANCEL_CHECK_STEPS};
 
-/// Samples stepped together in SIMD lanes.
-pub const LANES: usize = 16;
-/// Samples per parallel task (a multiple of [`LANES`]).
+/// Samples stepped together in SIMD lanes on a path: 8 for AVX2 (16 registers),
+/// 16 otherwise. A sample's path never depends on it (see [`crate::kernel`]).
+pub fn lanes(simd: Simd) -> usize {
+    match simd {
+        Simd::Avx2 => 8,
+        _ => 16,
+    }
+}
+/// Samples per parallel task (a multiple of every path's [`lanes`]).
 pub const CHUNK: usize = 64;
 
 /// A (q, u) grid on which the probability densities of eqs. 14-15 are taken.
@@ -328,7 +335,7 @@ fn path_records(
 
 /// Run chunk `c` (samples `c·CHUNK ..`) block by block.
 #[inline(always)]
-fn run_chunk(
+fn run_chunk<const LANES: usize>(
     it: &Integrator,
     o: &McOptions,
     pl: &Plan,
@@ -421,7 +428,7 @@ fn run_chunk(
 
 impl ChunkOut {
     /// `self` (the left node) followed by `right`, the samples in order.
-    fn combine(mut self, right: ChunkOut) -> ChunkOut {
+    fn combine(mut self, right: ChunkOut) -> Result<ChunkOut> {
         let (na, nb) = (self.n as f64, right.n as f64);
         self.q.merge(na, &right.q, nb);
         self.u.merge(na, &right.u, nb);
@@ -432,14 +439,17 @@ impl ChunkOut {
         for (s, (q, (u, st))) in
             right.snap_q.into_iter().zip(right.snap_u.into_iter().zip(right.snap_stuck)).enumerate()
         {
-            self.snap_q[s].extend(q);
-            self.snap_u[s].extend(u);
-            self.snap_stuck[s].extend(st);
+            try_extend(&mut self.snap_q[s], q, "the snapshots")?;
+            try_extend(&mut self.snap_u[s], u, "the snapshots")?;
+            try_extend(&mut self.snap_stuck[s], st, "the snapshots")?;
         }
-        self.events.extend(right.events);
-        self.path_q.extend(right.path_q);
-        self.path_u.extend(right.path_u);
-        self
+        try_extend(&mut self.events.sample, right.events.sample, "the events")?;
+        try_extend(&mut self.events.entering, right.events.entering, "the events")?;
+        try_extend(&mut self.events.time_s, right.events.time_s, "the events")?;
+        try_extend(&mut self.events.displacement_rad, right.events.displacement_rad, "the events")?;
+        try_extend(&mut self.path_q, right.path_q, "the kept paths")?;
+        try_extend(&mut self.path_u, right.path_u, "the kept paths")?;
+        Ok(self)
     }
 }
 
@@ -473,7 +483,7 @@ fn reduce(
         || reduce(level - 1, 2 * index, leaf, n_chunks),
         || reduce(level - 1, 2 * index + 1, leaf, n_chunks),
     );
-    Ok(a?.combine(b?))
+    a?.combine(b?)
 }
 
 /// The tree's nodes that exactly tile chunks `[first, end)`, largest first, left to right.
@@ -721,14 +731,31 @@ pub fn monte_carlo(p: &Params, o: &McOptions, progress: &AtomicUsize, cancel: &A
     let it = Integrator::new(p)?;
     let pl = Plan::new(p, o, it.dt)?;
     let simd = crate::kernel::simd()?;
-    let leaf = |c: usize| {
-        simd.run(
-            #[inline(always)]
-            || run_chunk(&it, o, &pl, c, progress, cancel),
-        )
-    };
+    let leaf = |c: usize| leaf(simd, &it, o, &pl, c, progress, cancel);
     let root = reduce(height(pl.n_chunks), 0, &leaf, pl.n_chunks)?;
     finish(root, &pl, o)
+}
+
+/// Chunk `c` on the SIMD path `simd`, in blocks of [`lanes`] samples.
+fn leaf(
+    simd: Simd,
+    it: &Integrator,
+    o: &McOptions,
+    pl: &Plan,
+    c: usize,
+    progress: &AtomicUsize,
+    cancel: &AtomicBool,
+) -> Result<ChunkOut> {
+    match lanes(simd) {
+        8 => simd.run(
+            #[inline(always)]
+            || run_chunk::<8>(it, o, pl, c, progress, cancel),
+        ),
+        _ => simd.run(
+            #[inline(always)]
+            || run_chunk::<16>(it, o, pl, c, progress, cancel),
+        ),
+    }
 }
 
 /// The number of chunks (of [`CHUNK`] samples) a run of `o.n_samples` has.
@@ -760,12 +787,7 @@ pub fn monte_carlo_chunks(
         ));
     }
     let simd = crate::kernel::simd()?;
-    let leaf = |c: usize| {
-        simd.run(
-            #[inline(always)]
-            || run_chunk(&it, o, &pl, c, progress, cancel),
-        )
-    };
+    let leaf = |c: usize| leaf(simd, &it, o, &pl, c, progress, cancel);
     let fp = fingerprint(p, o);
     tiling(first, end, pl.n_chunks)
         .into_iter()
@@ -833,7 +855,7 @@ fn assemble(
         return Ok(left);
     }
     let right = assemble(level - 1, 2 * index + 1, nodes, used, n_chunks)?;
-    Ok(left.combine(right))
+    left.combine(right)
 }
 
 /// The densities of eqs. 14 (slip, per unit area of the (q, u) plane) and

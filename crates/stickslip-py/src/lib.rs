@@ -26,10 +26,12 @@ use stickslip_core::{BitRock, DrillString, Params, StickLaw};
 
 use convert::Field;
 
-/// The number of samples stepped together in SIMD lanes and per parallel task.
+/// The number of samples stepped together in SIMD lanes (on this process's SIMD
+/// path) and per parallel task (the reduction tree's leaves).
 #[pyfunction]
 fn layout() -> (usize, usize) {
-    (core::montecarlo::LANES, core::montecarlo::CHUNK)
+    let simd = core::kernel::simd().unwrap_or(core::kernel::Simd::Scalar);
+    (core::montecarlo::lanes(simd), core::montecarlo::CHUNK)
 }
 
 /// The defaults of every parameter type, as nested dicts.
