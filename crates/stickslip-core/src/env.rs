@@ -1799,7 +1799,11 @@ impl EnvBatch {
     pub fn step_with(&mut self, actions: &[[f64; 2]], out: &mut [IntervalOut], cancel: &AtomicBool) -> Result<()> {
         match self {
             EnvBatch::One(m, b) => {
-                out[0] = b[0].interval(m, &[actions[0]])[0];
+                let blk = &mut b[0];
+                out[0] = m.simd.run(
+                    #[inline(always)]
+                    || blk.interval(m, &[actions[0]]),
+                )[0];
                 if !b[0].healthy(0, &out[0]) {
                     return Err(unhealthy(0));
                 }
