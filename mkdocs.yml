@@ -33,6 +33,7 @@ nav:
       - stickslip.env: api/env.md
       - stickslip.scenarios: api/scenarios.md
       - stickslip.vector: api/vector.md
+      - stickslip.distributed: api/distributed.md
       - stickslip.sb3: api/sb3.md
       - stickslip.metrics: api/metrics.md
       - stickslip.controllers: api/controllers.md
