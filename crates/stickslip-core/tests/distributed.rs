@@ -144,3 +144,24 @@ fn every_simd_path_gives_the_same_bits() {
         assert!(r.4 == runs[0].4, "env trajectory: {:?} differs from {:?}", r.0, runs[0].0);
     }
 }
+
+#[test]
+fn shards_computed_on_different_simd_paths_merge_to_the_local_run() {
+    // the matrix's off-diagonal: each shard on another path, merged on a third
+    let p = params(2.0);
+    let o = options(5 * CHUNK, 2.0);
+    let paths: Vec<Simd> = [Simd::Scalar, Simd::Avx2, Simd::Avx512].into_iter().filter(|s| s.supported()).collect();
+    let (done, never) = (AtomicUsize::new(0), AtomicBool::new(false));
+    force_simd_on_this_thread(Some(*paths.last().unwrap()));
+    let want = format!("{:?}", monte_carlo(&p, &o, &done, &never).unwrap());
+    let ranges = [(0, 2), (2, 3), (3, 5)];
+    let mut parts = vec![];
+    for (i, &r) in ranges.iter().enumerate() {
+        force_simd_on_this_thread(Some(paths[i % paths.len()]));
+        parts.extend(monte_carlo_chunks(&p, &o, r, &done, &never).unwrap());
+    }
+    force_simd_on_this_thread(Some(paths[0]));
+    let got = format!("{:?}", monte_carlo_merge(&p, &o, parts).unwrap());
+    force_simd_on_this_thread(None);
+    assert!(got == want, "shards on {paths:?} differ from the local run");
+}
