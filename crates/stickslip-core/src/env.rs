@@ -45,7 +45,7 @@ use std::sync::atomic::AtomicBool;
 use rand::rngs::Xoshiro256PlusPlus;
 
 use crate::bitrock::{bit_law, cutting_torque, BitRock, Friction, StickLaw};
-use crate::kernel::{sample_rng, standard_normal, stream_seed, LaneRng, Simd, Sweep};
+use crate::kernel::{sample_rng, standard_normal, stream_seed, LaneRng, LaneState, Simd, Sweep};
 use crate::model::{white_noise_amplitude, DrillString, Frame, StringModel};
 use crate::{cancelled, check, try_vec, Error, Result, CANCEL_CHECK_STEPS, NEVER};
 
@@ -892,9 +892,8 @@ impl EpisodeOut {
 /// `L` environments stepped together in SIMD lanes (see [`crate::kernel`]).
 #[derive(Clone)]
 pub struct EnvBlock<const L: usize> {
-    q: Vec<[f64; L]>,
-    v: Vec<[f64; L]>,
-    y: Vec<[f64; L]>,
+    /// q (rad), v (rad/s) and the sweep's scratch of every DOF, top to bit
+    state: LaneState<L>,
     stuck: [bool; L],
     rng: LaneRng<L>,
     fr: [Friction; L],
@@ -950,9 +949,7 @@ impl<const L: usize> EnvBlock<L> {
         let f = m.friction();
         let what = "the environments' state";
         Ok(EnvBlock {
-            q: try_vec(m.n, [0.0; L], what)?,
-            v: try_vec(m.n, [0.0; L], what)?,
-            y: try_vec(m.n, [0.0; L], what)?,
+            state: LaneState::try_new(m.n, what)?,
             stuck: [false; L],
             rng: LaneRng::new(0, 0),
             fr: [f; L],
@@ -996,9 +993,10 @@ impl<const L: usize> EnvBlock<L> {
 
     /// Put lane `k` at rest with the reset's parameters (no warm-up yet).
     fn rest_lane(&mut self, m: &EnvModel, k: usize, r: &ResetSpec) {
+        let (q, v, _) = self.state.parts_mut();
         for j in 0..m.n {
-            self.q[j][k] = 0.0;
-            self.v[j][k] = 0.0;
+            q[j][k] = 0.0;
+            v[j][k] = 0.0;
         }
         self.stuck[k] = false;
         self.rng.seed_lane(k, stream_seed(r.seed, 0));
@@ -1047,18 +1045,18 @@ impl<const L: usize> EnvBlock<L> {
             DriveMode::SoftSpeed => {
                 // the soft PI's first output equals the stiff PI's last: the integral takes the difference
                 if m.ki > 0.0 {
-                    let e = self.omega_set[k] - self.v[0][k];
+                    let e = self.omega_set[k] - self.state.v()[0][k];
                     self.integ[k] = (self.tm_prev[k] - m.kp * e) / m.ki;
                 }
             }
             DriveMode::ZTorque => {
                 // start the high-pass from the current pipe-torque estimate: zero output
                 let dt = m.sweep.dt;
-                self.hp_in_prev[k] = self.tm_prev[k] - m.j_td * (self.v[0][k] - self.vtop_prev[k]) / dt;
+                self.hp_in_prev[k] = self.tm_prev[k] - m.j_td * (self.state.v()[0][k] - self.vtop_prev[k]) / dt;
                 self.hp_out[k] = 0.0;
             }
             DriveMode::TorqueFeedback => {
-                self.lp[k] = m.top_k * (self.q[0][k] - self.q[1][k]);
+                self.lp[k] = m.top_k * (self.state.q()[0][k] - self.state.q()[1][k]);
             }
         }
     }
@@ -1094,8 +1092,8 @@ impl<const L: usize> EnvBlock<L> {
         let mut omega_td = [0.0; L];
         let mut t_pipe = [0.0; L];
         for k in 0..L {
-            omega_td[k] = self.v[0][k];
-            t_pipe[k] = m.top_k * (self.q[0][k] - self.q[1][k]);
+            omega_td[k] = self.state.v()[0][k];
+            t_pipe[k] = m.top_k * (self.state.q()[0][k] - self.state.q()[1][k]);
         }
         // the drive's controller
         let mut tm = [0.0; L];
@@ -1142,21 +1140,27 @@ impl<const L: usize> EnvBlock<L> {
             };
             let s = self.wob[k] * m.inv_w0;
             let c = self.cut_scale[k];
-            other[k] = s * (cutting_torque(c * m.a, c * m.b, m.n_cut, self.q[nb][k]) + xi);
+            other[k] = s * (cutting_torque(c * m.a, c * m.b, m.n_cut, self.state.q()[nb][k]) + xi);
         }
-        let v_free = m.sweep.forward(&self.q, &self.v, &mut self.y, Some(&tm));
+        let v_free = {
+            let (q, v, y) = self.state.parts_mut();
+            m.sweep.forward(q, v, y, Some(&tm))
+        };
         let g = m.sweep.g;
         let mut vbit = [0.0; L];
         let mut torque = [0.0; L];
         for k in 0..L {
-            let u = self.v[nb][k];
+            let u = self.state.v()[nb][k];
             let (t, u_next, st) =
                 bit_law(m.law, &self.fr[k], m.band, u, v_free[k], g, other[k], self.wob[k] * m.r_b, self.stuck[k]);
             vbit[k] = u_next;
             torque[k] = t;
             self.stuck[k] = st;
         }
-        m.sweep.back(&mut self.q, &mut self.v, &self.y, vbit);
+        {
+            let (q, v, y) = self.state.parts_mut();
+            m.sweep.back(q, v, y, vbit);
+        }
         acc.add(&omega_td, &t_pipe, &tm, &vbit, &torque, &self.stuck, &self.wob, dt, m);
         self.tm_prev = tm;
         self.vtop_prev = omega_td;
@@ -1337,7 +1341,7 @@ impl<const L: usize> EnvBlock<L> {
 
     /// Whether every lane's state is finite.
     pub fn finite(&self, k: usize) -> bool {
-        self.q.iter().chain(self.v.iter()).all(|x| x[k].is_finite()) && self.integ[k].is_finite()
+        self.state.q().iter().chain(self.state.v().iter()).all(|x| x[k].is_finite()) && self.integ[k].is_finite()
     }
 
     /// Whether lane `k`'s state and what it reports for interval `o` are finite
@@ -1365,9 +1369,10 @@ impl<const L: usize> EnvBlock<L> {
 
     /// Copy lane `src_k` of `src` into lane `k` of `self`.
     pub fn copy_lane_from<const M: usize>(&mut self, k: usize, src: &EnvBlock<M>, sk: usize) {
-        for j in 0..self.q.len() {
-            self.q[j][k] = src.q[j][sk];
-            self.v[j][k] = src.v[j][sk];
+        let (q, v, _) = self.state.parts_mut();
+        for j in 0..q.len() {
+            q[j][k] = src.state.q()[j][sk];
+            v[j][k] = src.state.v()[j][sk];
         }
         self.stuck[k] = src.stuck[sk];
         self.rng.copy_lane(k, &src.rng, sk);
@@ -1657,6 +1662,9 @@ fn step_blocks<const L: usize>(
     cancel: &AtomicBool,
 ) -> Result<()> {
     use rayon::prelude::*;
+    // blocks of 8 lanes step twice as fast on the AVX2 code as on the AVX-512 code
+    // (measured, EnvBatch of 8–32 envs); every path gives the same bits
+    let path = if L <= 8 && m.simd == Simd::Avx512 { Simd::Avx2 } else { m.simd };
     let one = |(bi, (blk, o)): (usize, (&mut EnvBlock<L>, &mut [IntervalOut]))| -> Result<()> {
         cancelled(cancel)?;
         let mut a = [[0.0; 2]; L];
@@ -1665,7 +1673,7 @@ fn step_blocks<const L: usize>(
                 *ak = *x;
             }
         }
-        let r = m.simd.run(
+        let r = path.run(
             #[inline(always)]
             || blk.interval(m, &a),
         );

@@ -313,6 +313,88 @@ pub fn simd() -> Result<Simd> {
     PATH.get_or_init(|| Simd::from_name(&std::env::var(SIMD_ENV).unwrap_or_default())).clone()
 }
 
+/// One cache line of doubles.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(64))]
+struct Line([f64; 8]);
+
+/// `(q, v, y)` of a [`LaneState`], mutable.
+pub type Parts<'a, const L: usize> = (&'a mut [[f64; L]], &'a mut [[f64; L]], &'a mut [[f64; L]]);
+
+/// The string state of a block of `L` lanes: the twist `q`, the velocity `v`
+/// and the sweep's scratch `y` of every DOF, `[f64; L]` per DOF, in one
+/// 64-byte-aligned buffer. Aligned rows never split a cache line, and the three
+/// arrays start 21 and 42 lines apart modulo 4 KiB, so that a store to one
+/// never aliases a load from another in the store buffer (separately allocated
+/// arrays of about 4 KiB each, as before, do).
+#[derive(Clone, Debug)]
+pub struct LaneState<const L: usize> {
+    buf: Vec<Line>,
+    n: usize,
+    stride: usize,
+}
+
+impl<const L: usize> LaneState<L> {
+    /// `n` DOFs at zero, allocated fallibly.
+    pub fn try_new(n: usize, what: &str) -> Result<Self> {
+        // each array padded so that the three start 21 and 42 lines (1344 and 2688 bytes)
+        // apart modulo 4 KiB (64 lines): no pair ever shares its low 12 address bits
+        let data = (n * L).div_ceil(8);
+        let lines = data + (21 + 64 - data % 64) % 64;
+        Ok(LaneState { buf: crate::try_vec(3 * lines, Line::default(), what)?, n, stride: 8 * lines })
+    }
+
+    /// The number of DOFs.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether the string has no DOF (never, for a validated string).
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    #[inline(always)]
+    fn flat(&self) -> &[f64] {
+        // SAFETY: `Line` is `repr(C)` around `[f64; 8]` (size 64, no padding)
+        unsafe { std::slice::from_raw_parts(self.buf.as_ptr() as *const f64, self.buf.len() * 8) }
+    }
+
+    #[inline(always)]
+    fn flat_mut(&mut self) -> &mut [f64] {
+        // SAFETY: as in `flat`
+        unsafe { std::slice::from_raw_parts_mut(self.buf.as_mut_ptr() as *mut f64, self.buf.len() * 8) }
+    }
+
+    #[inline(always)]
+    fn part(&self, i: usize) -> &[[f64; L]] {
+        let a = i * self.stride;
+        self.flat()[a..a + self.n * L].as_chunks::<L>().0
+    }
+
+    /// q of every DOF (top to bit), rad.
+    #[inline(always)]
+    pub fn q(&self) -> &[[f64; L]] {
+        self.part(0)
+    }
+
+    /// v of every DOF, rad/s.
+    #[inline(always)]
+    pub fn v(&self) -> &[[f64; L]] {
+        self.part(1)
+    }
+
+    /// `(q, v, y)`, mutable.
+    #[inline(always)]
+    pub fn parts_mut(&mut self) -> Parts<'_, L> {
+        let (n, stride) = (self.n, self.stride);
+        let flat = self.flat_mut();
+        let (q, rest) = flat.split_at_mut(stride);
+        let (v, y) = rest.split_at_mut(stride);
+        (q[..n * L].as_chunks_mut::<L>().0, v[..n * L].as_chunks_mut::<L>().0, y[..n * L].as_chunks_mut::<L>().0)
+    }
+}
+
 /// One row of the fused step: the coefficients of row `j` of (M − Δt/2 C) and
 /// (−Δt K) (previous, diagonal, next), the Thomas multiplier and the factor of
 /// A = M + Δt/2 C (off-diagonal to the next row times the inverse pivot, inverse pivot).

@@ -411,7 +411,7 @@ fn run_chunk<const LANES: usize>(
         }
         // a non-finite state never becomes finite again: checking the end catches any step
         for l in 0..active {
-            if !blk.q.iter().chain(blk.v.iter()).all(|x| x[l].is_finite()) {
+            if !blk.q().iter().chain(blk.v().iter()).all(|x| x[l].is_finite()) {
                 return Err(diverged(pl.n_steps as f64 * pl.dt));
             }
         }

@@ -36,7 +36,7 @@ use std::sync::atomic::AtomicBool;
 use crate::bitrock::{bit_law, cutting_torque, kinetic_torque, Friction};
 pub use crate::bitrock::{BitRock, StickLaw};
 pub use crate::kernel::sample_rng;
-use crate::kernel::LaneRng;
+use crate::kernel::{LaneRng, LaneState};
 use crate::model::{white_noise_amplitude, DrillString, Frame, StringModel, Tridiag};
 use crate::{cancelled, check, try_vec, try_with_capacity, Error, Result, CANCEL_CHECK_STEPS, NEVER};
 
@@ -174,11 +174,9 @@ pub struct StepOut<const L: usize> {
 
 /// `L` independent samples of the paper model stepped together (see [`crate::kernel`]).
 pub struct Block<const L: usize> {
-    /// q_i of every DOF (top to bit), rad
-    pub q: Vec<[f64; L]>,
-    /// v_{i−½} of every DOF, rad/s; before the first step, the initial velocity q̇_0
-    pub v: Vec<[f64; L]>,
-    y: Vec<[f64; L]>,
+    /// q_i (rad) and v_{i−½} (rad/s; before the first step, the initial
+    /// velocity q̇_0) of every DOF, top to bit: [`Block::q`], [`Block::v`]
+    state: LaneState<L>,
     pub stuck: [bool; L],
     rng: LaneRng<L>,
     /// the second normal draw of the pair drawn at the last even step
@@ -193,9 +191,7 @@ impl<const L: usize> Block<L> {
     /// noise from stream `(seed, first_sample + k)`.
     pub fn from_rest(it: &Integrator, seed: u64, first_sample: u64) -> Self {
         Block {
-            q: vec![[0.0; L]; it.n],
-            v: vec![[0.0; L]; it.n],
-            y: vec![[0.0; L]; it.n],
+            state: LaneState::try_new(it.n, "the string state").expect("the string state"),
             stuck: [false; L],
             rng: LaneRng::new(seed, first_sample),
             spare: [0.0; L],
@@ -206,9 +202,7 @@ impl<const L: usize> Block<L> {
     /// [`Block::from_rest`], allocated fallibly.
     pub fn try_from_rest(it: &Integrator, seed: u64, first_sample: u64) -> Result<Self> {
         Ok(Block {
-            q: try_vec(it.n, [0.0; L], "the string state")?,
-            v: try_vec(it.n, [0.0; L], "the string state")?,
-            y: try_vec(it.n, [0.0; L], "the string state")?,
+            state: LaneState::try_new(it.n, "the string state")?,
             stuck: [false; L],
             rng: LaneRng::new(seed, first_sample),
             spare: [0.0; L],
@@ -218,7 +212,19 @@ impl<const L: usize> Block<L> {
 
     #[inline(always)]
     pub fn bit_q(&self) -> [f64; L] {
-        self.q[self.q.len() - 1]
+        self.state.q()[self.state.len() - 1]
+    }
+
+    /// q_i of every DOF (top to bit), rad.
+    #[inline(always)]
+    pub fn q(&self) -> &[[f64; L]] {
+        self.state.q()
+    }
+
+    /// v_{i−½} of every DOF, rad/s (before the first step, the initial velocity q̇_0).
+    #[inline(always)]
+    pub fn v(&self) -> &[[f64; L]] {
+        self.state.v()
     }
 
     /// The start: T_0 from the kinetic law at u_0 = ω − q̇_0, then
@@ -229,8 +235,8 @@ impl<const L: usize> Block<L> {
         let n = it.n;
         let mut t0 = [0.0; L];
         for k in 0..L {
-            let q0: Vec<f64> = self.q.iter().map(|x| x[k]).collect();
-            let v0: Vec<f64> = self.v.iter().map(|x| x[k]).collect();
+            let q0: Vec<f64> = self.state.q().iter().map(|x| x[k]).collect();
+            let v0: Vec<f64> = self.state.v().iter().map(|x| x[k]).collect();
             t0[k] = other[k] + kinetic_torque(&it.fr, it.wr, u[k]);
             let kq = it.string.stiffness.mul_vec(&q0);
             let cv = it.string.damping.mul_vec(&v0);
@@ -238,7 +244,7 @@ impl<const L: usize> Block<L> {
             rhs[n - 1] += t0[k];
             let acc = it.string.mass.solve(&rhs);
             for j in 0..n {
-                self.v[j][k] = v0[j] - 0.5 * it.dt * acc[j];
+                self.state.parts_mut().1[j][k] = v0[j] - 0.5 * it.dt * acc[j];
             }
         }
         t0
@@ -266,11 +272,14 @@ impl<const L: usize> Block<L> {
         }
         let mut u = [0.0; L];
         for k in 0..L {
-            u[k] = it.omega - self.v[nb][k];
+            u[k] = it.omega - self.state.v()[nb][k];
         }
         let forced = if self.step == 0 { Some(self.start(it, &other, &u)) } else { None };
 
-        let v_free = it.string.sweep.forward(&self.q, &self.v, &mut self.y, None);
+        let v_free = {
+            let (q, v, y) = self.state.parts_mut();
+            it.string.sweep.forward(q, v, y, None)
+        };
 
         // The bit-rock law at the bit, the last unknown of the sweep. In this
         // frame the bit torque T raises q̇_bit: u_next = (ω − v_free) − g T.
@@ -292,7 +301,10 @@ impl<const L: usize> Block<L> {
                 vbit[k] = it.omega - u_next;
             }
         }
-        it.string.sweep.back(&mut self.q, &mut self.v, &self.y, vbit);
+        {
+            let (q, v, y) = self.state.parts_mut();
+            it.string.sweep.back(q, v, y, vbit);
+        }
         self.stuck = stuck;
         self.step += 1;
         StepOut { u, stuck, torque }
@@ -574,7 +586,7 @@ pub fn simulate_with(p: &Params, seed: u64, opts: &SimOptions, cancel: &AtomicBo
                     }
                 }
                 let q = blk.bit_q();
-                let surface = it.top_k * blk.q[0][0];
+                let surface = it.top_k * blk.q()[0][0];
                 let out = blk.advance(&it);
                 let events = &mut tr.events;
                 let stuck = tracker.update(&q, &out.stuck, i as u64, 1, |_, ent, step, qe| {
@@ -596,7 +608,7 @@ pub fn simulate_with(p: &Params, seed: u64, opts: &SimOptions, cancel: &AtomicBo
         },
     )?;
     // a non-finite state never becomes finite again: checking the end catches any step
-    if !blk.q.iter().chain(blk.v.iter()).all(|x| x[0].is_finite()) {
+    if !blk.q().iter().chain(blk.v().iter()).all(|x| x[0].is_finite()) {
         return Err(diverged(n_steps as f64 * it.dt));
     }
     Ok(tr)

@@ -264,7 +264,7 @@ fn static_twist_under_constant_bit_torque() {
         for _ in 0..p.n_steps() {
             b.advance(&it);
         }
-        let q = lane0(&b.q);
+        let q = lane0(b.q());
         let mut acc = 0.0;
         let mut j = 0;
         for sec in &p.string.sections {
@@ -276,7 +276,7 @@ fn static_twist_under_constant_bit_torque() {
             }
         }
         // and the string is at rest
-        let vmax = b.v.iter().map(|v| v[0].abs()).fold(0.0, f64::max);
+        let vmax = b.v().iter().map(|v| v[0].abs()).fold(0.0, f64::max);
         assert!(vmax < 1e-9 * expected, "{name}: still moving, max |v| = {vmax:e}");
     }
 }
@@ -309,10 +309,10 @@ fn energy_run(p: &Params, seed: u64) -> EnergyRun {
     let dt = it.dt;
     let mut b = Block::<1>::from_rest(&it, seed, 0);
     // step 0 is the special start
-    let mut q_prev = lane0(&b.q);
+    let mut q_prev = lane0(b.q());
     b.advance(&it);
-    let mut q_cur = lane0(&b.q);
-    let mut v_minus = lane0(&b.v);
+    let mut q_cur = lane0(b.q());
+    let mut v_minus = lane0(b.v());
     let e_half = 0.5 * m.quad(&v_minus, &v_minus) + 0.5 * k.quad(&q_prev, &q_cur);
     let mut r = EnergyRun {
         max_resid: 0.0,
@@ -326,11 +326,11 @@ fn energy_run(p: &Params, seed: u64) -> EnergyRun {
         max_bit_q: 0.0,
     };
     for _ in 1..p.n_steps() {
-        assert_eq!(bits(&lane0(&b.q)), bits(&q_cur));
-        assert_eq!(bits(&lane0(&b.v)), bits(&v_minus), "Block.v must be v_(i-1/2)");
+        assert_eq!(bits(&lane0(b.q())), bits(&q_cur));
+        assert_eq!(bits(&lane0(b.v())), bits(&v_minus), "Block.v must be v_(i-1/2)");
         let out = b.advance(&it);
-        let q_next = lane0(&b.q);
-        let v_plus = lane0(&b.v);
+        let q_next = lane0(b.q());
+        let v_plus = lane0(b.v());
         let e_minus = 0.5 * m.quad(&v_minus, &v_minus) + 0.5 * k.quad(&q_prev, &q_cur);
         let e_plus = 0.5 * m.quad(&v_plus, &v_plus) + 0.5 * k.quad(&q_cur, &q_next);
         let vc: Vec<f64> = v_plus.iter().zip(&v_minus).map(|(a, b)| 0.5 * (a + b)).collect();
