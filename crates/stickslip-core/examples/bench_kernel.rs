@@ -43,19 +43,14 @@ fn peak_gflops<const W: usize, const C: usize>(iters: usize) -> f64 {
 }
 
 fn main() {
-    for simd in [Simd::Avx2, Simd::Avx512].into_iter().filter(|s| s.supported()) {
-        let g = simd.run(
+    // the machine's floating-point limit (AVX-512: 2 FMA units × 8 lanes on this kind of core;
+    // the AVX2 limit is half of it by construction)
+    if Simd::Avx512.supported() {
+        let g = Simd::Avx512.run(
             #[inline(always)]
-            || {
-                let r = if simd == Simd::Avx512 {
-                    [peak_gflops::<8, 8>(20_000_000), peak_gflops::<8, 12>(20_000_000)]
-                } else {
-                    [peak_gflops::<4, 8>(20_000_000), peak_gflops::<4, 12>(20_000_000)]
-                };
-                r[0].max(r[1])
-            },
+            || peak_gflops::<8, 8>(20_000_000).max(peak_gflops::<8, 12>(20_000_000)),
         );
-        println!("peak FMA throughput, one core, {:7}: {g:6.1} GFLOP/s", simd.name());
+        println!("peak FMA throughput, one core, avx512: {g:6.1} GFLOP/s");
     }
     let elements: usize = std::env::args().nth(1).map(|s| s.parse().expect("elements")).unwrap_or(30);
     println!("G DOF-steps per second, one thread, paper model ({elements} elements)");
