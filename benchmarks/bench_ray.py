@@ -172,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     from stickslip.model import _MC, _mc_args
 
     args = _mc_args(p, n, seed, _MC["record_every"], (), None, None, _MC["min_phase_s"], _MC["paper_stick_band_rad_s"])
-    t_one, nodes = timed(lambda: _native.monte_carlo_chunks(p, *args, first, end))
+    t_one, nodes = timed(lambda: _native.monte_carlo_chunks(p, args, first, end))
     shard_bytes = sum(len(b) for b in nodes)
     print(f"\n(c) time per chunk of {distributed.CHUNK_SAMPLES} samples on one core: {t_chunk * 1e3:.1f} ms "
           f"(RAYON_NUM_THREADS=1 run; the local run on {cores} threads gives {t_chunk_all * 1e3:.1f} ms × core)")

@@ -66,12 +66,12 @@ def test_shards_in_any_order_and_from_any_split_merge_to_the_same_bits():
     # without Ray: the native shard API itself, nodes shuffled
     p = ss.Params(duration_s=2.0)
     args = (200, 7, 5, [1.0], None, None, 0.05, 1.5)
-    want = _native.monte_carlo(p, *args)
+    want = _native.monte_carlo(p, args)
     rng = np.random.default_rng(0)
     for ranges in ([(0, 4)], [(0, 1), (1, 4)], [(0, 3), (3, 4)], [(0, 1), (1, 2), (2, 3), (3, 4)]):
-        parts = [b for a, e in ranges for b in _native.monte_carlo_chunks(p, *args, a, e)]
+        parts = [b for a, e in ranges for b in _native.monte_carlo_chunks(p, args, a, e)]
         parts = [parts[i] for i in rng.permutation(len(parts))]
-        got = _native.monte_carlo_merge(p, *args, parts)
+        got = _native.monte_carlo_merge(p, args, parts)
         for k in ("mean_displacement_rad", "std_relative_velocity_rad_s", "stuck_fraction", "snapshot_displacement_rad"):
             assert got[k].tobytes() == want[k].tobytes(), (ranges, k)
 
@@ -79,17 +79,17 @@ def test_shards_in_any_order_and_from_any_split_merge_to_the_same_bits():
 def test_bad_shards_and_parts_are_clear_errors():
     p = ss.Params(duration_s=1.0)
     args = (128, 1, 5, [], None, None, 0.05, 1.5)
-    parts = _native.monte_carlo_chunks(p, *args, 0, 2)
+    parts = _native.monte_carlo_chunks(p, args, 0, 2)
     with pytest.raises(ss.InvalidParameterError, match="chunk 1 .* is missing"):
-        _native.monte_carlo_merge(p, *args, _native.monte_carlo_chunks(p, *args, 0, 1))
+        _native.monte_carlo_merge(p, args, _native.monte_carlo_chunks(p, args, 0, 1))
     with pytest.raises(ss.InvalidParameterError, match="not a Monte Carlo partial result"):
-        _native.monte_carlo_merge(p, *args, [b"not a partial"])
+        _native.monte_carlo_merge(p, args, [b"not a partial"])
     with pytest.raises(ss.InvalidParameterError, match="not a Monte Carlo partial result"):
-        _native.monte_carlo_merge(p, *args, [parts[0][: len(parts[0]) // 2]])
+        _native.monte_carlo_merge(p, args, [parts[0][: len(parts[0]) // 2]])
     with pytest.raises(ss.InvalidParameterError, match="fingerprint differs"):
-        _native.monte_carlo_merge(p, 128, 2, *args[2:], parts)  # another seed
+        _native.monte_carlo_merge(p, (128, 2, *args[2:]), parts)  # another seed
     with pytest.raises(ss.InvalidParameterError, match="chunks"):
-        _native.monte_carlo_chunks(p, *args, 1, 5)
+        _native.monte_carlo_chunks(p, args, 1, 5)
     for bad in (0, -1, 1.5, True):
         with pytest.raises(ValueError, match="shards"):
             distributed.shard_ranges(10, bad)

@@ -98,16 +98,10 @@ def simulate(
     bit_torque_nm, surface_torque_nm, event_sample, event_entering,
     event_time_s, event_displacement_rad."""
 
+# options: (n_samples, seed, record_every, snapshot_times_s, pdf_grid, path_window_s, min_phase_s, paper_stick_band_rad_s)
 def monte_carlo(
     params: Any,
-    n_samples: int,
-    seed: int,
-    record_every: int,
-    snapshot_times_s: list[float],
-    pdf_grid: tuple[float, float, int, float, float, int] | None,
-    path_window_s: tuple[float, float] | None,
-    min_phase_s: float,
-    paper_stick_band_rad_s: float,
+    options: tuple[int, int, int, list[float], tuple[float, float, int, float, float, int] | None, tuple[float, float] | None, float, float],
     progress: Callable[[int], object] | None = None,
 ) -> dict[str, Any]:
     """Keys: n_samples, t_s, mean/std_displacement_rad, mean/std_relative_velocity_rad_s,
@@ -116,14 +110,7 @@ def monte_carlo(
 
 def monte_carlo_chunks(
     params: Any,
-    n_samples: int,
-    seed: int,
-    record_every: int,
-    snapshot_times_s: list[float],
-    pdf_grid: tuple[float, float, int, float, float, int] | None,
-    path_window_s: tuple[float, float] | None,
-    min_phase_s: float,
-    paper_stick_band_rad_s: float,
+    options: tuple[int, int, int, list[float], tuple[float, float, int, float, float, int] | None, tuple[float, float] | None, float, float],
     first_chunk: int,
     end_chunk: int,
     progress: Callable[[int], object] | None = None,
@@ -132,14 +119,7 @@ def monte_carlo_chunks(
 
 def monte_carlo_merge(
     params: Any,
-    n_samples: int,
-    seed: int,
-    record_every: int,
-    snapshot_times_s: list[float],
-    pdf_grid: tuple[float, float, int, float, float, int] | None,
-    path_window_s: tuple[float, float] | None,
-    min_phase_s: float,
-    paper_stick_band_rad_s: float,
+    options: tuple[int, int, int, list[float], tuple[float, float, int, float, float, int] | None, tuple[float, float] | None, float, float],
     parts: list[bytes],
 ) -> dict[str, Any]:
     """The nodes of every shard combined in the tree's order: monte_carlo's dictionary."""

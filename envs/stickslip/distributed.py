@@ -119,7 +119,7 @@ def _wait_all(refs: list[Any], progress: bool, total: float, unit: str, desc: st
 
 def _mc_shard(params: Params, args: _McArgs, first: int, end: int) -> list[bytes]:
     """A Ray task: chunks ``[first, end)`` of the run, as the tree's nodes (bytes)."""
-    return _native.monte_carlo_chunks(params, *args, first, end)
+    return _native.monte_carlo_chunks(params, args, first, end)
 
 
 def monte_carlo(
@@ -165,7 +165,7 @@ def monte_carlo(
     sizes = [min(b * CHUNK_SAMPLES, n) - a * CHUNK_SAMPLES for a, b in ranges]
     parts = _wait_all(refs, progress, n, "sample", f"Monte Carlo ω={p.rock_speed_rad_s:g} rad/s on Ray",
                       lambda i: sizes[i])
-    d = _native.monte_carlo_merge(p, *args, [b for shard in parts for b in shard])
+    d = _native.monte_carlo_merge(p, args, [b for shard in parts for b in shard])
     return _mc_result(d, p, args[1], pdf_grid)
 
 

@@ -458,7 +458,7 @@ def monte_carlo(
     else:
         callback = None
     try:
-        d = _native.monte_carlo(p, *args, callback)
+        d = _native.monte_carlo(p, args, callback)
     finally:
         if bar is not None:
             bar.close()

@@ -1662,9 +1662,7 @@ fn step_blocks<const L: usize>(
     cancel: &AtomicBool,
 ) -> Result<()> {
     use rayon::prelude::*;
-    // blocks of 8 lanes step twice as fast on the AVX2 code as on the AVX-512 code
-    // (measured, EnvBatch of 8–32 envs); every path gives the same bits
-    let path = if L <= 8 && m.simd == Simd::Avx512 { Simd::Avx2 } else { m.simd };
+    let path = m.simd.for_lanes(L);
     let one = |(bi, (blk, o)): (usize, (&mut EnvBlock<L>, &mut [IntervalOut]))| -> Result<()> {
         cancelled(cancel)?;
         let mut a = [[0.0; 2]; L];

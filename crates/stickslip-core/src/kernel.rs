@@ -263,6 +263,17 @@ impl Simd {
         [Simd::Scalar, Simd::Avx2, Simd::Avx512].into_iter().filter(|s| s.supported()).map(Simd::name).collect()
     }
 
+    /// The path a block of `lanes` lanes runs on: on AVX-512 CPUs a block of 8
+    /// lanes runs the AVX2 code, twice as fast there (measured on batches of 8–32
+    /// envs); every path computes the same bits.
+    pub fn for_lanes(self, lanes: usize) -> Simd {
+        if self == Simd::Avx512 && lanes == 8 {
+            Simd::Avx2
+        } else {
+            self
+        }
+    }
+
     /// Run `f` compiled for this path: `f`'s body (and whatever it inlines) is
     /// code-generated with the path's instruction set.
     #[inline(always)]

@@ -106,18 +106,15 @@ pub fn simulate<'py>(
 /// Monte Carlo; see `stickslip.monte_carlo`. `progress(done_samples)` is
 /// called every 50 ms from the calling thread while the workers run without
 /// the GIL; an exception it raises (or Ctrl-C) cancels the run.
-/// The options of a Monte Carlo run, from the binding's positional arguments.
-#[allow(clippy::too_many_arguments)]
-fn mc_options(
-    n_samples: usize,
-    seed: u64,
-    record_every: usize,
-    snapshot_times_s: Vec<f64>,
-    pdf_grid: Option<(f64, f64, usize, f64, f64, usize)>,
-    path_window_s: Option<(f64, f64)>,
-    min_phase_s: f64,
-    paper_stick_band_rad_s: f64,
-) -> core::McOptions {
+/// A Monte Carlo's options as Python passes them: `(n_samples, seed, record_every,
+/// snapshot_times_s, pdf_grid, path_window_s, min_phase_s, paper_stick_band_rad_s)`,
+/// `pdf_grid` as `(q_min, q_max, n_q, u_min, u_max, n_u)` or None.
+pub type McArgs =
+    (usize, u64, usize, Vec<f64>, Option<(f64, f64, usize, f64, f64, usize)>, Option<(f64, f64)>, f64, f64);
+
+/// The options of a Monte Carlo run from its [`McArgs`].
+fn mc_options(args: McArgs) -> core::McOptions {
+    let (n_samples, seed, record_every, snapshot_times_s, pdf_grid, path_window_s, min_phase_s, band) = args;
     core::McOptions {
         n_samples,
         seed,
@@ -133,7 +130,7 @@ fn mc_options(
         }),
         path_window_s,
         min_phase_s,
-        paper_stick_band_rad_s,
+        paper_stick_band_rad_s: band,
     }
 }
 
@@ -154,36 +151,19 @@ fn with_progress<'py, T: Send>(
     )
 }
 
-/// Run a Monte Carlo. `progress(done)` (optional) is
+/// Run a Monte Carlo (`options`: [`McArgs`]). `progress(done)` (optional) is
 /// called every 50 ms from the calling thread while the workers run without
 /// the GIL; an exception it raises (or Ctrl-C) cancels the run.
 #[pyfunction]
-#[pyo3(signature = (params, n_samples, seed, record_every, snapshot_times_s, pdf_grid, path_window_s, min_phase_s, paper_stick_band_rad_s, progress=None))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (params, options, progress=None))]
 pub fn monte_carlo<'py>(
     py: Python<'py>,
     params: &Bound<'py, PyAny>,
-    n_samples: usize,
-    seed: u64,
-    record_every: usize,
-    snapshot_times_s: Vec<f64>,
-    pdf_grid: Option<(f64, f64, usize, f64, f64, usize)>,
-    path_window_s: Option<(f64, f64)>,
-    min_phase_s: f64,
-    paper_stick_band_rad_s: f64,
+    options: McArgs,
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p: Params = from_py(params)?;
-    let opts = mc_options(
-        n_samples,
-        seed,
-        record_every,
-        snapshot_times_s,
-        pdf_grid,
-        path_window_s,
-        min_phase_s,
-        paper_stick_band_rad_s,
-    );
+    let opts = mc_options(options);
     let res = with_progress(py, &progress, |done, cancel| core::monte_carlo(&p, &opts, done, cancel))?;
     if let Some(cb) = &progress {
         cb.call1((res.n_samples,))?;
@@ -195,34 +175,17 @@ pub fn monte_carlo<'py>(
 /// a shard. Returns the fixed reduction tree's nodes that tile the range, each
 /// as portable bytes for `monte_carlo_merge`.
 #[pyfunction]
-#[pyo3(signature = (params, n_samples, seed, record_every, snapshot_times_s, pdf_grid, path_window_s, min_phase_s, paper_stick_band_rad_s, first_chunk, end_chunk, progress=None))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (params, options, first_chunk, end_chunk, progress=None))]
 pub fn monte_carlo_chunks<'py>(
     py: Python<'py>,
     params: &Bound<'py, PyAny>,
-    n_samples: usize,
-    seed: u64,
-    record_every: usize,
-    snapshot_times_s: Vec<f64>,
-    pdf_grid: Option<(f64, f64, usize, f64, f64, usize)>,
-    path_window_s: Option<(f64, f64)>,
-    min_phase_s: f64,
-    paper_stick_band_rad_s: f64,
+    options: McArgs,
     first_chunk: usize,
     end_chunk: usize,
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Vec<Bound<'py, PyBytes>>> {
     let p: Params = from_py(params)?;
-    let opts = mc_options(
-        n_samples,
-        seed,
-        record_every,
-        snapshot_times_s,
-        pdf_grid,
-        path_window_s,
-        min_phase_s,
-        paper_stick_band_rad_s,
-    );
+    let opts = mc_options(options);
     let parts = with_progress(py, &progress, |done, cancel| {
         core::monte_carlo_chunks(&p, &opts, (first_chunk, end_chunk), done, cancel)
             .map(|v| v.iter().map(core::Partial::to_bytes).collect::<Vec<_>>())
@@ -233,32 +196,15 @@ pub fn monte_carlo_chunks<'py>(
 /// Combine the nodes (bytes from `monte_carlo_chunks`, in any order) of a run
 /// split into shards into the run's result, exactly as `monte_carlo` returns it.
 #[pyfunction]
-#[pyo3(signature = (params, n_samples, seed, record_every, snapshot_times_s, pdf_grid, path_window_s, min_phase_s, paper_stick_band_rad_s, parts))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (params, options, parts))]
 pub fn monte_carlo_merge<'py>(
     py: Python<'py>,
     params: &Bound<'py, PyAny>,
-    n_samples: usize,
-    seed: u64,
-    record_every: usize,
-    snapshot_times_s: Vec<f64>,
-    pdf_grid: Option<(f64, f64, usize, f64, f64, usize)>,
-    path_window_s: Option<(f64, f64)>,
-    min_phase_s: f64,
-    paper_stick_band_rad_s: f64,
+    options: McArgs,
     parts: Vec<Vec<u8>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p: Params = from_py(params)?;
-    let opts = mc_options(
-        n_samples,
-        seed,
-        record_every,
-        snapshot_times_s,
-        pdf_grid,
-        path_window_s,
-        min_phase_s,
-        paper_stick_band_rad_s,
-    );
+    let opts = mc_options(options);
     let res = run_detached(py, || {
         let nodes = parts.iter().map(|b| core::Partial::from_bytes(b)).collect::<core::Result<Vec<_>>>()?;
         core::monte_carlo_merge(&p, &opts, nodes)
