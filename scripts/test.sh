@@ -7,7 +7,7 @@ bash scripts/setup.sh
 echo "== lint"
 cargo fmt --all --check
 cargo clippy --all-targets --release -- -D warnings
-.venv/bin/ruff check envs training tests benchmarks docs/hooks.py
+.venv/bin/ruff check envs tests benchmarks docs/hooks.py
 .venv/bin/python -m mypy
 .venv/bin/python -m mypy.stubtest stickslip._native
 echo "== cargo test"

@@ -283,10 +283,10 @@ class _Payload:
 def _saved_model(tmp_path: Path, algo: str, policy_kwargs: Any = None) -> Path:
     import torch
 
-    import training.train as tr
+    import stickslip.training.train as tr
 
     torch.set_num_threads(1)
-    hp = tr.load_hyperparams(ROOT / "training" / "configs" / f"{algo}.yaml")  # the real configs' policies
+    hp = tr.load_hyperparams(ROOT / "envs/stickslip/training/configs" / f"{algo}.yaml")  # the real configs' policies
     if policy_kwargs is not None:
         hp["policy_kwargs"] = policy_kwargs
     hp.pop("buffer_size", None)
@@ -309,7 +309,7 @@ def _rewrite_zip(src: Path, dst: Path, replace: dict[str, bytes]) -> None:
 def test_weights_only_load_predicts_exactly_as_sb3_load(tmp_path, algo):
     from stable_baselines3 import PPO, SAC
 
-    import training.evaluate as ev
+    import stickslip.training.evaluate as ev
 
     path = _saved_model(tmp_path, algo)
     name, policy = ev.load_agent(path)
@@ -329,7 +329,7 @@ def test_weights_only_load_never_unpickles_the_model_data(tmp_path):
 
     import cloudpickle
 
-    import training.evaluate as ev
+    import stickslip.training.evaluate as ev
 
     path = _saved_model(tmp_path, "ppo")
     marker = tmp_path / "pwned"
@@ -357,7 +357,7 @@ def test_weights_only_load_refuses_a_pickle_in_the_weights(tmp_path):
 
     import torch
 
-    import training.evaluate as ev
+    import stickslip.training.evaluate as ev
 
     path = _saved_model(tmp_path, "sac")
     marker = tmp_path / "pwned"
@@ -371,7 +371,7 @@ def test_weights_only_load_refuses_a_pickle_in_the_weights(tmp_path):
 
 
 def test_weights_only_load_refuses_pickled_policy_kwargs_and_foreign_files(tmp_path):
-    import training.evaluate as ev
+    import stickslip.training.evaluate as ev
 
     path = _saved_model(tmp_path, "ppo", "dict(net_arch=[8, 8], activation_fn=nn.Tanh)")
     with pytest.raises(ValueError, match=r"policy_kwargs are pickled.*--allow-pickle"):
@@ -399,9 +399,9 @@ def test_weights_only_load_refuses_pickled_policy_kwargs_and_foreign_files(tmp_p
 
 
 def test_docs_and_help_say_a_model_file_is_code():
-    import training.evaluate as ev
+    import stickslip.training.evaluate as ev
 
-    r = subprocess.run([sys.executable, "-m", "training.evaluate", "--help"], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, "-m", "stickslip.training.evaluate", "--help"], capture_output=True, text=True,
                        cwd=ROOT, timeout=120)
     assert r.returncode == 0, r.stderr
     text = " ".join(r.stdout.split())

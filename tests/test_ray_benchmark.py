@@ -11,8 +11,8 @@ import pytest
 
 ray = pytest.importorskip("ray")
 
-from training import benchmark  # noqa: E402
-from training.evaluate import load_agent  # noqa: E402
+from stickslip.training import benchmark  # noqa: E402
+from stickslip.training.evaluate import load_agent  # noqa: E402
 
 # the smallest real suite: one scenario, PPO with 2 seeds (4096 steps each, the least one PPO
 # update takes) and the generalist's 2 runs on Randomised, 2 validation and 4 held-out episodes

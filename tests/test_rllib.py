@@ -1,4 +1,4 @@
-"""RLlib: the stickslip ids as RLlib env names with remote env runners, and training.rllib_train.
+"""RLlib: the stickslip ids as RLlib env names with remote env runners, and stickslip.training.rllib_train.
 
 One local Ray (2 CPUs, no dashboard) for the module; torch with one thread everywhere.
 """
@@ -145,7 +145,7 @@ def test_ppo_one_iteration_with_a_remote_env_runner(local_ray):
 
 
 def test_rllib_train_main_writes_run_json_and_checkpoint(local_ray, tmp_path):
-    from training.rllib_train import main
+    from stickslip.training.rllib_train import main
 
     def run(out: Path) -> dict[str, Any]:
         return main(["--env", "stickslip/Paper-v0", "--env-kwargs", json.dumps(SHORT), "--iterations", "2",
@@ -179,7 +179,7 @@ def test_rllib_train_main_writes_run_json_and_checkpoint(local_ray, tmp_path):
     (["--minibatch-size", "9000", "--train-batch-size", "100"], "--minibatch-size = 9000 is invalid"),
 ])
 def test_rllib_train_bad_arguments(argv, message, capsys, tmp_path):
-    from training.rllib_train import parse_args
+    from stickslip.training.rllib_train import parse_args
 
     with pytest.raises(SystemExit):
         parse_args([*argv, "--out", str(tmp_path)])

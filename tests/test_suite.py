@@ -180,7 +180,7 @@ def test_baseline_tuning_is_deterministic_and_follows_the_drillers_rule():
 
 def test_a_tiny_suite_runs_end_to_end(tmp_path):
     out = tmp_path / "suite"
-    cmd = [sys.executable, "-m", "training.benchmark", "--suite", "RealisticSensing,DeepWell", "--seeds", "1",
+    cmd = [sys.executable, "-m", "stickslip.training.benchmark", "--suite", "RealisticSensing,DeepWell", "--seeds", "1",
            "--ppo-steps", "2048", "--sac-steps", "300", "--episodes", "4", "--validation", "2", "--out", str(out),
            "--models", str(tmp_path / "models")]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=ROOT)

@@ -17,8 +17,8 @@ import stickslip
 import stickslip as ss
 from stickslip import controllers as C
 from stickslip import evaluation as E
-from training import evaluate as ev
-from training import train as tr
+from stickslip.training import evaluate as ev
+from stickslip.training import train as tr
 
 ROOT = Path(__file__).resolve().parents[1]
 FAST = ss.EnvConfig(episode_s=10.0, warmup_s=5.0, metrics_start_s=2.0)
@@ -65,7 +65,7 @@ def test_seed_sets_are_disjoint_and_reproducible():
     assert not (ev_s & val_s) and not (train & ev_s) and not (train & val_s)
     assert E.eval_seeds(3) == E.eval_seeds(3) == [E.EVAL_SEED_BASE + i for i in range(3)]
     with pytest.raises(ValueError, match="seed"):
-        tr.train("ppo", ROOT / "training/configs/ppo.yaml", Path("/tmp/never"), seed=E.TRAIN_SEED_MAX)
+        tr.train("ppo", ROOT / "envs/stickslip/training/configs/ppo.yaml", Path("/tmp/never"), seed=E.TRAIN_SEED_MAX)
     a = E.evaluate([C.baseline("fixed", FAST)], FAST, n_episodes=3)[0]
     b = E.evaluate([C.baseline("fixed", FAST)], FAST, n_episodes=3)[0]
     assert all(np.array_equal(a.metrics[k], b.metrics[k]) for k in a.metrics)
@@ -127,18 +127,18 @@ def run_module(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
 
 
 def test_evaluate_cli_bad_arguments(tmp_path):
-    r = run_module("training.evaluate", "bogus", "--out", str(tmp_path))
+    r = run_module("stickslip.training.evaluate", "bogus", "--out", str(tmp_path))
     assert r.returncode == 2 and "neither a model file nor a baseline" in r.stderr
-    r = run_module("training.evaluate", str(tmp_path / "missing.zip"), "--out", str(tmp_path))
+    r = run_module("stickslip.training.evaluate", str(tmp_path / "missing.zip"), "--out", str(tmp_path))
     assert r.returncode == 2 and "does not exist" in r.stderr
-    r = run_module("training.evaluate", "fixed", "--episodes", "0", "--out", str(tmp_path))
+    r = run_module("stickslip.training.evaluate", "fixed", "--episodes", "0", "--out", str(tmp_path))
     assert r.returncode == 2 and "--episodes = 0" in r.stderr
-    r = run_module("training.train", "--algo", "ppo", "--config", str(tmp_path / "none.yaml"))
+    r = run_module("stickslip.training.train", "--algo", "ppo", "--config", str(tmp_path / "none.yaml"))
     assert r.returncode == 2 and "does not exist" in r.stderr
 
 
 def test_evaluate_cli_writes_a_report(tmp_path):
-    r = run_module("training.evaluate", "fixed", "torque_feedback", "--episodes", "4", "--out", str(tmp_path), "--no-map")
+    r = run_module("stickslip.training.evaluate", "fixed", "torque_feedback", "--episodes", "4", "--out", str(tmp_path), "--no-map")
     assert r.returncode == 0, r.stderr[-2000:]
     assert "| torque_feedback |" in r.stdout and (tmp_path / "report.md").is_file()
 
@@ -146,7 +146,7 @@ def test_evaluate_cli_writes_a_report(tmp_path):
 def test_ctrl_c_saves_the_model(tmp_path):
     out = tmp_path / "run"
     p = subprocess.Popen(
-        [sys.executable, "-m", "training.train", "--algo", "ppo", "--timesteps", "100000000", "--out", str(out),
+        [sys.executable, "-m", "stickslip.training.train", "--algo", "ppo", "--timesteps", "100000000", "--out", str(out),
          "--no-progress"],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         # SIGINT at its default in the child, so that Python installs its Ctrl-C handler even when
@@ -172,7 +172,7 @@ def test_rl_zoo3_trains_on_the_env(tmp_path):
     pytest.importorskip("rl_zoo3")
     r = run_module(
         "rl_zoo3.train", "--algo", "ppo", "--env", ss.ENV_ID, "--gym-packages", "stickslip",
-        "--conf-file", "training/configs/ppo.yaml", "-n", "4096", "--log-folder", str(tmp_path), "--eval-freq", "-1",
+        "--conf-file", "envs/stickslip/training/configs/ppo.yaml", "-n", "4096", "--log-folder", str(tmp_path), "--eval-freq", "-1",
     )
     assert r.returncode == 0, r.stderr[-3000:]
     assert list(tmp_path.rglob("stickslip-DrillString-v0.zip"))
@@ -185,7 +185,7 @@ def test_training_envs_use_their_own_seeds_and_validation_is_fixed():
 
     env = DrillStringVecEnv(3, config=FAST)
     PPO("MlpPolicy", env, seed=7, n_steps=64, batch_size=64)  # SB3 seeds the env with 7 here ...
-    env.seed(7000)  # ... so training.train reseeds it afterwards
+    env.seed(7000)  # ... so stickslip.training.train reseeds it afterwards
     ref = DrillStringVecEnv(3, config=FAST)
     ref.seed(7000)
     assert np.array_equal(env.reset(), ref.reset())
@@ -193,7 +193,7 @@ def test_training_envs_use_their_own_seeds_and_validation_is_fixed():
     first = val.reset()
     val.step(np.zeros((3, 2), np.float32))
     assert np.array_equal(val.reset(), first)  # the same validation episodes at every evaluation
-    src = (ROOT / "training" / "train.py").read_text()
+    src = (ROOT / "envs/stickslip/training/train.py").read_text()
     assert src.index("make_model(algo") < src.index("env.seed(seed * 1000)")
 
 
@@ -201,7 +201,7 @@ def test_train_records_the_env_and_evaluate_rebuilds_it(tmp_path):
     # a surface-observation scenario with an option from the command line
     out = tmp_path / "run"
     r = subprocess.run(
-        [sys.executable, "-m", "training.train", "--algo", "ppo", "--env", "stickslip/RealisticSensing-v0",
+        [sys.executable, "-m", "stickslip.training.train", "--algo", "ppo", "--env", "stickslip/RealisticSensing-v0",
          "--env-kwargs", '{"episode_s": 6.0, "metrics_start_s": 0.0, "warmup_s": 2.0}', "--timesteps", "512",
          "--config", str(tiny_config(tmp_path, "ppo", "stickslip/RealisticSensing-v0")), "--no-progress",
          "--torch-threads", "1", "--out", str(out)],
@@ -210,14 +210,14 @@ def test_train_records_the_env_and_evaluate_rebuilds_it(tmp_path):
     run = json.loads((out / "run.json").read_text())
     assert run["env_id"] == "stickslip/RealisticSensing-v0" and run["env_kwargs"]["episode_s"] == 6.0
     assert run["torch_threads"] == 1 and run["env_config"]["observation"] == "surface"
-    from training.evaluate import run_config
+    from stickslip.training.evaluate import run_config
 
     cfg = run_config(out / "model.zip")
     assert cfg is not None and cfg.observation == "surface" and cfg.episode_s == 6.0 and cfg.surface_torque_noise_nm > 0
     assert stickslip.EnvConfig.from_dict(run["env_config"]) == cfg
     # evaluate with no env option: it uses the run's own env (9 observations), and a baseline beside it
     rep = tmp_path / "report"
-    r = subprocess.run([sys.executable, "-m", "training.evaluate", str(out / "model.zip"), "torque_feedback",
+    r = subprocess.run([sys.executable, "-m", "stickslip.training.evaluate", str(out / "model.zip"), "torque_feedback",
                         "--episodes", "2", "--no-map", "--out", str(rep)], capture_output=True, text=True, timeout=300,
                        cwd=ROOT)
     assert r.returncode == 0, r.stderr[-3000:]

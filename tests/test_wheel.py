@@ -71,7 +71,7 @@ env.action_space.seed(0)
 obs2, reward, terminated, truncated, info = env.step(env.action_space.sample())
 assert np.all(np.isfinite(obs2)) and np.isfinite(reward)
 env.close()
-import training
+import stickslip.training as training
 print(json.dumps({"file": ss.__file__, "training": training.__file__, "simd": _native.simd_path(),
                   "obs_shape": list(np.shape(obs2)), "sim_type": type(tr).__name__}))
 """
@@ -153,10 +153,10 @@ def test_wheel_builds_installs_and_runs_the_same_bits(built, work):
     with zipfile.ZipFile(wheel) as z:
         names = set(z.namelist())
         for need in ("stickslip/_native.abi3.so", "stickslip/py.typed", "stickslip/_native.pyi",
-                     "stickslip/__init__.py", "stickslip/distributed.py", "training/__init__.py",
-                     "training/train.py", "training/configs/ppo.yaml"):
+                     "stickslip/__init__.py", "stickslip/distributed.py", "stickslip/training/__init__.py",
+                     "stickslip/training/train.py", "stickslip/training/configs/ppo.yaml"):
             assert need in names, f"{need} missing from {wheel.name}: {sorted(names)}"
-        assert not any(n.startswith(("tests/", "crates/", "benchmarks/")) for n in names), sorted(names)
+        assert not any(n.startswith(("tests/", "crates/", "benchmarks/", "training/")) for n in names), sorted(names)
         wheel_meta = next(n for n in names if n.endswith(".dist-info/WHEEL"))
         tags = [ln.split(":", 1)[1].strip() for ln in z.read(wheel_meta).decode().splitlines() if ln.startswith("Tag:")]
         assert tags and all(t.startswith("cp310-abi3-") for t in tags), tags

@@ -19,7 +19,7 @@ after a warm-up at that setting, from ``docs/benchmark/<Name>_map.png``.)
 All but ``Paper-v0`` run 180–240 s episodes whose metrics (``episode_*``) cover the
 episode from ``metrics_start_s`` on, and draw the start per episode: developed
 stick-slip (60 %), smooth rotation (20 %) or rest (20 %). What a fixed setting does
-in each scenario is measured by ``python -m training.benchmark`` and shown on its
+in each scenario is measured by ``python -m stickslip.training.benchmark`` and shown on its
 stick-slip maps (``docs/benchmark/``).
 
 ``gymnasium.make("stickslip/DeepWell-v0", episode_s=60.0)`` overrides any field;

@@ -1,6 +1,6 @@
 """Train a PPO controller with Ray RLlib (new API stack) on a stickslip env.
 
-    python -m training.rllib_train --env stickslip/Paper-v0 --iterations 20 --num-env-runners 2
+    python -m stickslip.training.rllib_train --env stickslip/Paper-v0 --iterations 20 --num-env-runners 2
         --envs-per-runner 16 [--vectorize-mode vector_entry_point] [--address auto] [--num-cpus 2]
         [--torch-threads 1] [--seed 0] [--env-kwargs '{"episode_s": 120}'] [--pip dist/stickslip-*.whl]
         --out runs/rllib_paper_s0
@@ -62,7 +62,7 @@ def _positive_int(name: str, lo: int = 1, hi: int = 1_000_000):
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """The command line (see the module docstring)."""
-    p = argparse.ArgumentParser(prog="python -m training.rllib_train", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m stickslip.training.rllib_train", description=__doc__.split("\n")[0])
     p.add_argument("--env", default="stickslip/Paper-v0", choices=env_ids(), help="a registered stickslip id")
     p.add_argument("--env-kwargs", default="{}", help="JSON: EnvConfig fields to override (RLlib's env_config)")
     p.add_argument("--iterations", type=_positive_int("--iterations", 1, 100_000), default=10)
@@ -221,7 +221,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "wall_s": wall_s,
         "torch_threads": {"learner": torch.get_num_threads(), "env_runners": list(runner_threads)},
         "checkpoint": str(checkpoint),
-        "command": [sys.executable, "-m", "training.rllib_train", *(sys.argv[1:] if argv is None else argv)],
+        "command": [sys.executable, "-m", "stickslip.training.rllib_train", *(sys.argv[1:] if argv is None else argv)],
         "versions": _versions(),
     }
     (args.out / "run.json").write_text(json.dumps(run, indent=2, default=str) + "\n")

@@ -1,6 +1,6 @@
 """The benchmark suite: tuned baselines and trained agents on every scenario, one leaderboard.
 
-    python -m training.benchmark [--suite all|NAME[,NAME...]] [--seeds 5] [--algos ppo,sac]
+    python -m stickslip.training.benchmark [--suite all|NAME[,NAME...]] [--seeds 5] [--algos ppo,sac]
         [--ppo-steps N] [--sac-steps N] [--episodes 100] [--validation 16] [--workers 2]
         [--address ADDR | --serial] [--out out/benchmark] [--models DIR]
 
@@ -13,7 +13,7 @@ For each scenario of :mod:`stickslip.scenarios` (``--suite``):
    validation episodes and chosen by the driller's rule — the highest ROP with a
    steady-state severity index ≤ 0.1 and no sticking (:func:`~stickslip.evaluation.tune`).
 2. **Agents**: PPO and SAC with ``--seeds`` training seeds each (hyperparameters per
-   scenario in ``training/configs/<algo>.yaml``), each run with one torch thread. The PPO
+   scenario in ``envs/stickslip/training/configs/<algo>.yaml``), each run with one torch thread. The PPO
    agents of ``Randomised`` are the generalist, evaluated on every scenario (on its
    surface observation).
 3. **Held-out evaluation** of everything on the same ``--episodes`` test seeds, and the
@@ -104,7 +104,7 @@ def _metrics_from_json(d: dict[str, list[float | None]]) -> dict[str, np.ndarray
 
 
 def _one_torch_thread() -> None:
-    from training.train import set_torch_threads
+    from stickslip.training.train import set_torch_threads
 
     set_torch_threads(1)
 
@@ -138,7 +138,7 @@ def train_task(algo: str, name: str, seed: int, steps: int | None, config_yaml: 
     folder by relative path, as bytes; the bytes of the model to evaluate). Its ``run.json``
     names ``config_file`` and the benchmark's ``command``."""
     from stickslip import scenarios
-    from training.train import train
+    from stickslip.training.train import train
 
     with tempfile.TemporaryDirectory(prefix="stickslip-run-") as tmp:
         cfg, run = Path(tmp) / f"{algo}.yaml", Path(tmp) / "run"
@@ -177,7 +177,7 @@ def evaluate_task(name: str, tuning: dict[str, Any], n_ep: int, runs: list[tuple
     from stickslip import controllers as ctl
     from stickslip import evaluation as E
     from stickslip import scenarios
-    from training.evaluate import load_agent
+    from stickslip.training.evaluate import load_agent
 
     if len(models) != len(runs):
         raise ValueError(f"{len(models)} model files for {len(runs)} runs: give one per run (None if it has none)")
@@ -297,7 +297,7 @@ def run_ray(tasks: list[Task], bar: Any, log: Callable[[str], None], max_cpus: i
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m training.benchmark", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m stickslip.training.benchmark", description=__doc__.splitlines()[0])
     ap.add_argument("--suite", default="all", help="'all' or scenario names, comma-separated (e.g. DeepWell,Telemetry)")
     ap.add_argument("--seeds", type=int, default=5, help="training seeds per algorithm (default 5)")
     ap.add_argument("--algos", default="ppo,sac")
@@ -316,7 +316,7 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     command = sys.argv[:1] + (list(argv) if argv is not None else sys.argv[1:])  # for each run.json
     from stickslip import scenarios
-    from training.report import write_leaderboard
+    from stickslip.training.report import write_leaderboard
 
     names = list(scenarios.SCENARIOS) if a.suite == "all" else [scenarios.scenario(x).name for x in a.suite.split(",") if x]
     algos = [x for x in a.algos.split(",") if x]
@@ -333,7 +333,7 @@ def main(argv: list[str] | None = None) -> int:
         except ImportError:
             if a.address is not None:
                 ap.error("--address needs Ray, which is not installed: pip install 'stickslip[ray]'")
-            print("training.benchmark: Ray is not installed (pip install 'stickslip[ray]' for parallel runs): "
+            print("stickslip.training.benchmark: Ray is not installed (pip install 'stickslip[ray]' for parallel runs): "
                   "running every task serially in this process", file=sys.stderr)
             serial = True
     a.out.mkdir(parents=True, exist_ok=True)
@@ -343,7 +343,7 @@ def main(argv: list[str] | None = None) -> int:
 
     # the tasks' functions from the importable module (not __main__ under python -m), so that
     # Ray's workers import them instead of unpickling copies
-    me = importlib.import_module("training.benchmark")
+    me = importlib.import_module("stickslip.training.benchmark")
     train_names = list(dict.fromkeys(names + ([GENERALIST] if "ppo" in algos and GENERALIST not in names else [])))
     jobs = [(algo, n, s) for n in train_names for algo in algos for s in range(a.seeds)
             if not (n == GENERALIST and n not in names and algo != "ppo")]

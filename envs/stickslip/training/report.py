@@ -1,6 +1,6 @@
 """The benchmark suite's leaderboard: tables, sentences and plots from the cached evaluations.
 
-:func:`write_leaderboard` turns what :mod:`training.benchmark` measured into
+:func:`write_leaderboard` turns what :mod:`stickslip.training.benchmark` measured into
 ``leaderboard.md`` and ``leaderboard.json`` and, per scenario, a Pareto plot (ROP
 against severity), the traces of the hardest episodes and the fixed-setting
 stick-slip map. Every value is an interquartile mean over the held-out episodes

@@ -1,6 +1,6 @@
 """Evaluate saved agents and baselines on held-out friction seeds and write the report.
 
-    python -m training.evaluate runs/ppo_s0/model.zip runs/ppo_s1/model.zip fixed z_torque \\
+    python -m stickslip.training.evaluate runs/ppo_s0/model.zip runs/ppo_s1/model.zip fixed z_torque \\
         [--episodes 100] [--out report] [--speed 9 --wob 3.5e5]
 
 Positional arguments are saved models (``.zip`` files of PPO or SAC; several
@@ -90,6 +90,7 @@ def load_policy_weights_only(path: Path) -> tuple[str, Any]:
     if not isinstance(data, dict) or not isinstance(state, dict):
         raise ValueError(f"{path} is not an SB3 model file (unexpected 'data' or 'policy.pth' content)")
     init = str((data.get("policy_class") or {}).get("__init__", "")) if isinstance(data.get("policy_class"), dict) else ""
+    cls: type[ActorCriticPolicy] | type[SACPolicy]
     if "<function ActorCriticPolicy.__init__" in init:
         algo, cls = "ppo", ActorCriticPolicy
     elif "<function SACPolicy.__init__" in init:
@@ -147,7 +148,7 @@ def load_agent(path: Path, allow_pickle: bool = False) -> tuple[str, Any]:
 
 def run_config(model: Path) -> EnvConfig | None:
     """The environment configuration a model was trained on, from the ``run.json`` beside it
-    (written by ``training.train``), or None if there is none."""
+    (written by ``stickslip.training.train``), or None if there is none."""
     import json
 
     path = Path(model).parent / "run.json"
@@ -229,6 +230,7 @@ def run(
                     baselines.append(Controller(f"{n} at {gname}'s set-point", c.policy, c.drive_mode))
     if names and (speed is not None or not groups):
         if speed is not None:
+            assert wob is not None, "speed and wob are given together"
             speed = float(np.clip(speed, cfg.speed_min_rad_s, cfg.speed_max_rad_s))
             wob = float(np.clip(wob, cfg.wob_min_n, cfg.wob_max_n))
         baselines += [baseline(n, cfg, speed_rad_s=speed, wob_n=wob) for n in dict.fromkeys(names)]
@@ -236,7 +238,7 @@ def run(
         results += evaluate(baselines, cfg, n_episodes, progress=progress)
     smap = [stick_slip_map(cfg), stick_slip_map(cfg, warm_from_setting=False)] if with_map else None
     note = ""
-    if speed is not None:
+    if speed is not None and wob is not None:
         note = f"Baselines hold {speed:.2f} rad/s and {wob / 1e3:.0f} kN."
     elif groups:
         note = ("Every baseline holds the mean surface speed and WOB of the agent it is named after; the drives that "
@@ -251,7 +253,7 @@ def run(
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog="python -m training.evaluate",
+        prog="python -m stickslip.training.evaluate",
         description=__doc__.splitlines()[0],
         epilog="A model file is code: an SB3 .zip contains pickles, and unpickling runs any code in it. Load only "
         "model files you trust. Models are loaded weights-only by default (nothing unpickled: the policy is rebuilt "

@@ -1,5 +1,5 @@
 # PPO on the stickslip environments, rl_zoo3's hyperparameter format: one entry per env id
-# (python -m rl_zoo3.train --algo ppo --env stickslip/DrillString-v0 --gym-packages stickslip --conf-file training/configs/ppo.yaml)
+# (python -m rl_zoo3.train --algo ppo --env stickslip/DrillString-v0 --gym-packages stickslip --conf-file envs/stickslip/training/configs/ppo.yaml)
 # The scenario ids carry their whole configuration; env_kwargs (EnvConfig fields) would override parts of it.
 stickslip/DrillString-v0: &ppo
   n_envs: 16

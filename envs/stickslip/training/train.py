@@ -1,6 +1,6 @@
 """Train a PPO or SAC controller on the native vector env.
 
-    python -m training.train --algo ppo [--env stickslip/RealisticSensing-v0] [--config training/configs/ppo.yaml]
+    python -m stickslip.training.train --algo ppo [--env stickslip/RealisticSensing-v0] [--config envs/stickslip/training/configs/ppo.yaml]
         [--env-kwargs '{"episode_s": 120}'] [--seed 0] [--timesteps N] [--torch-threads 1] [--out runs/ppo_s0]
 
 Hyperparameters come from a YAML file in rl_zoo3's format: a mapping from the env
@@ -12,7 +12,7 @@ episodes of the evaluation callback, a separate env with seeds disjoint from
 training and from the held-out test seeds), ``checkpoints/``, tensorboard logs in
 ``tb/``, and ``run.json`` with the env id and options, the full env configuration,
 the hyperparameters, torch's thread count, the command line and the package
-versions (``training.evaluate`` rebuilds exactly that env from it). A progress bar
+versions (``stickslip.training.evaluate`` rebuilds exactly that env from it). A progress bar
 shows the training; Ctrl-C saves ``model.zip`` before exiting.
 
 torch runs with ``--torch-threads`` threads (default 1): with other work beside it
@@ -58,7 +58,7 @@ def load_hyperparams(path: Path, env_id: str = stickslip.ENV_ID) -> dict[str, An
     hp = dict(doc[env_id])
     for k in ("normalize", "env_wrapper", "frame_stack", "callback"):
         if hp.get(k):
-            raise ValueError(f"{path}: {k!r} is not supported by training.train (the env is already normalised)")
+            raise ValueError(f"{path}: {k!r} is not supported by stickslip.training.train (the env is already normalised)")
     if not isinstance(hp.get("env_kwargs", {}), dict):
         raise ValueError(f"{path}: env_kwargs of {env_id} must be a mapping of EnvConfig fields")
     return hp
@@ -210,10 +210,10 @@ def train(
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m training.train", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m stickslip.training.train", description=__doc__.splitlines()[0])
     ap.add_argument("--algo", required=True, choices=ALGOS)
     ap.add_argument("--env", default=stickslip.ENV_ID, help="registered env id, e.g. stickslip/DeepWell-v0")
-    ap.add_argument("--config", type=Path, default=None, help="rl_zoo3-format YAML (default training/configs/<algo>.yaml)")
+    ap.add_argument("--config", type=Path, default=None, help="rl_zoo3-format YAML (default envs/stickslip/training/configs/<algo>.yaml)")
     ap.add_argument("--env-kwargs", default=None, help="JSON object of EnvConfig fields, added to the YAML's env_kwargs")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--timesteps", type=int, default=None, help="override n_timesteps of the config")
