@@ -15,6 +15,7 @@ __all__ = [
     "INFO_KEYS",
     "InvalidParameterError",
     "NumericalError",
+    "PanicError",
     "OBSERVATIONS",
     "OBS_DIMS",
     "OBS_BASE_DIM",
@@ -22,8 +23,10 @@ __all__ = [
     "MC_CHUNK_SAMPLES",
     "STICK_LAWS",
     "SimulationDiverged",
+    "StickslipError",
     "UnstableTimeStepError",
     "__version__",
+    "_panic_for_tests",
     "check_bit",
     "check_env_config",
     "check_params",
@@ -41,7 +44,10 @@ __all__ = [
     "stability_limit",
 ]
 
-class InvalidParameterError(ValueError):
+class StickslipError(Exception):
+    """The base of every error stickslip raises for a kind of core error."""
+
+class InvalidParameterError(StickslipError, ValueError):
     """A parameter outside its allowed range."""
 
     field: str
@@ -54,13 +60,16 @@ class UnstableTimeStepError(InvalidParameterError):
     limit_s: float
     omega_max_rad_s: float
 
-class SimulationDiverged(RuntimeError):
+class SimulationDiverged(StickslipError, RuntimeError):
     """The simulation state became non-finite."""
 
     time_s: float
 
-class NumericalError(RuntimeError):
+class NumericalError(StickslipError, RuntimeError):
     """A numerical failure (factorisation, eigen-solution)."""
+
+class PanicError(StickslipError, RuntimeError):
+    """An internal error: the Rust core panicked (a bug)."""
 
 DEFAULTS: dict[str, dict[str, Any]]
 INFO_KEYS: list[str]
@@ -72,6 +81,9 @@ DRIVE_MODES: list[str]
 STICK_LAWS: list[str]
 OBSERVATIONS: list[str]
 OBS_DIMS: dict[str, int]
+
+def _panic_for_tests() -> None:
+    """Panic inside the bindings' panic guard (raises PanicError; for the tests)."""
 
 def check_section(section: Any) -> None: ...
 def check_string(string: Any) -> None: ...

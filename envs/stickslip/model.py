@@ -49,17 +49,23 @@ __all__ = [
     "monte_carlo",
     "natural_frequencies",
     "stability_limit",
+    "StickslipError",
     "SimulationDiverged",
     "InvalidParameterError",
     "UnstableTimeStepError",
     "NumericalError",
+    "PanicError",
     "PAPER_STICK_BAND_RAD_S",
 ]
 
+#: The error kinds (made in Rust, module ``stickslip._native``, so they pickle):
+#: every one is a :class:`StickslipError`.
+StickslipError = _native.StickslipError
 SimulationDiverged = _native.SimulationDiverged
 InvalidParameterError = _native.InvalidParameterError
 UnstableTimeStepError = _native.UnstableTimeStepError
 NumericalError = _native.NumericalError
+PanicError = _native.PanicError
 StickLaw = Literal["paper", "karnopp"]
 
 _D = _native.DEFAULTS

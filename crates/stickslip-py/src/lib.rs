@@ -1,7 +1,7 @@
 //! Thin pyo3 bindings of stickslip-core: `stickslip._native`.
 //!
 //! * `convert`: parameter types in (by attribute, type-checked) and out (as dicts).
-//! * `errors`: one Python exception per kind of core error.
+//! * `errors`: one Python exception per kind of core error, under `StickslipError`, picklable.
 //! * `work`: running core work without the GIL, interruptible by Ctrl-C.
 //! * `sim`: the paper model (`simulate`, `monte_carlo`, modes, checks).
 //! * `env`: `EnvBatch`, the environment engine.
@@ -72,10 +72,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // pending Ctrl-C would make that import fail inside Rust).
     let _ = numpy::PyArray1::<f64>::zeros(py, [0], false);
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    m.add("InvalidParameterError", py.get_type::<errors::InvalidParameterError>())?;
-    m.add("UnstableTimeStepError", py.get_type::<errors::UnstableTimeStepError>())?;
-    m.add("SimulationDiverged", py.get_type::<errors::SimulationDiverged>())?;
-    m.add("NumericalError", py.get_type::<errors::NumericalError>())?;
+    errors::register(m)?;
+    m.add_function(wrap_pyfunction!(errors::_panic_for_tests, m)?)?;
     m.add_function(wrap_pyfunction!(sim::check_section, m)?)?;
     m.add_function(wrap_pyfunction!(sim::check_string, m)?)?;
     m.add_function(wrap_pyfunction!(sim::check_bit, m)?)?;

@@ -1,4 +1,4 @@
-//! Running core work without the GIL: panics become RuntimeError, and long
+//! Running core work without the GIL: panics become PanicError (a RuntimeError), and long
 //! work watches for Ctrl-C (the calling thread checks Python's signals while
 //! a worker thread computes, and sets the work's cancellation flag).
 
@@ -10,7 +10,7 @@ use std::time::Duration;
 use pyo3::prelude::*;
 use stickslip_core as core;
 
-use crate::errors::{panicked, to_py_err};
+use crate::errors::{panic_message, panicked, to_py_err};
 
 /// How often the calling thread looks at Python's signals while work runs.
 pub const SIGNAL_POLL: Duration = Duration::from_millis(50);
@@ -24,7 +24,7 @@ pub fn run_detached<T: Send>(py: Python<'_>, f: impl FnOnce() -> core::Result<T>
     match py.detach(|| catch_unwind(AssertUnwindSafe(f))) {
         Ok(Ok(v)) => Ok(v),
         Ok(Err(e)) => Err(to_py_err(py, e)),
-        Err(_) => Err(panicked()),
+        Err(p) => Err(panicked(py, &panic_message(&*p))),
     }
 }
 
@@ -70,7 +70,7 @@ pub fn run_interruptible<T: Send>(
     match r {
         Ok(Ok(Ok(v))) => Ok(v),
         Ok(Ok(Err(e))) => Err(to_py_err(py, e)),
-        _ => Err(panicked()),
+        Ok(Err(p)) | Err(p) => Err(panicked(py, &panic_message(&*p))),
     }
 }
 
@@ -106,7 +106,10 @@ pub fn run_abandonable<T: Send + 'static>(
         match r {
             Ok(Ok(Ok(v))) => return Ok(v),
             Ok(Ok(Err(e))) => return Err(to_py_err(py, e)),
-            Ok(Err(_)) | Err(mpsc::RecvTimeoutError::Disconnected) => return Err(panicked()),
+            Ok(Err(p)) => return Err(panicked(py, &panic_message(&*p))),
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                return Err(panicked(py, "the worker thread ended without a result"))
+            }
             Err(mpsc::RecvTimeoutError::Timeout) => py.check_signals()?,
         }
     }
