@@ -818,7 +818,10 @@ def test_bad_constructor_arguments():
     with pytest.raises(ValueError, match="render_mode"):
         DrillStringEnv(render_mode="bogus")
     with pytest.raises(TypeError, match="config"):
-        DrillStringEnv(config={"episode_s": 5.0})
+        DrillStringEnv(config=[("episode_s", 5.0)])
+    # a mapping of fields is plain data for the same configuration (stickslip.env.make_config)
+    assert DrillStringEnv(config={"episode_s": 5.0, "metrics_start_s": 0.0}).config == EnvConfig(episode_s=5.0,
+                                                                                                  metrics_start_s=0.0)
     with pytest.raises(TypeError, match="mu_static_range"):
         EnvConfig(mu_static_range=(0.1,))
     with pytest.raises(ValueError, match="max_episode_steps"):

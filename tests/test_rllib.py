@@ -68,8 +68,11 @@ def test_env_ids_and_bad_id():
     assert env_ids() == [stickslip.ENV_ID] + [s.id for s in stickslip.SCENARIOS.values()]
     with pytest.raises(ValueError, match="stickslip/Nope-v0"):
         make_env("stickslip/Nope-v0", {})
-    with pytest.raises(ValueError, match="EnvConfig"):
-        make_env("stickslip/Paper-v0", {"config": {"episode_s": 5.0}})
+    with pytest.raises(TypeError, match="config must be a stickslip.EnvConfig, a mapping"):
+        make_env("stickslip/Paper-v0", {"config": 5.0})
+    # a mapping is plain data for the configuration, as in gymnasium.make
+    env = make_env("stickslip/Paper-v0", {"config": {"episode_s": 5.0, "metrics_start_s": 0.0}})
+    assert env.unwrapped.config == stickslip.EnvConfig(episode_s=5.0, metrics_start_s=0.0)
 
 
 def test_make_env_applies_env_config_like_gym_make():

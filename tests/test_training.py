@@ -202,7 +202,8 @@ def test_train_records_the_env_and_evaluate_rebuilds_it(tmp_path):
     out = tmp_path / "run"
     r = subprocess.run(
         [sys.executable, "-m", "stickslip.training.train", "--algo", "ppo", "--env", "stickslip/RealisticSensing-v0",
-         "--env-kwargs", '{"episode_s": 6.0, "metrics_start_s": 0.0, "warmup_s": 2.0}', "--timesteps", "512",
+         "--env-kwargs", '{"episode_s": 6.0, "metrics_start_s": 0.0, "warmup_s": 2.0, "drive": {"feedback_lowpass_s": 4.0}, '
+         '"reward_fn": "default"}', "--timesteps", "512",
          "--config", str(tiny_config(tmp_path, "ppo", "stickslip/RealisticSensing-v0")), "--no-progress",
          "--torch-threads", "1", "--out", str(out)],
         capture_output=True, text=True, timeout=300, cwd=ROOT)
@@ -210,10 +211,12 @@ def test_train_records_the_env_and_evaluate_rebuilds_it(tmp_path):
     run = json.loads((out / "run.json").read_text())
     assert run["env_id"] == "stickslip/RealisticSensing-v0" and run["env_kwargs"]["episode_s"] == 6.0
     assert run["torch_threads"] == 1 and run["env_config"]["observation"] == "surface"
+    assert run["reward_fn"] == "default" and run["env_kwargs"]["drive"] == {"feedback_lowpass_s": 4.0}
     from stickslip.training.evaluate import run_config
 
     cfg = run_config(out / "model.zip")
     assert cfg is not None and cfg.observation == "surface" and cfg.episode_s == 6.0 and cfg.surface_torque_noise_nm > 0
+    assert cfg.drive == stickslip.TopDrive(feedback_lowpass_s=4.0)  # the part's other fields kept
     assert stickslip.EnvConfig.from_dict(run["env_config"]) == cfg
     # evaluate with no env option: it uses the run's own env (9 observations), and a baseline beside it
     rep = tmp_path / "report"

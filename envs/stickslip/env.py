@@ -8,7 +8,8 @@ The physics runs in Rust (:class:`stickslip._native.EnvBatch`); see
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+import json
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, NamedTuple
 
@@ -26,6 +27,9 @@ __all__ = [
     "RewardWeights",
     "EnvConfig",
     "DrillStringEnv",
+    "make_config",
+    "REWARD_FNS",
+    "register_reward_fn",
     "DRIVE_MODES",
     "INFO_KEYS",
     "EPISODE_KEYS",
@@ -186,29 +190,31 @@ class EnvConfig:
     """Per-episode factor on every sensor-noise level, drawn uniformly from this range."""
 
     def __post_init__(self) -> None:
-        for name, cls in (("string", DrillString), ("bit", BitRock), ("drive", TopDrive),
-                          ("rop", RateOfPenetration), ("reward", RewardWeights)):
+        for name, cls in _PARTS.items():
             v = getattr(self, name)
-            if not isinstance(v, cls):
-                raise TypeError(f"{name} must be a stickslip.{cls.__name__}, got {v!r}")
+            if isinstance(v, Mapping):  # plain data (JSON, YAML): the part's fields over its defaults
+                object.__setattr__(self, name, _part(name, v, _PART_DEFAULTS[name]()))
+            elif not isinstance(v, cls):
+                raise TypeError(f"{name} must be a stickslip.{cls.__name__} or a mapping of its fields, got {v!r}")
+        for name in _PAIRS:
+            if isinstance(getattr(self, name), list):  # JSON and YAML have no tuples
+                object.__setattr__(self, name, tuple(getattr(self, name)))
         _native.check_env_config(self)  # types and ranges of every field, in Rust
-        for name in ("warmup_speed_action", "warmup_wob_action", "mu_static_range", "mu_kinetic_ratio_range", "gamma_range",
-                     "smooth_speed_action", "smooth_wob_action", "formation_mu_static_range",
-                     "formation_mu_kinetic_ratio_range", "formation_gamma_range", "formation_cutting_scale_range",
-                     "pipe_length_range_m", "sensor_noise_scale_range"):
+        for name in _PAIRS:
             lo, hi = getattr(self, name)
             object.__setattr__(self, name, (float(lo), float(hi)))
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> EnvConfig:
-        """The configuration ``dataclasses.asdict`` (or its JSON) gave ``d`` from."""
-        d = dict(d)
-        st = d.pop("string")
-        string = DrillString(tuple(Section(**x) for x in st["sections"]), st["tip_inertia_kg_m2"])
-        parts = {"bit": BitRock, "drive": TopDrive, "rop": RateOfPenetration, "reward": RewardWeights}
-        kw: dict[str, Any] = {k: c(**d.pop(k)) for k, c in parts.items()}
-        kw.update({k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
-        return cls(string=string, **kw)
+    def from_dict(cls, d: Mapping[str, Any]) -> EnvConfig:
+        """The configuration ``dataclasses.asdict`` (or its JSON, :meth:`to_dict`) gave ``d`` from:
+        :func:`make_config` ``(d)``."""
+        return make_config(d)
+
+    def to_dict(self) -> dict[str, Any]:
+        """This configuration as plain JSON data (lists for pairs and sections), which
+        :func:`make_config` (and so ``config=`` of the envs) turns back into an equal one."""
+        out: dict[str, Any] = json.loads(json.dumps(dataclasses.asdict(self)))
+        return out
 
     @property
     def varies_per_episode(self) -> bool:
@@ -242,6 +248,16 @@ class EnvConfig:
         return np.array([2 * (speed_rad_s - s0) / (s1 - s0) - 1, 2 * (wob_n - w0) / (w1 - w0) - 1], np.float32)
 
 
+_PARTS: dict[str, type] = {"string": DrillString, "bit": BitRock, "drive": TopDrive, "rop": RateOfPenetration,
+                           "reward": RewardWeights}
+#: The default of each part (the EnvConfig field's own default).
+_PART_DEFAULTS: dict[str, Callable[[], Any]] = {
+    f.name: f.default_factory for f in dataclasses.fields(EnvConfig) if f.name in _PARTS  # type: ignore[misc]
+}
+#: The (lo, hi) fields: tuples, given as lists in JSON or YAML.
+_PAIRS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(EnvConfig) if isinstance(_ENV.get(f.name), (tuple, list)))
+
+
 #: Per-step info keys (SI units; defined once, in the Rust core), plus ``action_clipped``
 #: (number of clipped action entries): surface_speed_rad_s, surface_torque_nm, motor_torque_nm,
 #: bit_speed_rad_s (interval mean), bit_speed_min_rad_s, bit_speed_max_rad_s, bit_torque_nm,
@@ -264,11 +280,85 @@ REWARD_KEYS: tuple[str, ...] = tuple(k for k in INFO_KEYS if k.startswith("rewar
 #: the reward out. See :class:`DrillStringEnv`'s ``reward_fn``.
 RewardFn = Callable[[dict[str, Any]], float]
 
+#: Reward functions by name (as gym-electric-motor names its reward functions), so that a run can
+#: name, record and rebuild its reward in plain data (``reward_fn="default"``). ``"default"`` is
+#: the weighted sum of the four terms, computed in Rust (None: nothing runs in Python).
+REWARD_FNS: dict[str, RewardFn | None] = {"default": None}
 
-def with_overrides(config: EnvConfig, overrides: dict[str, Any]) -> EnvConfig:
-    """``config`` with some fields replaced (validated again); an unknown name is a
-    TypeError naming it (``autoreset_mode`` belongs to the native vector env:
-    ``gymnasium.make_vec(id, num_envs=N, autoreset_mode=...)``)."""
+
+def register_reward_fn(name: str, fn: RewardFn) -> None:
+    """Register ``fn`` as the reward function ``name`` (``reward_fn=name`` of the envs, the
+    training's ``env_kwargs``). Written with plain arithmetic on the info values (e.g.
+    ``lambda i: i["reward_rop"] + 2 * i["reward_stick"]``) it serves the single env (floats)
+    and the vector envs (arrays) alike. A name is registered once."""
+    if not isinstance(name, str) or not name:
+        raise TypeError(f"a reward function's name must be a non-empty str, got {name!r}")
+    if not callable(fn):
+        raise TypeError(f"reward function {name!r} must be a callable(info) -> reward, got {fn!r}")
+    if name in REWARD_FNS and REWARD_FNS[name] is not fn:
+        raise ValueError(f"reward function {name!r} is already registered")
+    REWARD_FNS[name] = fn
+
+
+def reward_fn_named(reward_fn: str | Callable[..., Any] | None) -> tuple[str | None, Callable[..., Any] | None]:
+    """(name, function) of a ``reward_fn`` argument: a registered name, a callable (its name if
+    registered, else None) or None (``"default"``); the function is None for the default."""
+    if reward_fn is None:
+        return "default", None
+    if isinstance(reward_fn, str):
+        if reward_fn not in REWARD_FNS:
+            raise ValueError(f"reward_fn = {reward_fn!r} is invalid: must be a callable or one of {sorted(REWARD_FNS)}")
+        return reward_fn, REWARD_FNS[reward_fn]
+    if not callable(reward_fn):
+        raise TypeError(f"reward_fn must be a callable(info) -> float or a registered name, got {reward_fn!r}")
+    name = next((k for k, f in REWARD_FNS.items() if f is reward_fn), None)
+    return name, reward_fn
+
+
+def _part(name: str, value: Any, base: Any) -> Any:
+    """The part ``name`` of an EnvConfig from ``value``: an instance as it is, a mapping as
+    ``base`` with those fields replaced (a ``string`` mapping's ``sections`` may be mappings
+    of :class:`Section` fields)."""
+    cls = _PARTS[name]
+    if isinstance(value, cls):
+        return value
+    if not isinstance(value, Mapping):
+        raise TypeError(f"{name} must be a stickslip.{cls.__name__} or a mapping of its fields, got {value!r}")
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(value) - names)
+    if unknown:
+        raise TypeError(f"unknown {cls.__name__} field(s) {unknown} in {name}; the fields are {sorted(names)}")
+    kw = dict(value)
+    if cls is DrillString and "sections" in kw:
+        secs = kw["sections"]
+        if isinstance(secs, (str, bytes)) or not isinstance(secs, Sequence):
+            raise TypeError(f"string.sections must be a sequence of stickslip.Section or mappings, got {secs!r}")
+        kw["sections"] = tuple(Section(**x) if isinstance(x, Mapping) else x for x in secs)
+    return dataclasses.replace(base, **kw)
+
+
+def make_config(config: EnvConfig | Mapping[str, Any] | None = None, /, **overrides: Any) -> EnvConfig:
+    """The one way from plain data to an :class:`EnvConfig` (validated in Rust).
+
+    ``config``: an :class:`EnvConfig`, a mapping of its fields over the defaults (e.g. what
+    :meth:`EnvConfig.to_dict`, ``dataclasses.asdict`` or their JSON gave), or None (the
+    defaults). ``overrides`` replace fields of that; a part (``string``, ``bit``, ``drive``,
+    ``rop``, ``reward``) given as a mapping replaces only those fields of the part (e.g.
+    ``drive={"mode": "z_torque"}``), lists stand for pairs. ``gymnasium.make(id, **kw)``,
+    the vector envs, ``--env-kwargs``, the training YAML and ``run.json`` all come here.
+    An unknown name is a TypeError naming it."""
+    if config is None:
+        base = EnvConfig()
+    elif isinstance(config, EnvConfig):
+        base = config
+    elif isinstance(config, Mapping):
+        base = _replace(EnvConfig(), dict(config))
+    else:
+        raise TypeError(f"config must be a stickslip.EnvConfig, a mapping of its fields or None, got {config!r}")
+    return _replace(base, overrides) if overrides else base
+
+
+def _replace(base: EnvConfig, overrides: dict[str, Any]) -> EnvConfig:
     names = {f.name for f in dataclasses.fields(EnvConfig)}
     unknown = sorted(set(overrides) - names)
     if unknown:
@@ -278,7 +368,8 @@ def with_overrides(config: EnvConfig, overrides: dict[str, Any]) -> EnvConfig:
                     "autoreset_mode=AutoresetMode.SAME_STEP) with the default vectorization_mode, or "
                     "DrillStringVectorEnv(autoreset_mode=...))")
         raise TypeError(f"unknown EnvConfig field(s) {unknown}{hint}; the fields are {sorted(names)}")
-    return dataclasses.replace(config, **overrides)
+    kw = {k: _part(k, v, getattr(base, k)) if k in _PARTS else v for k, v in overrides.items()}
+    return dataclasses.replace(base, **kw)
 
 
 #: The kinds of episode start (``reset(options={"start": ...})`` fixes one).
@@ -473,10 +564,10 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     | argument | default | description |
     |---|---|---|
-    | ``config`` | ``EnvConfig()`` | the whole configuration (:class:`EnvConfig`: string, bit, drive, ROP law, ranges, sensing, reward weights, start, episode) |
+    | ``config`` | ``EnvConfig()`` | the whole configuration (:class:`EnvConfig`: string, bit, drive, ROP law, ranges, sensing, reward weights, start, episode), or a mapping of its fields (plain data, as the registered scenarios give it) |
     | ``render_mode`` | ``None`` | ``"rgb_array"`` (frames of speed traces and the torque–bit-speed phase plane) or ``"human"`` |
-    | ``reward_fn`` | ``None`` | ``callable(info) -> float`` replacing the default reward |
-    | ``**overrides`` | | any :class:`EnvConfig` field, e.g. ``episode_s=120.0``, ``observation="surface"`` |
+    | ``reward_fn`` | ``None`` | ``callable(info) -> float`` replacing the default reward, or the name of one in :data:`REWARD_FNS` (``"default"``: the Rust sum) |
+    | ``**overrides`` | | any :class:`EnvConfig` field, e.g. ``episode_s=120.0``, ``observation="surface"``; a part as a mapping of some of its fields, e.g. ``drive={"mode": "z_torque"}`` (:func:`make_config`) |
 
     ## Version History
     * v0: the paper's string with a top drive, Karnopp stick law, WOB-scaled bit torque,
@@ -488,27 +579,22 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def __init__(
         self,
-        config: EnvConfig | None = None,
+        config: EnvConfig | Mapping[str, Any] | None = None,
         render_mode: str | None = None,
-        reward_fn: RewardFn | None = None,
+        reward_fn: RewardFn | str | None = None,
         **overrides: Any,
     ) -> None:
-        cfg = config if config is not None else EnvConfig()
-        if not isinstance(cfg, EnvConfig):
-            raise TypeError(f"config must be a stickslip.EnvConfig, got {cfg!r}")
         overrides = dict(overrides)
         frameskip = overrides.pop("frameskip", 1)  # passed by some wrappers (e.g. TorchRL's GymEnv)
         if frameskip != 1:
             raise ValueError(f"frameskip = {frameskip!r} is invalid: must be 1 (lengthen control_interval_s instead)")
-        if overrides:
-            cfg = with_overrides(cfg, overrides)
+        cfg = make_config(config, **overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r} is invalid: must be None or one of {self.metadata['render_modes']}")
-        if reward_fn is not None and not callable(reward_fn):
-            raise TypeError(f"reward_fn must be a callable(info) -> float, got {reward_fn!r}")
+        self.reward_name, fn = reward_fn_named(reward_fn)
         self.config = cfg
         self.render_mode = render_mode
-        self.reward_fn = reward_fn
+        self.reward_fn = fn
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (cfg.obs_dim,), np.float32)
         self._build()
@@ -527,7 +613,9 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def __getstate__(self) -> dict[str, Any]:
         # The Rust state is not pickled: an unpickled env must be reset first.
-        return {"config": self.config, "render_mode": self.render_mode, "reward_fn": self.reward_fn}
+        named = self.reward_name is not None and self.reward_name != "default"
+        return {"config": self.config, "render_mode": self.render_mode,
+                "reward_fn": self.reward_name if named else self.reward_fn}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__(state["config"], state["render_mode"], state.get("reward_fn"))  # type: ignore[misc]

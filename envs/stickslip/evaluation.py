@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .controllers import Controller, FixedSetting
-from .env import EPISODE_KEYS, INFO_KEYS, EnvConfig
+from .env import DRIVE_MODES, EPISODE_KEYS, INFO_KEYS, EnvConfig
 from .vector import DrillStringVectorEnv
 
 __all__ = [
@@ -497,14 +497,15 @@ def _controller(cands: Sequence[Candidate], config: EnvConfig, n: int, name: str
     parts: list[tuple[Any, int]] = []
     for c in cands:
         if fam == "startup":
-            pol: Any = ctl.StartupSchedule(config, c.speed_rad_s, c.wob_n, wob_ramp_s=c.params["wob_ramp_s"])
+            pol: Any = ctl.StartupSchedule(config, c.speed_rad_s, c.wob_n, **c.params)
         elif fam == "driller":
-            pol = ctl.DrillerRule(config, c.speed_rad_s, c.wob_n, threshold=c.params["threshold"])
+            pol = ctl.DrillerRule(config, c.speed_rad_s, c.wob_n, **c.params)
         else:
             pol = ctl.FixedSetting.at(config, c.speed_rad_s, c.wob_n)
         parts.append((pol, n))
-    mode = fam if fam in ("soft_speed", "z_torque", "torque_feedback") else "stiff_pi"
-    drive = dict(cands[0].params) if mode != "stiff_pi" else {}
+    # a drive family's parameters are TopDrive fields; "fixed" and the stateful policies run the stiff drive
+    mode = fam if fam in DRIVE_MODES else "stiff_pi"
+    drive = dict(cands[0].params) if fam in DRIVE_MODES else {}
     return Controller(name, _Stacked(parts), mode, drive=drive)  # type: ignore[arg-type]
 
 
@@ -513,7 +514,7 @@ def run_candidates(cands: Sequence[Candidate], config: EnvConfig, seeds: Sequenc
     env per distinct drive parameter set, all set-points as parallel lanes."""
     groups: dict[tuple, list[Candidate]] = {}
     for c in cands:
-        key = tuple(sorted(c.params.items())) if c.family in ("soft_speed", "z_torque", "torque_feedback") else ()
+        key = tuple(sorted(c.params.items())) if c.family in DRIVE_MODES else ()
         groups.setdefault(key, []).append(c)
     results: dict[int, EpisodeResults] = {}
     n = len(seeds)

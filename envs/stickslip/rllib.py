@@ -47,6 +47,8 @@ from collections.abc import Mapping, Sequence
 from types import ModuleType
 from typing import Any
 
+from .scenarios import ENV_ARGS
+
 __all__ = ["env_ids", "make_env", "register_envs", "VECTORIZE_MODE"]
 
 logger = logging.getLogger(__name__)
@@ -55,8 +57,8 @@ logger = logging.getLogger(__name__)
 _REGISTRY_MODULE = "ray.tune.registry"
 #: RLlib's ``gym_env_vectorize_mode`` that runs the native vector env in each env runner.
 VECTORIZE_MODE = "vector_entry_point"
-#: Keyword arguments that are not EnvConfig fields.
-_ENV_ARGS = ("render_mode", "reward_fn", "autoreset_mode")
+#: Keyword arguments that are not EnvConfig fields: the envs' own, and the vector env's autoreset mode.
+_ENV_ARGS = (*ENV_ARGS, "autoreset_mode")
 _post_init_hook_installed = False
 
 
@@ -77,7 +79,6 @@ def make_env(env_id: str, env_context: Mapping[str, Any] | None = None) -> Any:
     """
     import gymnasium as gym
 
-    import stickslip  # registers the Gymnasium ids in this process (an env runner)
     from stickslip.scenarios import env_config
 
     ids = env_ids()
@@ -86,15 +87,7 @@ def make_env(env_id: str, env_context: Mapping[str, Any] | None = None) -> Any:
     kw = dict(env_context or {})
     num_envs = kw.pop("num_envs", None)
     extra = {k: kw.pop(k) for k in _ENV_ARGS if k in kw}
-    base = kw.pop("config", None)
-    if base is None:
-        cfg = env_config(env_id, kw)
-    elif isinstance(base, stickslip.EnvConfig):
-        from stickslip.env import with_overrides
-
-        cfg = with_overrides(base, kw) if kw else base
-    else:
-        raise ValueError(f"env_config['config'] = {base!r} is invalid: must be a stickslip.EnvConfig")
+    cfg = env_config(env_id, kw)  # the one path of gymnasium.make: config= (an EnvConfig or a mapping) and fields
     if num_envs is None:
         if "autoreset_mode" in extra:
             raise ValueError("autoreset_mode belongs to the vector env: use gym_env_vectorize_mode='vector_entry_point'")

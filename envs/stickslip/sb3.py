@@ -14,7 +14,7 @@ RuntimeError, as the single env does.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -26,21 +26,50 @@ from .vector import NativeBatch, check_actions
 
 __all__ = ["DrillStringVecEnv"]
 
+_UNSET: Any = object()  # num_envs not given (None is a bad value, refused by name)
+
 
 class DrillStringVecEnv(VecEnv):
     """``num_envs`` drill-string environments for stable-baselines3, stepped natively."""
 
     def __init__(
         self,
-        num_envs: int = 16,
-        config: EnvConfig | None = None,
+        env_id: str | int | None = None,
+        config: EnvConfig | Mapping[str, Any] | None = None,
         reset_seed: int | None = None,
         reward_fn: Any = None,
+        *,
+        num_envs: Any = _UNSET,
         **overrides: Any,
     ) -> None:
-        """``reset_seed``: every ``reset()`` not preceded by ``seed()`` reseeds sub-env i
-        with ``reset_seed + i`` (a fixed set of validation episodes, e.g. for ``EvalCallback``)."""
-        self._b = NativeBatch(num_envs, config, None, overrides, reward_fn)
+        """``DrillStringVecEnv("stickslip/RealisticSensing-v0", num_envs=8, **overrides)`` builds
+        the registered env ``env_id`` as ``gymnasium.make(env_id, **overrides)`` does (its
+        registered configuration, ``overrides`` over it; ``config=`` replaces it);
+        ``DrillStringVecEnv(num_envs, config, ...)`` (a number first, or ``num_envs=``) the
+        configuration ``config`` (default :class:`EnvConfig`, an instance or a mapping) with
+        ``overrides``. ``num_envs`` defaults to 16. ``reward_fn``: a callable or a registered
+        name (:data:`~stickslip.env.REWARD_FNS`). ``reset_seed``: every ``reset()`` not preceded by
+        ``seed()`` reseeds sub-env i with ``reset_seed + i`` (a fixed set of validation episodes,
+        e.g. for ``EvalCallback``)."""
+        if isinstance(env_id, str):
+            import gymnasium as gym
+
+            from .scenarios import env_config
+
+            kw = dict(overrides, **({"config": config} if config is not None else {}))
+            if reward_fn is None:
+                reward_fn = kw.pop("reward_fn", gym.spec(env_id).kwargs.get("reward_fn"))
+            cfg: EnvConfig | Mapping[str, Any] | None = env_config(env_id, kw)
+            overrides = {}
+            n: Any = 16 if num_envs is _UNSET else num_envs
+        else:
+            if env_id is not None and num_envs is not _UNSET:
+                raise TypeError(f"num_envs is given twice ({env_id!r} and num_envs={num_envs!r})")
+            n = env_id if env_id is not None else 16 if num_envs is _UNSET else num_envs
+            cfg = config
+        self.env_id = env_id if isinstance(env_id, str) else None
+        self._b = NativeBatch(n, cfg, None, overrides, reward_fn)
+        self.reward_name = self._b.reward_name
         self._reset_seed = reset_seed
         self.config = self._b.config
         self.render_mode = None

@@ -29,10 +29,11 @@ stick-slip maps (``docs/benchmark/``).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .env import EnvConfig
+from .env import EnvConfig, make_config
 from .model import DrillString, Section
 
 __all__ = ["Scenario", "SCENARIOS", "config", "scenario", "register"]
@@ -118,13 +119,15 @@ def scenario(name: str) -> Scenario:
 
 
 def config(name: str, **overrides: Any) -> EnvConfig:
-    """The configuration of scenario ``name``, with fields replaced by ``overrides``."""
-    cfg = scenario(name).config
-    return dataclasses.replace(cfg, **overrides) if overrides else cfg
+    """The configuration of scenario ``name``, with fields replaced by ``overrides``
+    (:func:`~stickslip.env.make_config`: a part may be a mapping of some of its fields)."""
+    return make_config(scenario(name).config, **overrides)
 
 
 def register() -> None:
-    """Register every scenario with Gymnasium (done on ``import stickslip``)."""
+    """Register every scenario with Gymnasium (done on ``import stickslip``). The kwargs are
+    plain data (``{"config": EnvConfig.to_dict()}``), so ``env.spec.to_json()`` and
+    ``EnvSpec.from_json`` rebuild the env (as Minari's ``recover_environment`` does)."""
     import gymnasium as gym
 
     for s in SCENARIOS.values():
@@ -134,31 +137,30 @@ def register() -> None:
                 entry_point="stickslip.env:DrillStringEnv",
                 vector_entry_point="stickslip.vector:DrillStringVectorEnv",
                 max_episode_steps=s.config.max_episode_steps,
-                kwargs={"config": s.config},
+                kwargs={"config": s.config.to_dict()},
             )
 
 
-#: The id of the original environment (the same configuration as ``Paper-v0``).
-DRILLSTRING_ID = "stickslip/DrillString-v0"
-_NESTED = ("bit", "drive", "rop", "reward")
+#: The arguments of the envs that are not configuration fields.
+ENV_ARGS: tuple[str, ...] = ("render_mode", "reward_fn")
 
 
-def env_config(env_id: str, env_kwargs: dict[str, Any] | None = None) -> EnvConfig:
-    """The configuration behind a registered id with ``env_kwargs`` applied, as
-    ``gymnasium.make(env_id, **env_kwargs)`` builds it. Values may come from JSON or
-    YAML: lists stand for pairs, and a dict for ``bit``, ``drive``, ``rop`` or
-    ``reward`` replaces some of that part's fields (e.g. ``{"drive": {"mode": "z_torque"}}``)."""
-    from .env import with_overrides
+def env_config(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> EnvConfig:
+    """The configuration ``gymnasium.make(env_id, **env_kwargs)`` builds: the registered
+    kwargs of ``env_id`` with ``env_kwargs`` over them, through
+    :func:`~stickslip.env.make_config` (the one path: values may come from JSON or YAML,
+    a part may be a mapping of some of its fields, e.g. ``{"drive": {"mode": "z_torque"}}``).
+    The envs' own arguments (:data:`ENV_ARGS`: ``render_mode``, ``reward_fn``) are left out."""
+    import gymnasium as gym
 
-    base = EnvConfig() if env_id == DRILLSTRING_ID else scenario(env_id).config
-    kw = dict(env_kwargs or {})
-    for name in _NESTED:
-        if isinstance(kw.get(name), dict):
-            kw[name] = dataclasses.replace(getattr(base, name), **kw[name])
-    for k, v in kw.items():
-        if isinstance(v, list):
-            kw[k] = tuple(v)
-    return with_overrides(base, kw) if kw else base
+    try:
+        spec = gym.spec(env_id)
+    except gym.error.Error as e:
+        raise ValueError(f"env_id = {env_id!r} is not a registered env ({e})") from None
+    kw = {**spec.kwargs, **dict(env_kwargs or {})}
+    for k in ENV_ARGS:
+        kw.pop(k, None)
+    return make_config(kw.pop("config", None), **kw)
 
 
-__all__ += ["DRILLSTRING_ID", "env_config"]
+__all__ += ["ENV_ARGS", "env_config"]

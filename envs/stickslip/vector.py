@@ -13,7 +13,7 @@ follows exactly the trajectory of a single :class:`~stickslip.env.DrillStringEnv
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -24,7 +24,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from . import _native
-from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, episode_config, with_overrides
+from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, episode_config, make_config, reward_fn_named
 
 __all__ = ["DrillStringVectorEnv", "NativeBatch", "StickSlipMap", "check_actions", "stick_slip_map"]
 
@@ -36,21 +36,15 @@ class NativeBatch:
     def __init__(
         self,
         num_envs: int,
-        config: EnvConfig | None,
+        config: EnvConfig | Mapping[str, Any] | None,
         max_episode_steps: int | None,
         overrides: dict[str, Any],
         reward_fn: Any = None,
     ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or not 1 <= int(num_envs) <= 1_000_000:
             raise ValueError(f"num_envs = {num_envs!r} is invalid: must be an integer in [1, 1000000]")
-        cfg = config if config is not None else EnvConfig()
-        if not isinstance(cfg, EnvConfig):
-            raise ValueError(f"config = {cfg!r} is invalid: must be a stickslip.EnvConfig")
-        if overrides:
-            cfg = with_overrides(cfg, overrides)
-        if reward_fn is not None and not callable(reward_fn):
-            raise TypeError(f"reward_fn must be a callable(infos) -> array of num_envs rewards, got {reward_fn!r}")
-        self.reward_fn = reward_fn
+        cfg = make_config(config, **overrides)
+        self.reward_name, self.reward_fn = reward_fn_named(reward_fn)
         steps = cfg.max_episode_steps
         if max_episode_steps is not None:
             if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer)) or max_episode_steps < 1:
@@ -219,7 +213,7 @@ class DrillStringVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int = 16,
-        config: EnvConfig | None = None,
+        config: EnvConfig | Mapping[str, Any] | None = None,
         max_episode_steps: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         reward_fn: Any = None,

@@ -5,12 +5,22 @@
 
 Positional arguments are saved models (``.zip`` files of PPO or SAC; several
 runs of the same algorithm are reported together as an interquartile mean) or
-baseline names (``fixed``, ``stiff_pi``, ``soft_speed``, ``z_torque``,
-``torque_feedback``; ``all`` for every baseline). Baselines hold the set-point
-``--speed``/``--wob`` (default: the mean surface speed and WOB of the first
-agent, else the middle of the box); every agent also gets ``fixed`` at its own
-mean speed and WOB, the baseline it has to beat. Writes ``report.md``,
-``results.csv``, ``results.json`` and the plots into ``--out``.
+baselines: every one the leaderboard ranks, by name (``fixed``, ``stiff_pi``,
+``soft_speed``, ``z_torque``, ``torque_feedback``, ``startup`` (the start-up
+schedule), ``driller`` (the driller's rule); ``all`` for every one but
+``stiff_pi``), each optionally with its own gains and set-point after a colon:
+``torque_feedback:k=0.25``, ``z_torque:kappa=0.1,speed=15,wob=5e5``,
+``startup:ramp=10``, ``driller:threshold=0.2`` (:data:`GAIN_NAMES` lists the short
+names; any :class:`~stickslip.TopDrive` field of a drive, or argument of
+:class:`~stickslip.controllers.StartupSchedule` / :class:`~stickslip.controllers.DrillerRule`,
+works by its full name; ``speed`` in rad/s, ``wob`` in N). A leaderboard row
+``torque_feedback: (15.0 rad/s, 500 kN, feedback_gain 1)`` of ``stickslip/Paper-v0``
+is ``--env stickslip/Paper-v0 torque_feedback:feedback_gain=1,speed=15,wob=5e5``
+(the exact values are in ``docs/benchmark/suite/<Scenario>_tuning.json``).
+Baselines hold their own set-point, else ``--speed``/``--wob`` (default: the mean
+surface speed and WOB of the first agent, else the middle of the box); every
+agent also gets ``fixed`` at its own mean speed and WOB, the baseline it has to
+beat. Writes ``report.md``, ``results.csv``, ``results.json`` and the plots into ``--out``.
 
 **A model file is code.** An SB3 ``.zip`` contains Python pickles (in its
 ``data`` entry), and unpickling runs whatever code the file's author put there.
@@ -33,10 +43,100 @@ from typing import Any
 
 import numpy as np
 
+import stickslip
+from stickslip import controllers as ctl
 from stickslip.controllers import BASELINES, Controller, baseline
-from stickslip.env import EnvConfig
-from stickslip.evaluation import EpisodeResults, evaluate, markdown_table, matched_fixed, summarise, write_report
+from stickslip.env import DRIVE_MODES, EnvConfig, TopDrive, make_config
+from stickslip.evaluation import (
+    FAMILIES,
+    EpisodeResults,
+    evaluate,
+    markdown_table,
+    matched_fixed,
+    summarise,
+    tuned_controller,
+    write_report,
+)
 from stickslip.vector import stick_slip_map
+
+#: Every baseline a command line can name: the leaderboard's families and ``stiff_pi``.
+BASELINE_NAMES: tuple[str, ...] = tuple(dict.fromkeys(FAMILIES + BASELINES))
+#: Short names of the gains on the command line, per baseline (the full names work too).
+GAIN_NAMES: dict[str, dict[str, str]] = {
+    "fixed": {},
+    "stiff_pi": {"kp": "stiff_kp_impedances", "ki": "stiff_ki_per_s2"},
+    "soft_speed": {"kp": "soft_kp_impedances", "f_t": "soft_tuning_hz"},
+    "z_torque": {"kappa": "ztorque_kappa", "highpass": "ztorque_highpass_s"},
+    "torque_feedback": {"k": "feedback_gain", "lowpass": "feedback_lowpass_s"},
+    "startup": {"delay": "wob_delay_s", "ramp": "wob_ramp_s"},
+    "driller": {},
+}
+#: The set-point on the command line: ``speed`` (rad/s) and ``wob`` (N).
+SETPOINT_NAMES = {"speed": "speed_rad_s", "wob": "wob_n"}
+
+
+def _gain_fields(family: str) -> set[str]:
+    """The parameters a baseline takes by their full names."""
+    import inspect
+
+    if family in DRIVE_MODES:
+        return {f.name for f in dataclasses.fields(TopDrive)} - {"mode"}
+    cls = {"startup": ctl.StartupSchedule, "driller": ctl.DrillerRule}.get(family)
+    if cls is None:
+        return set()
+    return set(inspect.signature(cls).parameters) - {"config", "speed_rad_s", "wob_n"}
+
+
+@dataclasses.dataclass(frozen=True)
+class BaselineSpec:
+    """A baseline named on the command line: ``family[:name=value,...]``."""
+
+    family: str
+    params: dict[str, float]
+    """Its gains by their full names (:class:`~stickslip.TopDrive` fields of a drive, or the policy's arguments)."""
+    speed_rad_s: float | None = None
+    wob_n: float | None = None
+    text: str = ""
+
+    def controller(self, config: EnvConfig, speed_rad_s: float | None = None, wob_n: float | None = None,
+                   name: str | None = None) -> Controller:
+        """The controller, holding its own set-point, else ``speed_rad_s``/``wob_n``, else the middle of the
+        box; built as the leaderboard builds its tuned baselines (:func:`~stickslip.evaluation.tuned_controller`)."""
+        s = self.speed_rad_s if self.speed_rad_s is not None else speed_rad_s
+        w = self.wob_n if self.wob_n is not None else wob_n
+        mid = config.setpoints((0.0, 0.0))
+        choice = {"family": self.family, "speed_rad_s": mid[0] if s is None else s, "wob_n": mid[1] if w is None else w,
+                  "params": dict(self.params)}
+        return tuned_controller(choice, config, name or self.text or self.family)
+
+
+def parse_baseline(text: str) -> BaselineSpec:
+    """``family[:name=value,...]`` (e.g. ``torque_feedback:k=0.25,speed=12``) as a :class:`BaselineSpec`;
+    ValueError naming what is wrong and what is allowed."""
+    family, _, rest = text.partition(":")
+    if family not in BASELINE_NAMES:
+        raise ValueError(f"{text!r}: unknown baseline {family!r} (baselines: {', '.join(BASELINE_NAMES)}, all)")
+    aliases = GAIN_NAMES.get(family, {})
+    full = _gain_fields(family)
+    params: dict[str, float] = {}
+    setpoint: dict[str, float] = {}
+    for item in filter(None, (x.strip() for x in rest.split(","))):
+        key, eq, value = item.partition("=")
+        key = key.strip()
+        allowed = sorted(set(aliases) | full | set(SETPOINT_NAMES) | set(SETPOINT_NAMES.values()))
+        if not eq:
+            raise ValueError(f"{text!r}: {item!r} must be name=value (names for {family}: {', '.join(allowed)})")
+        try:
+            v = float(value)
+        except ValueError:
+            raise ValueError(f"{text!r}: {key} = {value!r} is not a number") from None
+        if key in SETPOINT_NAMES or key in SETPOINT_NAMES.values():
+            setpoint[SETPOINT_NAMES.get(key, key)] = v
+        elif key in aliases or key in full:
+            params[aliases.get(key, key)] = v
+        else:
+            raise ValueError(f"{text!r}: {family} has no gain {key!r} (names for {family}: {', '.join(allowed)})")
+    return BaselineSpec(family, params, setpoint.get("speed_rad_s"), setpoint.get("wob_n"), text)
 
 
 def _space_matches(saved: Any, space: Any) -> bool:
@@ -160,14 +260,22 @@ def run_config(model: Path) -> EnvConfig | None:
 
         cfg = env_config(run["env_id"], run["env_kwargs"])
         stored = run.get("env_config")
-        if stored is not None and EnvConfig.from_dict(stored) != cfg:
+        if stored is not None and make_config(stored) != cfg:
             raise ValueError(f"{path}: the env {run['env_id']} with {run['env_kwargs']} is no longer the configuration "
                              "the model was trained on (a default changed): evaluating on the stored configuration "
                              "needs --env-kwargs")
         return cfg
     if run.get("env_config") is not None:
-        return EnvConfig.from_dict(run["env_config"])
+        return make_config(run["env_config"])
     return None
+
+
+def _baseline(text: str, cfg: EnvConfig, speed: float | None, wob: float | None) -> Controller:
+    """The baseline ``text`` names: a plain drive name as :func:`~stickslip.controllers.baseline`
+    gives it (as before), anything else through :func:`parse_baseline`."""
+    if text in BASELINES:
+        return baseline(text, cfg, speed_rad_s=speed, wob_n=wob)
+    return parse_baseline(text).controller(cfg, speed, wob)
 
 
 def run(
@@ -191,14 +299,16 @@ def run(
     agents: list[tuple[str, str, Any, EnvConfig | None]] = []
     for it in items:
         if it == "all":
-            names += [b for b in BASELINES if b != "stiff_pi"]
-        elif it in BASELINES:
+            names += [b for b in BASELINE_NAMES if b != "stiff_pi"]
+        elif it.partition(":")[0] in BASELINE_NAMES:
+            parse_baseline(it)  # a bad gain fails here, before any work
             names.append(it)
         elif it.endswith(".zip") or Path(it).exists():
             algo, model = load_agent(Path(it), allow_pickle=allow_pickle)
             agents.append((algo, it, model, run_config(Path(it))))
         else:
-            raise ValueError(f"{it!r} is neither a model file nor a baseline name (baselines: {', '.join(BASELINES)}, all)")
+            raise ValueError(f"{it!r} is neither a model file nor a baseline name (baselines: "
+                             f"{', '.join(BASELINE_NAMES)}, all; gains after a colon, e.g. torque_feedback:k=0.25)")
     # the evaluation env: the one given, else the first agent's own (from its run.json), else the default
     own = next((c for *_, c in agents if c is not None), None)
     cfg = config if config is not None else own if own is not None else EnvConfig()
@@ -226,14 +336,14 @@ def run(
             s_, w_ = cfg.setpoints(matched.policy.action)
             for n in dict.fromkeys(names):
                 if n not in ("fixed", "stiff_pi"):
-                    c = baseline(n, cfg, speed_rad_s=s_, wob_n=w_)
-                    baselines.append(Controller(f"{n} at {gname}'s set-point", c.policy, c.drive_mode))
+                    c = _baseline(n, cfg, s_, w_)
+                    baselines.append(dataclasses.replace(c, name=f"{n} at {gname}'s set-point"))
     if names and (speed is not None or not groups):
         if speed is not None:
             assert wob is not None, "speed and wob are given together"
             speed = float(np.clip(speed, cfg.speed_min_rad_s, cfg.speed_max_rad_s))
             wob = float(np.clip(wob, cfg.wob_min_n, cfg.wob_max_n))
-        baselines += [baseline(n, cfg, speed_rad_s=speed, wob_n=wob) for n in dict.fromkeys(names)]
+        baselines += [_baseline(n, cfg, speed, wob) for n in dict.fromkeys(names)]
     if baselines:
         results += evaluate(baselines, cfg, n_episodes, progress=progress)
     smap = [stick_slip_map(cfg), stick_slip_map(cfg, warm_from_setting=False)] if with_map else None
@@ -260,7 +370,9 @@ def main(argv: list[str] | None = None) -> int:
         "and its weights read with torch.load(weights_only=True)); --allow-pickle uses SB3's full load instead.",
     )
     ap.add_argument("items", nargs="+",
-                    help="model .zip files (a model file is code: only files you trust) and/or baseline names (or 'all')")
+                    help="model .zip files (a model file is code: only files you trust) and/or baselines: "
+                    f"{', '.join(BASELINE_NAMES)} (or 'all'), each with its own gains and set-point after a colon, "
+                    "e.g. torque_feedback:k=0.25,speed=12,wob=3.5e5")
     ap.add_argument("--episodes", type=int, default=100, help="held-out episodes per controller (default 100)")
     ap.add_argument("--out", type=Path, default=Path("report"))
     ap.add_argument("--speed", type=float, default=None, help="baseline surface speed set-point, rad/s")
@@ -282,7 +394,9 @@ def main(argv: list[str] | None = None) -> int:
         kw = json.loads(a.env_kwargs) if a.env_kwargs else {}
         if a.randomize_friction:
             kw["randomize_friction"] = True
-        cfg = env_config(a.env, kw) if a.env else (EnvConfig(**kw) if kw else None)
+        if not isinstance(kw, dict):
+            raise ValueError(f"--env-kwargs = {a.env_kwargs!r} must be a JSON object")
+        cfg = env_config(a.env or stickslip.ENV_ID, kw) if a.env or kw else None
         run(a.items, a.out, a.episodes, a.speed, a.wob, config=cfg, with_map=not a.no_map, allow_pickle=a.allow_pickle)
     except (ValueError, TypeError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)

@@ -10,7 +10,8 @@ algorithm's own arguments. ``--env-kwargs`` (JSON) adds to the YAML's. The run
 folder gets: ``model.zip`` (final), ``best_model.zip`` (best on the validation
 episodes of the evaluation callback, a separate env with seeds disjoint from
 training and from the held-out test seeds), ``checkpoints/``, tensorboard logs in
-``tb/``, and ``run.json`` with the env id and options, the full env configuration,
+``tb/``, and ``run.json`` with the env id and options, the full env configuration, the reward
+function's name (``env_kwargs`` may name a registered one: ``{"reward_fn": "default"}``),
 the hyperparameters, torch's thread count, the command line and the package
 versions (``stickslip.training.evaluate`` rebuilds exactly that env from it). A progress bar
 shows the training; Ctrl-C saves ``model.zip`` before exiting.
@@ -23,7 +24,6 @@ times slower than 1 thread on the 2-core machines here.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import platform
 import subprocess
@@ -36,7 +36,8 @@ import numpy as np
 import yaml
 
 import stickslip
-from stickslip.env import EnvConfig
+from stickslip.env import REWARD_FNS, EnvConfig
+from stickslip.env import reward_fn_named as reward_named
 from stickslip.evaluation import TRAIN_SEED_MAX, validation_seeds
 from stickslip.scenarios import env_config
 
@@ -158,13 +159,19 @@ def train(
     kwargs = dict(hp.get("env_kwargs") or {})
     kwargs.update(env_kwargs or {})
     cfg = env_config_override if env_config_override is not None else env_config(env_id, kwargs)
+    reward_name = kwargs.get("reward_fn", "default")
+    if not isinstance(reward_name, str):
+        raise ValueError(f"env_kwargs['reward_fn'] = {reward_name!r} must be the name of a registered reward function "
+                         f"({sorted(REWARD_FNS)}): a run records its reward by name")
+    reward_named(reward_name)  # an unknown name fails here
     threads = set_torch_threads(torch_threads)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
 
-    env = VecMonitor(DrillStringVecEnv(n_envs, config=cfg))
+    env = VecMonitor(DrillStringVecEnv(n_envs, config=cfg, reward_fn=reward_name))
     # the same validation episodes at every evaluation, so that "best" is not picked on noise
-    eval_env = VecMonitor(DrillStringVecEnv(n_eval_episodes, config=cfg, reset_seed=validation_seeds(1)[0]))
+    eval_env = VecMonitor(DrillStringVecEnv(n_eval_episodes, config=cfg, reset_seed=validation_seeds(1)[0],
+                                            reward_fn=reward_name))
     model = make_model(algo, hp, env, seed, str(out / "tb"))
     # after the model: SB3 seeds the env with `seed` while it is built; training sub-env i
     # must use seed*1000 + i, below the evaluation and validation seeds
@@ -175,7 +182,8 @@ def train(
         "timesteps": total,
         "env_id": env_id,
         "env_kwargs": kwargs if env_config_override is None else None,
-        "env_config": dataclasses.asdict(cfg),
+        "env_config": cfg.to_dict(),
+        "reward_fn": reward_name,
         "torch_threads": threads,
         "hyperparams": hp,
         "config_file": str(config_path),
