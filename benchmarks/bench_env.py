@@ -21,7 +21,7 @@ import numpy as np
 
 import stickslip as ss
 from stickslip import _native
-from stickslip.env import INFO_KEYS
+from stickslip.env import INFO_KEYS, Friction, Reset
 from stickslip.vector import DrillStringVectorEnv
 
 
@@ -75,7 +75,8 @@ def main() -> int:
         b = _native.EnvBatch(cfg, n)
         obs = np.zeros((n, cfg.obs_dim), np.float32)
         info = np.zeros((n, len(INFO_KEYS)))
-        b.reset(np.arange(n), np.arange(n, dtype=np.uint64), np.zeros((n, 2)), np.tile([0.3, 0.3, 0.21, 0.9], (n, 1)), obs, info)
+        b.reset(np.arange(n), [Reset(i, np.zeros(2), Friction(0.3, 0.3, 0.21, 0.9), None, "stiff_pi", 1.0, (), "stick_slip")
+                               for i in range(n)], obs, info)
         r, c = np.zeros(n), np.zeros(n, np.uint8)
         an = np.tile(act.astype(np.float64), (n, 1))
         step = functools.partial(b.step, an, obs, r, info, c)  # binds this iteration's batch and buffers

@@ -24,6 +24,7 @@ import json, os, sys, time
 import numpy as np
 import stickslip as ss
 from stickslip import _native
+from stickslip.env import Friction, Reset
 
 def best(f, n):
     b = 1e9
@@ -40,8 +41,8 @@ for n in (1, 16, 64):
     b = _native.EnvBatch(cfg, n)
     obs = np.zeros((n, cfg.obs_dim), np.float32)
     info = np.zeros((n, len(keys)))
-    b.reset(np.arange(n), np.arange(n, dtype=np.uint64), np.zeros((n, 2)), np.tile([0.3, 0.3, 0.21, 0.9], (n, 1)),
-            obs, info)
+    b.reset(np.arange(n), [Reset(i, np.zeros(2), Friction(0.3, 0.3, 0.21, 0.9), None, "stiff_pi", 1.0, (), "stick_slip")
+                           for i in range(n)], obs, info)
     r, c = np.zeros(n), np.zeros(n, np.uint8)
     a = np.tile([0.4, 0.2], (n, 1))
     steps = max(20, 8000 // n)

@@ -1,6 +1,6 @@
 """Type stubs of the Rust extension module (kept by hand, checked by mypy.stubtest in CI)."""
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, final
 
 import numpy as np
@@ -21,6 +21,7 @@ __all__ = [
     "OBS_BASE_DIM",
     "OBS_BOUND",
     "MC_CHUNK_SAMPLES",
+    "MC_LIMITS",
     "STICK_LAWS",
     "SimulationDiverged",
     "StickslipError",
@@ -76,6 +77,7 @@ INFO_KEYS: list[str]
 EPISODE_KEYS: list[str]
 OBS_BOUND: float
 MC_CHUNK_SAMPLES: int
+MC_LIMITS: dict[str, float]
 OBS_BASE_DIM: int
 DRIVE_MODES: list[str]
 STICK_LAWS: list[str]
@@ -165,17 +167,13 @@ class EnvBatch:
     def reset(
         self,
         idx: NDArray[np.int64],
-        seeds: NDArray[np.uint64],
-        warm_actions: NDArray[np.float64],
-        friction: NDArray[np.float64],
+        resets: Sequence[Any],
         obs: NDArray[np.float32],
         info: NDArray[np.float64],
-        starts: NDArray[np.float64] | None = None,
-        formations: list[NDArray[np.float64]] | None = None,
     ) -> None:
-        """Reset envs `idx` (friction rows: mu_static, mu_sb, mu_cb, gamma_b; starts rows: warm-up
-        intervals or -1, warm-up drive index, cutting factor; formations: (n, 6) per env); writes their
-        obs and info rows."""
+        """Reset envs `idx`, `resets[j]` read by attribute as `stickslip.env.Reset` has them (seed,
+        warm_action, friction, warmup_intervals, warmup_drive, cutting_scale, formations); writes
+        their obs and info rows."""
     def step(
         self,
         actions: NDArray[np.float64],

@@ -35,9 +35,14 @@ __all__ = [
     "EPISODE_KEYS",
 ]
 
+#: A top-drive mode's name (for type checkers; a test checks it against ``_native.DRIVE_MODES``).
 DriveMode = Literal["stiff_pi", "soft_speed", "z_torque", "torque_feedback"]
+#: An observation kind's name (checked against ``_native.OBSERVATIONS`` by a test).
+ObservationKind = Literal["full", "surface", "telemetry"]
 #: The top-drive modes (names from the Rust core).
 DRIVE_MODES: tuple[str, ...] = tuple(_native.DRIVE_MODES)
+#: The observation kinds (names from the Rust core).
+OBSERVATIONS: tuple[str, ...] = tuple(_native.OBSERVATIONS)
 #: Observations are clipped to ±this.
 OBS_BOUND: float = _native.OBS_BOUND
 
@@ -134,7 +139,7 @@ class EnvConfig:
     """action[1] ∈ [−1, 1] maps linearly to [wob_min, wob_max] N."""
     noise_correlation_s: float = _ENV['noise_correlation_s']
     """0: white friction noise (eq. 13); > 0: Ornstein–Uhlenbeck with this correlation time."""
-    observation: Literal["full", "surface", "telemetry"] = _ENV['observation']
+    observation: ObservationKind = _ENV['observation']
     """"surface": rig measurements only; "full": also the downhole mean bit speed; "telemetry": the
     downhole mean, min and max bit speed of each period (a mud-pulse summary)."""
     downhole_delay_s: float = _ENV['downhole_delay_s']
@@ -374,21 +379,44 @@ def _replace(base: EnvConfig, overrides: dict[str, Any]) -> EnvConfig:
 
 #: The kinds of episode start (``reset(options={"start": ...})`` fixes one).
 START_KINDS: tuple[str, ...] = ("stick_slip", "smooth", "rest")
-_DRIVE_INDEX = {m: i for i, m in enumerate(DRIVE_MODES)}
+
+
+class Friction(NamedTuple):
+    """The bit-rock friction coefficients of an episode, by the names :class:`BitRock` gives them."""
+
+    mu_static: float
+    mu_sb: float
+    mu_cb: float
+    gamma_b_s_per_rad: float
+
+
+class FormationChange(NamedTuple):
+    """An unannounced change of formation within an episode."""
+
+    interval: int
+    """The control interval of the episode at whose start it applies."""
+    friction: Friction
+    cutting_scale: float
+    """The new factor on the cutting torque (and its ripple)."""
 
 
 class Reset(NamedTuple):
-    """One episode's start, drawn from the env's ``np_random`` (see :func:`draw_reset`)."""
+    """One episode's start, drawn from the env's ``np_random`` (see :func:`draw_reset`); the
+    engine (``EnvBatch.reset``) reads it by attribute."""
 
     seed: int
     """Seed of the Rust noise streams (friction noise; sensor noise)."""
     warm_action: NDArray[np.float64]
-    friction: NDArray[np.float64]
-    """(mu_static, mu_sb, mu_cb, gamma_b_s_per_rad) at the start."""
-    start: NDArray[np.float64]
-    """(warm-up intervals or -1 for the config's, the warm-up drive's index in DRIVE_MODES, cutting-torque factor)."""
-    formations: NDArray[np.float64]
-    """[change, (interval, mu_static, mu_sb, mu_cb, gamma_b_s_per_rad, cutting factor)]."""
+    friction: Friction
+    """The friction coefficients at the start."""
+    warmup_intervals: int | None
+    """The warm-up's length in control intervals: None for the config's ``warmup_s``, 0 for a start at rest."""
+    warmup_drive: DriveMode
+    """The drive the warm-up runs under (one of :data:`DRIVE_MODES`)."""
+    cutting_scale: float
+    """The factor on the cutting torque at the start."""
+    formations: tuple[FormationChange, ...]
+    """The episode's formation changes, in order."""
     kind: str
     """The start's kind, one of :data:`START_KINDS`."""
 
@@ -432,26 +460,28 @@ def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any]
     warm = np.array([rng.uniform(lo0, hi0), rng.uniform(lo1, hi1)], dtype=float)
     b = cfg.bit
     if cfg.randomize_friction:
-        mu_sb = rng.uniform(*cfg.mu_static_range)
-        fr = np.array([mu_sb, mu_sb, mu_sb * rng.uniform(*cfg.mu_kinetic_ratio_range), rng.uniform(*cfg.gamma_range)])
+        mu_sb = float(rng.uniform(*cfg.mu_static_range))
+        mu_cb = mu_sb * float(rng.uniform(*cfg.mu_kinetic_ratio_range))
+        fr = Friction(mu_sb, mu_sb, mu_cb, float(rng.uniform(*cfg.gamma_range)))
     else:
-        fr = np.array([b.mu_static, b.mu_sb, b.mu_cb, b.gamma_b_s_per_rad], dtype=float)
+        fr = Friction(b.mu_static, b.mu_sb, b.mu_cb, b.gamma_b_s_per_rad)
     kind = "stick_slip"
     p_smooth, p_rest = cfg.start_smooth_probability, cfg.start_rest_probability
     if p_smooth + p_rest > 0:
         u = rng.uniform()
         kind = "rest" if u < p_rest else "smooth" if u < p_rest + p_smooth else "stick_slip"
         smooth_warm = np.array([rng.uniform(*cfg.smooth_speed_action), rng.uniform(*cfg.smooth_wob_action)])
-    formations = np.zeros((0, 6))
+    formations: list[FormationChange] = []
     if cfg.formation_change_rate_per_s > 0:
-        rows = []
         t = rng.exponential(1.0 / cfg.formation_change_rate_per_s)
         while t < cfg.episode_s:
-            mu = rng.uniform(*cfg.formation_mu_static_range)
-            rows.append([np.floor(t / cfg.control_interval_s), mu, mu, mu * rng.uniform(*cfg.formation_mu_kinetic_ratio_range),
-                         rng.uniform(*cfg.formation_gamma_range), rng.uniform(*cfg.formation_cutting_scale_range)])
+            mu = float(rng.uniform(*cfg.formation_mu_static_range))  # the draws in this order
+            mu_cb = mu * float(rng.uniform(*cfg.formation_mu_kinetic_ratio_range))
+            gamma = float(rng.uniform(*cfg.formation_gamma_range))
+            scale = float(rng.uniform(*cfg.formation_cutting_scale_range))
+            formations.append(FormationChange(int(np.floor(t / cfg.control_interval_s)), Friction(mu, mu, mu_cb, gamma),
+                                              scale))
             t += rng.exponential(1.0 / cfg.formation_change_rate_per_s)
-        formations = np.array(rows, dtype=float).reshape(-1, 6)
     if "start" in opts:
         if opts["start"] not in START_KINDS:
             raise ValueError(f"options['start'] = {opts['start']!r} is invalid: must be one of {START_KINDS}")
@@ -466,26 +496,23 @@ def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any]
             raise ValueError(f"options['warm_action'] = {opts['warm_action']!r} is invalid: must be 2 numbers in [-1, 1]")
     if "friction" in opts:
         try:
-            fr = np.asarray(opts["friction"], dtype=float).reshape(-1)
+            given = np.asarray(opts["friction"], dtype=float).reshape(-1)
         except (TypeError, ValueError):
-            fr = np.zeros(0)
-        if fr.shape != (4,):
+            given = np.zeros(0)
+        if given.shape != (4,):
             raise TypeError(
                 f"options['friction'] must be 4 numbers (mu_static, mu_sb, mu_cb, gamma_b_s_per_rad), "
                 f"got {opts['friction']!r}"
             )
-        _native.check_bit(dataclasses.replace(BitRock(), mu_static=fr[0], mu_sb=fr[1], mu_cb=fr[2], gamma_b_s_per_rad=fr[3]))
+        fr = Friction(*(float(x) for x in given))
+        _native.check_bit(dataclasses.replace(BitRock(), **fr._asdict()))
     if "noise_seed" in opts:
         s = opts["noise_seed"]
         if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or not 0 <= int(s) < 2**64:
             raise ValueError(f"options['noise_seed'] = {s!r} is invalid: must be an integer in [0, 2**64)")
         seed = int(s)
-    start = np.array([
-        0.0 if kind == "rest" else -1.0,
-        _DRIVE_INDEX["torque_feedback" if kind == "smooth" else "stiff_pi"],
-        1.0,
-    ])
-    return Reset(seed, warm, fr, start, formations, kind)
+    return Reset(seed, warm, fr, 0 if kind == "rest" else None, "torque_feedback" if kind == "smooth" else "stiff_pi", 1.0,
+                 tuple(formations), kind)
 
 
 class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -636,10 +663,7 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                 self._batch = _native.EnvBatch(cfg, 1)
                 self._engine_config = cfg
         r = draw_reset(self.np_random, cfg, options)
-        self._batch.reset(
-            np.zeros(1, np.int64), np.array([r.seed], np.uint64), r.warm_action[None, :], r.friction[None, :],
-            self._obs, self._info, r.start[None, :], [r.formations],
-        )
+        self._batch.reset(np.zeros(1, np.int64), [r], self._obs, self._info)
         self._t = 0
         self._needs_reset = False
         info = self._info_dict(0)

@@ -458,7 +458,11 @@ class Candidate:
 
 
 #: The baseline families the suite tunes, and what each one's search sweeps.
-FAMILIES: tuple[str, ...] = ("fixed", "soft_speed", "z_torque", "torque_feedback", "startup", "driller")
+#: ``fixed`` (the stiff drive at a fixed setting), every other drive mode (from the Rust core), and the
+#: two stateful policies.
+FAMILIES: tuple[str, ...] = ("fixed", *(m for m in DRIVE_MODES if m != "stiff_pi"), "startup", "driller")
+#: The families that hold a fixed set-point (the drive does the work): ``fixed`` and the drive modes.
+SETPOINT_FAMILIES: tuple[str, ...] = tuple(f for f in FAMILIES if f == "fixed" or f in DRIVE_MODES)
 
 
 def candidates(family: str, config: EnvConfig, stick_slip_hz: float | None = None) -> list[Candidate]:

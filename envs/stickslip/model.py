@@ -66,7 +66,10 @@ InvalidParameterError = _native.InvalidParameterError
 UnstableTimeStepError = _native.UnstableTimeStepError
 NumericalError = _native.NumericalError
 PanicError = _native.PanicError
+#: A stick law's name (for type checkers; a test checks it against ``_native.STICK_LAWS``).
 StickLaw = Literal["paper", "karnopp"]
+#: The Monte Carlo's limits (exported by Rust, where they are checked): samples, PDF bins per axis, ...
+MC_LIMITS: dict[str, float] = dict(_native.MC_LIMITS)
 
 _D = _native.DEFAULTS
 _SEC, _STR, _BIT, _PAR = _D["Section"], _D["DrillString"], _D["BitRock"], _D["Params"]
@@ -489,7 +492,7 @@ def _mc_args(
     paper_stick_band_rad_s: float,
 ) -> _McArgs:
     """The checked positional arguments of the native Monte Carlo functions (after ``params``)."""
-    n_samples = _check_int("n_samples", n_samples, 1, 10**8)
+    n_samples = _check_int("n_samples", n_samples, 1, int(MC_LIMITS["n_samples"]))
     seed = _check_int("seed", seed, 0, _SEED_MAX)
     record_every = _check_int("record_every", record_every, 1, 10**9)
     if isinstance(snapshot_times_s, (str, bytes)) or not hasattr(snapshot_times_s, "__iter__"):
@@ -502,10 +505,10 @@ def _mc_args(
         grid = (
             _check_float("pdf_grid.q_min_rad", pdf_grid.q_min_rad, -math.inf),
             _check_float("pdf_grid.q_max_rad", pdf_grid.q_max_rad, -math.inf),
-            _check_int("pdf_grid.n_q", pdf_grid.n_q, 1, 100_000),
+            _check_int("pdf_grid.n_q", pdf_grid.n_q, 1, int(MC_LIMITS["pdf_bins"])),
             _check_float("pdf_grid.u_min_rad_s", pdf_grid.u_min_rad_s, -math.inf),
             _check_float("pdf_grid.u_max_rad_s", pdf_grid.u_max_rad_s, -math.inf),
-            _check_int("pdf_grid.n_u", pdf_grid.n_u, 1, 100_000),
+            _check_int("pdf_grid.n_u", pdf_grid.n_u, 1, int(MC_LIMITS["pdf_bins"])),
         )
     window = None
     if path_window_s is not None:

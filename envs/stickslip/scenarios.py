@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .env import EnvConfig, make_config
-from .model import DrillString, Section
+from .model import DrillString
 
 __all__ = ["Scenario", "SCENARIOS", "config", "scenario", "register"]
 
@@ -72,8 +72,8 @@ SUITE_EPISODES: dict[str, Any] = dict(
     start_rest_probability=0.2,
 )
 
-_PIPE = Section(length_m=1000.0, outer_diameter_m=0.127, inner_diameter_m=0.095, n_elements=20)
-_COLLAR = Section(length_m=200.0, outer_diameter_m=0.2286, inner_diameter_m=0.0762, n_elements=10)
+#: The paper's 1000 m of 5" drill pipe (20 elements) and 200 m of collars (10): the default string, from Rust.
+_PIPE, _COLLAR = DrillString().sections
 #: 5000 m of 5" drill pipe (50 m elements) over 200 m of collars: f₁ = 0.10 Hz.
 DEEP_STRING = DrillString(sections=(dataclasses.replace(_PIPE, length_m=5000.0, n_elements=100), _COLLAR))
 

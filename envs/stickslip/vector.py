@@ -70,12 +70,8 @@ class NativeBatch:
     def reset(self, idx: NDArray[np.int64], seeds: Sequence[int | None], options: Sequence[dict[str, Any] | None]) -> None:
         """Reset environments ``idx`` (seeding a sub-env's generator where its seed is given)."""
         k = len(idx)
-        seed_col = np.zeros(k, np.uint64)
         warm = np.zeros((k, 2))
-        fric = np.zeros((k, 4))
-        starts = np.zeros((k, 3))
-        formations = []
-        kinds = []
+        resets = []
         for j, i in enumerate(idx):
             s = seeds[j]
             if s is not None or self.rngs[i] is None:
@@ -85,18 +81,16 @@ class NativeBatch:
                 cfg = episode_config(self.rngs[i], cfg)
                 self.engines[i] = _native.EnvBatch(cfg, 1)
             r = draw_reset(self.rngs[i], cfg, options[j])
-            seed_col[j], warm[j], fric[j], starts[j] = r.seed, r.warm_action, r.friction, r.start
-            formations.append(r.formations)
-            kinds.append(r.kind)
+            warm[j] = r.warm_action
+            resets.append(r)
         if self.engine is None:  # per_env: one engine per sub-env
             one = np.zeros(1, np.int64)
             for j, i in enumerate(idx):
-                self.engines[i].reset(one, seed_col[j:j + 1], warm[j:j + 1], fric[j:j + 1], self.obs[i:i + 1],
-                                      self.info[i:i + 1], starts[j:j + 1], [formations[j]])
+                self.engines[i].reset(one, [resets[j]], self.obs[i:i + 1], self.info[i:i + 1])
         else:
-            self.engine.reset(np.asarray(idx, np.int64), seed_col, warm, fric, self.obs, self.info, starts, formations)
+            self.engine.reset(np.asarray(idx, np.int64), resets, self.obs, self.info)
         for j, i in enumerate(idx):
-            self.start_kind[i] = kinds[j]
+            self.start_kind[i] = resets[j].kind
         self.t[idx] = 0
         self.clipped[idx] = 0
         self.warm[idx] = warm

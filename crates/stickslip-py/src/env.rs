@@ -8,8 +8,8 @@ use pyo3::types::PyDict;
 use stickslip_core::env::{DriveMode, EnvConfig, IntervalOut, ResetSpec, EPISODE, INFO};
 use stickslip_core::Friction;
 
-use crate::convert::from_py;
-use crate::errors::invalid;
+use crate::convert::{from_py, Field};
+use crate::errors::{invalid, wrong_type};
 use crate::work::{run_detached, run_work};
 
 /// Validate an `EnvConfig` completely, including the time step's stability.
@@ -33,6 +33,47 @@ fn write_row(row: &mut [f64], o: &IntervalOut) {
     for (dst, (_, get)) in row.iter_mut().zip(INFO.iter()) {
         *dst = get(o);
     }
+}
+
+/// An attribute of a record, or a TypeError naming the record and the attribute.
+fn attr<'py>(o: &Bound<'py, PyAny>, path: &str, name: &str) -> PyResult<Bound<'py, PyAny>> {
+    o.getattr(name).map_err(|_| wrong_type(path, &format!("a record with the attribute '{name}'"), o))
+}
+
+/// A reset's friction coefficients, by the names `BitRock` gives them.
+fn friction(o: &Bound<'_, PyAny>, path: &str) -> PyResult<Friction> {
+    let get = |name: &str| f64::get(&attr(o, path, name)?, &format!("{path}.{name}"));
+    Ok(Friction::new(get("mu_static")?, get("mu_sb")?, get("mu_cb")?, get("gamma_b_s_per_rad")?))
+}
+
+/// One environment's start, read by attribute (`stickslip.env.Reset`).
+fn reset_spec(o: &Bound<'_, PyAny>, path: &str) -> PyResult<ResetSpec> {
+    let py = o.py();
+    let p = |name: &str| format!("{path}.{name}");
+    let seed_v = attr(o, path, "seed")?;
+    let seed: u64 = seed_v.extract().map_err(|_| wrong_type(&p("seed"), "an integer in [0, 2**64)", &seed_v))?;
+    let (a0, a1) = <(f64, f64)>::get(&attr(o, path, "warm_action")?, &p("warm_action"))?;
+    let mut spec = ResetSpec::new(seed, [a0, a1], friction(&attr(o, path, "friction")?, &p("friction"))?);
+    let wi = attr(o, path, "warmup_intervals")?;
+    if !wi.is_none() {
+        let n = usize::get(&wi, &p("warmup_intervals"))?;
+        if n > 1_000_000_000 {
+            return Err(invalid(py, &p("warmup_intervals"), n as f64, "must be None or an integer in [0, 1e9]"));
+        }
+        spec.warmup_intervals = Some(n);
+    }
+    spec.warmup_drive = DriveMode::get(&attr(o, path, "warmup_drive")?, &p("warmup_drive"))?;
+    spec.cutting_scale = f64::get(&attr(o, path, "cutting_scale")?, &p("cutting_scale"))?;
+    let fs = attr(o, path, "formations")?;
+    let it = fs.try_iter().map_err(|_| wrong_type(&p("formations"), "a sequence of FormationChange", &fs))?;
+    for (r, f) in it.enumerate() {
+        let (f, fp) = (f?, format!("{path}.formations[{r}]"));
+        let at = usize::get(&attr(&f, &fp, "interval")?, &format!("{fp}.interval"))? as u64;
+        let fr = friction(&attr(&f, &fp, "friction")?, &format!("{fp}.friction"))?;
+        let scale = f64::get(&attr(&f, &fp, "cutting_scale")?, &format!("{fp}.cutting_scale"))?;
+        spec.formations.push((at, fr, scale));
+    }
+    Ok(spec)
 }
 
 /// `num_envs` drilling environments stepped in Rust (one control interval per
@@ -93,114 +134,46 @@ impl EnvBatch {
         self.inner.model().setpoints([a0, a1])
     }
 
-    /// Reset environments `idx` (warm-ups in parallel, GIL released).
-    /// `friction` rows are (mu_static, mu_sb, mu_cb, gamma_b_s_per_rad), checked
-    /// as `BitRock` checks them; `starts` rows are (warm-up intervals, -1 for the
-    /// config's; the warm-up drive's index in DRIVE_MODES; the cutting-torque factor);
-    /// `formations[j]` has rows (interval of the episode, mu_static, mu_sb, mu_cb,
-    /// gamma_b_s_per_rad, cutting-torque factor). Writes the first observations into
+    /// Reset environments `idx` (warm-ups in parallel, GIL released), `resets[j]` being
+    /// environment `idx[j]`'s start, read by attribute as `stickslip.env.Reset` has them:
+    /// `seed`, `warm_action` (a pair), `friction` (`mu_static`, `mu_sb`, `mu_cb`,
+    /// `gamma_b_s_per_rad`, checked as `BitRock` checks them), `warmup_intervals` (None: the
+    /// config's warm-up; 0: at rest), `warmup_drive` (a name of DRIVE_MODES), `cutting_scale`
+    /// and `formations` (each with `interval`, the control interval of the episode at whose
+    /// start it applies, `friction` and `cutting_scale`). Writes the first observations into
     /// rows `idx` of `obs` and info into rows of `info`.
-    #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (idx, seeds, warm_actions, friction, obs, info, starts=None, formations=None))]
     fn reset(
         slf: &Bound<'_, Self>,
         py: Python<'_>,
         idx: PyReadonlyArray1<'_, i64>,
-        seeds: PyReadonlyArray1<'_, u64>,
-        warm_actions: PyReadonlyArray2<'_, f64>,
-        friction: PyReadonlyArray2<'_, f64>,
+        resets: &Bound<'_, PyAny>,
         mut obs: PyReadwriteArray2<'_, f32>,
         mut info: PyReadwriteArray2<'_, f64>,
-        starts: Option<PyReadonlyArray2<'_, f64>>,
-        formations: Option<Vec<PyReadonlyArray2<'_, f64>>>,
     ) -> PyResult<()> {
         let mut this = slf.try_borrow_mut().map_err(|_| shared())?;
         let this = &mut *this;
         let idx = idx.as_slice()?.to_vec();
-        let seeds = seeds.as_slice()?;
-        let wa = warm_actions.as_array();
-        let fr = friction.as_array();
         let k = idx.len();
-        if seeds.len() != k || wa.shape() != [k, 2] || fr.shape() != [k, 4] {
-            return Err(PyValueError::new_err("reset: idx, seeds, warm_actions (k, 2) and friction (k, 4) must agree"));
+        let resets: Vec<Bound<'_, PyAny>> = match resets.try_iter() {
+            Ok(it) => it.collect::<PyResult<_>>()?,
+            Err(_) => return Err(wrong_type("resets", "a sequence of stickslip.env.Reset", resets)),
+        };
+        if resets.len() != k {
+            return Err(PyValueError::new_err(format!("reset: {k} indices but {} resets", resets.len())));
         }
         if obs.as_array().shape() != [this.num_envs, this.obs_dim]
             || info.as_array().shape() != [this.num_envs, INFO.len()]
         {
             return Err(PyValueError::new_err("reset: the obs or info buffer has the wrong shape"));
         }
-        let starts = starts.as_ref().map(|a| a.as_array());
-        if let Some(st) = &starts {
-            if st.shape() != [k, 3] {
-                return Err(PyValueError::new_err(format!(
-                    "reset: starts must have shape ({k}, 3), got {:?}",
-                    st.shape()
-                )));
-            }
-        }
-        if let Some(f) = &formations {
-            if f.len() != k {
-                return Err(PyValueError::new_err(format!("reset: formations must hold {k} arrays, got {}", f.len())));
-            }
-        }
         let mut specs = Vec::with_capacity(k);
         let mut uidx = Vec::with_capacity(k);
-        for j in 0..k {
-            let i = idx[j];
+        for (j, (&i, r)) in idx.iter().zip(&resets).enumerate() {
             if i < 0 || i as usize >= this.num_envs {
                 return Err(PyValueError::new_err(format!("env index {i} is out of range [0, {})", this.num_envs)));
             }
             uidx.push(i as usize);
-            let mut spec = ResetSpec::new(
-                seeds[j],
-                [wa[[j, 0]], wa[[j, 1]]],
-                Friction::new(fr[[j, 0]], fr[[j, 1]], fr[[j, 2]], fr[[j, 3]]),
-            );
-            if let Some(st) = &starts {
-                let n = st[[j, 0]];
-                if n >= 0.0 {
-                    if !(n.fract() == 0.0 && n <= 1e9) {
-                        return Err(invalid(py, "starts[:, 0] (warm-up intervals)", n, "must be -1 or a whole number"));
-                    }
-                    spec.warmup_intervals = Some(n as usize);
-                }
-                let d = st[[j, 1]];
-                spec.warmup_drive = match DriveMode::NAMES.get(d as usize) {
-                    Some(name) if d.fract() == 0.0 && d >= 0.0 => {
-                        DriveMode::from_name(name).unwrap_or(DriveMode::StiffPi)
-                    }
-                    _ => {
-                        return Err(invalid(
-                            py,
-                            "starts[:, 1] (warm-up drive)",
-                            d,
-                            format!("must index {:?}", DriveMode::NAMES),
-                        ))
-                    }
-                };
-                spec.cutting_scale = st[[j, 2]];
-            }
-            if let Some(f) = &formations {
-                let a = f[j].as_array();
-                if a.ndim() != 2 || (a.shape()[0] > 0 && a.shape()[1] != 6) {
-                    return Err(PyValueError::new_err(format!(
-                        "reset: formations[{j}] must have shape (n, 6), got {:?}",
-                        a.shape()
-                    )));
-                }
-                for r in 0..a.shape()[0] {
-                    let at = a[[r, 0]];
-                    if !(at >= 0.0 && at.fract() == 0.0 && at < 1e15) {
-                        return Err(invalid(py, "formations[:, 0] (interval)", at, "must be a whole number >= 0"));
-                    }
-                    spec.formations.push((
-                        at as u64,
-                        Friction::new(a[[r, 1]], a[[r, 2]], a[[r, 3]], a[[r, 4]]),
-                        a[[r, 5]],
-                    ));
-                }
-            }
-            specs.push(spec);
+            specs.push(reset_spec(r, &format!("resets[{j}]"))?);
         }
         let work = k as f64 * this.inner.warmup_work();
         let inner = &mut this.inner;

@@ -87,6 +87,12 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::monte_carlo_merge, m)?)?;
     m.add_function(wrap_pyfunction!(sim::simd_path, m)?)?;
     m.add("MC_CHUNK_SAMPLES", core::montecarlo::CHUNK)?;
+    let limits = PyDict::new(py);
+    limits.set_item("n_samples", core::montecarlo::MAX_SAMPLES)?;
+    limits.set_item("pdf_bins", core::montecarlo::MAX_PDF_BINS)?;
+    limits.set_item("pdf_cells", core::montecarlo::MAX_PDF_CELLS)?;
+    limits.set_item("kept_values", core::montecarlo::MAX_KEPT_VALUES)?;
+    m.add("MC_LIMITS", limits)?;
     m.add_function(wrap_pyfunction!(sim::severity_index, m)?)?;
     m.add_function(wrap_pyfunction!(layout, m)?)?;
     m.add_function(wrap_pyfunction!(env::check_env_config, m)?)?;

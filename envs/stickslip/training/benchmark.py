@@ -209,7 +209,7 @@ def evaluate_task(name: str, tuning: dict[str, Any], n_ep: int, runs: list[tuple
                           cfg.speed_max_rad_s))
         w = float(np.clip(np.mean([r.metrics["wob_n"].mean() for r in ppo]), cfg.wob_min_n, cfg.wob_max_n))
         at = []
-        for fam in ("fixed", "soft_speed", "z_torque", "torque_feedback"):
+        for fam in E.SETPOINT_FAMILIES:
             ch = dict(tuning["families"][fam], speed_rad_s=s, wob_n=w)
             at.append(E.tuned_controller(ch, cfg, f"{fam} at PPO's set-point ({s:.1f} rad/s, {w / 1e3:.0f} kN)"))
         results += E.evaluate(at, cfg, n_ep)
