@@ -3,9 +3,17 @@ site_description: A fast finite-element simulator of drill-string torsional stic
 docs_dir: docs
 site_dir: site
 strict: true
+# only the pages and what they show are published: not the build's hooks, logs or raw data files
+exclude_docs: |
+  *.py
+  *.log
+  *.json
+  *.csv
 
 theme:
   name: material
+  # the system's fonts: the site loads nothing from another host (no Google Fonts)
+  font: false
   features:
     - navigation.sections
     - navigation.top
@@ -21,12 +29,15 @@ nav:
       - envs/index.md
       - stickslip/DrillString-v0: envs/drillstring-v0.md
       - The scenario suite: envs/scenarios.md
-  - The benchmark suite: suite.md
-  # docs/hooks.py adds "Benchmark leaderboard: benchmark/leaderboard.md" here once that generated file exists
-  - "Earlier benchmark (DrillString-v0)": benchmark/report.md
-  - Training with other libraries: other-libraries.md
-  - Training with RLlib: rllib.md
-  - Running on a cluster: cluster.md
+  - Benchmark:
+      - The benchmark suite: suite.md
+      # docs/hooks.py drops this entry while the generated file does not exist
+      - Leaderboard: benchmark/leaderboard.md
+      - "Earlier benchmark (DrillString-v0)": benchmark/report.md
+  - Training and scale-out:
+      - Training with other libraries: other-libraries.md
+      - Training with RLlib: rllib.md
+      - Running on a cluster: cluster.md
   - API reference:
       - api/index.md
       - stickslip.model: api/model.md
@@ -50,10 +61,9 @@ markdown_extensions:
   - pymdownx.highlight
   - pymdownx.superfences
 
-# MathJax renders the equations (loaded by the browser; offline, the TeX source shows)
-extra_javascript:
-  - javascripts/mathjax.js
-  - https://unpkg.com/mathjax@3/es5/tex-mml-chtml.js
+# the equations are converted to MathML at build time (docs/hooks.py, latex2mathml): no script, no CDN
+extra_css:
+  - stylesheets/extra.css
 
 hooks:
   - docs/hooks.py
@@ -75,6 +85,11 @@ plugins:
             show_signature_annotations: true
             separate_signature: true
             filters: ["!^_"]
+            # the config dataclasses' defaults are expressions reading _native.DEFAULTS: docs/hooks.py
+            # tables every field with its value instead (ConfigTables, a griffe extension)
+            show_attribute_values: false
+            extensions:
+              - docs/hooks.py:ConfigTables
 
 validation:
   omitted_files: warn

@@ -67,17 +67,27 @@ class TopDrive:
     """
 
     mode: DriveMode = _TD['mode']
+    """The speed controller, one of ``DRIVE_MODES`` (see the class docstring)."""
     inertia_kg_m2: float = _TD['inertia_kg_m2']
     """J_td, kg·m²."""
     torque_limit_nm: float = _TD['torque_limit_nm']
+    """The motor torque saturates at ± this, N·m."""
     stiff_kp_impedances: float = _TD['stiff_kp_impedances']
+    """``stiff_pi``: K_p in units of the top section's impedance ζ."""
     stiff_ki_per_s2: float = _TD['stiff_ki_per_s2']
+    """``stiff_pi``: K_i in units of J_td, 1/s²."""
     soft_kp_impedances: float = _TD['soft_kp_impedances']
+    """``soft_speed``: K_p in units of ζ."""
     soft_tuning_hz: float = _TD['soft_tuning_hz']
+    """``soft_speed``: the tuning frequency f_t of K_i = (2π f_t)² J_td, Hz (0: the string's first natural frequency)."""
     ztorque_kappa: float = _TD['ztorque_kappa']
+    """``z_torque``: κ, the share of the estimated torque fed back."""
     ztorque_highpass_s: float = _TD['ztorque_highpass_s']
+    """``z_torque``: time constant of the torque estimate's high-pass, s."""
     feedback_gain: float = _TD['feedback_gain']
+    """``torque_feedback``: k, the gain on (T − T̄)/ζ."""
     feedback_lowpass_s: float = _TD['feedback_lowpass_s']
+    """``torque_feedback``: time constant of the low-pass mean T̄, s."""
 
 
 @dataclass(frozen=True)
@@ -88,9 +98,13 @@ class RateOfPenetration:
     stuck). MSE (Teale) uses the bit area π D²/4."""
 
     bit_diameter_m: float = _ROP['bit_diameter_m']
+    """Bit diameter D, m (8½" by default)."""
     depth_of_cut_ref_m: float = _ROP['depth_of_cut_ref_m']
+    """Depth of cut per revolution at ``wob_ref_n``, m."""
     wob_ref_n: float = _ROP['wob_ref_n']
+    """The WOB of ``depth_of_cut_ref_m``, N."""
     wob_threshold_n: float = _ROP['wob_threshold_n']
+    """No cutting below this WOB, N."""
 
 
 @dataclass(frozen=True)
@@ -98,9 +112,13 @@ class RewardWeights:
     """Weights of the reward terms (see :class:`DrillStringEnv`)."""
 
     rop: float = _RW['rop']
+    """Weight of ROP/ROP_max."""
     oscillation: float = _RW['oscillation']
+    """Weight of the mean |Ω_bit − Ω_surface|/speed_max_rad_s."""
     stick: float = _RW['stick']
+    """Weight of the share of the interval with the bit stuck."""
     action_change: float = _RW['action_change']
+    """Weight of |a − a_prev|²."""
 
 
 @dataclass(frozen=True)
@@ -108,24 +126,32 @@ class EnvConfig:
     """Configuration of the drilling environment (SI units). Validated on construction."""
 
     string: DrillString = field(default_factory=lambda: DrillString(tuple(Section(**x) for x in _ENV["string"]["sections"]), _ENV["string"]["tip_inertia_kg_m2"]))
+    """The drill string (default: the paper's, Table 1)."""
     bit: BitRock = field(default_factory=lambda: BitRock(**_ENV["bit"]))
     """The paper's bit-rock law; ``bit.wob_n`` is the reference WOB W_0 by which the
     bit torque is scaled (T × W/W_0)."""
     alpha_per_s: float = _ENV['alpha_per_s']
+    """α of the Rayleigh damping C = αM + βK, 1/s."""
     beta_s: float = _ENV['beta_s']
+    """β of the Rayleigh damping C = αM + βK, s."""
     dt_s: float = _ENV['dt_s']
+    """Finite-element time step, s; must be below the stability limit 2/ω_max."""
     drive: TopDrive = field(default_factory=TopDrive)
+    """The top drive and its speed controller."""
     wob_time_constant_s: float = _ENV['wob_time_constant_s']
     """First-order lag of the WOB behind its command, s."""
     rop: RateOfPenetration = field(default_factory=RateOfPenetration)
+    """The bit's depth-of-cut law (ROP and MSE)."""
     control_interval_s: float = _ENV['control_interval_s']
     """Simulated time per env step, s (a whole number of ``dt_s``)."""
     episode_s: float = _ENV['episode_s']
     """Episode length, s (``episode_s / control_interval_s`` steps, then ``truncated``)."""
     speed_min_rad_s: float = _ENV['speed_min_rad_s']
+    """Surface speed of action[0] = −1, rad/s."""
     speed_max_rad_s: float = _ENV['speed_max_rad_s']
     """action[0] ∈ [−1, 1] maps linearly to [speed_min, speed_max] rad/s (29–143 rpm)."""
     wob_min_n: float = _ENV['wob_min_n']
+    """WOB of action[1] = −1, N."""
     wob_max_n: float = _ENV['wob_max_n']
     """action[1] ∈ [−1, 1] maps linearly to [wob_min, wob_max] N."""
     noise_correlation_s: float = _ENV['noise_correlation_s']
@@ -134,9 +160,11 @@ class EnvConfig:
     """"surface": rig measurements only; "full": also the downhole mean bit speed; "telemetry": the
     downhole mean, min and max bit speed of each period (a mud-pulse summary)."""
     downhole_delay_s: float = _ENV['downhole_delay_s']
+    """Age of the downhole channel's value when it is observed, s."""
     downhole_period_s: float = _ENV['downhole_period_s']
     """The downhole channel is the mean bit speed over each period, available after the delay."""
     reward: RewardWeights = field(default_factory=RewardWeights)
+    """The weights of the reward's four terms."""
     warmup_s: float = _ENV['warmup_s']
     """Warm-up from rest at the reset setting under the stiff PI drive, s."""
     metrics_start_s: float = _ENV['metrics_start_s']
@@ -144,6 +172,7 @@ class EnvConfig:
     MSE, peaks) cover the episode from this time on, s, so that they measure the
     controller's steady state, not its way out of the start; must be below ``episode_s``."""
     warmup_speed_action: tuple[float, float] = _ENV['warmup_speed_action']
+    """Range of the warm-up's speed action (a pair in [−1, 1])."""
     warmup_wob_action: tuple[float, float] = _ENV['warmup_wob_action']
     """The reset setting is drawn uniformly from these action ranges (where stick-slip develops)."""
     randomize_friction: bool = _ENV['randomize_friction']
@@ -168,7 +197,9 @@ class EnvConfig:
     start_rest_probability: float = _ENV['start_rest_probability']
     """Probability of a start at rest (no warm-up); the rest start in developed stick-slip."""
     smooth_speed_action: tuple[float, float] = _ENV['smooth_speed_action']
+    """Range of the smooth start's speed action (a pair in [−1, 1])."""
     smooth_wob_action: tuple[float, float] = _ENV['smooth_wob_action']
+    """Range of the smooth start's WOB action (a pair in [−1, 1])."""
     formation_change_rate_per_s: float = _ENV['formation_change_rate_per_s']
     """Unannounced formation changes within an episode: mean number per second (Poisson); 0 for none."""
     formation_mu_static_range: tuple[float, float] = _ENV['formation_mu_static_range']

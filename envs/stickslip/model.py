@@ -127,6 +127,7 @@ class DrillString:
     """The string, sections listed from the top to the bit. Default: Table 1 of the paper."""
 
     sections: tuple[Section, ...] = (PAPER_PIPE, PAPER_COLLAR)
+    """The sections from the top to the bit (default: Table 1, 1000 m of 5" pipe over 200 m of 9" collars)."""
     tip_inertia_kg_m2: float = _STR["tip_inertia_kg_m2"]
     """A lumped inertia at the bit node, kg·m² (0 in the paper)."""
 
@@ -210,7 +211,9 @@ class Params:
     """Everything a simulation needs. Defaults: the paper's Tables 1-2 (as reconstructed)."""
 
     string: DrillString = field(default_factory=DrillString)
+    """The drill string (default: Table 1)."""
     bit: BitRock = field(default_factory=BitRock)
+    """The bit-rock law (default: Table 2, the paper's stick law)."""
     rock_speed_rad_s: float = _PAR['rock_speed_rad_s']
     """ω: the rock's rotary speed in the paper's frame, rad/s (10 rad/s = 95.5 rpm)."""
     alpha_per_s: float = _PAR['alpha_per_s']
