@@ -81,7 +81,7 @@ class TopDrive:
     soft_tuning_hz: float = _TD['soft_tuning_hz']
     """``soft_speed``: the tuning frequency f_t of K_i = (2π f_t)² J_td, Hz (0: the string's first natural frequency)."""
     ztorque_kappa: float = _TD['ztorque_kappa']
-    """``z_torque``: κ, the share of the estimated torque fed back."""
+    """``z_torque``: κ, the gain on the high-passed torque estimate T̂_hp/ζ."""
     ztorque_highpass_s: float = _TD['ztorque_highpass_s']
     """``z_torque``: time constant of the torque estimate's high-pass, s."""
     feedback_gain: float = _TD['feedback_gain']
