@@ -10,7 +10,7 @@ This file is not published (``exclude_docs`` in ``mkdocs.yml``); ``tests/test_do
 
   - a line ``<!-- gen: NAME ARGS -->`` is replaced by the table :data:`GENERATORS` makes
     (``fields EnvConfig``, ``env-card stickslip/Paper-v0``, ``scenarios``,
-    ``scenario-fields DeepWell``, ``observations``, ``info-keys``, ``episode-keys``,
+    ``scenario-fields DeepWell``, ``history DeepWell``, ``observations``, ``info-keys``, ``episode-keys``,
     ``drive-modes``);
   - ``{{ EnvConfig.warmup_s }}`` (a dotted path into ``DEFAULTS``) or
     ``{{ scenario DeepWell.wob_min_n }}`` inside text is replaced by the value.
@@ -49,7 +49,7 @@ _RST_ROLE = re.compile(r":(?:py:)?(?:class|func|meth|mod|attr|data|exc|obj|const
 _LINK = re.compile(r"\[([^\]]+)\]\((?:\.\./)?" + re.escape(LEADERBOARD) + r"\)")
 _GEN = re.compile(r"^<!-- gen: *([\w-]+)((?: +[^ >]+)*) *-->$", re.M)
 _README_BLOCK = re.compile(r"^(<!-- gen: *([\w-]+)((?: +[^ >]+)*) *-->)\n.*?^<!-- /gen -->$", re.M | re.S)
-_VALUE = re.compile(r"\{\{ *(scenario +)?([\w.\[\]]+) *\}\}")
+_VALUE = re.compile(r"\{\{ *(?:(scenario|derived) +)?([\w.\[\]]+) *\}\}")
 
 
 # ----------------------------------------------------------------------------- the code's facts
@@ -113,8 +113,9 @@ def field_docs(cls_name: str) -> dict[str, str]:
 # ----------------------------------------------------------------------------- formatting
 
 
-def fmt(v: Any) -> str:
-    """A value as code would write it, compactly: 0.002, 7.9e10, (0.25, 0.35), "full", True."""
+def fmt(v: Any, prose: bool = False) -> str:
+    """A value as code would write it, compactly: 0.002, 7.9e10, (0.25, 0.35), "full", True;
+    in ``prose`` a whole number without its ".0" (60, not 60.0)."""
     if isinstance(v, bool):
         return str(v)
     if isinstance(v, int):
@@ -123,7 +124,7 @@ def fmt(v: Any) -> str:
         if math.isinf(v):
             return "inf" if v > 0 else "-inf"
         if v.is_integer() and abs(v) < 1e5:
-            return f"{v:.1f}"
+            return f"{v:.0f}" if prose else f"{v:.1f}"
         if v != 0 and not 1e-4 <= abs(v) < 1e5:
             mantissa, exp = f"{v:.6e}".split("e")
             return mantissa.rstrip("0").rstrip(".") + "e" + str(int(exp))
@@ -131,7 +132,7 @@ def fmt(v: Any) -> str:
     if isinstance(v, str):
         return f'"{v}"'
     if isinstance(v, (list, tuple)):
-        return "(" + ", ".join(fmt(x) for x in v) + ")"
+        return "(" + ", ".join(fmt(x, prose) for x in v) + ")"
     return str(v)
 
 
@@ -197,17 +198,20 @@ def _class_of(value: Any) -> str | None:
 
 def describe(value: Any) -> str:
     """A default for a table cell: a value, or a nested part as its class with what differs."""
+    return f"`{_code(value)}`" + (" (the paper's)" if value == _native().DEFAULTS["DrillString"] else "")
+
+
+def _code(value: Any) -> str:
+    """A value as the code that makes it: a nested part as its class with the fields that differ
+    from that class's defaults (a section with every field its defaults do not give)."""
+    if isinstance(value, list) and value and all(_class_of(v) == "Section" for v in value):
+        return "(" + ", ".join(_code(v) for v in value) + ")"
     name = _class_of(value)
-    if name is None and isinstance(value, list) and value and all(_class_of(v) == "Section" for v in value):
-        return "(" + ", ".join(describe(v) for v in value) + ")"
     if name is None:
-        return f"`{fmt(value)}`"
+        return fmt(value)
     base = _native().DEFAULTS.get(name, {})
-    diff = {k: v for k, v in value.items() if k not in base or base[k] != v}
-    if name == "DrillString" and value == _native().DEFAULTS["DrillString"]:
-        return "`DrillString()` (the paper's)"
-    inner = ", ".join(f"{k}={fmt(v) if _class_of(v) is None and not isinstance(v, list) else '…'}" for k, v in diff.items())
-    return f"`{name}({inner})`"
+    inner = ", ".join(f"{k}={_code(v)}" for k, v in value.items() if k not in base or base[k] != v)
+    return f"{name}({inner})"
 
 
 # ----------------------------------------------------------------------------- generators
@@ -239,7 +243,7 @@ def _card(env: Any) -> dict[str, str]:
     return {
         "Action space": f"`{env.action_space}`",
         "Observation space": f'`{env.observation_space}` (`observation="{cfg.observation}"`)',
-        "Episode": f"{steps} steps of {fmt(cfg.control_interval_s)} s ({fmt(cfg.episode_s)} s), never terminated, "
+        "Episode": f"{steps} steps of {fmt(cfg.control_interval_s, True)} s ({fmt(cfg.episode_s, True)} s), never terminated, "
         "then truncated",
     }
 
@@ -267,21 +271,32 @@ def _scenario(name: str) -> Any:
     return _package().scenarios.scenario(name)
 
 
+def _plain(x: Any) -> Any:
+    """A dataclass as the plain data ``DEFAULTS`` holds (dicts, lists for tuples)."""
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        x = dataclasses.asdict(x)
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    return x
+
+
 def _differences(cfg: Any) -> dict[str, Any]:
     """The fields of ``cfg`` that differ from ``EnvConfig()``, as plain data."""
-    base = dataclasses.asdict(_package().EnvConfig())
-    mine = dataclasses.asdict(cfg)
-    return {k: v for k, v in mine.items() if v != base[k]}
+    base = _plain(_package().EnvConfig())
+    return {k: v for k, v in _plain(cfg).items() if v != base[k]}
 
 
 def _string_summary(cfg: Any) -> str:
     s = cfg.string
-    f1 = _package().natural_frequencies(s).frequencies_hz[0]
-    parts = " + ".join(f"{fmt(x.length_m)} m" for x in s.sections)
+    f1 = _package().natural_frequencies(s).frequency_hz[0]
+    parts = " + ".join(f"{fmt(x.length_m, True)} m" for x in s.sections)
     lo, hi = cfg.pipe_length_range_m
     if (lo, hi) != (0.0, 0.0):
-        return f"first section {fmt(lo)}–{fmt(hi)} m drawn per episode (then + {fmt(s.sections[-1].length_m)} m)"
-    return f"{parts} (f₁ = {f1:.2f} Hz)"
+        rest = " + ".join(f"{fmt(x.length_m, True)} m" for x in s.sections[1:])
+        return f"{fmt(lo, True)}–{fmt(hi, True)} m drawn per episode + {rest}"
+    return f"{parts} (f₁ = {f1:.3g} Hz)"
 
 
 def scenarios_table() -> str:
@@ -290,7 +305,7 @@ def scenarios_table() -> str:
     for s in _package().SCENARIOS.values():
         c = s.config
         obs = f'`"{c.observation}"` ({_native().OBS_DIMS[c.observation]})'
-        ep = f"{fmt(c.episode_s)} s, metrics from {fmt(c.metrics_start_s)} s"
+        ep = f"{fmt(c.episode_s, True)} s, metrics from {fmt(c.metrics_start_s, True)} s"
         rows.append(f"| `{s.id}` | {_string_summary(c)} | {obs} | {ep} | {_doc_md(s.summary)} |")
     return "\n".join(rows)
 
@@ -298,12 +313,17 @@ def scenarios_table() -> str:
 def scenario_fields(name: str) -> str:
     """The fields of one scenario that differ from ``EnvConfig()``, with both values."""
     s = _scenario(name)
-    base = dataclasses.asdict(_package().EnvConfig())
+    base = _plain(_package().EnvConfig())
     rows = ["| field | value | `EnvConfig()` | unit |", "|---|---|---|---|"]
     docs = field_docs("EnvConfig")
     for k, v in _differences(s.config).items():
         rows.append(f"| `{k}` | {describe(v)} | {describe(base[k])} | {unit(k, docs.get(k, ''))} |")
     return "\n".join(rows)
+
+
+def history(name: str) -> str:
+    """A scenario's version history (``Scenario.history``)."""
+    return "**Version history.** " + " ".join(_doc_md(h) for h in _scenario(name).history)
 
 
 def observations_table() -> str:
@@ -348,6 +368,7 @@ GENERATORS: dict[str, Callable[..., str]] = {
     "env-card": env_card,
     "scenarios": scenarios_table,
     "scenario-fields": scenario_fields,
+    "history": history,
     "observations": observations_table,
     "info-keys": info_keys,
     "episode-keys": episode_keys,
@@ -367,18 +388,45 @@ def value(path: str, scenario: bool = False) -> str:
     ``{{ scenario DeepWell.wob_min_n }}`` (a field of a scenario's config), formatted."""
     head, _, rest = path.partition(".")
     if scenario:
-        obj: Any = dataclasses.asdict(_scenario(head).config)
+        obj: Any = _plain(_scenario(head).config)
     else:
         obj = _native().DEFAULTS[head]
-    for part in re.findall(r"[^.\[\]]+", rest):
-        obj = obj[int(part)] if isinstance(obj, list) else obj[part]
-    return fmt(obj).strip('"')
+    try:
+        for part in re.findall(r"[^.\[\]]+", rest):
+            obj = obj[int(part)] if isinstance(obj, (list, tuple)) else obj[part]
+    except (KeyError, IndexError, ValueError, TypeError) as e:
+        raise KeyError(f"{{{{ {'scenario ' if scenario else ''}{path} }}}} names no value ({e!r})") from e
+    return fmt(obj, prose=True).strip('"')
+
+
+def _derived() -> dict[str, Callable[[], str]]:
+    pkg = _package()
+    return {
+        # the central-difference stability limit 2/ω_max of the default Params, ms
+        "stability_limit_ms": lambda: f"{pkg.stability_limit() * 1e3:.3g}",
+        # the first natural frequency of the default string clamped at the top, Hz
+        "f1_hz": lambda: f"{pkg.natural_frequencies().frequency_hz[0]:.3g}",
+        # the torsional impedance of the default string's top section, N·m·s/rad
+        "impedance_nms_per_rad": lambda: f"{pkg.DrillString().sections[0].impedance_nms_per_rad:.0f}",
+    }
+
+
+def derived(name: str) -> str:
+    """``{{ derived stability_limit_ms }}``: a number the code computes from the defaults."""
+    table = _derived()
+    if name not in table:
+        raise KeyError(f"{{{{ derived {name} }}}}: the derived values are {sorted(table)}")
+    return table[name]()
+
+
+def _value(kind: str | None, path: str) -> str:
+    return derived(path) if kind == "derived" else value(path, scenario=kind == "scenario")
 
 
 def render(markdown: str) -> str:
     """A page with its placeholders replaced."""
     markdown = _GEN.sub(lambda m: generate(m.group(1), *m.group(2).split()), markdown)
-    return _VALUE.sub(lambda m: value(m.group(2), scenario=bool(m.group(1))), markdown)
+    return _VALUE.sub(lambda m: _value(m.group(1), m.group(2)), markdown)
 
 
 def readme_blocks(text: str) -> list[tuple[str, str]]:
