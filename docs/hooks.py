@@ -252,6 +252,7 @@ def _card(env: Any) -> dict[str, str]:
 def _made(env_id: str) -> dict[str, str]:
     import gymnasium as gym
 
+    _package()  # registers the ids
     env = gym.make(env_id)
     try:
         return _card(env)
@@ -433,7 +434,8 @@ def readme_blocks(text: str) -> list[tuple[str, str]]:
     """The generated blocks of a README: (as written, as generated now)."""
     out = []
     for m in _README_BLOCK.finditer(text):
-        out.append((m.group(0), m.group(1) + "\n" + generate(m.group(2), *m.group(3).split()) + "\n<!-- /gen -->"))
+        table = generate(m.group(2), *m.group(3).split())
+        out.append((m.group(0), m.group(1) + "\n\n" + table + "\n\n<!-- /gen -->"))
     return out
 
 
@@ -523,6 +525,34 @@ def on_page_content(html_: str, page: Any, config: Any, files: Any) -> str:
     if page.file.src_uri == LEADERBOARD:
         html_ = '<div class="wide-tables">' + html_ + "</div>"
     return math_to_mathml(html_)
+
+
+#: What a page may not load from another host: scripts, style sheets, fonts, frames.
+_REMOTE = re.compile(
+    r"""<script[^>]+src=["']?(?:https?:)?//|<link[^>]+href=["']?(?:https?:)?//[^>]*>|<iframe[^>]+src=["']?(?:https?:)?//"""
+    r"""|@import\s+(?:url\()?["']?(?:https?:)?//|url\(["']?(?:https?:)?//""",
+    re.I,
+)
+
+
+def remote_loads(site_dir: Path) -> list[str]:
+    """Every place in a built site that loads a script, style sheet or font from another host,
+    and every published file that is not documentation (``.py``)."""
+    bad = [f"{p.relative_to(site_dir)}: published" for p in site_dir.rglob("*.py")]
+    for p in site_dir.rglob("*"):
+        if p.suffix in {".html", ".css", ".js"} and p.is_file():
+            for m in _REMOTE.finditer(p.read_text(errors="replace")):
+                tag = m.group(0)
+                if "<link" in tag.lower() and not re.search(r"rel=[\"']?(?:stylesheet|preload|preconnect|modulepreload)", tag, re.I):
+                    continue  # a plain link (the canonical URL, the repository), not a load
+                bad.append(f"{p.relative_to(site_dir)}: {tag[:120]}")
+    return bad
+
+
+def on_post_build(config: Any) -> None:
+    bad = remote_loads(Path(config["site_dir"]))
+    if bad:
+        raise RuntimeError("the site must load nothing from another host and publish only docs:\n  " + "\n  ".join(bad))
 
 
 def _rewrite_readme() -> int:

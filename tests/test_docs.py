@@ -1,0 +1,150 @@
+"""The documentation's generated tables against the code (docs/hooks.py).
+
+GitHub shows README.md without the MkDocs hook, so the README keeps copies of some generated
+tables between ``<!-- gen: ... -->`` and ``<!-- /gen -->``; these tests fail when a copy no
+longer matches the code (``python docs/hooks.py --readme`` rewrites them).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import re
+from pathlib import Path
+
+import pytest
+
+import stickslip
+from stickslip import _native
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _load_hooks():
+    spec = importlib.util.spec_from_file_location("docs_hooks", ROOT / "docs" / "hooks.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+hooks = _load_hooks()
+
+
+def test_readme_tables_match_the_code():
+    text = (ROOT / "README.md").read_text()
+    blocks = hooks.readme_blocks(text)
+    names = {re.match(r"<!-- gen: *([\w-]+)", old).group(1) for old, _ in blocks}
+    assert {"env-card", "scenarios"} <= names
+    for old, new in blocks:
+        assert old == new, f"README.md's generated block is stale (run: python docs/hooks.py --readme):\n{new}"
+
+
+def test_a_stale_readme_block_is_caught():
+    text = "<!-- gen: scenarios -->\n\n| id |\n|---|\n| `stickslip/Paper-v0` |\n\n<!-- /gen -->\n"
+    [(old, new)] = hooks.readme_blocks(text)
+    assert old != new and "stickslip/DeepWell-v0" in new
+
+
+@pytest.mark.parametrize("name", sorted(_native.DEFAULTS))
+def test_field_tables_have_every_field_with_its_default(name):
+    classes = hooks._config_classes()
+    if name not in classes:  # "simulate", "monte_carlo": options of functions, not dataclasses
+        assert name in ("simulate", "monte_carlo")
+        return
+    cls = classes[name]
+    rows = [r for r in hooks.fields_table(name).splitlines()[2:]]
+    fields = dataclasses.fields(cls)
+    assert [re.match(r"\| `(\w+)` \|", r).group(1) for r in rows] == [f.name for f in fields]
+    for f, row in zip(fields, rows):
+        if f.default is not dataclasses.MISSING and not isinstance(f.default, (tuple, str, bool)):
+            # the table shows DEFAULTS; the dataclass reads the same value from there
+            assert f"`{hooks.fmt(f.default)}`" in row, row
+        assert "lambda" not in row and "_ENV" not in row and "_TD" not in row
+
+
+def test_every_config_dataclass_is_tabled():
+    assert set(hooks._config_classes()) == {
+        "Section", "DrillString", "BitRock", "Params", "TopDrive", "RateOfPenetration", "RewardWeights", "EnvConfig",
+    }
+    for name in hooks._config_classes():
+        assert getattr(stickslip, name) is hooks._config_classes()[name]
+
+
+def test_units_and_allowed_names_come_from_the_names_and_exported_tables():
+    assert hooks.unit("stick_band_rad_s") == "rad/s"
+    assert hooks.unit("inertia_kg_m2") == "kg·m²"
+    assert hooks.unit("gamma_b_s_per_rad") == "s/rad"
+    assert hooks.unit("noise_intensity", "S of eq. 13: spectral intensity, (N·m)²·s/rad.") == "(N·m)²·s/rad"
+    row = [r for r in hooks.fields_table("TopDrive").splitlines() if r.startswith("| `mode`")][0]
+    for m in _native.DRIVE_MODES:
+        assert f'`"{m}"`' in row
+    row = [r for r in hooks.fields_table("EnvConfig").splitlines() if r.startswith("| `observation`")][0]
+    for m in _native.OBSERVATIONS:
+        assert f'`"{m}"`' in row
+
+
+def test_scenario_and_observation_tables_follow_the_code():
+    table = hooks.scenarios_table()
+    for s in stickslip.SCENARIOS.values():
+        line = [r for r in table.splitlines() if r.startswith(f"| `{s.id}` |")]
+        assert len(line) == 1
+        assert f'`"{s.config.observation}"` ({_native.OBS_DIMS[s.config.observation]})' in line[0]
+        assert f"{hooks.fmt(s.config.episode_s, True)} s" in line[0]
+    obs = hooks.observations_table()
+    for name, n in _native.OBS_DIMS.items():
+        assert f"({n},), float32)" in obs and f'`"{name}"`' in obs
+    deep = hooks.scenario_fields("DeepWell")
+    assert "| `wob_min_n` | `2e5` | `1e5` | N |" in deep
+    assert "`episode_mean_rop_m_s`" in hooks.episode_keys()
+    assert len(hooks.info_keys().splitlines()) == 2 + len(_native.INFO_KEYS)
+
+
+def test_values_in_the_text():
+    assert hooks.render("{{ simulate.paper_stick_band_rad_s }}") == hooks.fmt(
+        _native.DEFAULTS["simulate"]["paper_stick_band_rad_s"], True
+    )
+    assert hooks.render("{{ EnvConfig.warmup_s }} s") == f"{hooks.fmt(stickslip.EnvConfig().warmup_s, True)} s"
+    assert hooks.render("{{ scenario DeepWell.wob_min_n }}") == "2e5"
+    assert hooks.render("{{ DrillString.sections[0].length_m }}") == "1000"
+    with pytest.raises(KeyError, match="names no value"):
+        hooks.render("{{ EnvConfig.no_such_field }}")
+    with pytest.raises(KeyError, match="unknown generated table"):
+        hooks.render("<!-- gen: no-such-table -->")
+
+
+def test_every_page_renders_and_no_hand_copy_is_left():
+    for page in sorted((ROOT / "docs").rglob("*.md")):
+        text = page.read_text()
+        out = hooks.render(text)
+        assert "{{" not in out and "<!-- gen:" not in out, page
+    model = hooks.render((ROOT / "docs" / "model.md").read_text())
+    band = hooks.fmt(_native.DEFAULTS["simulate"]["paper_stick_band_rad_s"], True)
+    assert f"`paper_stick_band_rad_s` = {band} rad/s" in model
+
+
+def test_equations_become_mathml_offline():
+    html = '<p><span class="arithmatex">\\(\\mu_2 = \\mu_{cb} &lt; 1\\)</span></p>' \
+           '<div class="arithmatex">\\[C = \\alpha M + \\beta K\\]</div>'
+    out = hooks.math_to_mathml(html)
+    assert "arithmatex" not in out and out.count("<math") == 2 and 'display="block"' in out
+    assert "<mo>&#x0003C;</mo>" in out  # the TeX's "<" (escaped in the HTML) is a MathML operator
+    tex = re.compile(r"\\\((.+?)\\\)|\\\[(.+?)\\\]", re.S)
+    n = 0
+    for page in sorted((ROOT / "docs").rglob("*.md")):
+        for m in tex.finditer(hooks.render(page.read_text())):
+            hooks._mathml(m.group(1) or m.group(2), "inline")
+            n += 1
+    assert n > 50
+
+
+def test_remote_loads_are_found(tmp_path):
+    (tmp_path / "a.html").write_text('<script src="https://cdn.example/x.js"></script>'
+                                     '<link rel="stylesheet" href="//fonts.example/css">'
+                                     '<link rel="canonical" href="https://example.org/">')
+    (tmp_path / "hooks.py").write_text("")
+    bad = hooks.remote_loads(tmp_path)
+    assert len(bad) == 3 and any("published" in b for b in bad)
+    (tmp_path / "a.html").write_text('<script src="assets/x.js"></script><a href="https://example.org">x</a>')
+    (tmp_path / "hooks.py").unlink()
+    assert hooks.remote_loads(tmp_path) == []
