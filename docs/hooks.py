@@ -514,6 +514,9 @@ def on_config(config: Any) -> Any:
 
 
 def on_page_markdown(markdown: str, page: Any, config: Any, files: Any) -> str:
+    if page.file.src_uri == LEADERBOARD:
+        # the leaderboard's tables have a dozen columns: give them the page's whole width
+        page.meta.setdefault("hide", ["navigation", "toc"])
     if not _leaderboard_exists(config):
         markdown = _LINK.sub(r"\1 (`docs/" + LEADERBOARD + "`, not generated yet)", markdown)
     return render(markdown)
