@@ -101,6 +101,30 @@ def _find_class(pkg: Any, name: str) -> Any:
     return None
 
 
+def _find_function(pkg: Any, name: str) -> Any:
+    """The griffe function ``stickslip.name`` (what the package exports under that name), else
+    the first function of that name in its modules."""
+    exported = pkg.members.get(name)
+    if exported is not None:
+        try:
+            target = exported.final_target if exported.is_alias else exported
+        except Exception:  # an alias griffe cannot resolve
+            target = None
+        if target is not None and target.is_function:
+            return target
+    stack = [pkg]
+    while stack:
+        mod = stack.pop()
+        for member in mod.members.values():
+            if member.is_alias:
+                continue
+            if member.is_function and member.name == name:
+                return member
+            if member.is_module:
+                stack.append(member)
+    return None
+
+
 @functools.cache
 def field_docs(cls_name: str) -> dict[str, str]:
     """The docstring of each field of a config dataclass (read statically, as the API page does)."""
@@ -224,15 +248,23 @@ def fields_table(cls_name: str) -> str:
         raise KeyError(f"{cls_name!r} is not a config dataclass with DEFAULTS: {sorted(_config_classes())}")
     defaults = _native().DEFAULTS[cls_name]
     docs = field_docs(cls_name)
-    rows = ["| field | default | unit | allowed | meaning |", "|---|---|---|---|---|"]
+    cells = []
     for f in dataclasses.fields(cls):
         doc = docs.get(f.name, "")
-        if f.name in defaults:
-            value = defaults[f.name]
-            default = describe(value)
-        else:
-            value, default = None, "required"
-        rows.append(f"| `{f.name}` | {default} | {unit(f.name, doc, value)} | {allowed(value, doc)} | {_doc_md(doc)} |")
+        value, default = (defaults[f.name], describe(defaults[f.name])) if f.name in defaults else (None, "required")
+        cells.append([f"`{f.name}`", default, unit(f.name, doc, value), allowed(value, doc), _doc_md(doc)])
+    header = ["field", "default", "unit", "allowed", "meaning"]
+    if not any(c[3] for c in cells):  # no field states its range: no empty column
+        header.pop(3)
+        cells = [c[:3] + c[4:] for c in cells]
+    rows = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return "\n".join(rows + ["| " + " | ".join(c) + " |" for c in cells])
+
+
+def options_table(name: str) -> str:
+    """The defaults of a function's keyword options that ``DEFAULTS[name]`` holds."""
+    rows = ["| option | default | unit |", "|---|---|---|"]
+    rows += [f"| `{k}` | `{fmt(v)}` | {unit(k, '', v)} |" for k, v in _native().DEFAULTS[name].items()]
     return "\n".join(rows)
 
 
@@ -366,6 +398,7 @@ def drive_modes() -> str:
 
 GENERATORS: dict[str, Callable[..., str]] = {
     "fields": fields_table,
+    "options": options_table,
     "env-card": env_card,
     "scenarios": scenarios_table,
     "scenario-fields": scenario_fields,
@@ -487,6 +520,18 @@ try:
                     member = cls.members.get(f.name)
                     if member is not None and not member.is_alias and member.is_attribute:
                         del cls.members[f.name]
+            # the functions whose keyword options DEFAULTS holds ("simulate", "monte_carlo")
+            for name in _native().DEFAULTS:
+                if name in _config_classes():
+                    continue
+                fn = _find_function(pkg, name)
+                if fn is None:
+                    continue
+                table = f"**Defaults of the options** (`stickslip._native.DEFAULTS[\"{name}\"]`):\n\n" + options_table(name)
+                if fn.docstring is None:
+                    fn.docstring = _griffe.Docstring(table, parent=fn)
+                else:
+                    fn.docstring.value = fn.docstring.value.rstrip() + "\n\n" + table
 
 except ImportError:  # the docs extra is not installed: the generators above still work
     pass
