@@ -170,7 +170,7 @@ def _doc_md(doc: str) -> str:
 #: Units by the end of a field's name (the house rule: the unit is in the name).
 _SUFFIX_UNITS = [
     ("_s_per_rad", "s/rad"), ("_kg_m2", "kg·m²"), ("_kg_m3", "kg/m³"), ("_rad_s", "rad/s"), ("_per_s2", "1/s²"),
-    ("_per_s", "1/s"), ("_range_m", "m"), ("_nm", "N·m"), ("_pa", "Pa"), ("_hz", "Hz"), ("_m", "m"), ("_n", "N"),
+    ("_per_s", "1/s"), ("_m_s", "m/s"), ("_range_m", "m"), ("_nm", "N·m"), ("_pa", "Pa"), ("_hz", "Hz"), ("_m", "m"), ("_n", "N"),
     ("_s", "s"), ("_impedances", "ζ (impedances)"), ("_action", "action ([−1, 1])"),
 ]
 _DOC_UNIT = re.compile(r"\(([^()\s]*(?:/|·|²)[^()\s]*)\)|, ((?:\([^)\s]*\)|[^,\s])+)\.?$")
