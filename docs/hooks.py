@@ -44,7 +44,10 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 LEADERBOARD = "benchmark/leaderboard.md"
+#: Generated benchmark reports whose tables get the page's whole width and a small font.
+WIDE_PAGES = (LEADERBOARD, "benchmark/report.md")
 _ROLE = re.compile(r":(?:py:)?(?:class|func|meth|mod|attr|data|exc|obj|const):(<code>)")
+_TILDE = re.compile(r"<code>~((?:[\w]+\.)*)(\w+)</code>")  # Sphinx's ~a.b.C shows C
 _RST_ROLE = re.compile(r":(?:py:)?(?:class|func|meth|mod|attr|data|exc|obj|const):`~?([^`]+)`")
 _LINK = re.compile(r"\[([^\]]+)\]\((?:\.\./)?" + re.escape(LEADERBOARD) + r"\)")
 _GEN = re.compile(r"^<!-- gen: *([\w-]+)((?: +[^ >]+)*) *-->$", re.M)
@@ -559,8 +562,8 @@ def on_config(config: Any) -> Any:
 
 
 def on_page_markdown(markdown: str, page: Any, config: Any, files: Any) -> str:
-    if page.file.src_uri == LEADERBOARD:
-        # the leaderboard's tables have a dozen columns: give them the page's whole width
+    if page.file.src_uri in WIDE_PAGES:
+        # the benchmark reports' tables have a dozen columns: give them the page's whole width
         page.meta.setdefault("hide", ["navigation", "toc"])
     if not _leaderboard_exists(config):
         markdown = _LINK.sub(r"\1 (`docs/" + LEADERBOARD + "`, not generated yet)", markdown)
@@ -569,8 +572,8 @@ def on_page_markdown(markdown: str, page: Any, config: Any, files: Any) -> str:
 
 def on_page_content(html_: str, page: Any, config: Any, files: Any) -> str:
     if page.file.src_uri.startswith("api/"):
-        html_ = _ROLE.sub(r"\1", html_)
-    if page.file.src_uri == LEADERBOARD:
+        html_ = _TILDE.sub(r"<code>\2</code>", _ROLE.sub(r"\1", html_))
+    if page.file.src_uri in WIDE_PAGES:
         html_ = '<div class="wide-tables">' + html_ + "</div>"
     return math_to_mathml(html_)
 
