@@ -12,8 +12,10 @@ This file is not published (``exclude_docs`` in ``mkdocs.yml``); ``tests/test_do
     (``fields EnvConfig``, ``env-card stickslip/Paper-v0``, ``scenarios``,
     ``scenario-fields DeepWell``, ``history DeepWell``, ``observations``, ``info-keys``, ``episode-keys``,
     ``drive-modes``);
-  - ``{{ EnvConfig.warmup_s }}`` (a dotted path into ``DEFAULTS``) or
-    ``{{ scenario DeepWell.wob_min_n }}`` inside text is replaced by the value.
+  - ``{{ EnvConfig.warmup_s }}`` (a dotted path into ``DEFAULTS``),
+    ``{{ scenario DeepWell.wob_min_n }}`` (a scenario's field), ``{{ derived stability_limit_ms }}``
+    (a number computed from the defaults) or ``{{ const evaluation.SUPPRESS_WINDOW_S }}`` (a module
+    constant) inside text is replaced by the value.
 
   An unknown name or path fails the build. ``README.md`` (which GitHub shows without this
   hook) holds copies between ``<!-- gen: ... -->`` and ``<!-- /gen -->``, which
@@ -52,7 +54,7 @@ _RST_ROLE = re.compile(r":(?:py:)?(?:class|func|meth|mod|attr|data|exc|obj|const
 _LINK = re.compile(r"\[([^\]]+)\]\((?:\.\./)?" + re.escape(LEADERBOARD) + r"\)")
 _GEN = re.compile(r"^<!-- gen: *([\w-]+)((?: +[^ >]+)*) *-->$", re.M)
 _README_BLOCK = re.compile(r"^(<!-- gen: *([\w-]+)((?: +[^ >]+)*) *-->)\n.*?^<!-- /gen -->$", re.M | re.S)
-_VALUE = re.compile(r"\{\{ *(?:(scenario|derived) +)?([\w.\[\]]+) *\}\}")
+_VALUE = re.compile(r"\{\{ *(?:(scenario|derived|const) +)?([\w.\[\]]+) *\}\}")
 
 
 # ----------------------------------------------------------------------------- the code's facts
@@ -456,8 +458,24 @@ def derived(name: str) -> str:
     return table[name]()
 
 
+def const(path: str) -> str:
+    """``{{ const evaluation.SUPPRESS_WINDOW_S }}``: a module constant of the package."""
+    import importlib
+
+    module, _, name = path.rpartition(".")
+    try:
+        return fmt(getattr(importlib.import_module(f"stickslip.{module}"), name), prose=True)
+    except (ImportError, AttributeError, ValueError) as e:
+        raise KeyError(f"{{{{ const {path} }}}} names no constant of stickslip ({e!r})") from e
+
+
 def _value(kind: str | None, path: str) -> str:
-    return derived(path) if kind == "derived" else value(path, scenario=kind == "scenario")
+    if kind == "derived":
+        return derived(path)
+    if kind == "const":
+        _package()
+        return const(path)
+    return value(path, scenario=kind == "scenario")
 
 
 def render(markdown: str) -> str:

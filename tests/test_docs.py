@@ -107,6 +107,11 @@ def test_values_in_the_text():
     assert hooks.render("{{ EnvConfig.warmup_s }} s") == f"{hooks.fmt(stickslip.EnvConfig().warmup_s, True)} s"
     assert hooks.render("{{ scenario DeepWell.wob_min_n }}") == "2e5"
     assert hooks.render("{{ DrillString.sections[0].length_m }}") == "1000"
+    from stickslip import evaluation
+
+    assert hooks.render("{{ const evaluation.SUPPRESS_WINDOW_S }}") == hooks.fmt(evaluation.SUPPRESS_WINDOW_S, True)
+    with pytest.raises(KeyError, match="names no constant"):
+        hooks.render("{{ const evaluation.NO_SUCH_CONSTANT }}")
     with pytest.raises(KeyError, match="names no value"):
         hooks.render("{{ EnvConfig.no_such_field }}")
     with pytest.raises(KeyError, match="unknown generated table"):
