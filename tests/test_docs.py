@@ -153,3 +153,18 @@ def test_remote_loads_are_found(tmp_path):
     (tmp_path / "a.html").write_text('<script src="assets/x.js"></script><a href="https://example.org">x</a>')
     (tmp_path / "hooks.py").unlink()
     assert hooks.remote_loads(tmp_path) == []
+
+
+def test_api_pages_table_every_config_field_instead_of_its_default_expression():
+    griffe = pytest.importorskip("griffe")
+    ext = griffe.load_extensions(str(ROOT / "docs" / "hooks.py") + ":ConfigTables")
+    pkg = griffe.load("stickslip", search_paths=[str(ROOT / "envs")], extensions=ext, allow_inspection=False)
+    for name, cls in hooks._config_classes().items():
+        doc = hooks._find_class(pkg, name)
+        assert doc is not None, name
+        for f in dataclasses.fields(cls):
+            assert f"| `{f.name}` |" in doc.docstring.value, (name, f.name)
+            assert f.name not in doc.members  # no entry showing `_ENV['...']` or a lambda
+    simulate = hooks._find_function(pkg, "simulate")
+    assert simulate.path == "stickslip.model.simulate"
+    assert "`paper_stick_band_rad_s`" in simulate.docstring.value
