@@ -196,7 +196,7 @@ def unit(name: str, doc: str = "", value: Any = 0.0) -> str:
     return "–"
 
 
-_RANGE = re.compile(r"(must [^.;]*|at most [^.;]*)")
+_RANGE = re.compile(r"(must [^.;]*|at most [^.;]*|a pair in \[[^\]]*\])")
 
 
 def allowed(value: Any, doc: str) -> str:

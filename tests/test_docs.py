@@ -168,3 +168,13 @@ def test_api_pages_table_every_config_field_instead_of_its_default_expression():
     simulate = hooks._find_function(pkg, "simulate")
     assert simulate.path == "stickslip.model.simulate"
     assert "`paper_stick_band_rad_s`" in simulate.docstring.value
+
+
+def test_the_leaderboard_nav_entry_is_dropped_while_the_file_is_missing(tmp_path):
+    nav = [{"Home": "index.md"}, {"Benchmark": [{"The benchmark suite": "suite.md"}, {"Leaderboard": hooks.LEADERBOARD}]}]
+    out = hooks.on_config({"nav": nav, "docs_dir": str(tmp_path)})["nav"]
+    assert out == [{"Home": "index.md"}, {"Benchmark": [{"The benchmark suite": "suite.md"}]}]
+    (tmp_path / "benchmark").mkdir()
+    (tmp_path / hooks.LEADERBOARD).write_text("# x\n")
+    nav2 = [{"Benchmark": [{"Leaderboard": hooks.LEADERBOARD}]}]
+    assert hooks.on_config({"nav": nav2, "docs_dir": str(tmp_path)})["nav"] == nav2
