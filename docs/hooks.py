@@ -500,10 +500,21 @@ _INLINE = re.compile(r'<span class="arithmatex">\\\((.*?)\\\)</span>', re.S)
 _DISPLAY = re.compile(r'<div class="arithmatex">\\\[(.*?)\\\]</div>', re.S)
 
 
+#: Unicode's script capitals that are not at 0x1D49C + i (the Letterlike Symbols block has them).
+_SCRIPT_HOLES = {"B": "ℬ", "E": "ℰ", "F": "ℱ", "H": "ℋ", "I": "ℐ", "L": "ℒ", "M": "ℳ", "R": "ℛ"}
+_SCRIPT_MI = re.compile(r'<mi mathvariant="script">([A-Z])</mi>')
+
+
+def _script(m: re.Match[str]) -> str:
+    c = m.group(1)
+    return "<mi>" + _SCRIPT_HOLES.get(c, chr(0x1D49C + ord(c) - ord("A"))) + "</mi>"
+
+
 def _mathml(tex: str, display: str) -> str:
     from latex2mathml.converter import convert
 
-    return convert(html.unescape(tex).strip(), display=display)
+    # MathML Core (Chromium) ignores mathvariant other than "normal": \mathcal as Unicode script letters
+    return _SCRIPT_MI.sub(_script, convert(html.unescape(tex).strip(), display=display))
 
 
 def math_to_mathml(page_html: str) -> str:

@@ -134,6 +134,7 @@ def test_equations_become_mathml_offline():
     out = hooks.math_to_mathml(html)
     assert "arithmatex" not in out and out.count("<math") == 2 and 'display="block"' in out
     assert "<mo>&#x0003C;</mo>" in out  # the TeX's "<" (escaped in the HTML) is a MathML operator
+    assert "<mi>𝒩</mi>" in hooks._mathml("U \\sim \\mathcal N(0, 1)", "inline")  # Chromium ignores mathvariant
     tex = re.compile(r"\\\((.+?)\\\)|\\\[(.+?)\\\]", re.S)
     n = 0
     for page in sorted((ROOT / "docs").rglob("*.md")):
