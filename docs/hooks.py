@@ -585,6 +585,8 @@ def _drop(nav: Any, target: str) -> Any:
 
 
 def on_config(config: Any) -> Any:
+    for cached in (field_docs, _griffe_package, _made):  # `mkdocs serve` rebuilds: read the docstrings again
+        cached.cache_clear()
     if config.get("nav") is not None and not _leaderboard_exists(config):
         config["nav"] = _drop(config["nav"], LEADERBOARD)
     return config
