@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import pickle
 from pathlib import Path
 
 import gymnasium as gym
@@ -115,6 +116,10 @@ def test_reward_functions_by_name():
     assert np.array_equal(rv, np.float32([1.0 + 2.0 * i["reward_rop"] for i in infos]))
     with pytest.raises(ValueError, match="reward_fn = 'nope' is invalid"):
         gym.make(ss.ENV_ID, reward_fn="nope")
+    # a pickled env keeps its reward by name (a lambda would not pickle)
+    back = pickle.loads(pickle.dumps(env.unwrapped))
+    assert back.reward_name == "test_rop_only" and back.reward_fn is rop_only
+    assert ss.make_config is make_config
 
 
 def test_evaluate_names_every_leaderboard_baseline_with_its_gains():

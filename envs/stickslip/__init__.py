@@ -18,7 +18,7 @@ The physics runs in Rust (``stickslip._native``); this package is its Python API
 import gymnasium as _gym
 
 from ._native import __version__
-from .env import DrillStringEnv, EnvConfig, RateOfPenetration, RewardWeights, TopDrive
+from .env import DrillStringEnv, EnvConfig, RateOfPenetration, RewardWeights, TopDrive, make_config
 from .model import (
     PAPER_STICK_BAND_RAD_S,
     BitRock,
@@ -64,6 +64,7 @@ __all__ = [
     "Scenario",
     "DrillStringEnv",
     "EnvConfig",
+    "make_config",
     "RateOfPenetration",
     "RewardWeights",
     "TopDrive",
