@@ -125,9 +125,9 @@ def _make_env() -> gym.Env:
 
 
 def test_sb3_subproc_vec_env_fails_fast_and_names_the_error(capfd):
-    """SB3's worker does not forward exceptions (its loop has no handler for them): the
+    """SB3's own worker does not forward exceptions (its loop has no handler for them): the
     worker dies, printing the named error to the shared stderr, and the parent's call fails
-    at once instead of hanging."""
+    at once instead of hanging (stickslip.sb3.SubprocVecEnv raises the error itself, below)."""
     pytest.importorskip("stable_baselines3")
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
@@ -144,6 +144,29 @@ def test_sb3_subproc_vec_env_fails_fast_and_names_the_error(capfd):
         envs.closed = True
     err = capfd.readouterr().err
     assert "stickslip._native.InvalidParameterError" in err and "mu_cb" in err
+
+
+def test_stickslip_subproc_vec_env_raises_the_error_in_the_parent():
+    """stickslip.sb3.SubprocVecEnv: SB3's class whose workers send their errors to the parent."""
+    pytest.importorskip("stable_baselines3")
+    from stickslip.sb3 import SubprocVecEnv
+
+    envs = SubprocVecEnv([_make_env, _make_env])
+    try:
+        obs = _within(120, envs.reset)
+        assert obs.shape == (2, 10)
+        obs, *_ = _within(60, lambda: envs.step(np.zeros((2, 2), np.float32)))  # works as SB3's does
+        envs.set_options({"friction": BAD_FRICTION})
+        with pytest.raises(ss.InvalidParameterError, match="mu_cb") as e:
+            _within(120, envs.reset)
+        assert (e.value.field, e.value.value) == ("mu_cb", 0.9)
+    finally:
+        _within(60, envs.close)
+    assert envs.closed and not any(p.is_alive() for p in envs.processes)
+    # an env that cannot be built: its error, with its attributes, when the workers start
+    with pytest.raises(ss.UnstableTimeStepError) as u:
+        _within(120, lambda: SubprocVecEnv([lambda: gym.make("stickslip/DrillString-v0", dt_s=0.01)]))
+    assert u.value.field == "dt_s" and u.value.limit_s < 0.01
 
 
 def test_ray_task_raises_the_error_in_the_parent():

@@ -6,7 +6,8 @@ returns observations only (reset infos in ``reset_infos``); seeds and options
 set by ``seed()``/``set_options()`` apply at the next ``reset()``; a finished
 episode resets in the same step, its info carrying ``terminal_observation`` and
 ``TimeLimit.truncated`` (so PPO bootstraps time-outs and SAC stores the true
-next observation). Wrap it in ``VecMonitor`` for episode statistics.
+next observation). Wrap it in ``VecMonitor`` for episode statistics. :class:`SubprocVecEnv` is
+SB3's class of that name whose workers raise their errors in the parent (SB3's let them die).
 Actions must have shape exactly ``(num_envs, 2)`` (any other shape raises
 ValueError, it is never reshaped); stepping before the first ``reset()`` raises
 RuntimeError, as the single env does.
@@ -20,11 +21,12 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+from stable_baselines3.common.vec_env.subproc_vec_env import SubprocVecEnv as _SB3SubprocVecEnv
 
 from .env import INFO_KEYS, OBS_BOUND, EnvConfig
 from .vector import NativeBatch, check_actions
 
-__all__ = ["DrillStringVecEnv"]
+__all__ = ["DrillStringVecEnv", "SubprocVecEnv"]
 
 _UNSET: Any = object()  # num_envs not given (None is a bad value, refused by name)
 
@@ -152,3 +154,98 @@ class DrillStringVecEnv(VecEnv):
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         return [None for _ in range(self.num_envs)]
+
+
+class _WorkerError:
+    """An exception raised in a :class:`SubprocVecEnv` worker, sent to the parent (the error pickles
+    with its attributes). Unpacking it, as SB3 unpacks every answer, raises the error."""
+
+    def __init__(self, error: BaseException) -> None:
+        self.error = error
+
+    def __iter__(self) -> Any:
+        raise self.error
+
+
+class _Remote:
+    """The parent's end of a worker's pipe: an answer that is a worker's error is raised."""
+
+    def __init__(self, conn: Any) -> None:
+        self._conn = conn
+
+    def recv(self) -> Any:
+        r = self._conn.recv()
+        if isinstance(r, _WorkerError):
+            raise r.error
+        return r
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._conn, name)
+
+
+def _forwarding_worker(remote: Any, parent_remote: Any, env_fn_wrapper: Any) -> None:
+    """SB3's worker loop; an exception that would end it is sent to the parent first."""
+    from stable_baselines3.common.vec_env.subproc_vec_env import _worker
+
+    try:
+        _worker(remote, parent_remote, env_fn_wrapper)
+    except Exception as e:  # noqa: BLE001 (every error goes to the parent, which raises it)
+        try:
+            remote.send(_WorkerError(e))
+        except Exception:  # noqa: BLE001 (the error itself does not pickle, or the parent is gone)
+            remote.send(_WorkerError(RuntimeError(f"{type(e).__name__}: {e}")))
+        raise
+
+
+class SubprocVecEnv(_SB3SubprocVecEnv):
+    """stable-baselines3's ``SubprocVecEnv`` whose workers send their errors to the parent.
+
+    SB3's worker forwards no exception: the worker dies (its traceback on stderr) and the parent's
+    next call fails with ``EOFError``. Here the error a worker raises (e.g. an
+    :class:`~stickslip.InvalidParameterError` from ``reset(options={"friction": ...})``) is raised
+    in the parent, named and with its attributes (stickslip's errors pickle); ``close()`` then
+    ends the remaining workers. Otherwise exactly SB3's class (same arguments)."""
+
+    def __init__(self, env_fns: list[Any], start_method: str | None = None) -> None:
+        import multiprocessing as mp
+
+        from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper
+
+        # SB3's __init__ with the forwarding worker (SB3 names its worker inside __init__)
+        self.waiting = False
+        self.closed = False
+        if start_method is None:
+            start_method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
+        ctx = mp.get_context(start_method)
+        remotes, work_remotes = zip(*[ctx.Pipe() for _ in env_fns], strict=True)
+        self.remotes = [_Remote(r) for r in remotes]
+        self.work_remotes = work_remotes
+        self.processes = []
+        for work_remote, remote, env_fn in zip(work_remotes, remotes, env_fns, strict=True):
+            process = ctx.Process(  # type: ignore[attr-defined]  # as in SB3 (typeshed's BaseContext)
+                target=_forwarding_worker, args=(work_remote, remote, CloudpickleWrapper(env_fn)), daemon=True)
+            process.start()
+            self.processes.append(process)
+            work_remote.close()
+        self.remotes[0].send(("get_spaces", None))
+        observation_space, action_space = self.remotes[0].recv()
+        VecEnv.__init__(self, len(env_fns), observation_space, action_space)
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        for remote in self.remotes:
+            try:
+                if self.waiting:
+                    remote.recv()
+                remote.send(("close", None))
+            except Exception:  # noqa: BLE001 (a worker that raised has ended: nothing to close)
+                pass
+        for process in self.processes:
+            process.join(30)
+            if process.is_alive():
+                process.terminate()
+        for remote in self.remotes:
+            remote.close()
+        self.waiting = False
+        self.closed = True
