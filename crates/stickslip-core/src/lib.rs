@@ -14,16 +14,20 @@
 //! * [`kernel`]: the central-difference sweep, portable `exp`/`sin`, random streams.
 //! * [`sim`]: the paper's frame and one sample path.
 //! * [`montecarlo`]: many seeded samples in parallel and their statistics.
+//! * [`axial`], [`rgd`]: axial finite elements and the coupled axial–torsional string with
+//!   the Richard–Germay–Detournay drag-bit law (paper frame, one sample path).
 //! * [`env`]: the earth frame with a top drive: the control environment's physics.
 
 // Lane loops index several `[f64; L]` arrays with one index so that they vectorise.
 #![allow(clippy::needless_range_loop)]
 
+pub mod axial;
 pub mod bitrock;
 pub mod env;
 pub mod kernel;
 pub mod model;
 pub mod montecarlo;
+pub mod rgd;
 pub mod sim;
 
 pub use bitrock::{BitRock, Friction, StickLaw};
