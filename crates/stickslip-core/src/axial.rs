@@ -21,7 +21,7 @@
 use std::f64::consts::PI;
 
 use crate::model::{generalized_eigen, max_eigenvalue, DrillString, Modes, Section, Tridiag, MAX_RAYLEIGH};
-use crate::{check, Error, Result};
+use crate::{check, Result};
 
 /// Steel's Young's modulus E, Pa.
 pub const STEEL_YOUNG_MODULUS_PA: f64 = 2.1e11;
@@ -297,13 +297,4 @@ impl Chain {
         let acc = self.mass.solve(&rhs);
         (0..self.n).map(|j| v0[j] - 0.5 * self.dt * acc[j]).collect()
     }
-}
-
-/// The central-difference stability limit of a frame: 2/ω_max, s.
-pub fn limit_s(omega_max_rad_s: f64) -> f64 {
-    2.0 / omega_max_rad_s
-}
-
-pub(crate) fn unstable(dt_s: f64, omega_max_rad_s: f64) -> Error {
-    Error::UnstableTimeStep { dt_s, limit_s: limit_s(omega_max_rad_s), omega_max_rad_s }
 }
