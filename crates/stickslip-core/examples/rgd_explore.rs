@@ -22,6 +22,8 @@ fn main() {
         mn(&tr.bit_speed_rad_s), mx(&tr.bit_speed_rad_s), mn(&tr.depth_of_cut_m), mx(&tr.depth_of_cut_m),
         mn(&tr.wob_n), mx(&tr.wob_n), mn(&tr.bit_torque_nm), mx(&tr.bit_torque_nm), mn(&tr.hook_load_n), mx(&tr.hook_load_n),
         tr.stick_start_time_s.len(), tr.contact_loss_time_s.len());
+    println!("loss times {:?}", &tr.contact_loss_time_s[..tr.contact_loss_time_s.len().min(8)]);
+    if std::env::var("ROWS").is_err() { return; }
     for i in (0..tr.t_s.len()).step_by(tr.t_s.len() / 40) {
         println!("t {:7.2} Om {:8.3} V {:9.5} d {:9.3e} W {:8.0} T {:7.0} st {} c {}", tr.t_s[i], tr.bit_speed_rad_s[i], tr.bit_axial_speed_m_s[i], tr.depth_of_cut_m[i], tr.wob_n[i], tr.bit_torque_nm[i], tr.stuck[i] as u8, tr.contact[i] as u8);
     }

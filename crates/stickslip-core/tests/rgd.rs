@@ -176,3 +176,123 @@ fn axial_static_state_is_equilibrium() {
     assert!(rel(top, below - wob) < 1e-12, "top tension {top} against {}", below - wob);
     assert!(below < weight && below > 0.95 * weight);
 }
+
+// ---------------------------------------------------------------------------
+// 2. the coupled model: exact discrete energy balance
+// ---------------------------------------------------------------------------
+
+use stickslip_core::rgd::{simulate_rgd, DragBit, Rgd, RgdParams, MAX_HISTORY_POINTS};
+use stickslip_core::{Error, Tridiag};
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// ½ vᵀMv + ½ q_aᵀ K q_b
+fn stored(m: &Tridiag, k: &Tridiag, v: &[f64], qa: &[f64], qb: &[f64]) -> f64 {
+    0.5 * m.quad(v, v) + 0.5 * k.quad(qa, qb)
+}
+
+#[derive(Debug, Default)]
+struct Balance {
+    rotary_in: f64,
+    axial_in: f64,
+    d_e: f64,
+    damping: f64,
+    cutting: f64,
+    friction: f64,
+    max_step_resid: f64,
+    scale: f64,
+    stuck_steps: usize,
+    no_contact_steps: usize,
+}
+
+/// Steps the coupled model and books every step's energy: the central difference
+/// satisfies E_{i+½} − E_{i−½} + Δt v_cᵀ C v_c = Δt f_i·v_c exactly (v_c the mean of v_{i±½},
+/// E = ½vᵀMv + ½ q_iᵀK q_{i+1}) for each chain; the bit's share of the work splits
+/// into the input (rotary T ω, hook frame W V₀, gravity and hook load) and the bit's
+/// dissipation T Ω_c + W U̇_c, of which cutting is T_c Ω_c + W_c U̇_c.
+fn energy_run(p: &RgdParams, seed: u64) -> Balance {
+    let mut m = Rgd::new(p, seed).unwrap();
+    let omega = p.base.rock_speed_rad_s;
+    let v0 = m.hook_speed_m_s;
+    let dt = m.dt;
+    let (mt, kt, ct) = (m.torsion.mass.clone(), m.torsion.stiffness.clone(), m.torsion.damping.clone());
+    let (ma, ka, ca) = (m.axial.mass.clone(), m.axial.stiffness.clone(), m.axial.damping.clone());
+    let load = m.axial_load_n.clone();
+    let (nt, na) = (m.torsion.n, m.axial.n);
+    let mut b = Balance::default();
+    for _ in 0..p.n_steps() {
+        let (q0, vq0, y0, vy0) = (m.q().to_vec(), m.vq().to_vec(), m.y().to_vec(), m.vy().to_vec());
+        let s = m.advance().unwrap();
+        let (q1, vq1, y1, vy1) = (m.q().to_vec(), m.vq().to_vec(), m.y().to_vec(), m.vy().to_vec());
+        // E_{i-1/2} needs q_{i-1}: use the identity per step with q_{i-1} = q_i - dt v_{i-1/2}
+        let qm: Vec<f64> = q0.iter().zip(&vq0).map(|(q, v)| q - dt * v).collect();
+        let ym: Vec<f64> = y0.iter().zip(&vy0).map(|(q, v)| q - dt * v).collect();
+        let et = stored(&mt, &kt, &vq1, &q0, &q1) - stored(&mt, &kt, &vq0, &qm, &q0);
+        let ea = stored(&ma, &ka, &vy1, &y0, &y1) - stored(&ma, &ka, &vy0, &ym, &y0);
+        let vct: Vec<f64> = vq0.iter().zip(&vq1).map(|(a, c)| 0.5 * (a + c)).collect();
+        let vca: Vec<f64> = vy0.iter().zip(&vy1).map(|(a, c)| 0.5 * (a + c)).collect();
+        let dt_ = dt * ct.quad(&vct, &vct);
+        let da = dt * ca.quad(&vca, &vca);
+        let (t, w) = (s.law.torque_nm, s.law.wob_n);
+        let work_t = dt * t * vct[nt - 1];
+        let work_a = dt * (dot(&load, &vca) - w * vca[na - 1]);
+        let resid = (et + dt_ - work_t).abs().max((ea + da - work_a).abs());
+        b.max_step_resid = b.max_step_resid.max(resid);
+        b.scale = b.scale.max(stored(&mt, &kt, &vq1, &q0, &q1).abs() + stored(&ma, &ka, &vy1, &y0, &y1).abs());
+        let om_c = omega - vct[nt - 1];
+        let ud_c = v0 + vca[na - 1];
+        b.rotary_in += dt * t * omega;
+        b.axial_in += dt * (w * v0 + dot(&load, &vca));
+        b.d_e += et + ea;
+        b.damping += dt_ + da;
+        let cut = dt * (s.law.cutting_torque_nm * om_c + s.law.cutting_wob_n * ud_c);
+        b.cutting += cut;
+        b.friction += dt * (t * om_c + w * ud_c) - cut;
+        b.stuck_steps += s.law.stuck as usize;
+        b.no_contact_steps += (!s.law.contact) as usize;
+    }
+    b
+}
+
+#[test]
+fn energy_balance_of_the_coupled_model() {
+    for (name, hook, noise) in [
+        ("hoisting speed, no noise", Hook::Speed { speed_m_s: 0.01 }, 0.0),
+        ("hoisting speed, S = 15", Hook::Speed { speed_m_s: 0.01 }, 15.0),
+        ("hook load", Hook::Load { load_n: 9.12e5 }, 15.0),
+    ] {
+        let mut p = RgdParams::default();
+        p.base.rock_speed_rad_s = 3.0; // stick-slip: stuck phases and bounces in the run
+        p.base.bit.noise_intensity = noise;
+        p.base.duration_s = 30.0;
+        p.hook = hook;
+        let b = energy_run(&p, 5);
+        let input = b.rotary_in + b.axial_in;
+        let out = b.d_e + b.damping + b.cutting + b.friction;
+        let imb = input - out;
+        println!(
+            "{name}: work in {:.6e} J (rotary {:.6e}, axial {:.6e}) = dE {:.6e} + damping {:.6e} + cutting {:.6e} + friction {:.6e}; \
+             imbalance {imb:.3e} J ({:.2e} of the input); max step residual {:.2e} of max E; stuck steps {}, off-bottom steps {}",
+            input,
+            b.rotary_in,
+            b.axial_in,
+            b.d_e,
+            b.damping,
+            b.cutting,
+            b.friction,
+            imb.abs() / input.abs(),
+            b.max_step_resid / b.scale,
+            b.stuck_steps,
+            b.no_contact_steps
+        );
+        assert!(b.max_step_resid <= 1e-9 * b.scale, "{name}: step residual {:e}", b.max_step_resid / b.scale);
+        assert!(imb.abs() <= 1e-9 * input.abs().max(b.scale), "{name}: imbalance {imb:e} J");
+        assert!(b.cutting > 0.1 * input && b.friction > 0.05 * input, "{name}: the bit dissipates");
+        assert!(b.damping > 0.0);
+        if matches!(hook, Hook::Speed { .. }) {
+            assert!(b.stuck_steps > 0, "{name}: the run must include stick phases");
+        }
+    }
+}
