@@ -296,3 +296,90 @@ fn energy_balance_of_the_coupled_model() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------
+// 3. stick-slip from the bit-rock interaction alone; steady drilling at high speed
+// ---------------------------------------------------------------------------
+
+/// (severity (Ω_max − Ω_min)/(2 Ω_mean), stuck fraction, stick entries) over the last half.
+fn tail_stats(p: &RgdParams) -> (f64, f64, usize, stickslip_core::rgd::RgdSummary) {
+    let tr = simulate_rgd(p, 1, 1).unwrap();
+    let half = p.base.duration_s / 2.0;
+    let i0 = tr.t_s.iter().position(|&t| t >= half).unwrap();
+    let w = &tr.bit_speed_rad_s[i0..];
+    let (lo, hi) = w.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    let mean = w.iter().sum::<f64>() / w.len() as f64;
+    let s = tr.summary(half, p.drag_bit.bit_radius_m);
+    let entries = tr.stick_start_time_s.iter().filter(|&&t| t >= half).count();
+    // while stuck the bit does not turn at all (exact stick, no creep, no chatter)
+    for (j, st) in tr.stuck.iter().enumerate() {
+        if *st && j + 1 < tr.stuck.len() {
+            assert_eq!(tr.bit_speed_rad_s[j + 1], 0.0, "a stuck step must leave the bit at rest");
+        }
+    }
+    ((hi - lo) / (2.0 * mean), s.stuck_fraction, entries, s)
+}
+
+#[test]
+fn stick_slip_from_the_interaction_at_low_speed_steady_at_high_speed() {
+    // constant friction coefficient, no velocity weakening: the torque falls with speed only
+    // through the delay (d = 2 pi V / Omega at a given axial speed V)
+    for hook in [Hook::Speed { speed_m_s: 0.01 }, Hook::Load { load_n: 9.12e5 }] {
+        let mut sev = vec![];
+        for omega in [3.0, 6.0, 10.0, 20.0, 40.0] {
+            let mut p = RgdParams::default();
+            p.base.rock_speed_rad_s = omega;
+            p.base.bit.noise_intensity = 0.0;
+            p.base.duration_s = 100.0;
+            p.hook = hook;
+            let (s, frac, entries, sum) = tail_stats(&p);
+            println!(
+                "{hook:?} omega {omega}: severity {s:.4}, stuck fraction {frac:.3}, {entries} stick entries in 50 s; ROP {:.3} mm/s, \
+                 WOB {:.1} kN, TOB {:.2} kN m, MSE {:.1} MPa",
+                sum.rop_m_s * 1e3,
+                sum.mean_wob_n * 1e-3,
+                sum.mean_torque_nm * 1e-3,
+                sum.mse_pa * 1e-6
+            );
+            sev.push((omega, s, frac, entries));
+        }
+        // stick-slip at low speed (3 rad/s with the hoisting speed fixed, 6 rad/s with the
+        // hook load fixed): the bit stops, repeatedly
+        let low = if matches!(hook, Hook::Speed { .. }) { sev[0] } else { sev[1] };
+        assert!(low.1 >= 1.0 && low.2 > 0.001 && low.3 >= 3, "{hook:?}: no stick-slip: {low:?}");
+        // steady drilling at 20 and 40 rad/s: the bit speed within 5 % of the surface's, no stop
+        for &(omega, s, f, e) in &sev[3..] {
+            assert!(s < 0.05 && f == 0.0 && e == 0, "{hook:?}: not steady at {omega} rad/s: severity {s}");
+        }
+        // and the severity falls with the speed above the stick-slip range
+        for w in sev.windows(2).skip(1) {
+            assert!(w[1].1 < w[0].1, "{hook:?}: severity does not fall from {} to {} rad/s", w[0].0, w[1].0);
+        }
+    }
+}
+
+#[test]
+fn steady_drilling_matches_the_bit_law() {
+    // at steady state with the hook load fixed, W = W0 = weight - hook load and
+    // d = (W0 - n a l sigma)/(a zeta eps), T = (a/2)(eps a d + mu gamma n a l sigma), ROP = d Omega/(2 pi)
+    let mut p = RgdParams::default();
+    p.base.rock_speed_rad_s = 40.0;
+    p.base.bit.noise_intensity = 0.0;
+    p.base.duration_s = 60.0;
+    p.hook = Hook::Load { load_n: 9.12e5 };
+    let tr = simulate_rgd(&p, 0, 1).unwrap();
+    let s = tr.summary(40.0, p.drag_bit.bit_radius_m);
+    let free = p.axial.assemble_free(&p.base.string);
+    let w0 = free.gravity_n.iter().sum::<f64>() - 9.12e5;
+    let b = DragBit::default();
+    let d = (w0 - b.flat_force_n()) / (b.bit_radius_m * b.cutting_force_ratio * b.intrinsic_specific_energy_pa);
+    let t = 0.5 * b.bit_radius_m * b.bit_radius_m * b.intrinsic_specific_energy_pa * d + b.flat_torque_nm();
+    let rop = d * 40.0 / (2.0 * PI);
+    println!("steady: W {:.2} / {:.2} kN, T {:.4} / {:.4} kN m, ROP {:.5} / {:.5} mm/s (simulated / analytic)",
+        s.mean_wob_n * 1e-3, w0 * 1e-3, s.mean_torque_nm * 1e-3, t * 1e-3, s.rop_m_s * 1e3, rop * 1e3);
+    assert!(rel(s.mean_wob_n, w0) < 1e-3);
+    assert!(rel(s.mean_torque_nm, t) < 2e-3);
+    assert!(rel(s.rop_m_s, rop) < 2e-3);
+    let area = PI * b.bit_radius_m * b.bit_radius_m;
+    assert!(rel(s.mse_pa, w0 / area + t * 40.0 / (area * rop)) < 5e-3);
+}
