@@ -24,6 +24,7 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - The model: model.md
+  - "Coupled axial–torsional model (RGD)": rgd.md
   - The paper, reproduced: paper.md
   - Environments:
       - envs/index.md

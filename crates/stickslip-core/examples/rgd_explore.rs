@@ -1,3 +1,9 @@
+//! One coupled (RGD) run on the paper string, summarised: prints the stability limits, the
+//! summary over the whole run and its second half, the ranges of the second half and the first
+//! contact losses (`ROWS=1` adds 40 rows of the path).
+//!
+//! `cargo run --release --example rgd_explore -- OMEGA_RAD_S HOOK AXIAL_BETA_S DURATION_S NOISE`
+//! with HOOK > 0 a hoisting speed (m/s) and HOOK < 0 minus a hook load (N).
 use stickslip_core::axial::Hook;
 use stickslip_core::rgd::{simulate_rgd, RgdParams};
 fn main() {
@@ -23,8 +29,20 @@ fn main() {
         mn(&tr.wob_n), mx(&tr.wob_n), mn(&tr.bit_torque_nm), mx(&tr.bit_torque_nm), mn(&tr.hook_load_n), mx(&tr.hook_load_n),
         tr.stick_start_time_s.len(), tr.contact_loss_time_s.len());
     println!("loss times {:?}", &tr.contact_loss_time_s[..tr.contact_loss_time_s.len().min(8)]);
-    if std::env::var("ROWS").is_err() { return; }
+    if std::env::var("ROWS").is_err() {
+        return;
+    }
     for i in (0..tr.t_s.len()).step_by(tr.t_s.len() / 40) {
-        println!("t {:7.2} Om {:8.3} V {:9.5} d {:9.3e} W {:8.0} T {:7.0} st {} c {}", tr.t_s[i], tr.bit_speed_rad_s[i], tr.bit_axial_speed_m_s[i], tr.depth_of_cut_m[i], tr.wob_n[i], tr.bit_torque_nm[i], tr.stuck[i] as u8, tr.contact[i] as u8);
+        println!(
+            "t {:7.2} Om {:8.3} V {:9.5} d {:9.3e} W {:8.0} T {:7.0} st {} c {}",
+            tr.t_s[i],
+            tr.bit_speed_rad_s[i],
+            tr.bit_axial_speed_m_s[i],
+            tr.depth_of_cut_m[i],
+            tr.wob_n[i],
+            tr.bit_torque_nm[i],
+            tr.stuck[i] as u8,
+            tr.contact[i] as u8
+        );
     }
 }

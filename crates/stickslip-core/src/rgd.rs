@@ -164,7 +164,14 @@ impl BitHistory {
     pub fn new(points: usize, n_blades: usize, phi0: f64, u0: f64) -> Result<Self> {
         let dtheta = 2.0 * std::f64::consts::PI / n_blades as f64 / points as f64;
         let ring = try_vec(points + 2, u0, "the bit's delay buffer (drag_bit.history_points)")?;
-        Ok(BitHistory { n: points as i64, dtheta, ring, jmax: (phi0 / dtheta).floor() as i64, last_phi: phi0, last_u: u0 })
+        Ok(BitHistory {
+            n: points as i64,
+            dtheta,
+            ring,
+            jmax: (phi0 / dtheta).floor() as i64,
+            last_phi: phi0,
+            last_u: u0,
+        })
     }
 
     #[inline(always)]
@@ -178,11 +185,7 @@ impl BitHistory {
         let j = x.floor();
         let frac = x - j;
         let j = j as i64;
-        let p0 = if j >= self.jmax {
-            j - self.n
-        } else {
-            j + ((self.jmax - 1 - j) / self.n) * self.n
-        };
+        let p0 = if j >= self.jmax { j - self.n } else { j + ((self.jmax - 1 - j) / self.n) * self.n };
         let (h0, h1) = (self.at(p0), self.at(p0 + 1));
         frac.mul_add(h1 - h0, h0)
     }
@@ -451,8 +454,12 @@ impl Rgd {
         let s0 = &b.string.sections[0];
         let l0 = s0.length_m / s0.n_elements as f64;
         let d = &p.drag_bit;
-        let coefs =
-            LawCoefs { kw: d.wob_per_depth_n_m(), kt: d.torque_per_depth_n(), wf_max: d.flat_force_n(), tf_max: d.flat_torque_nm() };
+        let coefs = LawCoefs {
+            kw: d.wob_per_depth_n_m(),
+            kt: d.torque_per_depth_n(),
+            wf_max: d.flat_force_n(),
+            tf_max: d.flat_torque_nm(),
+        };
         let nt = torsion.n;
         let na = axial.n;
         let u0 = y0[na - 1];
@@ -567,7 +574,6 @@ impl Rgd {
             bit_angle_rad: phi,
         })
     }
-
 }
 
 /// A coupled path recorded every `record_every` steps, with its events and summary.

@@ -4,6 +4,8 @@
 //! interaction alone, bit bounce, and bad input.
 //! `cargo test --release -p stickslip-core --test rgd -- --nocapture` prints what each measured.
 
+#![allow(clippy::needless_range_loop)]
+
 use std::f64::consts::PI;
 
 use stickslip_core::axial::{AxialString, Hook, STEEL_YOUNG_MODULUS_PA};
@@ -165,8 +167,9 @@ fn axial_static_state_is_equilibrium() {
     let mats = ax.assemble(&paper, Hook::Speed { speed_m_s: 0.0 });
     let ky = mats.stiffness.mul_vec(&y);
     let n = y.len();
-    let weight: f64 = paper.sections.iter().map(|s| s.density_kg_m3 * stickslip_core::axial::area_m2(s) * s.length_m).sum::<f64>()
-        * ax.gravity_m_s2;
+    let weight: f64 =
+        paper.sections.iter().map(|s| s.density_kg_m3 * stickslip_core::axial::area_m2(s) * s.length_m).sum::<f64>()
+            * ax.gravity_m_s2;
     for j in 0..n {
         let f = mats.gravity_n[j] - if j == n - 1 { wob } else { 0.0 };
         assert!((ky[j] - f).abs() < 1e-6 * weight, "node {j}: K y = {} against f = {f}", ky[j]);
@@ -375,11 +378,206 @@ fn steady_drilling_matches_the_bit_law() {
     let d = (w0 - b.flat_force_n()) / (b.bit_radius_m * b.cutting_force_ratio * b.intrinsic_specific_energy_pa);
     let t = 0.5 * b.bit_radius_m * b.bit_radius_m * b.intrinsic_specific_energy_pa * d + b.flat_torque_nm();
     let rop = d * 40.0 / (2.0 * PI);
-    println!("steady: W {:.2} / {:.2} kN, T {:.4} / {:.4} kN m, ROP {:.5} / {:.5} mm/s (simulated / analytic)",
-        s.mean_wob_n * 1e-3, w0 * 1e-3, s.mean_torque_nm * 1e-3, t * 1e-3, s.rop_m_s * 1e3, rop * 1e3);
+    println!(
+        "steady: W {:.2} / {:.2} kN, T {:.4} / {:.4} kN m, ROP {:.5} / {:.5} mm/s (simulated / analytic)",
+        s.mean_wob_n * 1e-3,
+        w0 * 1e-3,
+        s.mean_torque_nm * 1e-3,
+        t * 1e-3,
+        s.rop_m_s * 1e3,
+        rop * 1e3
+    );
     assert!(rel(s.mean_wob_n, w0) < 1e-3);
     assert!(rel(s.mean_torque_nm, t) < 2e-3);
     assert!(rel(s.rop_m_s, rop) < 2e-3);
     let area = PI * b.bit_radius_m * b.bit_radius_m;
     assert!(rel(s.mse_pa, w0 / area + t * 40.0 / (area * rop)) < 5e-3);
+}
+
+// ---------------------------------------------------------------------------
+// 4. loss of contact (bit bounce) and the bit at rest
+// ---------------------------------------------------------------------------
+
+#[test]
+fn every_contact_loss_is_reported_and_off_bottom_the_bit_is_free() {
+    // undamped axial string, low WOB (hoisting at 2 mm/s), 20 rad/s: the bit bounces
+    let mut p = RgdParams::default();
+    p.base.rock_speed_rad_s = 20.0;
+    p.base.bit.noise_intensity = 0.0;
+    p.base.duration_s = 20.0;
+    p.hook = Hook::Speed { speed_m_s: 0.002 };
+    p.axial_beta_s = 0.0;
+    let tr = simulate_rgd(&p, 0, 1).unwrap();
+    let mut transitions = vec![];
+    let mut prev = true;
+    let mut off_steps = 0;
+    for (j, &c) in tr.contact.iter().enumerate() {
+        if prev && !c {
+            transitions.push(tr.t_s[j]);
+        }
+        if !c {
+            off_steps += 1;
+            assert_eq!(tr.wob_n[j], 0.0, "off bottom: no WOB");
+            assert_eq!(tr.bit_torque_nm[j], 0.0, "off bottom: no torque");
+            assert!(tr.depth_of_cut_m[j] < 0.0, "off bottom: the depth of cut is negative");
+            assert!(!tr.stuck[j]);
+        } else {
+            assert!(tr.depth_of_cut_m[j] >= -1e-8, "in contact: d >= -n * tolerance");
+            assert!(tr.wob_n[j] >= 0.0, "the rock only pushes");
+        }
+        prev = c;
+    }
+    println!(
+        "bounce run: {} contact losses ({} off-bottom steps of {}), first at {:?} s",
+        transitions.len(),
+        off_steps,
+        tr.t_s.len(),
+        &transitions[..transitions.len().min(5)]
+    );
+    assert!(transitions.len() > 10, "the run must bounce");
+    assert_eq!(transitions, tr.contact_loss_time_s, "every contact loss is reported, with its time");
+    let s = tr.summary(0.0, p.drag_bit.bit_radius_m);
+    assert_eq!(s.contact_loss_count, transitions.len());
+}
+
+#[test]
+fn the_bit_rests_exactly_when_the_wob_cannot_overcome_the_wear_flats() {
+    // W0 = weight - hook load below n a l sigma: the bit lands and rests on its wear flats,
+    // turning without cutting: U' = 0 and d = 0 exactly, no contact loss (no chatter)
+    let mut p = RgdParams::default();
+    p.base.rock_speed_rad_s = 10.0;
+    p.base.bit.noise_intensity = 0.0;
+    p.base.duration_s = 20.0;
+    let weight: f64 = p.axial.assemble_free(&p.base.string).gravity_n.iter().sum();
+    let w0 = 0.8 * p.drag_bit.flat_force_n();
+    p.hook = Hook::Load { load_n: weight - w0 };
+    let tr = simulate_rgd(&p, 0, 1).unwrap();
+    assert!(tr.contact_loss_time_s.is_empty(), "{} contact losses", tr.contact_loss_time_s.len());
+    assert!(tr.stick_start_time_s.is_empty());
+    let i0 = tr.t_s.len() / 2;
+    for j in i0..tr.t_s.len() {
+        assert_eq!(tr.bit_axial_speed_m_s[j], 0.0, "at rest axially");
+        assert_eq!(tr.depth_of_cut_m[j], 0.0, "no cutting");
+        assert!(rel(tr.wob_n[j], w0) < 1e-9, "the flats carry the WOB: {} against {w0}", tr.wob_n[j]);
+    }
+    let s = tr.summary(10.0, p.drag_bit.bit_radius_m);
+    assert_eq!(s.rop_m_s, 0.0);
+    // friction torque in proportion to the flats' share: (W0 / n a l sigma) * mu gamma a n a l sigma / 2
+    assert!(rel(s.mean_torque_nm, 0.8 * p.drag_bit.flat_torque_nm()) < 1e-6);
+    println!("at rest: WOB {:.1} kN on the flats, torque {:.1} N m, ROP 0", s.mean_wob_n * 1e-3, s.mean_torque_nm);
+}
+
+// ---------------------------------------------------------------------------
+// 5. determinism, the delay buffer, bad input
+// ---------------------------------------------------------------------------
+
+#[test]
+fn same_seed_same_bits() {
+    let mut p = RgdParams::default();
+    p.base.rock_speed_rad_s = 3.0;
+    p.base.duration_s = 10.0;
+    let a = simulate_rgd(&p, 9, 1).unwrap();
+    let b = simulate_rgd(&p, 9, 1).unwrap();
+    let c = simulate_rgd(&p, 10, 1).unwrap();
+    let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<u64>>();
+    assert_eq!(bits(&a.bit_speed_rad_s), bits(&b.bit_speed_rad_s));
+    assert_eq!(bits(&a.wob_n), bits(&b.wob_n));
+    assert_ne!(bits(&a.bit_speed_rad_s), bits(&c.bit_speed_rad_s), "the seed selects the noise");
+    // recording every 10th step records the same steps
+    let d = simulate_rgd(&p, 9, 10).unwrap();
+    for (j, v) in d.bit_depth_m.iter().enumerate() {
+        assert_eq!(v.to_bits(), a.bit_depth_m[10 * j].to_bits());
+    }
+}
+
+#[test]
+fn delay_buffer_resolution_converges() {
+    // the history grid's resolution changes the steady state by less than its interpolation error
+    let run = |points: usize| {
+        let mut p = RgdParams::default();
+        p.base.rock_speed_rad_s = 10.0;
+        p.base.bit.noise_intensity = 0.0;
+        p.base.duration_s = 30.0;
+        p.drag_bit.history_points = points;
+        let tr = simulate_rgd(&p, 0, 1).unwrap();
+        tr.summary(15.0, p.drag_bit.bit_radius_m)
+    };
+    let r: Vec<_> = [256usize, 1024, 4096, 16384].iter().map(|&n| run(n)).collect();
+    for (n, s) in [256, 1024, 4096, 16384].iter().zip(&r) {
+        println!("history points {n}: mean torque {:.6} N m, mean WOB {:.6} N", s.mean_torque_nm, s.mean_wob_n);
+    }
+    assert!(rel(r[2].mean_torque_nm, r[3].mean_torque_nm) < 1e-8);
+    let e: Vec<f64> = r[..3].iter().map(|s| (s.mean_torque_nm - r[3].mean_torque_nm).abs()).collect();
+    assert!(e[0] > e[1] && e[1] > e[2], "the difference to the finest grid falls with refinement: {e:?}");
+    assert_eq!(DragBit::default().history_bytes(), 8 * (4096 + 2));
+}
+
+fn expect_field(p: &RgdParams, field: &str) {
+    match Rgd::new(p, 0) {
+        Err(Error::InvalidParameter { field: f, allowed, .. }) => {
+            assert_eq!(f, field, "{allowed}");
+            println!("{field}: {allowed}");
+        }
+        other => panic!("{field}: expected InvalidParameter, got {other:?}"),
+    }
+}
+
+#[test]
+fn bad_input_is_an_error_naming_the_field() {
+    let ok = RgdParams::default();
+    let mut p = ok.clone();
+    p.drag_bit.history_points = MAX_HISTORY_POINTS + 1;
+    expect_field(&p, "drag_bit.history_points");
+    let msg = Rgd::new(&p, 0).unwrap_err().to_string();
+    assert!(msg.contains(&MAX_HISTORY_POINTS.to_string()), "the limit is named: {msg}");
+    p = ok.clone();
+    p.drag_bit.n_blades = 0;
+    expect_field(&p, "drag_bit.n_blades");
+    p = ok.clone();
+    p.drag_bit.intrinsic_specific_energy_pa = f64::NAN;
+    expect_field(&p, "drag_bit.intrinsic_specific_energy_pa");
+    p = ok.clone();
+    p.drag_bit.wear_flat_length_m = -1e-3;
+    expect_field(&p, "drag_bit.wear_flat_length_m");
+    p = ok.clone();
+    p.hook = Hook::Load { load_n: -1.0 };
+    expect_field(&p, "hook_load_n");
+    p = ok.clone();
+    p.hook = Hook::Speed { speed_m_s: f64::INFINITY };
+    expect_field(&p, "hook_speed_m_s");
+    p = ok.clone();
+    p.axial.young_modulus_pa = 0.0;
+    expect_field(&p, "young_modulus_pa");
+    p = ok.clone();
+    p.axial_beta_s = -1.0;
+    expect_field(&p, "axial_beta_s");
+
+    // the time step: the limit is the smaller of the torsional and the axial one
+    let (wt, wa) = ok.omega_max().unwrap();
+    let (limit, w) = ok.stability_limit().unwrap();
+    println!("omega_max torsional {wt:.2} rad/s, axial {wa:.2} rad/s: dt limit {limit:.6} s");
+    assert!(wa > wt, "the axial string is stiffer");
+    assert_eq!(limit, 2.0 / wa);
+    assert_eq!(w, wa);
+    assert!(ok.base.dt_s < limit, "the default dt is stable");
+    for dt in [1.01 * limit, 0.5 * (limit + 2.0 / wt)] {
+        // between the two limits: stable for torsion alone, unstable for the coupled model
+        p = ok.clone();
+        p.base.dt_s = dt;
+        match Rgd::new(&p, 0) {
+            Err(Error::UnstableTimeStep { dt_s, limit_s, omega_max_rad_s }) => {
+                assert_eq!((dt_s, limit_s, omega_max_rad_s), (dt, limit, wa));
+                let msg = Rgd::new(&p, 0).unwrap_err().to_string();
+                assert!(msg.contains(&format!("{limit}")), "{msg}");
+            }
+            other => panic!("dt {dt}: expected UnstableTimeStep, got {other:?}"),
+        }
+    }
+    // just below the limit it runs
+    p = ok.clone();
+    p.base.dt_s = 0.99 * limit;
+    p.base.duration_s = 1.0;
+    assert!(simulate_rgd(&p, 0, 1).is_ok());
+    // record_every is checked
+    assert!(matches!(simulate_rgd(&ok, 0, 0), Err(Error::InvalidParameter { .. })));
 }
