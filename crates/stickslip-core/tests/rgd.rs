@@ -398,46 +398,77 @@ fn steady_drilling_matches_the_bit_law() {
 // 4. loss of contact (bit bounce) and the bit at rest
 // ---------------------------------------------------------------------------
 
-#[test]
-fn every_contact_loss_is_reported_and_off_bottom_the_bit_is_free() {
-    // undamped axial string, low WOB (hoisting at 2 mm/s), 20 rad/s: the bit bounces
-    let mut p = RgdParams::default();
-    p.base.rock_speed_rad_s = 20.0;
-    p.base.bit.noise_intensity = 0.0;
-    p.base.duration_s = 20.0;
-    p.hook = Hook::Speed { speed_m_s: 0.002 };
-    p.axial_beta_s = 0.0;
-    let tr = simulate_rgd(&p, 0, 1).unwrap();
+/// Off-bottom phases of a run: (contact-loss times from the per-step record, phase lengths s).
+fn off_bottom(tr: &stickslip_core::rgd::RgdTrajectory, dt: f64) -> (Vec<f64>, Vec<f64>) {
     let mut transitions = vec![];
-    let mut prev = true;
-    let mut off_steps = 0;
+    let mut phases = vec![];
+    let (mut prev, mut run) = (true, 0usize);
     for (j, &c) in tr.contact.iter().enumerate() {
         if prev && !c {
             transitions.push(tr.t_s[j]);
         }
         if !c {
-            off_steps += 1;
+            run += 1;
             assert_eq!(tr.wob_n[j], 0.0, "off bottom: no WOB");
             assert_eq!(tr.bit_torque_nm[j], 0.0, "off bottom: no torque");
             assert!(tr.depth_of_cut_m[j] < 0.0, "off bottom: the depth of cut is negative");
             assert!(!tr.stuck[j]);
         } else {
+            if run > 0 {
+                phases.push(run as f64 * dt);
+                run = 0;
+            }
             assert!(tr.depth_of_cut_m[j] >= -1e-8, "in contact: d >= -n * tolerance");
             assert!(tr.wob_n[j] >= 0.0, "the rock only pushes");
         }
         prev = c;
     }
-    println!(
-        "bounce run: {} contact losses ({} off-bottom steps of {}), first at {:?} s",
-        transitions.len(),
-        off_steps,
-        tr.t_s.len(),
-        &transitions[..transitions.len().min(5)]
-    );
-    assert!(transitions.len() > 10, "the run must bounce");
-    assert_eq!(transitions, tr.contact_loss_time_s, "every contact loss is reported, with its time");
-    let s = tr.summary(0.0, p.drag_bit.bit_radius_m);
-    assert_eq!(s.contact_loss_count, transitions.len());
+    (transitions, phases)
+}
+
+#[test]
+fn every_contact_loss_is_reported_and_off_bottom_the_bit_is_free() {
+    // low WOB (hoisting at 2 mm/s), 20 rad/s: the bit bounces when it lands on the bottom;
+    // the bounces are the same at three time steps (a physical bounce, not a numerical one)
+    let mut longest = vec![];
+    for dt in [0.002, 0.001, 0.0005] {
+        let mut p = RgdParams::default();
+        p.base.rock_speed_rad_s = 20.0;
+        p.base.bit.noise_intensity = 0.0;
+        p.base.duration_s = 20.0;
+        p.base.dt_s = dt;
+        p.hook = Hook::Speed { speed_m_s: 0.002 };
+        let tr = simulate_rgd(&p, 0, 1).unwrap();
+        let (transitions, phases) = off_bottom(&tr, dt);
+        println!("dt {dt}: contact losses at {transitions:?} s, off bottom for {phases:?} s");
+        assert_eq!(transitions, tr.contact_loss_time_s, "every contact loss is reported, with its time");
+        assert_eq!(tr.summary(0.0, p.drag_bit.bit_radius_m).contact_loss_count, transitions.len());
+        assert_eq!(transitions.len(), 2, "dt {dt}: two bounces at landing");
+        longest.push(phases.iter().cloned().fold(0.0, f64::max));
+    }
+    assert!(longest[0] > 0.2, "a bounce of {} s", longest[0]);
+    assert!(rel(longest[0], longest[2]) < 0.02 && rel(longest[1], longest[2]) < 0.01, "{longest:?}");
+}
+
+#[test]
+fn undamped_axial_modes_graze_the_rock_at_a_coarse_step() {
+    // without axial damping, at 2 ms (0.89 of the limit) the bit node's highest axial modes make
+    // one-step contact losses that vanish at 1 ms: what the default axial_beta_s damps out
+    let count = |dt: f64| {
+        let mut p = RgdParams::default();
+        p.base.rock_speed_rad_s = 20.0;
+        p.base.bit.noise_intensity = 0.0;
+        p.base.duration_s = 10.0;
+        p.base.dt_s = dt;
+        p.hook = Hook::Speed { speed_m_s: 0.002 };
+        p.axial_beta_s = 0.0;
+        let tr = simulate_rgd(&p, 0, 1).unwrap();
+        let (t, _) = off_bottom(&tr, dt);
+        t.iter().filter(|&&x| x > 2.0).count()
+    };
+    let (coarse, fine) = (count(0.002), count(0.001));
+    println!("undamped axial string: contact losses after 2 s: {coarse} at dt 2 ms, {fine} at 1 ms");
+    assert!(coarse > 20 && fine == 0);
 }
 
 #[test]
