@@ -174,6 +174,12 @@ impl BitHistory {
         })
     }
 
+    /// The latest grid point cut at the same angle within the sector as `p` (≤ the furthest).
+    #[inline(always)]
+    fn latest(&self, p: i64) -> i64 {
+        p + self.n * (self.jmax - p).div_euclid(self.n)
+    }
+
     #[inline(always)]
     fn at(&self, p: i64) -> f64 {
         self.ring[p.rem_euclid(self.n + 2) as usize]
@@ -185,8 +191,13 @@ impl BitHistory {
         let j = x.floor();
         let frac = x - j;
         let j = j as i64;
-        let p0 = if j >= self.jmax { j - self.n } else { j + ((self.jmax - 1 - j) / self.n) * self.n };
-        let (h0, h1) = (self.at(p0), self.at(p0 + 1));
+        let (h0, h1) = if j >= self.jmax {
+            // at the frontier: the surface before this pass, one sector back (RGD's delay)
+            (self.at(j - self.n), self.at(j + 1 - self.n))
+        } else {
+            // behind the furthest angle (the bit turned back): the latest cut at each point
+            (self.at(self.latest(j)), self.at(self.latest(j + 1)))
+        };
         frac.mul_add(h1 - h0, h0)
     }
 

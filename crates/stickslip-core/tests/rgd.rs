@@ -612,3 +612,40 @@ fn bad_input_is_an_error_naming_the_field() {
     // record_every is checked
     assert!(matches!(simulate_rgd(&ok, 0, 0), Err(Error::InvalidParameter { .. })));
 }
+
+#[test]
+fn delay_buffer_is_the_rgd_delay_and_keeps_the_deepest_cut() {
+    use stickslip_core::rgd::BitHistory;
+    let (blades, points) = (4usize, 64usize);
+    let sector = 2.0 * PI / blades as f64;
+    let c = 1.0e-3; // U = c * Phi: the depth of cut per blade is c * 2 pi / n
+    let mut h = BitHistory::new(points, blades, 0.0, 0.0).unwrap();
+    // before one sector is turned the blade meets the flat bottom
+    h.advance(0.5 * sector, c * 0.5 * sector).unwrap();
+    assert_eq!(h.surface(0.5 * sector), 0.0);
+    // forward, steps incommensurate with the grid: U(t - t_n) = c (Phi - 2 pi / n)
+    let mut phi = 0.5 * sector;
+    while phi < 2.0 * sector {
+        phi += 0.0137;
+        h.advance(phi, c * phi).unwrap();
+        if phi > sector {
+            let e = (h.surface(phi) - c * (phi - sector)).abs();
+            assert!(e < 1e-15, "phi {phi}: surface {} against {}", h.surface(phi), c * (phi - sector));
+        }
+    }
+    // the bit turns back half a sector (off bottom): the blade is over its own fresh trace
+    let back = phi - 0.5 * sector;
+    h.advance(back, c * back - 0.1).unwrap();
+    assert!((h.surface(back) - c * back).abs() < 1e-15, "{} against {}", h.surface(back), c * back);
+    // forward again lifted 1 m: nothing is cut, so more than one sector past the furthest cut
+    // the blade meets the surface cut two sectors back (the deepest), not its own airborne trace
+    let mut p = back;
+    while p < phi + 1.7 * sector {
+        p += 0.0137;
+        h.advance(p, c * p - 1.0).unwrap();
+    }
+    let expect = c * (p - 2.0 * sector);
+    assert!((h.surface(p) - expect).abs() < 1e-15, "{} against {expect}", h.surface(p));
+    // more than one sector in one step is an error, not a silent skip
+    assert!(matches!(h.advance(p + 1.5 * sector, 0.0), Err(Error::Numerical(_))));
+}
