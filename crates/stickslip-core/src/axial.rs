@@ -224,7 +224,7 @@ pub struct Chain {
     bm: Tridiag,
     bk: Tridiag,
     l: Vec<f64>,
-    off: Vec<f64>,
+    off_dinv: Vec<f64>,
     dinv: Vec<f64>,
     /// the bit's velocity change per unit bit force over one step, Δt/d_bit
     pub g: f64,
@@ -246,11 +246,13 @@ impl Chain {
             dinv[j] = 1.0 / d;
         }
         let g = dt * dinv[n - 1];
-        Chain { n, dt, off: a.off.clone(), mass, stiffness, damping, bm, bk, l, dinv, g }
+        let off_dinv = (0..n).map(|j| if j + 1 < n { a.off[j] * dinv[j] } else { 0.0 }).collect();
+        Chain { n, dt, off_dinv, mass, stiffness, damping, bm, bk, l, dinv, g }
     }
 
     /// The right-hand side with the load `f` (N per DOF) and the forward
     /// elimination into `y`; returns the bit's velocity under zero bit force.
+    #[inline(always)]
     pub fn forward(&self, q: &[f64], v: &[f64], f: &[f64], y: &mut [f64]) -> f64 {
         let n = self.n;
         let mut ym = 0.0;
@@ -274,6 +276,7 @@ impl Chain {
     }
 
     /// Back substitution from the bit's new velocity `vbit`; updates q and v.
+    #[inline(always)]
     pub fn back(&self, q: &mut [f64], v: &mut [f64], y: &[f64], vbit: f64) {
         let n = self.n;
         let dt = self.dt;
@@ -281,7 +284,8 @@ impl Chain {
         q[n - 1] = dt.mul_add(vbit, q[n - 1]);
         let mut xp = vbit;
         for j in (0..n - 1).rev() {
-            let x = (y[j] - self.off[j] * xp) * self.dinv[j];
+            // (y_j − off_j x_{j+1})·dinv_j with the product by dinv off the serial chain
+            let x = (-self.off_dinv[j]).mul_add(xp, y[j] * self.dinv[j]);
             q[j] = dt.mul_add(x, q[j]);
             v[j] = x;
             xp = x;

@@ -186,6 +186,7 @@ impl BitHistory {
     }
 
     /// The rock surface ahead of a blade at angle `phi`, m (depth, downwards).
+    #[inline(always)]
     pub fn surface(&self, phi: f64) -> f64 {
         let x = phi / self.dtheta;
         let j = x.floor();
@@ -202,6 +203,7 @@ impl BitHistory {
     }
 
     /// Record the bit at angle `phi` and depth `u`: the grid points passed for the first time are cut.
+    #[inline(always)]
     pub fn advance(&mut self, phi: f64, u: f64) -> Result<()> {
         let pn = (phi / self.dtheta).floor() as i64;
         if pn > self.jmax {
@@ -516,18 +518,22 @@ impl Rgd {
         &self.vy
     }
     /// The bit's depth U_i, m.
+    #[inline(always)]
     pub fn bit_depth_m(&self) -> f64 {
         self.hook_speed_m_s.mul_add(self.step as f64 * self.dt, self.y[self.axial.n - 1])
     }
     /// The bit's angle Φ_i, rad.
+    #[inline(always)]
     pub fn bit_angle_rad(&self) -> f64 {
         self.omega.mul_add(self.step as f64 * self.dt, -self.q[self.torsion.n - 1])
     }
     /// The torque in the top element (a surface torque sensor), N·m.
+    #[inline(always)]
     pub fn surface_torque_nm(&self) -> f64 {
         self.top_k * self.q[0]
     }
     /// The hook load: the prescribed one, or the top element's tension plus the top node's weight, N.
+    #[inline(always)]
     pub fn hook_load_n(&self) -> f64 {
         match self.hook_load {
             Some(h) => h,
@@ -535,7 +541,9 @@ impl Rgd {
         }
     }
 
-    /// Advance by one time step.
+    /// Advance by one time step (the same bits on every SIMD path; inside
+    /// [`crate::kernel::Simd::run`] it is compiled for that path).
+    #[inline(always)]
     pub fn advance(&mut self) -> Result<RgdStep> {
         let (nt, na) = (self.torsion.n, self.axial.n);
         let phi = self.bit_angle_rad();
@@ -679,37 +687,48 @@ pub fn simulate_rgd_with(p: &RgdParams, seed: u64, record_every: usize, cancel: 
         ..RgdTrajectory::default()
     };
     let (mut contact, mut stuck) = (true, false);
-    for i in 0..=n_steps {
-        if i % crate::CANCEL_CHECK_STEPS == 0 {
-            crate::cancelled(cancel)?;
-            if tr.contact_loss_time_s.len() + tr.stick_start_time_s.len() > crate::sim::MAX_EVENTS {
-                return Err(Error::invalid("duration_s", p.base.duration_s, "too many contact-loss and stick events"));
+    let simd = crate::kernel::simd()?;
+    simd.run(
+        #[inline(always)]
+        || -> Result<()> {
+            for i in 0..=n_steps {
+                if i % crate::CANCEL_CHECK_STEPS == 0 {
+                    crate::cancelled(cancel)?;
+                    if tr.contact_loss_time_s.len() + tr.stick_start_time_s.len() > crate::sim::MAX_EVENTS {
+                        return Err(Error::invalid(
+                            "duration_s",
+                            p.base.duration_s,
+                            "too many contact-loss and stick events",
+                        ));
+                    }
+                }
+                let t = i as f64 * m.dt;
+                let surface = m.surface_torque_nm();
+                let hook = m.hook_load_n();
+                let s = m.advance()?;
+                if contact && !s.law.contact {
+                    tr.contact_loss_time_s.push(t);
+                }
+                if s.law.stuck != stuck {
+                    if s.law.stuck { &mut tr.stick_start_time_s } else { &mut tr.stick_end_time_s }.push(t);
+                }
+                (contact, stuck) = (s.law.contact, s.law.stuck);
+                if i % record_every == 0 {
+                    tr.t_s.push(t);
+                    tr.bit_speed_rad_s.push(s.bit_speed_rad_s);
+                    tr.bit_axial_speed_m_s.push(s.bit_axial_speed_m_s);
+                    tr.bit_depth_m.push(s.bit_depth_m);
+                    tr.depth_of_cut_m.push(s.depth_of_cut_m);
+                    tr.wob_n.push(s.law.wob_n);
+                    tr.bit_torque_nm.push(s.law.torque_nm);
+                    tr.surface_torque_nm.push(surface);
+                    tr.hook_load_n.push(hook);
+                    tr.stuck.push(s.law.stuck);
+                    tr.contact.push(s.law.contact);
+                }
             }
-        }
-        let t = i as f64 * m.dt;
-        let surface = m.surface_torque_nm();
-        let hook = m.hook_load_n();
-        let s = m.advance()?;
-        if contact && !s.law.contact {
-            tr.contact_loss_time_s.push(t);
-        }
-        if s.law.stuck != stuck {
-            if s.law.stuck { &mut tr.stick_start_time_s } else { &mut tr.stick_end_time_s }.push(t);
-        }
-        (contact, stuck) = (s.law.contact, s.law.stuck);
-        if i % record_every == 0 {
-            tr.t_s.push(t);
-            tr.bit_speed_rad_s.push(s.bit_speed_rad_s);
-            tr.bit_axial_speed_m_s.push(s.bit_axial_speed_m_s);
-            tr.bit_depth_m.push(s.bit_depth_m);
-            tr.depth_of_cut_m.push(s.depth_of_cut_m);
-            tr.wob_n.push(s.law.wob_n);
-            tr.bit_torque_nm.push(s.law.torque_nm);
-            tr.surface_torque_nm.push(surface);
-            tr.hook_load_n.push(hook);
-            tr.stuck.push(s.law.stuck);
-            tr.contact.push(s.law.contact);
-        }
-    }
+            Ok(())
+        },
+    )?;
     Ok(tr)
 }

@@ -649,3 +649,61 @@ fn delay_buffer_is_the_rgd_delay_and_keeps_the_deepest_cut() {
     // more than one sector in one step is an error, not a silent skip
     assert!(matches!(h.advance(p + 1.5 * sector, 0.0), Err(Error::Numerical(_))));
 }
+
+#[test]
+fn stick_slip_grows_with_the_cutting_torque_weakening() {
+    // at a given axial speed V the delay makes the cutting torque T_c = a^2 eps pi V / Omega,
+    // a slope dT_c/dOmega = -T_c/Omega that grows with V (and eps) while the wear-flat friction
+    // torque adds none: at 10 rad/s the severity rises with the hoisting speed and with eps,
+    // and does not depend much on the wear flats
+    let run = |v0: f64, eps: f64, flat: f64| {
+        let mut p = RgdParams::default();
+        p.base.rock_speed_rad_s = 10.0;
+        p.base.bit.noise_intensity = 0.0;
+        p.base.duration_s = 80.0;
+        p.hook = Hook::Speed { speed_m_s: v0 };
+        p.drag_bit.intrinsic_specific_energy_pa = eps;
+        p.drag_bit.wear_flat_length_m = flat;
+        tail_stats(&p).0
+    };
+    let eps0 = DragBit::default().intrinsic_specific_energy_pa;
+    let l0 = DragBit::default().wear_flat_length_m;
+    let by_v: Vec<f64> = [0.0025, 0.005, 0.01].iter().map(|&v| run(v, eps0, l0)).collect();
+    let by_eps: Vec<f64> = [0.5, 1.0, 1.5].iter().map(|&f| run(0.005, f * eps0, l0)).collect();
+    let by_flat: Vec<f64> = [0.5, 1.0, 2.0].iter().map(|&f| run(0.005, eps0, f * l0)).collect();
+    println!("severity at 10 rad/s: hoisting 2.5/5/10 mm/s {by_v:.4?}; eps x0.5/1/1.5 {by_eps:.4?}; wear flat x0.5/1/2 {by_flat:.4?}");
+    assert!(by_v[0] < by_v[1] && by_v[1] < by_v[2], "{by_v:?}");
+    assert!(by_eps[0] < by_eps[1] && by_eps[1] < by_eps[2], "{by_eps:?}");
+    assert!((by_flat[2] - by_flat[0]).abs() < 0.5 * (by_eps[2] - by_eps[0]), "{by_flat:?}");
+}
+
+#[test]
+fn every_simd_path_gives_the_same_bits() {
+    use stickslip_core::kernel::{force_simd_on_this_thread, Simd};
+    let mut p = RgdParams::default();
+    p.base.rock_speed_rad_s = 3.0; // stick-slip, bounces, noise
+    p.base.duration_s = 20.0;
+    let paths: Vec<Simd> = [Simd::Scalar, Simd::Avx2, Simd::Avx512].into_iter().filter(|s| s.supported()).collect();
+    let runs: Vec<_> = paths
+        .iter()
+        .map(|&s| {
+            force_simd_on_this_thread(Some(s));
+            let tr = simulate_rgd(&p, 3, 1).unwrap();
+            force_simd_on_this_thread(None);
+            tr
+        })
+        .collect();
+    let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<u64>>();
+    for (s, tr) in paths.iter().zip(&runs).skip(1) {
+        assert_eq!(bits(&tr.bit_speed_rad_s), bits(&runs[0].bit_speed_rad_s), "{s:?}");
+        assert_eq!(bits(&tr.bit_depth_m), bits(&runs[0].bit_depth_m), "{s:?}");
+        assert_eq!(bits(&tr.wob_n), bits(&runs[0].wob_n), "{s:?}");
+    }
+    println!("paths {paths:?}: identical bits over {} steps", runs[0].t_s.len());
+    // and the stepper called outside any SIMD dispatch (as the energy test does) agrees too
+    let mut m = Rgd::new(&p, 3).unwrap();
+    for j in 0..runs[0].t_s.len() {
+        let s = m.advance().unwrap();
+        assert_eq!(s.bit_depth_m.to_bits(), runs[0].bit_depth_m[j].to_bits());
+    }
+}
