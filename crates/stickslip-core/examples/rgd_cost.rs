@@ -6,8 +6,7 @@ use stickslip_core::{simulate, Params, SimOptions};
 fn main() {
     let mut p = Params::paper();
     p.duration_s = 400.0;
-    let mut r = RgdParams::default();
-    r.base = p.clone();
+    let r = RgdParams { base: p.clone(), ..RgdParams::default() };
     let steps = p.n_steps() as f64;
     for _ in 0..2 {
         let t = Instant::now();
