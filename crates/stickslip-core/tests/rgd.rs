@@ -707,3 +707,11 @@ fn every_simd_path_gives_the_same_bits() {
         assert_eq!(s.bit_depth_m.to_bits(), runs[0].bit_depth_m[j].to_bits());
     }
 }
+
+#[test]
+fn a_set_cancel_flag_stops_the_run() {
+    use std::sync::atomic::AtomicBool;
+    let p = RgdParams::default();
+    let cancel = AtomicBool::new(true);
+    assert!(matches!(stickslip_core::rgd::simulate_rgd_with(&p, 0, 1, &cancel), Err(Error::Cancelled)));
+}
