@@ -711,7 +711,7 @@ impl EnvModel {
         let s = c.bit.noise_intensity;
         let (white_amp, ou_rho, ou_innov) = if c.noise_correlation_s > 0.0 {
             let tau = c.noise_correlation_s;
-            let rho = (-dt / tau).exp();
+            let rho = crate::kernel::exp_neg(dt / tau);
             let sigma = (std::f64::consts::PI * s / tau).sqrt();
             (0.0, rho, sigma * (1.0 - rho * rho).sqrt())
         } else {
@@ -750,7 +750,7 @@ impl EnvModel {
             white_amp,
             ou_rho,
             ou_innov,
-            wob_lam: if c.wob_time_constant_s > 0.0 { (-dt / c.wob_time_constant_s).exp() } else { 0.0 },
+            wob_lam: if c.wob_time_constant_s > 0.0 { crate::kernel::exp_neg(dt / c.wob_time_constant_s) } else { 0.0 },
             d_slope,
             wob_th: r.wob_threshold_n,
             area,

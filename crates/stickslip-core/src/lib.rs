@@ -11,7 +11,8 @@
 //! * [`model`]: sections, element matrices, assembly, natural frequencies and
 //!   [`model::StringModel`], the damped FE string of either frame.
 //! * [`bitrock`]: the bit-rock law (friction, cutting ripple, stick laws).
-//! * [`kernel`]: the central-difference sweep, portable `exp`/`sin`, random streams.
+//! * [`tridiag`]: symmetric tridiagonal matrices and their factor (a leaf module).
+//! * [`kernel`]: the central-difference sweep, portable `exp`/`sin`/`ln`, random streams, SIMD dispatch.
 //! * [`sim`]: the paper's frame and one sample path.
 //! * [`montecarlo`]: many seeded samples in parallel and their statistics.
 //! * [`env`]: the earth frame with a top drive: the control environment's physics.
@@ -25,11 +26,13 @@ pub mod kernel;
 pub mod model;
 pub mod montecarlo;
 pub mod sim;
+pub mod tridiag;
 
 pub use bitrock::{BitRock, Friction, StickLaw};
-pub use model::{DrillString, Modes, Section, StringModel, Tridiag};
+pub use model::{DrillString, Modes, Section, StringModel};
 pub use montecarlo::{monte_carlo, monte_carlo_chunks, monte_carlo_merge, McOptions, McResult, Partial, PdfGrid};
 pub use sim::{simulate, simulate_with, Block, Events, Integrator, Params, SimOptions, StepOut, Trajectory};
+pub use tridiag::Tridiag;
 
 use std::fmt;
 use std::sync::atomic::{AtomicBool, Ordering};
