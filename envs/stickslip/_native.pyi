@@ -1,6 +1,6 @@
 """Type stubs of the Rust extension module (kept by hand, checked by mypy.stubtest in CI)."""
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, final
 
 import numpy as np
@@ -120,9 +120,9 @@ def monte_carlo_chunks(
 def monte_carlo_merge(
     params: Any,
     options: tuple[int, int, int, list[float], tuple[float, float, int, float, float, int] | None, tuple[float, float] | None, float, float],
-    parts: list[bytes],
+    parts: Sequence[bytes],
 ) -> dict[str, Any]:
-    """The nodes of every shard combined in the tree's order: monte_carlo's dictionary."""
+    """The nodes of every shard (bytes, borrowed) checked and combined in the tree's order: monte_carlo's dictionary."""
 
 def simd_path() -> tuple[str, list[str]]:
     """(the path the kernels run on, the paths this CPU supports)."""

@@ -30,7 +30,9 @@ pub mod tridiag;
 
 pub use bitrock::{BitRock, Friction, StickLaw};
 pub use model::{DrillString, Modes, Section, StringModel};
-pub use montecarlo::{monte_carlo, monte_carlo_chunks, monte_carlo_merge, McOptions, McResult, Partial, PdfGrid};
+pub use montecarlo::{
+    monte_carlo, monte_carlo_chunks, monte_carlo_merge, monte_carlo_merge_bytes, McOptions, McResult, Partial, PdfGrid,
+};
 pub use sim::{simulate, simulate_with, Block, Events, Integrator, Params, SimOptions, StepOut, Trajectory};
 pub use tridiag::Tridiag;
 

@@ -8,7 +8,9 @@
 //! bit-identical whatever the number of threads, and whatever the shards a run
 //! is split into ([`monte_carlo_chunks`] runs any range of chunks and returns
 //! the tree's nodes that tile it, [`monte_carlo_merge`] combines nodes from
-//! anywhere: the order of additions is the tree's, never the shards').
+//! anywhere: the order of additions is the tree's, never the shards'). A
+//! node's bytes carry a format version and a checksum, and every node is
+//! checked against the run's plan before it is combined.
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -506,7 +508,8 @@ fn tiling(first: usize, end: usize, n_chunks: usize) -> Vec<(u32, usize)> {
 
 /// The statistics of a node of the tree, for a run split over processes or
 /// machines: made by [`monte_carlo_chunks`], turned into bytes with
-/// [`Partial::to_bytes`], and combined by [`monte_carlo_merge`].
+/// [`Partial::to_bytes`] (or [`Partial::write_into`]), and combined by
+/// [`monte_carlo_merge`] (or [`monte_carlo_merge_bytes`]).
 #[derive(Clone, Debug)]
 pub struct Partial {
     fingerprint: u64,
@@ -518,10 +521,98 @@ pub struct Partial {
 /// A stable 64-bit fingerprint (FNV-1a) of everything that shapes a run.
 fn fingerprint(p: &Params, o: &McOptions) -> u64 {
     let text = format!("{p:?}|{o:?}|chunk={CHUNK}");
-    text.bytes().fold(0xCBF2_9CE4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01B3))
+    text.bytes().fold(FNV_OFFSET, |h, b| (h ^ b as u64).wrapping_mul(FNV_PRIME))
 }
 
-const PARTIAL_MAGIC: &[u8; 8] = b"SSMCPRT1";
+const FNV_OFFSET: u64 = 0xCBF2_9CE4_8422_2325;
+const FNV_PRIME: u64 = 0x0000_0100_0000_01B3;
+
+/// The first 8 bytes of a partial's bytes.
+const PARTIAL_MAGIC: &[u8; 8] = b"SSMCPART";
+/// The magic of the first format (no version, no checksum).
+const PARTIAL_MAGIC_V1: &[u8; 8] = b"SSMCPRT1";
+/// The format of [`Partial::to_bytes`]: the header is the magic, this version,
+/// the payload's length (bytes) and its checksum ([`partial_checksum`]), each
+/// a little-endian u64 after the magic; the payload follows.
+pub const PARTIAL_FORMAT_VERSION: u64 = 2;
+/// Bytes of the header.
+const HEADER_BYTES: usize = 32;
+/// Bytes of the payload's fixed start (fingerprint, level, index, samples).
+const FIXED_BYTES: usize = 32;
+
+/// The checksum of a partial's payload: FNV-1a over its little-endian 64-bit
+/// words (the last one zero-padded). Each step is a bijection of the running
+/// hash, so a change confined to one word (any flipped bit) always changes it.
+/// Looks at `cancel` every 8 MB.
+pub fn partial_checksum(payload: &[u8], cancel: &AtomicBool) -> Result<u64> {
+    let mut h = FNV_OFFSET;
+    for block in payload.chunks(1 << 23) {
+        cancelled(cancel)?;
+        let (words, tail) = block.as_chunks::<8>();
+        for w in words {
+            h = (h ^ u64::from_le_bytes(*w)).wrapping_mul(FNV_PRIME);
+        }
+        if !tail.is_empty() {
+            let mut last = [0u8; 8];
+            last[..tail.len()].copy_from_slice(tail);
+            h = (h ^ u64::from_le_bytes(last)).wrapping_mul(FNV_PRIME);
+        }
+    }
+    Ok(h)
+}
+
+/// What the fixed start of a partial's bytes says, read without decoding the rest.
+#[derive(Clone, Copy, Debug)]
+struct NodeId {
+    fingerprint: u64,
+    level: u64,
+    index: u64,
+    n: u64,
+}
+
+fn not_partial(field: &str, why: impl std::fmt::Display) -> Error {
+    Error::invalid(field, f64::NAN, format!("is not a Monte Carlo partial result: {why}"))
+}
+
+/// The header and the node of `b` (cheap: no copy, no checksum).
+fn read_head(b: &[u8], field: &str) -> Result<NodeId> {
+    if b.len() >= 8 && &b[..8] == PARTIAL_MAGIC_V1 {
+        return Err(not_partial(
+            field,
+            format!("format version 1 (an older stickslip); this one reads version {PARTIAL_FORMAT_VERSION}: run the shard again"),
+        ));
+    }
+    if b.len() < 8 || &b[..8] != PARTIAL_MAGIC {
+        return Err(not_partial(field, "wrong header"));
+    }
+    if b.len() < HEADER_BYTES + FIXED_BYTES {
+        return Err(not_partial(field, format!("truncated ({} bytes)", b.len())));
+    }
+    let word = |i: usize| u64::from_le_bytes(b[8 * i..8 * i + 8].try_into().expect("8 bytes"));
+    if word(1) != PARTIAL_FORMAT_VERSION {
+        return Err(not_partial(
+            field,
+            format!("format version {} (this stickslip reads version {PARTIAL_FORMAT_VERSION})", word(1)),
+        ));
+    }
+    let payload = (b.len() - HEADER_BYTES) as u64;
+    if word(2) != payload {
+        return Err(not_partial(
+            field,
+            format!("its header announces {} payload bytes, {payload} are there (truncated or padded)", word(2)),
+        ));
+    }
+    Ok(NodeId { fingerprint: word(4), level: word(5), index: word(6), n: word(7) })
+}
+
+/// The checksum in the header of `b` (already read by [`read_head`]) matches its payload.
+fn verify_checksum(b: &[u8], field: &str, cancel: &AtomicBool) -> Result<()> {
+    let want = u64::from_le_bytes(b[24..32].try_into().expect("8 bytes"));
+    if partial_checksum(&b[HEADER_BYTES..], cancel)? != want {
+        return Err(not_partial(field, "its checksum does not match its data (corrupted in transit or storage)"));
+    }
+    Ok(())
+}
 
 impl Partial {
     /// Samples this node holds.
@@ -535,11 +626,41 @@ impl Partial {
         (first, first + self.out.n.div_ceil(CHUNK))
     }
 
-    /// A portable byte string (little-endian) of the node.
-    pub fn to_bytes(&self) -> Vec<u8> {
+    fn id(&self) -> NodeId {
+        NodeId {
+            fingerprint: self.fingerprint,
+            level: self.level as u64,
+            index: self.index as u64,
+            n: self.out.n as u64,
+        }
+    }
+
+    /// The length of [`Partial::to_bytes`]'s output, bytes.
+    pub fn encoded_len(&self) -> usize {
         let c = &self.out;
-        let mut w = Writer(Vec::new());
-        w.0.extend_from_slice(PARTIAL_MAGIC);
+        let f = |n: usize| 8 + 8 * n;
+        let b = |n: usize| 8 + n;
+        let mut len = HEADER_BYTES + FIXED_BYTES;
+        len += f(c.q.mean.len()) + f(c.q.m2.len()) + f(c.u.mean.len()) + f(c.u.m2.len()) + f(c.n_stuck.len());
+        len += 8;
+        for s in 0..c.snap_q.len() {
+            len += f(c.snap_q[s].len()) + f(c.snap_u[s].len()) + b(c.snap_stuck[s].len());
+        }
+        let e = &c.events;
+        len += f(e.sample.len()) + b(e.entering.len()) + f(e.time_s.len()) + f(e.displacement_rad.len());
+        len + f(c.path_q.len()) + f(c.path_u.len())
+    }
+
+    /// Write the node's portable bytes (little-endian; [`PARTIAL_FORMAT_VERSION`])
+    /// into `buf`, which must be [`Partial::encoded_len`] bytes long.
+    pub fn write_into(&self, buf: &mut [u8]) {
+        assert_eq!(buf.len(), self.encoded_len(), "the buffer of a partial must be encoded_len() bytes");
+        let c = &self.out;
+        let mut w = Writer { b: buf, pos: 0 };
+        w.put(PARTIAL_MAGIC);
+        w.u64(PARTIAL_FORMAT_VERSION);
+        w.u64((w.b.len() - HEADER_BYTES) as u64);
+        w.u64(0); // the checksum, below
         w.u64(self.fingerprint);
         w.u64(self.level as u64);
         w.u64(self.index as u64);
@@ -547,7 +668,7 @@ impl Partial {
         for v in [&c.q.mean, &c.q.m2, &c.u.mean, &c.u.m2] {
             w.f64s(v);
         }
-        w.u64s(&c.n_stuck);
+        w.u64s(c.n_stuck.iter().copied(), c.n_stuck.len());
         w.u64(c.snap_q.len() as u64);
         for s in 0..c.snap_q.len() {
             w.f64s(&c.snap_q[s]);
@@ -555,61 +676,89 @@ impl Partial {
             w.bools(&c.snap_stuck[s]);
         }
         let e = &c.events;
-        w.u64s(&e.sample.iter().map(|&x| x as u64).collect::<Vec<_>>());
+        w.u64s(e.sample.iter().map(|&x| x as u64), e.sample.len());
         w.bools(&e.entering);
         w.f64s(&e.time_s);
         w.f64s(&e.displacement_rad);
         w.f64s(&c.path_q);
         w.f64s(&c.path_u);
-        w.0
+        debug_assert_eq!(w.pos, w.b.len());
+        let sum = partial_checksum(&w.b[HEADER_BYTES..], &crate::NEVER).expect("never cancelled");
+        w.b[24..32].copy_from_slice(&sum.to_le_bytes());
     }
 
-    /// Reads [`Partial::to_bytes`]'s output; anything else is an error.
+    /// A portable byte string (little-endian) of the node, allocated fallibly
+    /// ([`Error::OutOfMemory`] when the memory is not there).
+    pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        let mut v = try_vec(self.encoded_len(), 0u8, "the bytes of a Monte Carlo partial result")?;
+        self.write_into(&mut v);
+        Ok(v)
+    }
+
+    /// Reads [`Partial::to_bytes`]'s output; anything else (another format, a
+    /// wrong checksum, truncated or inconsistent data) is an error.
     pub fn from_bytes(b: &[u8]) -> Result<Partial> {
-        let bad = |why: &str| Error::invalid("partial", f64::NAN, format!("not a Monte Carlo partial result: {why}"));
-        if b.len() < 8 || &b[..8] != PARTIAL_MAGIC {
-            return Err(bad("wrong header"));
-        }
-        let mut r = Reader { b, pos: 8 };
-        let fingerprint = r.u64().ok_or_else(|| bad("truncated"))?;
-        let level = r.u64().ok_or_else(|| bad("truncated"))?;
-        let index = r.u64().ok_or_else(|| bad("truncated"))?;
-        let n = r.u64().ok_or_else(|| bad("truncated"))?;
-        let mut f = || r.f64s().ok_or_else(|| bad("truncated"));
-        let (qm, q2, um, u2) = (f()?, f()?, f()?, f()?);
-        let n_stuck = r.u64s().ok_or_else(|| bad("truncated"))?;
-        let ns = r.u64().ok_or_else(|| bad("truncated"))? as usize;
-        if ns > b.len() {
+        Self::read(b, "partial", &crate::NEVER)
+    }
+
+    /// [`Partial::from_bytes`], with errors naming `field`; stops on `cancel`.
+    fn read(b: &[u8], field: &str, cancel: &AtomicBool) -> Result<Partial> {
+        let head = read_head(b, field)?;
+        verify_checksum(b, field, cancel)?;
+        let bad = |why: &str| not_partial(field, why);
+        let mut r = Reader { b, pos: HEADER_BYTES + FIXED_BYTES, failed: false, bad_bool: false };
+        let trunc = || bad("truncated");
+        let (qm, q2, um, u2) = (r.f64s()?, r.f64s()?, r.f64s()?, r.f64s()?);
+        let n_stuck = r.u64s()?;
+        let ns = r.u64().ok_or_else(trunc)?;
+        // each snapshot takes at least 24 bytes
+        if ns > (b.len() / 24) as u64 {
             return Err(bad("corrupt snapshot count"));
         }
-        let (mut snap_q, mut snap_u, mut snap_stuck) = (vec![], vec![], vec![]);
+        let ns = ns as usize;
+        let what = "a Monte Carlo partial result";
+        let (mut snap_q, mut snap_u, mut snap_stuck) =
+            (try_with_capacity(ns, what)?, try_with_capacity(ns, what)?, try_with_capacity(ns, what)?);
         for _ in 0..ns {
-            snap_q.push(r.f64s().ok_or_else(|| bad("truncated"))?);
-            snap_u.push(r.f64s().ok_or_else(|| bad("truncated"))?);
-            snap_stuck.push(r.bools().ok_or_else(|| bad("truncated"))?);
+            snap_q.push(r.f64s()?);
+            snap_u.push(r.f64s()?);
+            snap_stuck.push(r.bools()?);
         }
-        let sample: Vec<u32> = r.u64s().ok_or_else(|| bad("truncated"))?.into_iter().map(|x| x as u32).collect();
-        let entering = r.bools().ok_or_else(|| bad("truncated"))?;
-        let time_s = r.f64s().ok_or_else(|| bad("truncated"))?;
-        let displacement_rad = r.f64s().ok_or_else(|| bad("truncated"))?;
-        let path_q = r.f64s().ok_or_else(|| bad("truncated"))?;
-        let path_u = r.f64s().ok_or_else(|| bad("truncated"))?;
+        let sample64 = r.u64s()?;
+        let mut sample = try_with_capacity(sample64.len(), what)?;
+        for x in sample64 {
+            sample.push(u32::try_from(x).map_err(|_| bad("an event's sample index is out of range"))?);
+        }
+        let entering = r.bools()?;
+        let time_s = r.f64s()?;
+        let displacement_rad = r.f64s()?;
+        let path_q = r.f64s()?;
+        let path_u = r.f64s()?;
+        if r.failed {
+            return Err(bad("truncated or corrupt lengths"));
+        }
         if r.pos != b.len() {
             return Err(bad("trailing bytes"));
+        }
+        if r.bad_bool {
+            return Err(bad("a flag byte is neither 0 nor 1"));
         }
         let nr = qm.len();
         if [q2.len(), um.len(), u2.len(), n_stuck.len()].iter().any(|&l| l != nr)
             || [entering.len(), time_s.len(), displacement_rad.len()].iter().any(|&l| l != sample.len())
-            || level > 63
+            || snap_q.iter().zip(&snap_u).zip(&snap_stuck).any(|((q, u), s)| u.len() != q.len() || s.len() != q.len())
         {
             return Err(bad("inconsistent lengths"));
         }
+        if head.level > 63 || head.index > usize::MAX as u64 >> head.level || head.n > MAX_SAMPLES as u64 {
+            return Err(bad("not a node of any run's tree"));
+        }
         Ok(Partial {
-            fingerprint,
-            level: level as u32,
-            index: index as usize,
+            fingerprint: head.fingerprint,
+            level: head.level as u32,
+            index: head.index as usize,
             out: ChunkOut {
-                n: n as usize,
+                n: head.n as usize,
                 q: Moments { mean: qm, m2: q2 },
                 u: Moments { mean: um, m2: u2 },
                 n_stuck,
@@ -622,34 +771,115 @@ impl Partial {
             },
         })
     }
+
+    /// Check the node's contents against the run's plan (the layout of the
+    /// tree is checked by [`check_layout`]): every length, finite values,
+    /// non-negative sums of squared deviations, stuck counts within the
+    /// samples, events of the node's own samples in order and in time.
+    fn validate(&self, pl: &Plan, field: &str) -> Result<()> {
+        let bad = |why: String| not_partial(field, why);
+        let c = &self.out;
+        let n = c.n;
+        for (name, v) in [("q mean", &c.q.mean), ("q m2", &c.q.m2), ("u mean", &c.u.mean), ("u m2", &c.u.m2)] {
+            if v.len() != pl.n_rec {
+                return Err(bad(format!("{} {name} records where the run has {}", v.len(), pl.n_rec)));
+            }
+            if let Some(r) = v.iter().position(|x| !x.is_finite()) {
+                return Err(bad(format!("its {name} at record {r} is {} (must be finite)", v[r])));
+            }
+        }
+        for (name, v) in [("q m2", &c.q.m2), ("u m2", &c.u.m2)] {
+            if let Some(r) = v.iter().position(|&x| x < 0.0) {
+                return Err(bad(format!("its {name} at record {r} is {} (a sum of squares must be >= 0)", v[r])));
+            }
+        }
+        if c.n_stuck.len() != pl.n_rec {
+            return Err(bad(format!("{} stuck counts where the run has {} records", c.n_stuck.len(), pl.n_rec)));
+        }
+        if let Some(r) = c.n_stuck.iter().position(|&x| x > n as u64) {
+            return Err(bad(format!("{} samples stuck at record {r} of {n}", c.n_stuck[r])));
+        }
+        let ns = pl.snap_steps.len();
+        if c.snap_q.len() != ns {
+            return Err(bad(format!("{} snapshots where the run has {ns}", c.snap_q.len())));
+        }
+        for s in 0..ns {
+            if c.snap_q[s].len() != n {
+                return Err(bad(format!("snapshot {s} holds {} samples, the node {n}", c.snap_q[s].len())));
+            }
+            if !c.snap_q[s].iter().chain(&c.snap_u[s]).all(|x| x.is_finite()) {
+                return Err(bad(format!("snapshot {s} holds a non-finite value")));
+            }
+        }
+        let np = pl.path_rec.map(|(a, b)| b - a).unwrap_or(0);
+        if c.path_q.len() != n * np || c.path_u.len() != n * np {
+            return Err(bad(format!("{} kept path values where the node has {n} x {np}", c.path_q.len())));
+        }
+        if !c.path_q.iter().chain(&c.path_u).all(|x| x.is_finite()) {
+            return Err(bad("a kept path holds a non-finite value".into()));
+        }
+        let e = &c.events;
+        let chunks = n.div_ceil(CHUNK);
+        if e.len() > pl.events_per_chunk.saturating_mul(chunks) {
+            return Err(bad(format!("{} events, more than a run keeps for {chunks} chunks", e.len())));
+        }
+        let s0 = (self.index << self.level) * CHUNK;
+        let t_end = pl.n_steps as f64 * pl.dt;
+        let mut last = (s0 as u32, 0.0f64);
+        for j in 0..e.len() {
+            let (s, t) = (e.sample[j], e.time_s[j]);
+            if (s as usize) < s0 || s as usize >= s0 + n {
+                return Err(bad(format!("event {j} names sample {s}, outside the node's samples {s0}..{}", s0 + n)));
+            }
+            if !((0.0..=t_end).contains(&t) && e.displacement_rad[j].is_finite()) {
+                return Err(bad(format!("event {j} has time {t} s or a non-finite displacement")));
+            }
+            if (s, t) < last {
+                return Err(bad(format!("event {j} is out of order (events go by sample, then time)")));
+            }
+            last = (s, t);
+        }
+        Ok(())
+    }
 }
 
-struct Writer(Vec<u8>);
-impl Writer {
-    fn u64(&mut self, x: u64) {
-        self.0.extend_from_slice(&x.to_le_bytes());
+struct Writer<'a> {
+    b: &'a mut [u8],
+    pos: usize,
+}
+impl Writer<'_> {
+    fn put(&mut self, x: &[u8]) {
+        self.b[self.pos..self.pos + x.len()].copy_from_slice(x);
+        self.pos += x.len();
     }
-    fn u64s(&mut self, v: &[u64]) {
-        self.u64(v.len() as u64);
+    fn u64(&mut self, x: u64) {
+        self.put(&x.to_le_bytes());
+    }
+    fn u64s(&mut self, v: impl Iterator<Item = u64>, len: usize) {
+        self.u64(len as u64);
         for x in v {
-            self.u64(*x);
+            self.u64(x);
         }
     }
     fn f64s(&mut self, v: &[f64]) {
-        self.u64(v.len() as u64);
-        for x in v {
-            self.0.extend_from_slice(&x.to_le_bytes());
-        }
+        self.u64s(v.iter().map(|x| x.to_bits()), v.len());
     }
     fn bools(&mut self, v: &[bool]) {
         self.u64(v.len() as u64);
-        self.0.extend(v.iter().map(|&x| x as u8));
+        for (d, &x) in self.b[self.pos..self.pos + v.len()].iter_mut().zip(v) {
+            *d = x as u8;
+        }
+        self.pos += v.len();
     }
 }
 
+/// Reads a payload; a short or inconsistent one sets `failed` (and yields
+/// empty arrays), a flag byte other than 0 or 1 sets `bad_bool`.
 struct Reader<'a> {
     b: &'a [u8],
     pos: usize,
+    failed: bool,
+    bad_bool: bool,
 }
 impl Reader<'_> {
     fn take(&mut self, n: usize) -> Option<&[u8]> {
@@ -661,22 +891,42 @@ impl Reader<'_> {
     fn u64(&mut self) -> Option<u64> {
         Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
     }
+    /// The next length prefix, if the bytes it announces (`size` each) are there.
     fn len(&mut self, size: usize) -> Option<usize> {
-        let n = self.u64()? as usize;
-        // never allocate more than the bytes that are there
-        (n.checked_mul(size)? <= self.b.len() - self.pos).then_some(n)
+        if self.failed {
+            return None;
+        }
+        let n = self.u64().and_then(|n| usize::try_from(n).ok());
+        let ok = n.and_then(|n| n.checked_mul(size)).is_some_and(|bytes| bytes <= self.b.len() - self.pos);
+        if !ok {
+            self.failed = true;
+            return None;
+        }
+        n
     }
-    fn u64s(&mut self) -> Option<Vec<u64>> {
-        let n = self.len(8)?;
-        (0..n).map(|_| self.u64()).collect()
+    /// `n` words read with `f`, allocated fallibly.
+    fn words<T>(&mut self, f: impl Fn(u64) -> T) -> Result<Vec<T>> {
+        let Some(n) = self.len(8) else { return Ok(vec![]) };
+        let mut v = try_with_capacity(n, "a Monte Carlo partial result")?;
+        let (words, _) = self.take(8 * n).expect("length checked").as_chunks::<8>();
+        v.extend(words.iter().map(|w| f(u64::from_le_bytes(*w))));
+        Ok(v)
     }
-    fn f64s(&mut self) -> Option<Vec<f64>> {
-        let n = self.len(8)?;
-        (0..n).map(|_| self.u64().map(f64::from_bits)).collect()
+    fn u64s(&mut self) -> Result<Vec<u64>> {
+        self.words(|x| x)
     }
-    fn bools(&mut self) -> Option<Vec<bool>> {
-        let n = self.len(1)?;
-        Some(self.take(n)?.iter().map(|&x| x != 0).collect())
+    fn f64s(&mut self) -> Result<Vec<f64>> {
+        self.words(f64::from_bits)
+    }
+    fn bools(&mut self) -> Result<Vec<bool>> {
+        let Some(n) = self.len(1) else { return Ok(vec![]) };
+        let mut v = try_with_capacity(n, "a Monte Carlo partial result")?;
+        let (b, start) = (self.b, self.pos);
+        let bytes = &b[start..start + n];
+        self.pos += n;
+        self.bad_bool |= bytes.iter().any(|&x| x > 1);
+        v.extend(bytes.iter().map(|&x| x != 0));
+        Ok(v)
     }
 }
 
@@ -718,7 +968,7 @@ fn finish(root: ChunkOut, pl: &Plan, o: &McOptions) -> Result<McResult> {
     res.path_displacement_rad = root.path_q;
     res.path_relative_velocity_rad_s = root.path_u;
     if let Some(g) = &o.pdf_grid {
-        let (pdf_slip, pdf_stick) = densities(&res, g);
+        let (pdf_slip, pdf_stick) = densities(&res, g)?;
         res.pdf_slip = pdf_slip;
         res.pdf_stick = pdf_stick;
     }
@@ -799,75 +1049,175 @@ pub fn monte_carlo_chunks(
 
 /// Combine the nodes of a run split into shards (in any order, from any
 /// machines) into the run's result, in the fixed tree's order. The nodes must
-/// come from the same `(p, o)` and tile every chunk exactly once.
+/// come from the same `(p, o)` and tile every chunk exactly once; each is
+/// checked against the run's plan first (see [`monte_carlo_merge_bytes`]).
 pub fn monte_carlo_merge(p: &Params, o: &McOptions, parts: Vec<Partial>) -> Result<McResult> {
     let it = Integrator::new(p)?;
     let pl = Plan::new(p, o, it.dt)?;
-    let fp = fingerprint(p, o);
+    let ids: Vec<NodeId> = parts.iter().map(Partial::id).collect();
+    check_layout(&pl, fingerprint(p, o), &ids, &crate::NEVER)?;
+    for (i, part) in parts.iter().enumerate() {
+        part.validate(&pl, &format!("parts[{i}]"))?;
+    }
+    merge_checked(&pl, o, parts, &crate::NEVER)
+}
+
+/// [`monte_carlo_merge`] straight from the nodes' bytes, borrowed. Everything
+/// that can be checked without copying is checked first, on the headers
+/// alone: the number of nodes, the format, the fingerprint, each node's place
+/// in the tree and its sample count, repeats, overlaps and gaps. Then each
+/// node's checksum is verified, it is decoded (allocated fallibly) and
+/// checked against the run's plan ([`Partial`]'s lengths, finite moments,
+/// non-negative sums of squares, events of its own samples), and only then
+/// are the nodes combined. An error names the part (`parts[i]`). Looks at
+/// `cancel` between nodes and every 8 MB of checksum.
+pub fn monte_carlo_merge_bytes(p: &Params, o: &McOptions, parts: &[&[u8]], cancel: &AtomicBool) -> Result<McResult> {
+    let it = Integrator::new(p)?;
+    let pl = Plan::new(p, o, it.dt)?;
+    check_count(&pl, parts.len())?;
+    let mut ids = try_with_capacity(parts.len(), "the Monte Carlo merge")?;
+    for (i, b) in parts.iter().enumerate() {
+        ids.push(read_head(b, &format!("parts[{i}]"))?);
+    }
+    if let Err(e) = check_layout(&pl, fingerprint(p, o), &ids, cancel) {
+        // a corrupted header (its node, samples or fingerprint) is named as such, not as its twin's fault
+        for (i, b) in parts.iter().enumerate() {
+            verify_checksum(b, &format!("parts[{i}]"), cancel)?;
+        }
+        return Err(e);
+    }
+    let mut nodes = try_with_capacity(parts.len(), "the Monte Carlo merge")?;
+    for (i, b) in parts.iter().enumerate() {
+        cancelled(cancel)?;
+        let field = format!("parts[{i}]");
+        let part = Partial::read(b, &field, cancel)?;
+        part.validate(&pl, &field)?;
+        nodes.push(part);
+    }
+    merge_checked(&pl, o, nodes, cancel)
+}
+
+/// A run of `n_chunks` chunks is tiled by at most `n_chunks` nodes.
+fn check_count(pl: &Plan, count: usize) -> Result<()> {
+    if count == 0 || count > pl.n_chunks {
+        return Err(Error::invalid(
+            "parts",
+            count as f64,
+            format!(
+                "must hold between 1 and {} nodes: the run has {} chunks, each covered by exactly one node",
+                pl.n_chunks, pl.n_chunks
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The nodes `ids` tile the run's chunks exactly once and each is a node of its
+/// tree with the right number of samples (no data is looked at).
+fn check_layout(pl: &Plan, fp: u64, ids: &[NodeId], cancel: &AtomicBool) -> Result<()> {
+    check_count(pl, ids.len())?;
     let n_chunks = pl.n_chunks;
-    let mut nodes = std::collections::HashMap::new();
-    for (i, part) in parts.into_iter().enumerate() {
-        if part.fingerprint != fp {
+    let h = height(n_chunks) as u64;
+    let mut ranges = try_with_capacity(ids.len(), "the Monte Carlo merge")?;
+    for (i, id) in ids.iter().enumerate() {
+        if i % 4096 == 0 {
+            cancelled(cancel)?;
+        }
+        let field = format!("parts[{i}]");
+        if id.fingerprint != fp {
             return Err(Error::invalid(
-                &format!("parts[{i}]"),
+                &field,
                 f64::NAN,
                 "comes from a run with other parameters or options (its fingerprint differs)",
             ));
         }
-        let (a, b) = node_range(part.level, part.index, n_chunks);
-        let expect = pl.n.min(b * CHUNK).saturating_sub(a * CHUNK);
-        if a >= n_chunks || part.out.n != expect || part.out.q.mean.len() != pl.n_rec {
-            return Err(Error::invalid(&format!("parts[{i}]"), f64::NAN, "is not a node of this run's tree"));
+        let first = if id.level <= h { (id.index as u128) << id.level } else { u128::MAX };
+        if first >= n_chunks as u128 {
+            return Err(Error::invalid(&field, f64::NAN, "is not a node of this run's tree"));
         }
-        if nodes.insert((part.level, part.index), part.out).is_some() {
+        let (a, b) = node_range(id.level as u32, id.index as usize, n_chunks);
+        let expect = pl.n.min(b * CHUNK).saturating_sub(a * CHUNK);
+        if id.n != expect as u64 {
+            return Err(Error::invalid(
+                &field,
+                f64::NAN,
+                format!("is not a node of this run's tree: it holds {} samples, its node {expect}", id.n),
+            ));
+        }
+        ranges.push((a, id.level, b, i));
+    }
+    // by first chunk, the largest node first: a repeat or an overlap sits next to its twin
+    ranges.sort_unstable_by_key(|&(a, level, _, i)| (a, std::cmp::Reverse(level), i));
+    let mut next = 0usize;
+    for w in 0..ranges.len() {
+        let (a, level, b, i) = ranges[w];
+        if w > 0 && (ranges[w - 1].0, ranges[w - 1].1) == (a, level) {
             return Err(Error::invalid(&format!("parts[{i}]"), f64::NAN, "repeats a node already given"));
         }
+        if a > next {
+            return Err(missing(next));
+        }
+        if a < next {
+            return Err(Error::invalid(
+                "parts",
+                ids.len() as f64,
+                format!("some nodes overlap others (a chunk is covered twice: parts[{i}] starts at chunk {a})"),
+            ));
+        }
+        next = b;
     }
-    let total = nodes.len();
-    let mut used = 0usize;
-    let root = assemble(height(n_chunks), 0, &mut nodes, &mut used, n_chunks)?;
-    if used != total {
-        return Err(Error::invalid("parts", total as f64, "some nodes overlap others (a chunk is covered twice)"));
+    if next < n_chunks {
+        return Err(missing(next));
     }
-    finish(root, &pl, o)
+    Ok(())
+}
+
+fn missing(c: usize) -> Error {
+    Error::invalid("parts", c as f64, format!("chunk {c} (samples {}..{}) is missing", c * CHUNK, (c + 1) * CHUNK))
+}
+
+/// Combine nodes whose layout and contents are checked, in the tree's order.
+fn merge_checked(pl: &Plan, o: &McOptions, parts: Vec<Partial>, cancel: &AtomicBool) -> Result<McResult> {
+    let mut nodes = std::collections::HashMap::new();
+    for part in parts {
+        nodes.insert((part.level, part.index), part.out);
+    }
+    let root = assemble(height(pl.n_chunks), 0, &mut nodes, pl.n_chunks, cancel)?;
+    finish(root, pl, o)
 }
 
 fn assemble(
     level: u32,
     index: usize,
     nodes: &mut std::collections::HashMap<(u32, usize), ChunkOut>,
-    used: &mut usize,
     n_chunks: usize,
+    cancel: &AtomicBool,
 ) -> Result<ChunkOut> {
     if let Some(n) = nodes.remove(&(level, index)) {
-        *used += 1;
         return Ok(n);
     }
+    cancelled(cancel)?;
     if level == 0 {
-        return Err(Error::invalid(
-            "parts",
-            index as f64,
-            format!("chunk {index} (samples {}..{}) is missing", index * CHUNK, (index + 1) * CHUNK),
-        ));
+        return Err(missing(index));
     }
-    let left = assemble(level - 1, 2 * index, nodes, used, n_chunks)?;
+    let left = assemble(level - 1, 2 * index, nodes, n_chunks, cancel)?;
     if (2 * index + 1) << (level - 1) >= n_chunks {
         return Ok(left);
     }
-    let right = assemble(level - 1, 2 * index + 1, nodes, used, n_chunks)?;
+    let right = assemble(level - 1, 2 * index + 1, nodes, n_chunks, cancel)?;
     left.combine(right)
 }
 
 /// The densities of eqs. 14 (slip, per unit area of the (q, u) plane) and
 /// 15 (stick, per unit length of q) at every snapshot: counts divided by the
 /// number of samples and the cell size. Samples outside the grid are not counted.
-fn densities(res: &McResult, g: &PdfGrid) -> (Vec<f64>, Vec<f64>) {
+fn densities(res: &McResult, g: &PdfGrid) -> Result<(Vec<f64>, Vec<f64>)> {
     let n = res.n_samples;
     let n_snap = res.snapshot_t_s.len();
     let dq = (g.q_max_rad - g.q_min_rad) / g.n_q as f64;
     let du = (g.u_max_rad_s - g.u_min_rad_s) / g.n_u as f64;
-    let mut slip = vec![0.0; n_snap * g.n_q * g.n_u];
-    let mut stick = vec![0.0; n_snap * g.n_q];
+    let mut slip = try_vec(n_snap * g.n_q * g.n_u, 0.0, "the densities")?;
+    let mut stick = try_vec(n_snap * g.n_q, 0.0, "the densities")?;
     let w1 = 1.0 / (n as f64 * dq * du);
     let w2 = 1.0 / (n as f64 * dq);
     for s in 0..n_snap {
@@ -889,5 +1239,5 @@ fn densities(res: &McResult, g: &PdfGrid) -> (Vec<f64>, Vec<f64>) {
             }
         }
     }
-    (slip, stick)
+    Ok((slip, stick))
 }

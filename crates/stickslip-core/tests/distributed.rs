@@ -37,7 +37,7 @@ fn run_split(p: &Params, o: &McOptions, shards: &[(usize, usize)]) -> McResult {
     let mut bytes: Vec<Vec<u8>> = vec![];
     for &r in shards {
         for part in monte_carlo_chunks(p, o, r, &done, &never).unwrap() {
-            bytes.push(part.to_bytes());
+            bytes.push(part.to_bytes().unwrap());
         }
     }
     bytes.reverse(); // the order the nodes arrive in does not matter
@@ -92,7 +92,7 @@ fn merging_refuses_missing_repeated_and_foreign_nodes() {
     assert!(monte_carlo_chunks(&p, &o, (2, 4), &done, &never).is_err());
     assert!(monte_carlo_chunks(&p, &o, (1, 1), &done, &never).is_err());
     // bytes that are not a partial, or truncated ones, are errors (never a panic)
-    let good = a[0].to_bytes();
+    let good = a[0].to_bytes().unwrap();
     assert!(Partial::from_bytes(b"hello").is_err());
     for cut in [8, 16, good.len() / 2, good.len() - 1] {
         assert!(Partial::from_bytes(&good[..cut]).is_err());
@@ -100,7 +100,7 @@ fn merging_refuses_missing_repeated_and_foreign_nodes() {
     let mut bad = good.clone();
     bad[40..48].copy_from_slice(&u64::MAX.to_le_bytes()); // an absurd length
     assert!(Partial::from_bytes(&bad).is_err());
-    assert_eq!(Partial::from_bytes(&good).unwrap().to_bytes(), good);
+    assert_eq!(Partial::from_bytes(&good).unwrap().to_bytes().unwrap(), good);
 }
 
 fn env_trajectory() -> String {

@@ -3,8 +3,9 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use numpy::{IntoPyArray, PyArrayMethods};
+use pyo3::exceptions::{PyMemoryError, PyTypeError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict};
+use pyo3::types::{PyBytes, PyDict, PySequence};
 
 use stickslip_core as core;
 use stickslip_core::{BitRock, DrillString, Params, Section};
@@ -173,7 +174,8 @@ pub fn monte_carlo<'py>(
 
 /// Run chunks `[first, end)` (of `MC_CHUNK_SAMPLES` samples) of a Monte Carlo:
 /// a shard. Returns the fixed reduction tree's nodes that tile the range, each
-/// as portable bytes for `monte_carlo_merge`.
+/// as portable bytes for `monte_carlo_merge`, written straight into the bytes
+/// objects (MemoryError, never an abort, when the memory is not there).
 #[pyfunction]
 #[pyo3(signature = (params, options, first_chunk, end_chunk, progress=None))]
 pub fn monte_carlo_chunks<'py>(
@@ -188,27 +190,62 @@ pub fn monte_carlo_chunks<'py>(
     let opts = mc_options(options);
     let parts = with_progress(py, &progress, |done, cancel| {
         core::monte_carlo_chunks(&p, &opts, (first_chunk, end_chunk), done, cancel)
-            .map(|v| v.iter().map(core::Partial::to_bytes).collect::<Vec<_>>())
     })?;
-    Ok(parts.iter().map(|b| PyBytes::new(py, b)).collect())
+    let mut out = Vec::new();
+    out.try_reserve_exact(parts.len()).map_err(|_| PyMemoryError::new_err("out of memory: the partial results"))?;
+    for part in parts {
+        // each node's data is freed as soon as its bytes are written
+        out.push(PyBytes::new_with(py, part.encoded_len(), |buf| {
+            py.detach(|| part.write_into(buf));
+            Ok(())
+        })?);
+    }
+    Ok(out)
 }
 
 /// Combine the nodes (bytes from `monte_carlo_chunks`, in any order) of a run
 /// split into shards into the run's result, exactly as `monte_carlo` returns it.
+/// The bytes are borrowed, never copied; the checks and the merge run without
+/// the GIL, and Ctrl-C stops them.
 #[pyfunction]
 #[pyo3(signature = (params, options, parts))]
 pub fn monte_carlo_merge<'py>(
     py: Python<'py>,
     params: &Bound<'py, PyAny>,
     options: McArgs,
-    parts: Vec<Vec<u8>>,
+    parts: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p: Params = from_py(params)?;
     let opts = mc_options(options);
-    let res = run_detached(py, || {
-        let nodes = parts.iter().map(|b| core::Partial::from_bytes(b)).collect::<core::Result<Vec<_>>>()?;
-        core::monte_carlo_merge(&p, &opts, nodes)
-    })?;
+    let seq = parts
+        .cast::<PySequence>()
+        .map_err(|_| PyTypeError::new_err("parts must be a list of bytes (the nodes from monte_carlo_chunks)"))?;
+    let len = seq.len()?;
+    let limit = core::montecarlo::n_chunks(&opts);
+    if len == 0 || len > limit {
+        // refused before anything is read (the core names the same rule)
+        return Err(to_py_err(
+            py,
+            core::Error::invalid(
+                "parts",
+                len as f64,
+                format!("must hold between 1 and {limit} nodes: the run has {limit} chunks, each covered by exactly one node"),
+            ),
+        ));
+    }
+    let mut held = Vec::with_capacity(len);
+    for i in 0..len {
+        let item = seq.get_item(i)?;
+        if !item.is_instance_of::<PyBytes>() {
+            return Err(PyTypeError::new_err(format!(
+                "parts[{i}] must be bytes (a node from monte_carlo_chunks), not {}",
+                item.get_type().name()?
+            )));
+        }
+        held.push(item.cast_into::<PyBytes>()?);
+    }
+    let slices: Vec<&[u8]> = held.iter().map(|b| b.as_bytes()).collect();
+    let res = run_interruptible(py, |cancel| core::monte_carlo_merge_bytes(&p, &opts, &slices, cancel), |_| Ok(()))?;
     mc_dict(py, res, &opts)
 }
 
