@@ -127,7 +127,7 @@ SIMD_SNIPPET = textwrap.dedent(
     import hashlib, numpy as np, gymnasium as gym, stickslip as ss
     from stickslip import _native
     h = hashlib.sha256()
-    r = ss.monte_carlo(ss.Params(duration_s=2.0), n_samples=40, seed=3, snapshot_times_s=[1.0])
+    r = ss.monte_carlo(ss.Params(duration_s=2.0), n_samples=3 * 64 + 7, seed=3, snapshot_times_s=[1.0])  # 4 chunks
     for a in (r.mean_displacement_rad, r.std_relative_velocity_rad_s, r.snapshot_displacement_rad, r.events.time_s):
         h.update(np.ascontiguousarray(a).tobytes())
     tr = ss.simulate(ss.Params(duration_s=3.0), seed=5)

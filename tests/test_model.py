@@ -113,9 +113,10 @@ def test_same_seed_same_path_different_seed_different_path():
     assert not np.array_equal(a.bit_relative_velocity_rad_s, c.bit_relative_velocity_rad_s)
 
 
-def test_sample_zero_of_monte_carlo_equals_simulate():
+@pytest.mark.parametrize("n_samples", [40, 3 * 64 + 7])  # one chunk, and several (a tree of nodes)
+def test_sample_zero_of_monte_carlo_equals_simulate(n_samples):
     p = dataclasses.replace(ss.Params(), duration_s=20.0).with_bit(stick_law="karnopp")
-    mc = ss.monte_carlo(p, n_samples=40, seed=5, record_every=10, path_window_s=(0.0, 20.0))
+    mc = ss.monte_carlo(p, n_samples=n_samples, seed=5, record_every=10, path_window_s=(0.0, 20.0))
     tr = ss.simulate(p, seed=5, record_every=10)
     assert np.array_equal(mc.path_relative_velocity_rad_s[0], tr.bit_relative_velocity_rad_s)
     assert np.array_equal(mc.path_displacement_rad[0], tr.bit_displacement_rad)
@@ -144,22 +145,24 @@ def test_monte_carlo_bit_identical_with_1_and_2_threads():
     assert digests[0] == digests[1]
 
 
-def test_monte_carlo_statistics():
+@pytest.mark.parametrize("n_samples", [20, 64, 3 * 64 + 5])  # within one chunk, one, several
+def test_monte_carlo_statistics(n_samples):
     p = dataclasses.replace(ss.Params(), duration_s=20.0)
-    mc = ss.monte_carlo(p, n_samples=64, seed=1)
+    mc = ss.monte_carlo(p, n_samples=n_samples, seed=1)
     assert mc.std_relative_velocity_rad_s[-1] > 0
-    # without noise every sample is the deterministic path
+    # without noise every sample is the deterministic path (also across the tree's nodes)
     q = det(duration_s=20.0)
-    mc0 = ss.monte_carlo(q, n_samples=20, seed=1, record_every=5)
+    mc0 = ss.monte_carlo(q, n_samples=n_samples, seed=1, record_every=5)
     tr = ss.simulate(q, record_every=5)
     assert np.all(mc0.std_relative_velocity_rad_s == 0.0)
     np.testing.assert_allclose(mc0.mean_relative_velocity_rad_s, tr.bit_relative_velocity_rad_s, rtol=0, atol=1e-12)
 
 
-def test_pdf_integrates_to_one():
+@pytest.mark.parametrize("n_samples", [64, 2 * 64 + 30])
+def test_pdf_integrates_to_one(n_samples):
     p = dataclasses.replace(ss.Params(), duration_s=30.0)
     grid = ss.PdfGrid(-5.0, 40.0, 60, -2.0, 30.0, 50)
-    mc = ss.monte_carlo(p, n_samples=64, seed=2, snapshot_times_s=[10.0, 20.0, 29.0], pdf_grid=grid)
+    mc = ss.monte_carlo(p, n_samples=n_samples, seed=2, snapshot_times_s=[10.0, 20.0, 29.0], pdf_grid=grid)
     dq = 45.0 / 60
     du = 32.0 / 50
     for s in range(3):
