@@ -157,3 +157,29 @@ def test_a_shard_or_merge_too_big_for_the_memory_is_a_memory_error_not_an_abort(
     for what in ("merge", "chunks"):
         assert got[f"{what}:0.2"] == "MemoryError", outcomes  # too little memory: refused, the process lives
         assert got[f"{what}:3.0"] == "ok", outcomes  # and with enough, the same call works afterwards
+
+
+def test_the_merge_runs_without_the_gil():
+    # nodes of ~40 MB (every record of every path kept): the merge takes a while, and the
+    # Python thread keeps running meanwhile
+    import threading
+
+    p = ss.Params(duration_s=20.0)
+    args = (4 * CHUNK, 1, 1, [], None, (0.0, 20.0), 0.05, 1.5)
+    nodes = [b for a in (0, 2) for b in _native.monte_carlo_chunks(p, args, a, a + 2)]
+    done = threading.Event()
+    out: list[dict[str, object]] = []
+
+    def work() -> None:
+        out.append(_native.monte_carlo_merge(p, args, nodes))
+        done.set()
+
+    th = threading.Thread(target=work)
+    th.start()
+    ticks = 0
+    while not done.is_set():
+        ticks += 1
+        time.sleep(0.001)
+    th.join()
+    assert out and out[0]["n_samples"] == 4 * CHUNK
+    assert ticks > 20, ticks
