@@ -79,6 +79,25 @@ def test_a_huge_list_is_refused_at_once(parts):
         _native.monte_carlo_merge(P, ARGS, [parts[0], parts[1], parts[1]])
     with pytest.raises(ss.InvalidParameterError, match="between 1 and 4 nodes"):
         _native.monte_carlo_merge(P, ARGS, [])
+    # a run of 10^8 samples has 1.56 M chunks: a million copies of its first node pass the count
+    # and are refused as repeats from their headers alone, before any data is read
+    short = ss.Params(duration_s=0.1)
+    big = (10**8, 1, 50, [], None, None, 0.05, 1.5)
+    node = _native.monte_carlo_chunks(short, big, 0, 1)
+    t = time.perf_counter()
+    with pytest.raises(ss.InvalidParameterError, match="repeats a node"):
+        _native.monte_carlo_merge(short, big, node * 1_000_000)
+    assert time.perf_counter() - t < 3.0
+    # and 300 references to a 10 MB node (3 GB) are refused without reading them
+    # (main's build copied every byte under the GIL first: 1.9 s for 50 of them)
+    long = ss.Params(duration_s=20.0)
+    paths = (64 * 300, 1, 1, [], None, (0.0, 20.0), 0.05, 1.5)
+    node = _native.monte_carlo_chunks(long, paths, 0, 1)
+    assert len(node[0]) > 10_000_000
+    t = time.perf_counter()
+    with pytest.raises(ss.InvalidParameterError, match="repeats a node"):
+        _native.monte_carlo_merge(long, paths, node * 300)
+    assert time.perf_counter() - t < 0.5
 
 
 def test_samples_keep_their_places_over_several_chunks():

@@ -1055,7 +1055,7 @@ pub fn monte_carlo_merge(p: &Params, o: &McOptions, parts: Vec<Partial>) -> Resu
     let it = Integrator::new(p)?;
     let pl = Plan::new(p, o, it.dt)?;
     let ids: Vec<NodeId> = parts.iter().map(Partial::id).collect();
-    check_layout(&pl, fingerprint(p, o), &ids, &crate::NEVER)?;
+    check_layout(&pl, fingerprint(p, o), &ids, &crate::NEVER).map_err(|(e, _)| e)?;
     for (i, part) in parts.iter().enumerate() {
         part.validate(&pl, &format!("parts[{i}]"))?;
     }
@@ -1079,10 +1079,14 @@ pub fn monte_carlo_merge_bytes(p: &Params, o: &McOptions, parts: &[&[u8]], cance
     for (i, b) in parts.iter().enumerate() {
         ids.push(read_head(b, &format!("parts[{i}]"))?);
     }
-    if let Err(e) = check_layout(&pl, fingerprint(p, o), &ids, cancel) {
-        // a corrupted header (its node, samples or fingerprint) is named as such, not as its twin's fault
-        for (i, b) in parts.iter().enumerate() {
-            verify_checksum(b, &format!("parts[{i}]"), cancel)?;
+    if let Err((e, suspects)) = check_layout(&pl, fingerprint(p, o), &ids, cancel) {
+        // a corrupted header (its node, samples or fingerprint) is named as such, not as its twin's
+        // fault: the parts the error involves are checked (all of them if it cannot tell)
+        if e != Error::Cancelled {
+            let all: Vec<usize> = if suspects.is_empty() { (0..parts.len()).collect() } else { suspects };
+            for i in all {
+                verify_checksum(parts[i], &format!("parts[{i}]"), cancel)?;
+            }
         }
         return Err(e);
     }
@@ -1113,36 +1117,43 @@ fn check_count(pl: &Plan, count: usize) -> Result<()> {
 }
 
 /// The nodes `ids` tile the run's chunks exactly once and each is a node of its
-/// tree with the right number of samples (no data is looked at).
-fn check_layout(pl: &Plan, fp: u64, ids: &[NodeId], cancel: &AtomicBool) -> Result<()> {
-    check_count(pl, ids.len())?;
+/// tree with the right number of samples (no data is looked at). An error comes
+/// with the parts it involves (empty: it cannot tell), whose checksums are worth
+/// a look before blaming the layout.
+fn check_layout(
+    pl: &Plan,
+    fp: u64,
+    ids: &[NodeId],
+    cancel: &AtomicBool,
+) -> std::result::Result<(), (Error, Vec<usize>)> {
+    check_count(pl, ids.len()).map_err(|e| (e, vec![]))?;
     let n_chunks = pl.n_chunks;
     let h = height(n_chunks) as u64;
-    let mut ranges = try_with_capacity(ids.len(), "the Monte Carlo merge")?;
+    let mut ranges = try_with_capacity(ids.len(), "the Monte Carlo merge").map_err(|e| (e, vec![]))?;
     for (i, id) in ids.iter().enumerate() {
         if i % 4096 == 0 {
-            cancelled(cancel)?;
+            cancelled(cancel).map_err(|e| (e, vec![]))?;
         }
         let field = format!("parts[{i}]");
         if id.fingerprint != fp {
-            return Err(Error::invalid(
-                &field,
-                f64::NAN,
-                "comes from a run with other parameters or options (its fingerprint differs)",
+            return Err((
+                Error::invalid(
+                    &field,
+                    f64::NAN,
+                    "comes from a run with other parameters or options (its fingerprint differs)",
+                ),
+                vec![i],
             ));
         }
         let first = if id.level <= h { (id.index as u128) << id.level } else { u128::MAX };
         if first >= n_chunks as u128 {
-            return Err(Error::invalid(&field, f64::NAN, "is not a node of this run's tree"));
+            return Err((Error::invalid(&field, f64::NAN, "is not a node of this run's tree"), vec![i]));
         }
         let (a, b) = node_range(id.level as u32, id.index as usize, n_chunks);
         let expect = pl.n.min(b * CHUNK).saturating_sub(a * CHUNK);
         if id.n != expect as u64 {
-            return Err(Error::invalid(
-                &field,
-                f64::NAN,
-                format!("is not a node of this run's tree: it holds {} samples, its node {expect}", id.n),
-            ));
+            let why = format!("is not a node of this run's tree: it holds {} samples, its node {expect}", id.n);
+            return Err((Error::invalid(&field, f64::NAN, why), vec![i]));
         }
         ranges.push((a, id.level, b, i));
     }
@@ -1152,22 +1163,24 @@ fn check_layout(pl: &Plan, fp: u64, ids: &[NodeId], cancel: &AtomicBool) -> Resu
     for w in 0..ranges.len() {
         let (a, level, b, i) = ranges[w];
         if w > 0 && (ranges[w - 1].0, ranges[w - 1].1) == (a, level) {
-            return Err(Error::invalid(&format!("parts[{i}]"), f64::NAN, "repeats a node already given"));
+            let e = Error::invalid(&format!("parts[{i}]"), f64::NAN, "repeats a node already given");
+            return Err((e, vec![ranges[w - 1].3, i]));
         }
         if a > next {
-            return Err(missing(next));
+            return Err((missing(next), vec![]));
         }
         if a < next {
-            return Err(Error::invalid(
+            let e = Error::invalid(
                 "parts",
                 ids.len() as f64,
                 format!("some nodes overlap others (a chunk is covered twice: parts[{i}] starts at chunk {a})"),
-            ));
+            );
+            return Err((e, vec![ranges[w - 1].3, i]));
         }
         next = b;
     }
     if next < n_chunks {
-        return Err(missing(next));
+        return Err((missing(next), vec![]));
     }
     Ok(())
 }
