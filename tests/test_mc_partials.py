@@ -202,3 +202,9 @@ def test_the_merge_runs_without_the_gil():
     th.join()
     assert out and out[0]["n_samples"] == 4 * CHUNK
     assert ticks > 20, ticks
+
+
+def test_a_bad_sample_count_is_named_before_the_parts(parts):
+    for n in (0, 10**9):
+        with pytest.raises(ss.InvalidParameterError, match="n_samples"):
+            _native.monte_carlo_merge(P, (n, *ARGS[1:]), parts)

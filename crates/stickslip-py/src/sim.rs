@@ -222,7 +222,8 @@ pub fn monte_carlo_merge<'py>(
         .map_err(|_| PyTypeError::new_err("parts must be a list of bytes (the nodes from monte_carlo_chunks)"))?;
     let len = seq.len()?;
     let limit = core::montecarlo::n_chunks(&opts);
-    if len == 0 || len > limit {
+    // (a bad n_samples is left to the core, which names it)
+    if (1..=core::montecarlo::MAX_SAMPLES).contains(&opts.n_samples) && (len == 0 || len > limit) {
         // refused before anything is read (the core names the same rule)
         return Err(to_py_err(
             py,
