@@ -18,7 +18,7 @@ The physics runs in Rust (``stickslip._native``); this package is its Python API
 import gymnasium as _gym
 
 from ._native import __version__
-from .env import DrillStringEnv, EnvConfig, RateOfPenetration, RewardWeights, TopDrive
+from .env import DrillStringEnv, EnvConfig, RateOfPenetration, RewardWeights, TopDrive, make_config
 from .model import (
     PAPER_STICK_BAND_RAD_S,
     BitRock,
@@ -28,10 +28,12 @@ from .model import (
     Modes,
     MonteCarloResult,
     NumericalError,
+    PanicError,
     Params,
     PdfGrid,
     Section,
     SimulationDiverged,
+    StickslipError,
     Trajectory,
     UnstableTimeStepError,
     monte_carlo,
@@ -62,6 +64,7 @@ __all__ = [
     "Scenario",
     "DrillStringEnv",
     "EnvConfig",
+    "make_config",
     "RateOfPenetration",
     "RewardWeights",
     "TopDrive",
@@ -74,10 +77,12 @@ __all__ = [
     "Params",
     "PdfGrid",
     "Section",
+    "StickslipError",
     "SimulationDiverged",
     "InvalidParameterError",
     "UnstableTimeStepError",
     "NumericalError",
+    "PanicError",
     "Trajectory",
     "monte_carlo",
     "natural_frequencies",

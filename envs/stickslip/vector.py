@@ -13,7 +13,7 @@ follows exactly the trajectory of a single :class:`~stickslip.env.DrillStringEnv
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -24,7 +24,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from . import _native
-from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, episode_config, with_overrides
+from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, episode_config, make_config, reward_fn_named
 
 __all__ = ["DrillStringVectorEnv", "NativeBatch", "StickSlipMap", "check_actions", "stick_slip_map"]
 
@@ -36,21 +36,15 @@ class NativeBatch:
     def __init__(
         self,
         num_envs: int,
-        config: EnvConfig | None,
+        config: EnvConfig | Mapping[str, Any] | None,
         max_episode_steps: int | None,
         overrides: dict[str, Any],
         reward_fn: Any = None,
     ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or not 1 <= int(num_envs) <= 1_000_000:
             raise ValueError(f"num_envs = {num_envs!r} is invalid: must be an integer in [1, 1000000]")
-        cfg = config if config is not None else EnvConfig()
-        if not isinstance(cfg, EnvConfig):
-            raise ValueError(f"config = {cfg!r} is invalid: must be a stickslip.EnvConfig")
-        if overrides:
-            cfg = with_overrides(cfg, overrides)
-        if reward_fn is not None and not callable(reward_fn):
-            raise TypeError(f"reward_fn must be a callable(infos) -> array of num_envs rewards, got {reward_fn!r}")
-        self.reward_fn = reward_fn
+        cfg = make_config(config, **overrides)
+        self.reward_name, self.reward_fn = reward_fn_named(reward_fn)
         steps = cfg.max_episode_steps
         if max_episode_steps is not None:
             if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer)) or max_episode_steps < 1:
@@ -76,12 +70,8 @@ class NativeBatch:
     def reset(self, idx: NDArray[np.int64], seeds: Sequence[int | None], options: Sequence[dict[str, Any] | None]) -> None:
         """Reset environments ``idx`` (seeding a sub-env's generator where its seed is given)."""
         k = len(idx)
-        seed_col = np.zeros(k, np.uint64)
         warm = np.zeros((k, 2))
-        fric = np.zeros((k, 4))
-        starts = np.zeros((k, 3))
-        formations = []
-        kinds = []
+        resets = []
         for j, i in enumerate(idx):
             s = seeds[j]
             if s is not None or self.rngs[i] is None:
@@ -91,18 +81,16 @@ class NativeBatch:
                 cfg = episode_config(self.rngs[i], cfg)
                 self.engines[i] = _native.EnvBatch(cfg, 1)
             r = draw_reset(self.rngs[i], cfg, options[j])
-            seed_col[j], warm[j], fric[j], starts[j] = r.seed, r.warm_action, r.friction, r.start
-            formations.append(r.formations)
-            kinds.append(r.kind)
+            warm[j] = r.warm_action
+            resets.append(r)
         if self.engine is None:  # per_env: one engine per sub-env
             one = np.zeros(1, np.int64)
             for j, i in enumerate(idx):
-                self.engines[i].reset(one, seed_col[j:j + 1], warm[j:j + 1], fric[j:j + 1], self.obs[i:i + 1],
-                                      self.info[i:i + 1], starts[j:j + 1], [formations[j]])
+                self.engines[i].reset(one, [resets[j]], self.obs[i:i + 1], self.info[i:i + 1])
         else:
-            self.engine.reset(np.asarray(idx, np.int64), seed_col, warm, fric, self.obs, self.info, starts, formations)
+            self.engine.reset(np.asarray(idx, np.int64), resets, self.obs, self.info)
         for j, i in enumerate(idx):
-            self.start_kind[i] = kinds[j]
+            self.start_kind[i] = resets[j].kind
         self.t[idx] = 0
         self.clipped[idx] = 0
         self.warm[idx] = warm
@@ -219,7 +207,7 @@ class DrillStringVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int = 16,
-        config: EnvConfig | None = None,
+        config: EnvConfig | Mapping[str, Any] | None = None,
         max_episode_steps: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         reward_fn: Any = None,
