@@ -134,9 +134,9 @@ def monte_carlo_chunks(
 def monte_carlo_merge(
     params: Any,
     options: tuple[int, int, int, list[float], tuple[float, float, int, float, float, int] | None, tuple[float, float] | None, float, float],
-    parts: list[bytes],
+    parts: Sequence[bytes],
 ) -> dict[str, Any]:
-    """The nodes of every shard combined in the tree's order: monte_carlo's dictionary."""
+    """The nodes of every shard (bytes, borrowed) checked and combined in the tree's order: monte_carlo's dictionary."""
 
 def simd_path() -> tuple[str, list[str]]:
     """(the path the kernels run on, the paths this CPU supports)."""
