@@ -74,8 +74,9 @@ def test_ray_trains_the_same_models(outs):
     for run in RUNS:
         ra, rb = (json.loads((o / "runs" / run / "run.json").read_text()) for o in outs)
         assert {k: v for k, v in ra.items() if k not in LAUNCH} == {k: v for k, v in rb.items() if k not in LAUNCH}
-        assert ra["command"][1:] == [*SMALL, "--serial", "--out", str(serial)]
-        assert ra["config_file"] == str(benchmark.CONFIGS / "ppo.yaml")
+        # no absolute machine path: the job as a module, the out folder by name, the config by its repository path
+        assert ra["command"] == ["python", "-m", "stickslip.training.benchmark", *SMALL, "--serial", "--out", serial.name]
+        assert ra["config_file"] == "envs/stickslip/training/configs/ppo.yaml"
         files = [{p.relative_to(o / "runs" / run).as_posix() for p in (o / "runs" / run).rglob("*")
                   if p.is_file() and "tb" not in p.parts} for o in outs]
         assert files[0] == files[1]

@@ -19,7 +19,7 @@ For each scenario of :mod:`stickslip.scenarios` (``--suite``):
 3. **Held-out evaluation** of everything on the same ``--episodes`` test seeds, and the
    tuned drives also at the agents' own mean set-point.
 4. **Leaderboard** (``leaderboard.md`` and ``.json``): every metric as the
-   interquartile mean with a 95 % stratified bootstrap interval (training runs, then
+   interquartile mean with a 95 % two-level bootstrap interval (training runs, then
    episodes), a Pareto plot (ROP against severity) and the hardest episodes' traces per
    scenario, the fixed-setting stick-slip map, and one sentence per scenario saying which
    controller wins and by how much.
@@ -63,6 +63,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from stickslip.training.paths import portable, portable_command
 
 CONFIGS = Path(__file__).parent / "configs"
 ALGOS = ("ppo", "sac")
@@ -314,7 +316,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=Path("out/benchmark"))
     ap.add_argument("--models", type=Path, default=None, help="also copy each run's best_model.zip and run.json here")
     a = ap.parse_args(argv)
-    command = sys.argv[:1] + (list(argv) if argv is not None else sys.argv[1:])  # for each run.json
+    # for each run.json: the job and its arguments, paths relative to the repository
+    command = portable_command(["", *(list(argv) if argv is not None else sys.argv[1:])], "stickslip.training.benchmark")
     from stickslip import scenarios
     from stickslip.training.report import write_leaderboard
 
@@ -404,7 +407,7 @@ def main(argv: list[str] | None = None) -> int:
     for algo, n, s in todo:
         cfg_file = CONFIGS / f"{algo}.yaml"
         tasks.append(Task(f"train {n} {algo}_s{s}", me.train_task,
-                          (algo, n, s, steps[algo], cfg_file.read_text(), str(cfg_file), command),
+                          (algo, n, s, steps[algo], cfg_file.read_text(), portable(cfg_file), command),
                           TRAIN_CPUS, trained(algo, n, s)))
     for n in names:
         path = a.out / n / "results.json"

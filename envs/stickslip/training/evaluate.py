@@ -146,15 +146,30 @@ def load_agent(path: Path, allow_pickle: bool = False) -> tuple[str, Any]:
     raise ValueError(f"{path} is neither a PPO nor a SAC model ({'; '.join(errors)})")
 
 
-def run_config(model: Path) -> EnvConfig | None:
-    """The environment configuration a model was trained on, from the ``run.json`` beside it
-    (written by ``stickslip.training.train``), or None if there is none."""
-    import json
+def load_run(model: Path) -> dict[str, Any] | None:
+    """The ``run.json`` beside a model (written by ``stickslip.training.train``), or None if there
+    is none, with its recorded paths resolved on this machine: ``config_path`` is the file that
+    ``config_file`` (repository-relative) names here, or None where it is not here
+    (:func:`stickslip.training.paths.resolve`)."""
+    from stickslip.training.paths import resolve
 
     path = Path(model).parent / "run.json"
     if not path.is_file():
         return None
     run = json.loads(path.read_text())
+    if not isinstance(run, dict):
+        raise ValueError(f"{path} is not a run.json (not a JSON object)")
+    run["config_path"] = resolve(run.get("config_file"))
+    return run
+
+
+def run_config(model: Path) -> EnvConfig | None:
+    """The environment configuration a model was trained on, from the ``run.json`` beside it
+    (written by ``stickslip.training.train``), or None if there is none."""
+    run = load_run(model)
+    if run is None:
+        return None
+    path = Path(model).parent / "run.json"
     if run.get("env_id") and run.get("env_kwargs") is not None:
         from stickslip.scenarios import env_config
 

@@ -42,6 +42,7 @@ from typing import Any
 import stickslip
 from stickslip.rllib import VECTORIZE_MODE, env_ids
 from stickslip.scenarios import env_config
+from stickslip.training.paths import portable_command
 
 __all__ = ["main", "build_config", "parse_args"]
 
@@ -220,8 +221,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "timesteps": iterations[-1]["env_steps_sampled_lifetime"] if iterations else 0,
         "wall_s": wall_s,
         "torch_threads": {"learner": torch.get_num_threads(), "env_runners": list(runner_threads)},
-        "checkpoint": str(checkpoint),
-        "command": [sys.executable, "-m", "stickslip.training.rllib_train", *(sys.argv[1:] if argv is None else argv)],
+        "checkpoint": Path(str(checkpoint)).relative_to(args.out.resolve()).as_posix(),  # relative to the run folder
+        "command": portable_command(["", *(sys.argv[1:] if argv is None else argv)], "stickslip.training.rllib_train"),
         "versions": _versions(),
     }
     (args.out / "run.json").write_text(json.dumps(run, indent=2, default=str) + "\n")

@@ -12,7 +12,7 @@ episodes of the evaluation callback, a separate env with seeds disjoint from
 training and from the held-out test seeds), ``checkpoints/``, tensorboard logs in
 ``tb/``, and ``run.json`` with the env id and options, the full env configuration,
 the hyperparameters, torch's thread count, the command line and the package
-versions (``stickslip.training.evaluate`` rebuilds exactly that env from it). A progress bar
+versions (paths in it relative to the repository, :mod:`stickslip.training.paths`) (``stickslip.training.evaluate`` rebuilds exactly that env from it). A progress bar
 shows the training; Ctrl-C saves ``model.zip`` before exiting.
 
 torch runs with ``--torch-threads`` threads (default 1): with other work beside it
@@ -39,6 +39,7 @@ import stickslip
 from stickslip.env import EnvConfig
 from stickslip.evaluation import TRAIN_SEED_MAX, validation_seeds
 from stickslip.scenarios import env_config
+from stickslip.training.paths import portable, portable_command
 
 ALGOS = ("ppo", "sac")
 CONFIGS = Path(__file__).parent / "configs"
@@ -135,10 +136,13 @@ def train(
     env_id: str = stickslip.ENV_ID,
     env_kwargs: dict[str, Any] | None = None,
     torch_threads: int = 1,
+    command: list[str] | None = None,
 ) -> Path:
     """Train and save; returns the path of the final model. The env is ``env_id`` with
     the YAML's ``env_kwargs`` and then ``env_kwargs`` applied (``env_config_override``
-    replaces the whole configuration, for tests)."""
+    replaces the whole configuration, for tests). ``run.json`` records ``command`` (default:
+    this process's command line), and every path in it relative to the repository
+    (:mod:`stickslip.training.paths`)."""
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecMonitor
 
@@ -178,8 +182,8 @@ def train(
         "env_config": dataclasses.asdict(cfg),
         "torch_threads": threads,
         "hyperparams": hp,
-        "config_file": str(config_path),
-        "command": sys.argv,
+        "config_file": portable(config_path),
+        "command": command if command is not None else portable_command(sys.argv),
         "versions": versions(),
         "started": time.strftime("%Y-%m-%d %H:%M:%S"),
     }
@@ -229,7 +233,8 @@ def main(argv: list[str] | None = None) -> int:
         if not isinstance(kw, dict):
             raise ValueError(f"--env-kwargs = {a.env_kwargs!r} must be a JSON object")
         final = train(a.algo, cfg_path, out, a.seed, a.timesteps, eval_freq=a.eval_freq, progress_bar=not a.no_progress,
-                      env_id=a.env, env_kwargs=kw, torch_threads=a.torch_threads)
+                      env_id=a.env, env_kwargs=kw, torch_threads=a.torch_threads,
+                      command=portable_command(["", *(sys.argv[1:] if argv is None else argv)], "stickslip.training.train"))
     except (ValueError, TypeError, FileNotFoundError, json.JSONDecodeError) as e:
         ap.error(str(e))
     print(f"saved {final} (best on validation: {out / 'best_model.zip'})")
