@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from stickslip.training import paths
@@ -38,3 +39,70 @@ def test_committed_run_json_hold_no_absolute_path_and_resolve():
         run = load_run(path.parent / "best_model.zip")
         assert run is not None and run["config_path"] is not None and run["config_path"].is_file(), path
         assert run["config_path"].name == f"{run['algo']}.yaml"
+
+
+def _leaderboard_fixture() -> tuple[dict, dict]:
+    """A leaderboard of one scenario (a baseline first, PPO second) and the per-episode metrics of PPO's run 0."""
+    from stickslip.training.report import COLUMNS
+
+    def row(name, agent, rank, runs, sev):
+        r = {"controller": name, "runs": runs, "episodes": 4 * runs, "agent": agent, "rank": rank,
+             "never_suppressed": 0.0, "meets_rule": True}
+        r.update({k: [1.0, 0.5, 2.0] for k, *_ in COLUMNS})
+        r["severity_index"] = sev
+        r["time_to_suppress_s"] = [None, 3.0, None]  # JSON's null: infinite (never suppressed)
+        return r
+
+    lb = {"provenance": {"measured_at": "abc1234", "command": "python -m stickslip.training.benchmark --suite Paper",
+                         "written_at": "def5678"},
+          "scenarios": {"Paper": {"id": "stickslip/Paper-v0", "rows": [
+              row("z_torque: (15.0 rad/s, 500 kN, ztorque_kappa 0.1)", False, 1, 1, [0.031, 0.028, 0.034]),
+              row("PPO", True, 2, 5, [0.0262, 0.0201, 0.0383])]}}}
+    metrics = {k: [2.0, 2.0, 2.0, 2.0] for k, *_ in COLUMNS}
+    metrics["severity_index"] = [0.01, 0.02, 0.03, 0.5]  # IQM of the middle two: 0.025
+    eps = {"Paper": {"controllers": [{"name": "PPO", "run": "ppo_s0", "metrics": metrics},
+                                     {"name": "PPO", "run": "ppo_s1", "metrics": {k: [9.0] * 4 for k in metrics}}]}}
+    return lb, eps
+
+
+def test_a_card_holds_the_run_and_its_leaderboard_figures():
+    from stickslip.training.cards import card
+
+    run = json.loads((ROOT / "models" / "Paper" / "ppo_s0" / "run.json").read_text())
+    lb, eps = _leaderboard_fixture()
+    text = card(run, "models/Paper/ppo_s0", lb, eps)
+    assert text.startswith("---\nlibrary_name: stable-baselines3\n")
+    assert "# PPO on `stickslip/Paper-v0` (training seed 0)" in text
+    assert f"stable-baselines3** {run['versions']['stable_baselines3']}" in text
+    assert f"| torch | `{run['versions']['torch']}` |" in text and run["versions"]["git_commit"] in text
+    assert f"{run['timesteps']:,} env steps requested, {run['num_timesteps']:,} taken" in text
+    assert "| `n_steps` | `256` |" in text
+    # the pooled row: rank 2 of 2 with the leaderboard's own figures; the best controller's row
+    assert "| stickslip/Paper-v0 | PPO (5 runs pooled) | 2 of 2 | 5×4 | 0.026 [0.020, 0.038] |" in text
+    assert "| never |" in text  # a null IQM of the time to suppress
+    assert "| stickslip/Paper-v0 | best: z_torque: (15.0 rad/s, 500 kN, ztorque_kappa 0.1) | 1 | 4 | 0.031 [0.028, 0.034] |" in text
+    # this run alone, from its per-episode metrics (not run 1's): IQM 0.025 and 2.00 in every other column
+    mine = next(line for line in text.splitlines() if "this run (ppo_s0)" in line)
+    assert mine.split(" | ")[4].startswith("0.025 [") and mine.split(" | ")[5] == "2.00 [2.00, 2.00]"
+    assert "value: 0.0250" in text  # the model-index metadata
+    # where the figures come from, and that they are older than the code
+    assert "at commit `abc1234`" in text and "`def5678`" in text and "older than the code" in text
+    assert 'load_agent("models/Paper/ppo_s0/best_model.zip")  # weights only' in text
+
+
+def test_a_committed_card_is_what_the_command_generates_and_its_snippet_runs(monkeypatch):
+    from stickslip.training import cards
+
+    d = ROOT / "models" / "Paper" / "sac_s1"
+    lb = json.loads((ROOT / cards.LEADERBOARD).read_text())
+    eps = {"Paper": json.loads((ROOT / cards.EPISODES / "Paper_episodes.json").read_text())}
+    text = cards.card(json.loads((d / "run.json").read_text()), "models/Paper/sac_s1", lb, eps)
+    assert (d / "README.md").read_text() == text, "regenerate the cards: python -m stickslip.training.cards"
+    sac = next(r for r in lb["scenarios"]["Paper"]["rows"] if r["controller"] == "SAC")
+    assert f"| SAC (5 runs pooled) | {sac['rank']} of {len(lb['scenarios']['Paper']['rows'])} |" in text
+    snippet = text.split("```python\n", 1)[1].split("```", 1)[0]
+    monkeypatch.chdir(ROOT)
+    scope: dict = {}
+    exec(snippet, scope)  # loads the committed model weights-only, builds its env, one action
+    assert scope["algo"] == "sac" and scope["action"].shape == (2,)
+

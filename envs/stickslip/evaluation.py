@@ -40,6 +40,7 @@ __all__ = [
     "evaluate",
     "bootstrap_ci",
     "iqm",
+    "iqm_ci",
     "summarise",
     "METRICS",
     "write_report",
@@ -243,6 +244,26 @@ def bootstrap_ci(
         boots = np.array([stat(v[i]) for i in idx])
     a = (1 - level) / 2
     return float(stat(v)), float(np.quantile(boots, a, method="inverted_cdf")), float(np.quantile(boots, 1 - a, method="inverted_cdf"))
+
+
+def iqm_ci(x: Any, n_boot: int = 2000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
+    """(IQM, low, high) of one sample (e.g. one run's episodes): the percentile bootstrap interval
+    of :func:`iqm_of`, all ``n_boot`` resamples drawn at once and their IQMs taken by
+    ``scipy.stats.trim_mean`` along the resamples. The quantiles are inverted-CDF ones (an
+    infinite value, such as *never suppressed*, stays an exact bound), which is why the resampling
+    is not ``scipy.stats.bootstrap``'s (it interpolates, and an infinite bound becomes NaN)."""
+    from scipy.stats import trim_mean
+
+    v = _finite_or_inf(x)
+    if v.size == 0:
+        return float("nan"), float("nan"), float("nan")
+    if not 0 < level < 1:
+        raise ValueError(f"level = {level} is invalid: must be in (0, 1)")
+    rng = np.random.default_rng(seed)
+    with np.errstate(invalid="ignore"):
+        boots = trim_mean(v[rng.integers(0, v.size, (n_boot, v.size))], 0.25, axis=1)
+    a = (1 - level) / 2
+    return iqm_of(v), float(np.quantile(boots, a, method="inverted_cdf")), float(np.quantile(boots, 1 - a, method="inverted_cdf"))
 
 
 def iqm(runs: Sequence[Any], n_boot: int = 2000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:

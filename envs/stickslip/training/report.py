@@ -70,7 +70,7 @@ def rows_of(doc: dict[str, Any]) -> list[dict[str, Any]]:
     return rows
 
 
-def _fmt(v: list[float], scale: float) -> str:
+def fmt_cell(v: list[float], scale: float) -> str:
     m, lo, hi = (x * scale for x in v)
     if not np.isfinite(m):
         return "never" if m == np.inf else "–"
@@ -85,7 +85,7 @@ def table(rows: list[dict[str, Any]]) -> str:
     for r in rows:
         n = f"{r['runs']}×{r['episodes'] // r['runs']}" if r["runs"] > 1 else str(r["episodes"])
         name = f"**{r['controller']}**" if r["agent"] else r["controller"]
-        cells = [str(r["rank"]), name, n] + [_fmt(r[k], s) for k, _, s, _ in COLUMNS] + [f"{r['never_suppressed']:.0%}"]
+        cells = [str(r["rank"]), name, n] + [fmt_cell(r[k], s) for k, _, s, _ in COLUMNS] + [f"{r['never_suppressed']:.0%}"]
         out.append("| " + " | ".join(cells) + " |")
     return "\n".join(out)
 
@@ -99,7 +99,7 @@ def sentence(name: str, rows: list[dict[str, Any]]) -> str:
     classical = [r for r in rows if not r["agent"] and " at PPO's set-point" not in r["controller"]]
     agents = [r for r in rows if r["agent"]]
     best = classical[0]
-    s = (f"**{name}**: {best['controller']} wins among the tuned baselines (severity {_fmt(best['severity_index'], 1)}, "
+    s = (f"**{name}**: {best['controller']} wins among the tuned baselines (severity {fmt_cell(best['severity_index'], 1)}, "
          f"ROP {best['mean_rop_m_s'][0] * 3600:.1f} m/h{'' if best['meets_rule'] else ', not meeting the rule'})")
     if agents:
         ag = min(agents, key=lambda r: (not r["meets_rule"], -round(r["mean_rop_m_s"][0] * 3600, 1) if r["meets_rule"]
@@ -110,7 +110,7 @@ def sentence(name: str, rows: list[dict[str, Any]]) -> str:
         else:
             cmp = "a severity whose interval overlaps it"
         rop = ag["mean_rop_m_s"][0] - best["mean_rop_m_s"][0]
-        s += (f"; the best agent, {ag['controller']}, has {cmp} ({_fmt(ag['severity_index'], 1)}) at "
+        s += (f"; the best agent, {ag['controller']}, has {cmp} ({fmt_cell(ag['severity_index'], 1)}) at "
               f"{abs(rop) * 3600:.1f} m/h {'more' if rop >= 0 else 'less'} ROP.")
     else:
         s += "."
