@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+
 from stickslip.training import paths
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -105,4 +107,29 @@ def test_a_committed_card_is_what_the_command_generates_and_its_snippet_runs(mon
     scope: dict = {}
     exec(snippet, scope)  # loads the committed model weights-only, builds its env, one action
     assert scope["algo"] == "sac" and scope["action"].shape == (2,)
+
+
+def test_python_dash_m_stickslip_lists_and_dispatches_the_jobs(capsys):
+    import subprocess
+    import sys
+
+    from stickslip.__main__ import JOBS, main
+
+    r = subprocess.run([sys.executable, "-m", "stickslip", "--help"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0
+    for job in ("paper", "map", "train", "evaluate", "benchmark", "rllib-train", "cards", "zoo"):
+        assert f"  {job} " in r.stdout, job
+    # every job is a module with a main(argv)
+    import importlib
+
+    for module, _ in JOBS.values():
+        assert callable(importlib.import_module(module).main), module
+    # a job gets the remaining arguments: its own --help, and its own errors
+    with pytest.raises(SystemExit) as e:
+        main(["evaluate", "--help"])
+    assert e.value.code == 0 and "held-out episodes per controller" in capsys.readouterr().out
+    assert main(["evaluate", "no_such_baseline"]) == 2
+    assert "neither a model file nor a baseline name" in capsys.readouterr().err
+    assert main(["bogus"]) == 2 and "unknown job 'bogus'" in capsys.readouterr().err
+    assert main([]) == 2
 
