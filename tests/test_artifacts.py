@@ -133,3 +133,47 @@ def test_python_dash_m_stickslip_lists_and_dispatches_the_jobs(capsys):
     assert main(["bogus"]) == 2 and "unknown job 'bogus'" in capsys.readouterr().err
     assert main([]) == 2
 
+
+def test_the_rl_zoo3_layout_is_up_to_date_and_links_the_committed_models():
+    import os
+
+    from stickslip.training import zoo
+
+    assert zoo.write(ROOT / "models", check=True) == []
+    for path in RUNS:
+        run = json.loads(path.read_text())
+        folder, _ = zoo.layout(run)
+        for name in ("best_model.zip", f"{zoo.env_name(run['env_id'])}.zip"):
+            link = ROOT / "models" / zoo.ZOO / folder / name
+            assert link.is_symlink() and not os.path.isabs(os.readlink(link))  # relative: no copy, no machine path
+            assert link.resolve() == (path.parent / "best_model.zip").resolve()
+
+
+def test_rl_zoo3_enjoy_runs_a_committed_agent():
+    import re
+    import subprocess
+    import sys
+
+    import gymnasium as gym
+
+    from stickslip.training.evaluate import load_agent
+
+    pytest.importorskip("rl_zoo3")
+    cmd = [sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "ppo", "--env", "stickslip/Paper-v0", "--gym-packages",
+           "stickslip", "-f", "models/rl_zoo3", "--exp-id", "1", "-n", "20", "--no-render",
+           "--env-kwargs", "episode_s:1.0", "metrics_start_s:0.0"]  # two whole 10-step episodes
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "Loading models/rl_zoo3/ppo/stickslip-Paper-v0_1/stickslip-Paper-v0.zip" in r.stdout
+    rewards = [float(x) for x in re.findall(r"Episode Reward: (-?[0-9.]+)", r.stdout)]
+    assert len(rewards) == 2
+    # the same first episode with the weights-only loader (rl_zoo3's env is seeded with 0, deterministic actions)
+    _, policy = load_agent(ROOT / "models" / "Paper" / "ppo_s0" / "best_model.zip")
+    env = gym.make("stickslip/Paper-v0", episode_s=1.0, metrics_start_s=0.0)
+    obs, _ = env.reset(seed=0)
+    total, done = 0.0, False
+    while not done:
+        obs, rew, term, trunc, _ = env.step(policy.predict(obs, deterministic=True)[0])
+        total += float(rew)
+        done = term or trunc
+    assert f"{total:.2f}" == f"{rewards[0]:.2f}"
