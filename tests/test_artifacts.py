@@ -177,3 +177,47 @@ def test_rl_zoo3_enjoy_runs_a_committed_agent():
         total += float(rew)
         done = term or trunc
     assert f"{total:.2f}" == f"{rewards[0]:.2f}"
+
+
+def test_render_fps_follows_the_control_interval():
+    import gymnasium as gym
+
+    import stickslip  # noqa: F401
+
+    env = gym.make("stickslip/Paper-v0", control_interval_s=0.25, downhole_period_s=0.25)
+    assert env.metadata["render_fps"] == 4.0 and env.unwrapped.metadata["render_fps"] == 4.0
+    assert gym.make("stickslip/Paper-v0").metadata["render_fps"] == 10.0
+    venv = gym.make_vec("stickslip/Paper-v0", 2, vectorization_mode="vector_entry_point", control_interval_s=0.2,
+                        downhole_period_s=0.2)
+    assert venv.metadata["render_fps"] == 5.0
+
+
+def test_the_vector_env_renders_each_sub_env_as_the_single_env_does():
+    import gymnasium as gym
+    import numpy as np
+
+    from stickslip import DrillStringEnv
+    from stickslip.vector import DrillStringVectorEnv
+
+    kw = dict(episode_s=0.3, warmup_s=1.0, metrics_start_s=0.0)  # 3 intervals: the 4th step restarts (NEXT_STEP)
+    venv = gym.make_vec("stickslip/Paper-v0", 2, vectorization_mode="vector_entry_point", render_mode="rgb_array", **kw)
+    assert venv.render_mode == "rgb_array"
+    singles = [DrillStringEnv(render_mode="rgb_array", **kw) for _ in range(2)]
+    venv.reset(seed=7)
+    for i, e in enumerate(singles):
+        e.reset(seed=7 + i)
+    acts = np.array([[0.3, -0.2], [-0.5, 0.8]], np.float32)
+    for _ in range(2):
+        venv.step(acts)
+        for i, e in enumerate(singles):
+            e.step(acts[i])
+    frames = venv.render()
+    assert isinstance(frames, tuple) and len(frames) == 2
+    for i, e in enumerate(singles):
+        assert frames[i].dtype == np.uint8 and np.array_equal(frames[i], e.render()), i
+    venv.step(acts)
+    venv.step(acts)  # the episodes ended on the step before: this one restarts them
+    assert all(len(h) == 1 for h in venv._history)
+    with pytest.raises(ValueError, match="render_mode = 'human' is invalid for the vector env: must be None or 'rgb_array'"):
+        DrillStringVectorEnv(2, render_mode="human")
+

@@ -484,7 +484,8 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
       without changing any default (same dynamics, observations and rewards).
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+    #: ``render_fps`` here is the default control interval's; an instance has ``1 / config.control_interval_s``.
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10.0}
 
     def __init__(
         self,
@@ -507,6 +508,8 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if reward_fn is not None and not callable(reward_fn):
             raise TypeError(f"reward_fn must be a callable(info) -> float, got {reward_fn!r}")
         self.config = cfg
+        # a frame per control interval: a video plays at the simulated speed
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / cfg.control_interval_s}
         self.render_mode = render_mode
         self.reward_fn = reward_fn
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)

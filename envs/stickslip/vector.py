@@ -26,6 +26,9 @@ from numpy.typing import NDArray
 from . import _native
 from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, episode_config, with_overrides
 
+#: The info columns of a rendered frame's history row (after its time).
+_FRAME_COLS = [INFO_KEYS.index(k) for k in ("surface_speed_rad_s", "bit_speed_rad_s", "surface_torque_nm")]
+
 __all__ = ["DrillStringVectorEnv", "NativeBatch", "StickSlipMap", "check_actions", "stick_slip_map"]
 
 
@@ -214,7 +217,7 @@ class DrillStringVectorEnv(VectorEnv):
     serves the single env and the vector envs alike.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 10.0}
 
     def __init__(
         self,
@@ -223,22 +226,53 @@ class DrillStringVectorEnv(VectorEnv):
         max_episode_steps: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         reward_fn: Any = None,
+        render_mode: str | None = None,
         **overrides: Any,
     ) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode = {render_mode!r} is invalid for the vector env: must be None or 'rgb_array' "
+                             "(render() returns one frame per sub-environment; 'human' needs the single env)")
         mode = _autoreset_mode(autoreset_mode)
         self._b = NativeBatch(num_envs, config, max_episode_steps, overrides, reward_fn)
         cfg = self._b.config
         self.config = cfg
         self.autoreset_mode = mode
-        self.metadata = {"autoreset_mode": mode, "render_modes": []}
+        self.metadata = {"autoreset_mode": mode, "render_modes": ["rgb_array"],
+                         "render_fps": 1.0 / cfg.control_interval_s}
         self.num_envs = self._b.n
         self.single_action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.single_observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (cfg.obs_dim,), np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.render_mode = None
+        self.render_mode = render_mode
+        self._history: list[list[NDArray[np.float64]]] = [[] for _ in range(self.num_envs)]
         self._autoreset = np.zeros(self.num_envs, np.bool_)
         self._ready = False
+
+    def _record(self, idx: NDArray[np.int64], restart: bool) -> None:
+        """With a render mode: append the sub-envs ``idx``'s interval (time s, surface speed rad/s, bit
+        speed rad/s, surface torque N·m) to their frames' history, which ``restart`` begins anew."""
+        if self.render_mode is None:
+            return
+        b, dt = self._b, self.config.control_interval_s
+        for i in idx:
+            row = np.array([b.t[i] * dt, *b.info[i, _FRAME_COLS]])
+            if restart:
+                self._history[i] = [row]
+            else:
+                self._history[i].append(row)
+
+    def render(self) -> tuple[NDArray[np.uint8], ...] | None:  # type: ignore[override]
+        """With ``render_mode="rgb_array"``: one RGB frame per sub-environment (its episode so far, as
+        :class:`~stickslip.env.DrillStringEnv` draws it), as Gymnasium's vector envs return them."""
+        if self.render_mode is None:
+            from gymnasium import logger
+
+            logger.warn("render() was called without a render_mode (the vector env supports 'rgb_array')")
+            return None
+        from .plotting import env_frame
+
+        return tuple(env_frame(np.array(h), self.config) for h in self._history)
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
         n = self.num_envs
@@ -257,6 +291,7 @@ class DrillStringVectorEnv(VectorEnv):
         self._b.reset(idx, [seeds[i] for i in idx], [opts] * len(idx))
         self._autoreset[idx] = False
         self._ready = True
+        self._record(idx, restart=True)
         have = np.zeros(n, np.bool_)
         have[idx] = True
         infos = self._infos(have)
@@ -299,6 +334,7 @@ class DrillStringVectorEnv(VectorEnv):
             infos["final_info"], infos["_final_info"] = final_info, truncated.copy()
             self._add_warm(infos, truncated)
             self._autoreset[:] = False
+            restart = ended
         else:
             infos = self._infos(every, truncated)
             if restart.size:
@@ -306,6 +342,11 @@ class DrillStringVectorEnv(VectorEnv):
                 mask[restart] = True
                 self._add_warm(infos, mask)
             self._autoreset = truncated.copy()
+        if self.render_mode is not None:
+            fresh = np.zeros(n, np.bool_)
+            fresh[restart] = True
+            self._record(np.flatnonzero(~fresh), restart=False)
+            self._record(np.flatnonzero(fresh), restart=True)
         return b.obs.copy(), reward, terminated, truncated.copy(), infos
 
     def _add_warm(self, infos: dict[str, Any], have: NDArray[np.bool_]) -> None:
