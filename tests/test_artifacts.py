@@ -117,7 +117,7 @@ def test_python_dash_m_stickslip_lists_and_dispatches_the_jobs(capsys):
 
     r = subprocess.run([sys.executable, "-m", "stickslip", "--help"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0
-    for job in ("paper", "map", "train", "evaluate", "benchmark", "rllib-train", "cards", "zoo"):
+    for job in ("paper", "map", "train", "evaluate", "benchmark", "rllib-train", "cards", "zoo", "datasets"):
         assert f"  {job} " in r.stdout, job
     # every job is a module with a main(argv)
     import importlib
@@ -220,4 +220,101 @@ def test_the_vector_env_renders_each_sub_env_as_the_single_env_does():
     assert all(len(h) == 1 for h in venv._history)
     with pytest.raises(ValueError, match="render_mode = 'human' is invalid for the vector env: must be None or 'rgb_array'"):
         DrillStringVectorEnv(2, render_mode="human")
+
+
+def _env_spec_round_trips() -> bool:
+    """Whether ``gym.make(EnvSpec.from_json(spec.to_json()))`` works for a scenario id (the config
+    from a mapping: another change of issue 17)."""
+    import gymnasium as gym
+    from gymnasium.envs.registration import EnvSpec
+
+    import stickslip  # noqa: F401
+
+    try:
+        gym.make(EnvSpec.from_json(gym.spec("stickslip/Paper-v0").to_json())).close()
+    except TypeError:
+        return False
+    return True
+
+
+TINY = {"episode_s": 1.0, "metrics_start_s": 0.0}
+
+
+@pytest.fixture(scope="module")
+def tiny_datasets(tmp_path_factory):
+    pytest.importorskip("minari")
+    import os
+
+    from stickslip.training import datasets
+
+    root = tmp_path_factory.mktemp("minari")
+    old = os.environ.get("MINARI_DATASETS_PATH")
+    argv = ["--scenario", "Paper", "--controllers", "driller,ppo_s0", "--episodes", "2", "--out", str(root),
+            "--env-kwargs", json.dumps(TINY), "--models", str(ROOT / "models"), "--tuning", str(ROOT / datasets.TUNING)]
+    try:
+        assert datasets.main(argv) == 0
+        assert datasets.main(argv) == 2  # it exists: not replaced without --overwrite
+        yield root
+    finally:
+        if old is None:
+            os.environ.pop("MINARI_DATASETS_PATH", None)
+        else:
+            os.environ["MINARI_DATASETS_PATH"] = old
+
+
+def test_a_tiny_dataset_holds_the_held_out_rollouts(tiny_datasets, monkeypatch):
+    import minari
+    import numpy as np
+
+    from stickslip.evaluation import eval_seeds
+    from stickslip.training import datasets
+    from stickslip.vector import DrillStringVectorEnv
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tiny_datasets))
+    for name in ("driller", "ppo_s0"):
+        ds = minari.load_dataset(datasets.dataset_id("Paper", name))
+        assert ds.total_episodes == 2 and ds.total_steps == 20
+        assert ds.spec.env_spec.id == "stickslip/Paper-v0"
+        eps = list(ds.iterate_episodes())
+        # the same episodes, independently: the native vector env on the held-out seeds, the same controller
+        policy, cfg, _ = datasets.controllers("Paper", [name], ROOT / datasets.TUNING, ROOT / "models", TINY)[name]
+        venv = DrillStringVectorEnv(2, config=cfg)
+        obs, _ = venv.reset(seed=eval_seeds(1)[0])
+        if hasattr(policy, "reset"):
+            policy.reset(2)
+        rewards = []
+        for t in range(10):
+            for i in range(2):
+                assert np.array_equal(eps[i].observations[t], obs[i]), (name, t, i)
+            if name == "ppo_s0":  # one observation at a time, as in the dataset (torch's batched matmul may round
+                act = np.stack([policy.predict(o, deterministic=True)[0] for o in obs])  # the last bit otherwise)
+            else:
+                act, _ = policy.predict(obs, deterministic=True)
+            for i in range(2):
+                assert np.array_equal(eps[i].actions[t], act[i]), (name, t, i)
+            obs, r, _, trunc, _ = venv.step(act)
+            rewards.append(r)
+        assert trunc.all() and all(e.truncations[-1] and not e.terminations.any() for e in eps)
+        np.testing.assert_array_equal(np.array([e.rewards for e in eps]), np.array(rewards).T)
+        meta = ds.storage.metadata
+        assert "held-out episodes" in meta["description"] and meta["algorithm_name"] == name
+
+
+@pytest.mark.xfail(not _env_spec_round_trips(), strict=True,
+                   reason="recover_environment rebuilds the env from its spec's JSON, where config arrives as a mapping: "
+                   "needs issue 17's config from mappings (pyapi's change to stickslip.env)")
+def test_a_tiny_dataset_recovers_its_env(tiny_datasets, monkeypatch):
+    import minari
+
+    from stickslip.training import datasets
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tiny_datasets))
+    ds = minari.load_dataset(datasets.dataset_id("Paper", "driller"))
+    env = ds.recover_environment()
+    policy, cfg, _ = datasets.controllers("Paper", ["driller"], ROOT / datasets.TUNING, ROOT / "models", TINY)["driller"]
+    assert env.unwrapped.config == cfg  # the baseline's drive and the tiny episodes included
+    from stickslip.evaluation import eval_seeds
+
+    obs, _ = env.reset(seed=eval_seeds(1)[0])
+    assert (obs == next(ds.iterate_episodes()).observations[0]).all()
 

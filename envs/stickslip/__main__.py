@@ -11,7 +11,7 @@ import importlib
 import sys
 
 #: job -> (module whose ``main(argv)`` runs it, what it does). The training jobs need the ``rl`` extra, the
-#: RLlib one the ``ray`` extra.
+#: RLlib one the ``ray`` extra, ``datasets`` the ``minari`` package.
 JOBS: dict[str, tuple[str, str]] = {
     "paper": ("stickslip.paper", "reproduce the figures of Qiu, Yang & Butt (2016)"),
     "map": ("stickslip.vector", "the fixed-setting stick-slip map of every drive"),
@@ -21,6 +21,7 @@ JOBS: dict[str, tuple[str, str]] = {
     "rllib-train": ("stickslip.training.rllib_train", "train PPO with RLlib (on Ray)"),
     "cards": ("stickslip.training.cards", "write the model card (README.md) beside every committed agent"),
     "zoo": ("stickslip.training.zoo", "write the rl_zoo3 log layout of the committed agents"),
+    "datasets": ("stickslip.training.datasets", "Minari datasets of held-out rollouts of baselines and agents"),
 }
 
 
