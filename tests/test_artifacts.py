@@ -117,7 +117,7 @@ def test_python_dash_m_stickslip_lists_and_dispatches_the_jobs(capsys):
 
     r = subprocess.run([sys.executable, "-m", "stickslip", "--help"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0
-    for job in ("paper", "map", "train", "evaluate", "benchmark", "rllib-train", "cards", "zoo", "datasets"):
+    for job in ("paper", "map", "train", "evaluate", "benchmark", "rllib-train", "report", "cards", "zoo", "datasets"):
         assert f"  {job} " in r.stdout, job
     # every job is a module with a main(argv)
     import importlib
@@ -132,51 +132,6 @@ def test_python_dash_m_stickslip_lists_and_dispatches_the_jobs(capsys):
     assert "neither a model file nor a baseline name" in capsys.readouterr().err
     assert main(["bogus"]) == 2 and "unknown job 'bogus'" in capsys.readouterr().err
     assert main([]) == 2
-
-
-def test_the_rl_zoo3_layout_is_up_to_date_and_links_the_committed_models():
-    import os
-
-    from stickslip.training import zoo
-
-    assert zoo.write(ROOT / "models", check=True) == []
-    for path in RUNS:
-        run = json.loads(path.read_text())
-        folder, _ = zoo.layout(run)
-        for name in ("best_model.zip", f"{zoo.env_name(run['env_id'])}.zip"):
-            link = ROOT / "models" / zoo.ZOO / folder / name
-            assert link.is_symlink() and not os.path.isabs(os.readlink(link))  # relative: no copy, no machine path
-            assert link.resolve() == (path.parent / "best_model.zip").resolve()
-
-
-def test_rl_zoo3_enjoy_runs_a_committed_agent():
-    import re
-    import subprocess
-    import sys
-
-    import gymnasium as gym
-
-    from stickslip.training.evaluate import load_agent
-
-    pytest.importorskip("rl_zoo3")
-    cmd = [sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "ppo", "--env", "stickslip/Paper-v0", "--gym-packages",
-           "stickslip", "-f", "models/rl_zoo3", "--exp-id", "1", "-n", "20", "--no-render",
-           "--env-kwargs", "episode_s:1.0", "metrics_start_s:0.0"]  # two whole 10-step episodes
-    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr[-2000:]
-    assert "Loading models/rl_zoo3/ppo/stickslip-Paper-v0_1/stickslip-Paper-v0.zip" in r.stdout
-    rewards = [float(x) for x in re.findall(r"Episode Reward: (-?[0-9.]+)", r.stdout)]
-    assert len(rewards) == 2
-    # the same first episode with the weights-only loader (rl_zoo3's env is seeded with 0, deterministic actions)
-    _, policy = load_agent(ROOT / "models" / "Paper" / "ppo_s0" / "best_model.zip")
-    env = gym.make("stickslip/Paper-v0", episode_s=1.0, metrics_start_s=0.0)
-    obs, _ = env.reset(seed=0)
-    total, done = 0.0, False
-    while not done:
-        obs, rew, term, trunc, _ = env.step(policy.predict(obs, deterministic=True)[0])
-        total += float(rew)
-        done = term or trunc
-    assert f"{total:.2f}" == f"{rewards[0]:.2f}"
 
 
 def test_render_fps_follows_the_control_interval():
@@ -318,3 +273,116 @@ def test_a_tiny_dataset_recovers_its_env(tiny_datasets, monkeypatch):
     obs, _ = env.reset(seed=eval_seeds(1)[0])
     assert (obs == next(ds.iterate_episodes()).observations[0]).all()
 
+
+def test_the_rl_zoo3_layout_is_up_to_date_and_links_the_committed_models():
+    import os
+
+    from stickslip.training import zoo
+
+    assert zoo.write(ROOT / "models", check=True) == []
+    for path in RUNS:
+        run = json.loads(path.read_text())
+        folder, _ = zoo.layout(run)
+        for name in ("best_model.zip", f"{zoo.env_name(run['env_id'])}.zip"):
+            link = ROOT / "models" / zoo.ZOO / folder / name
+            assert link.is_symlink() and not os.path.isabs(os.readlink(link))  # relative: no copy, no machine path
+            assert link.resolve() == (path.parent / "best_model.zip").resolve()
+
+
+def test_rl_zoo3_enjoy_runs_a_committed_agent():
+    import re
+    import subprocess
+    import sys
+
+    import gymnasium as gym
+
+    from stickslip.training.evaluate import load_agent
+
+    pytest.importorskip("rl_zoo3")
+    cmd = [sys.executable, "-m", "rl_zoo3.enjoy", "--algo", "ppo", "--env", "stickslip/Paper-v0", "--gym-packages",
+           "stickslip", "-f", "models/rl_zoo3", "--exp-id", "1", "-n", "20", "--no-render",
+           "--env-kwargs", "episode_s:1.0", "metrics_start_s:0.0"]  # two whole 10-step episodes
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "Loading models/rl_zoo3/ppo/stickslip-Paper-v0_1/stickslip-Paper-v0.zip" in r.stdout
+    rewards = [float(x) for x in re.findall(r"Episode Reward: (-?[0-9.]+)", r.stdout)]
+    assert len(rewards) == 2
+    # the same first episode with the weights-only loader (rl_zoo3's env is seeded with 0, deterministic actions)
+    _, policy = load_agent(ROOT / "models" / "Paper" / "ppo_s0" / "best_model.zip")
+    env = gym.make("stickslip/Paper-v0", episode_s=1.0, metrics_start_s=0.0)
+    obs, _ = env.reset(seed=0)
+    total, done = 0.0, False
+    while not done:
+        obs, rew, term, trunc, _ = env.step(policy.predict(obs, deterministic=True)[0])
+        total += float(rew)
+        done = term or trunc
+    assert f"{total:.2f}" == f"{rewards[0]:.2f}"
+
+
+def test_the_iqm_is_scipys_trimmed_mean():
+    import numpy as np
+    from scipy.stats import trim_mean
+
+    from stickslip.evaluation import iqm, iqm_ci, iqm_of
+
+    rng = np.random.default_rng(3)
+    for n in range(1, 14):
+        v = rng.normal(size=n)
+        assert iqm_of(v) == trim_mean(v, 0.25)
+    v = np.r_[rng.normal(size=20), [np.inf] * 3]  # never suppressed: sorts to the end, cut off
+    assert iqm_of(v) == trim_mean(v, 0.25) and np.isfinite(iqm_of(v))
+    runs = [rng.normal(size=40) for _ in range(3)]
+    p, lo, hi = iqm(runs)
+    assert p == trim_mean(np.concatenate(runs), 0.25) and lo < p < hi
+    assert iqm(runs) == (p, lo, hi)  # seeded
+    p1, lo1, hi1 = iqm_ci(runs[0])
+    assert p1 == trim_mean(runs[0], 0.25) and lo1 < p1 < hi1
+    assert iqm_ci([np.inf] * 10)[2] == np.inf  # an infinite bound stays exact
+
+
+def _evals_fixture() -> dict:
+    """Two scenarios: PPO and SAC with 3 runs, two baseline families, per-episode severities and ROPs."""
+    import numpy as np
+
+    rng = np.random.default_rng(5)
+
+    def ctl(name, run, sev, rop):
+        return {"name": name, "run": run, "metrics": {"severity_index": list(rng.normal(sev, 0.01, 8)),
+                                                      "mean_rop_m_s": list(rng.normal(rop, 1e-4, 8))}}
+    evals = {}
+    for k, sc in enumerate(("Paper", "Telemetry")):
+        cs = [ctl("fixed: (15 rad/s)", "", 0.3 + k, 0.006), ctl("z_torque: (15 rad/s)", "", 0.05, 0.006),
+              ctl("fixed at PPO's set-point (1 rad/s)", "", 0.2, 0.006)]
+        cs += [ctl("PPO", f"ppo_s{s}", 0.02 + 0.01 * s, 0.005) for s in range(3)]
+        cs += [ctl("SAC", f"sac_s{s}", 0.1 + 0.05 * s, 0.004) for s in range(3)]
+        evals[sc] = {"controllers": cs}
+    return evals
+
+
+def test_the_aggregates_over_scenarios_are_rliables():
+    import numpy as np
+    from rliable import metrics
+
+    from stickslip.evaluation import iqm_of
+    from stickslip.training import report
+
+    evals = _evals_fixture()
+    sev = report.score_matrices(evals, "severity_index")
+    assert set(sev) == {"PPO", "SAC", "fixed", "z_torque"}  # tuned drives at an agent's set-point left out
+    assert sev["PPO"].shape == (3, 2) and sev["fixed"].shape == (1, 2)
+    c = evals["Telemetry"]["controllers"][4]
+    assert sev["PPO"][1, 1] == iqm_of(c["metrics"]["severity_index"])
+    agg = report.aggregates(evals, reps=200)
+    assert agg == report.aggregates(evals, reps=200)  # seeded: the same numbers again
+    for name, m in sev.items():
+        p, lo, hi = agg["iqm"][name]["severity_index"]
+        assert p == metrics.aggregate_iqm(m) and lo <= p <= hi
+    # P(PPO's run has a lower severity than z_torque's), Mann-Whitney per scenario, averaged
+    p, lo, hi = agg["probability_of_improvement"]["PPO"]["z_torque"]
+    assert p == metrics.probability_of_improvement(-sev["PPO"], -sev["z_torque"]) == 1.0
+    assert agg["probability_of_improvement"]["SAC"]["fixed"][0] == 1.0
+    taus = np.asarray(agg["profile_taus"])
+    share = np.asarray(agg["profile"]["SAC"]["share"])
+    np.testing.assert_array_equal(share, [(sev["SAC"] <= t).mean() for t in taus])
+    md = "\n".join(report.aggregate_markdown(agg, "profiles.png"))
+    assert "| **PPO** | 3 |" in md and "P(lower than z_torque)" in md and "![performance profiles](profiles.png)" in md

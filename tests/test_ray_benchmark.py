@@ -65,7 +65,11 @@ def test_ray_gives_the_serial_numbers_bit_for_bit(outs):
         assert ca["seeds"] == cb["seeds"]
         assert ca["metrics"] == cb["metrics"], ca["name"]  # every per-episode metric, exactly
         assert ca["trace"] == cb["trace"] and ca["hardest"] == cb["hardest"]
-    assert json.loads((serial / "leaderboard.json").read_text()) == json.loads((on_ray / "leaderboard.json").read_text())
+    la, lb = (json.loads((o / "leaderboard.json").read_text()) for o in outs)
+    # the same numbers; the provenance says how each was launched (the commit, then the command line)
+    pa, pb = la.pop("provenance"), lb.pop("provenance")
+    assert pa["measured_at"] == pb["measured_at"] and "--serial" in pa["command"] and "--serial" not in pb["command"]
+    assert la == lb
 
 
 def test_ray_trains_the_same_models(outs):

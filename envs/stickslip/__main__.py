@@ -19,6 +19,7 @@ JOBS: dict[str, tuple[str, str]] = {
     "evaluate": ("stickslip.training.evaluate", "evaluate saved agents and baselines on held-out episodes"),
     "benchmark": ("stickslip.training.benchmark", "the benchmark suite: tuned baselines and agents, the leaderboard"),
     "rllib-train": ("stickslip.training.rllib_train", "train PPO with RLlib (on Ray)"),
+    "report": ("stickslip.training.report", "rewrite the leaderboard from the suite's saved results"),
     "cards": ("stickslip.training.cards", "write the model card (README.md) beside every committed agent"),
     "zoo": ("stickslip.training.zoo", "write the rl_zoo3 log layout of the committed agents"),
     "datasets": ("stickslip.training.datasets", "Minari datasets of held-out rollouts of baselines and agents"),

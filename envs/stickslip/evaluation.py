@@ -3,8 +3,9 @@
 :func:`evaluate` runs each controller on the same held-out set of episode
 seeds, all episodes of a controller at once in the native vector env, with
 deterministic actions. :func:`summarise` gives per-controller means with 95 %
-bootstrap intervals, :func:`iqm` the interquartile mean over several training
-seeds with a stratified bootstrap interval (the rliable recommendation), and
+bootstrap intervals (scipy's percentile bootstrap), :func:`iqm` the interquartile
+mean (scipy's ``trim_mean``, as rliable computes it) over several training seeds with
+a two-level bootstrap interval (runs, then episodes within each run), and
 :func:`write_report` the markdown report, CSV/JSON and plots.
 
 Seed sets: training envs use seeds below :data:`EVAL_SEED_BASE`; the held-out
@@ -219,31 +220,38 @@ def _finite_or_inf(x: Any) -> NDArray[np.float64]:
 
 
 def iqm_of(v: Any) -> float:
-    """The interquartile mean: the mean of the middle 50 % (infinite values sort to the ends)."""
-    v = np.sort(_finite_or_inf(v))
-    n = v.size
-    if n == 0:
+    """The interquartile mean: the mean of the middle 50 % (infinite values sort to the ends), as
+    ``scipy.stats.trim_mean(v, 0.25)`` (rliable's ``aggregate_iqm``) computes it: a quarter of the
+    values, rounded down, cut from each end."""
+    from scipy.stats import trim_mean
+
+    v = _finite_or_inf(v)
+    if v.size == 0:
         return float("nan")
-    lo, hi = int(np.floor(0.25 * n)), int(np.ceil(0.75 * n))
-    return float(v[lo:hi].mean()) if hi > lo else float(v.mean())
+    with np.errstate(invalid="ignore"):
+        return float(trim_mean(v, 0.25))
 
 
 def bootstrap_ci(
     x: Any, stat: Callable[[NDArray[np.float64]], float] = np.mean, n_boot: int = 2000, level: float = 0.95, seed: int = 0
 ) -> tuple[float, float, float]:
     """(statistic, low, high): the percentile bootstrap interval of ``stat`` over
-    ``x`` (NaNs dropped), from ``n_boot`` resamples drawn with ``seed``."""
+    ``x`` (NaNs dropped), from ``n_boot`` resamples drawn with ``seed``, by
+    ``scipy.stats.bootstrap(method="percentile")``."""
+    from scipy.stats import bootstrap
+
     v = _finite_or_inf(x)
     if v.size == 0:
         return float("nan"), float("nan"), float("nan")
     if not 0 < level < 1:
         raise ValueError(f"level = {level} is invalid: must be in (0, 1)")
-    rng = np.random.default_rng(seed)
-    idx = rng.integers(0, v.size, size=(n_boot, v.size))
+    point = float(stat(v))
+    if v.size == 1 or np.all(v == v[0]):
+        return point, point, point  # every resample is the sample itself
     with np.errstate(invalid="ignore"):
-        boots = np.array([stat(v[i]) for i in idx])
-    a = (1 - level) / 2
-    return float(stat(v)), float(np.quantile(boots, a, method="inverted_cdf")), float(np.quantile(boots, 1 - a, method="inverted_cdf"))
+        r = bootstrap((v,), stat, n_resamples=n_boot, confidence_level=level, method="percentile", vectorized=False,
+                      random_state=np.random.default_rng(seed))
+    return point, float(r.confidence_interval.low), float(r.confidence_interval.high)
 
 
 def iqm_ci(x: Any, n_boot: int = 2000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
@@ -267,20 +275,29 @@ def iqm_ci(x: Any, n_boot: int = 2000, level: float = 0.95, seed: int = 0) -> tu
 
 
 def iqm(runs: Sequence[Any], n_boot: int = 2000, level: float = 0.95, seed: int = 0) -> tuple[float, float, float]:
-    """Interquartile mean over all episodes of several training runs, with a
-    two-level stratified bootstrap interval: runs resampled with replacement,
-    then episodes within each drawn run, so that both the spread between
-    training seeds and that between episodes widen the interval."""
+    """Interquartile mean (:func:`iqm_of`) over all episodes of several training runs, with a
+    two-level (hierarchical) percentile bootstrap interval: runs resampled with replacement,
+    then episodes within each drawn run, so that both the spread between training seeds and
+    that between episodes widen the interval. Neither scipy nor rliable has this estimator
+    (rliable's stratified bootstrap resamples runs within each task, not episodes within a
+    run), so the resampling is written here; the statistic is scipy's."""
     rs = [_finite_or_inf(r) for r in runs]
     rs = [r for r in rs if r.size]
     if not rs:
         return float("nan"), float("nan"), float("nan")
+    from scipy.stats import trim_mean
+
     rng = np.random.default_rng(seed)
     point = iqm_of(np.concatenate(rs))
-    boots = np.empty(n_boot)
-    for b in range(n_boot):
+    samples = []
+    for _ in range(n_boot):
         pick = rng.integers(0, len(rs), len(rs))
-        boots[b] = iqm_of(np.concatenate([rs[j][rng.integers(0, rs[j].size, rs[j].size)] for j in pick]))
+        samples.append(np.concatenate([rs[j][rng.integers(0, rs[j].size, rs[j].size)] for j in pick]))
+    with np.errstate(invalid="ignore"):
+        if len({x.size for x in samples}) == 1:  # runs of equal length: every resample's IQM in one call
+            boots = trim_mean(np.stack(samples), 0.25, axis=1)
+        else:
+            boots = np.array([iqm_of(x) for x in samples])
     a = (1 - level) / 2
     return point, float(np.quantile(boots, a, method="inverted_cdf")), float(np.quantile(boots, 1 - a, method="inverted_cdf"))
 
@@ -288,7 +305,7 @@ def iqm(runs: Sequence[Any], n_boot: int = 2000, level: float = 0.95, seed: int 
 def summarise(results: Sequence[EpisodeResults]) -> list[dict[str, Any]]:
     """One row per controller: the interquartile mean of every metric over the
     episodes (over all runs of an agent trained with several seeds) with its 95 %
-    bootstrap interval (stratified over runs), and the plain mean."""
+    bootstrap interval (two-level over runs, then episodes: :func:`iqm`), and the plain mean."""
     groups: dict[str, list[EpisodeResults]] = {}
     for r in results:
         groups.setdefault(r.name, []).append(r)
@@ -380,7 +397,7 @@ def write_report(
         "stick-slip under the stiff drive (the same start for every controller); deterministic actions. The metrics "
         f"cover each episode from {cfg.metrics_start_s:g} s on (the controller's steady state, not its way out of the "
         "start). Values: interquartile mean over the episodes (over all episodes of all training seeds for an agent) "
-        "[95 % bootstrap interval; for agents stratified: training runs, then episodes, resampled].",
+        "[95 % bootstrap interval; for agents two-level: training runs, then episodes within each, resampled].",
         "",
         f"Environment: speed {cfg.speed_min_rad_s}–{cfg.speed_max_rad_s} rad/s, WOB {cfg.wob_min_n / 1e3:.0f}–"
         f"{cfg.wob_max_n / 1e3:.0f} kN, control interval {cfg.control_interval_s} s, observation '{cfg.observation}', "

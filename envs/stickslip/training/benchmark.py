@@ -464,7 +464,12 @@ def main(argv: list[str] | None = None) -> int:
                     continue
                 if (run / f).exists():
                     shutil.copy2(run / f, dst / f)
-    paths = write_leaderboard({n: evals[n] for n in names}, {n: tunings[n] for n in names}, a.out)
+    import subprocess
+
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False,
+                            cwd=Path(__file__).parent).stdout.strip()
+    prov = {"measured_at": commit or "unknown", "command": " ".join(command)}
+    paths = write_leaderboard({n: evals[n] for n in names}, {n: tunings[n] for n in names}, a.out, provenance=prov)
     log(f"leaderboard: {paths['markdown']}")
     print(paths["markdown"].read_text())
     return 0

@@ -5,12 +5,17 @@
 against severity), the traces of the hardest episodes and the fixed-setting
 stick-slip map. Every value is an interquartile mean over the held-out episodes
 (over all episodes of all training runs for an agent) with a 95 % bootstrap
-interval, stratified for agents: training runs resampled, then episodes within each.
+interval (percentile), for agents a two-level bootstrap: training runs resampled, then
+episodes within each drawn run (:func:`stickslip.evaluation.iqm`). Over all scenarios:
+rliable's aggregates (:func:`aggregates`: IQM over runs × scenarios with its stratified
+bootstrap interval, probability of improvement, performance profiles).
+``python -m stickslip.training.report`` rewrites the leaderboard from saved results.
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -117,33 +122,82 @@ def sentence(name: str, rows: list[dict[str, Any]]) -> str:
     return s
 
 
+def _place_labels(ax: Any, xy: list[tuple[float, float]], texts: list[str], fontsize: float = 7.5) -> None:
+    """Write ``texts`` beside the points ``xy`` (data coordinates) so that no two labels overlap:
+    each label goes to the first free slot (in display space) on a ring of growing radius around
+    its point, joined to it by a thin line when moved away from it."""
+    fig = ax.figure
+    fig.canvas.draw()
+    trans, inv = ax.transData, ax.transData.inverted()
+    h = fontsize * fig.dpi / 72.0 * 1.25  # the label's height in pixels, with some leading
+    placed: list[tuple[float, float, float, float]] = []
+    pts = [trans.transform(p) for p in xy]
+    order = sorted(range(len(xy)), key=lambda i: (-pts[i][1], pts[i][0]))
+    for i in order:
+        px, py = pts[i]
+        w = 0.62 * fontsize * fig.dpi / 72.0 * len(texts[i]) + 4
+        best = None
+        for r in (0, 14, 24, 36, 50, 66, 84, 104, 126):
+            for ang in ((0.0,) if r == 0 else np.linspace(0, 2 * np.pi, 16, endpoint=False)):
+                cx, cy = px + 6 + r * np.cos(ang), py + 4 + r * np.sin(ang)
+                box = (cx, cy - h / 2, cx + w, cy + h / 2)
+                clash = any(not (box[2] < b[0] or b[2] < box[0] or box[3] < b[1] or b[3] < box[1]) for b in placed)
+                # the label must not cover another point either
+                clash = clash or any(box[0] - 8 <= qx <= box[2] + 8 and box[1] - 8 <= qy <= box[3] + 8
+                                     for j, (qx, qy) in enumerate(pts) if j != i)
+                if not clash:
+                    best = (cx, cy, box)
+                    break
+            if best is not None:
+                break
+        if best is None:
+            best = (px + 6, py + 4, (px + 6, py + 4 - h / 2, px + 6 + w, py + 4 + h / 2))
+        cx, cy, box = best
+        placed.append(box)
+        tx, ty = inv.transform((cx, cy))
+        moved = np.hypot(cx - px - 6, cy - py - 4) > 1
+        ax.annotate(texts[i], xy[i], xytext=(tx, ty), textcoords="data", fontsize=fontsize, va="center", ha="left",
+                    arrowprops=dict(arrowstyle="-", lw=0.5, color="0.4", shrinkA=0, shrinkB=2) if moved else None)
+
+
 def _pareto(name: str, rows: list[dict[str, Any]], tuning: dict[str, Any], path: Path) -> None:
+    """ROP against severity: the tuning grid (dots), the held-out results (markers with their
+    interval), each marker numbered by its rank, the numbers named in a key beside the plot."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8.5, 5.5))
+    fig, (ax, key) = plt.subplots(1, 2, figsize=(12.5, 6.0), gridspec_kw={"width_ratios": [2.3, 1]})
     for fam, ch in tuning["families"].items():
         c = ch["candidates"]
         sev = [10.0 if x["severity_index"] is None else max(x["severity_index"], 1e-3) for x in c]  # None: infinite
         ax.scatter(sev, [x["mean_rop_m_s"] * 3600 for x in c], s=8, alpha=0.35,
                    label=f"{fam} grid (validation)")
+    xy, labels = [], []
     for r in rows:
         m, lo, hi = r["severity_index"]
         y = r["mean_rop_m_s"][0] * 3600
         ax.errorbar([max(m, 1e-3)], [y], xerr=[[max(m - lo, 0)], [max(hi - m, 0) if np.isfinite(hi) else 0]],
                     fmt="*" if r["agent"] else "o", ms=10 if r["agent"] else 6, color="k" if r["agent"] else "C3", capsize=3)
-        label = r["controller"].split(":")[0].replace(" at PPO's set-point", "@PPO").split(" (")[0]
-        ax.annotate(label, (max(m, 1e-3), y), xytext=(4, 4), textcoords="offset points", fontsize=7)
+        xy.append((max(m, 1e-3), y))
+        labels.append(str(r["rank"]))
     ax.axvline(0.1, color="0.5", ls="--", lw=0.8)
     ax.set_xscale("log")
     ax.set_xlabel("steady-state severity index (max−min)/(2·mean), IQM [95 %]")
     ax.set_ylabel("ROP (m/h)")
     ax.set_title(f"{name}: ROP against severity (held-out: red baselines, black agents; dots: tuning grid)", fontsize=9)
-    ax.legend(fontsize=6, loc="lower left")
+    ax.legend(fontsize=6.5, loc="lower left")
     ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
+    _place_labels(ax, xy, labels)
+    key.axis("off")
+    import textwrap
+
+    lines = [textwrap.fill(f"{r['rank']:>2} {'*' if r['agent'] else ' '} {r['controller']}", 50,
+                           subsequent_indent=" " * 5) for r in rows]
+    key.text(0.0, 1.0, "rank (* agent): controller\n\n" + "\n".join(lines), va="top", ha="left", fontsize=6.5,
+             family="monospace", transform=key.transAxes)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -181,21 +235,201 @@ def _hardest(name: str, doc: dict[str, Any], rows: list[dict[str, Any]], path: P
     plt.close(fig)
 
 
-def write_leaderboard(evals: dict[str, dict[str, Any]], tunings: dict[str, dict[str, Any]], out: Path) -> dict[str, Path]:
-    """Write ``leaderboard.md``, ``leaderboard.json`` and the per-scenario plots into ``out``."""
+#: The aggregates over scenarios: key, label, scale, unit, lower is better.
+AGGREGATE_METRICS: tuple[tuple[str, str, float, str, bool], ...] = (
+    ("severity_index", "steady severity index", 1.0, "", True),
+    ("mean_rop_m_s", "steady ROP", 3600.0, "m/h", False),
+)
+#: Bootstrap replications of the aggregates' intervals (rliable's stratified bootstrap, seeded).
+AGGREGATE_REPS = 2000
+#: The thresholds of the performance profile: steady severity index, log-spaced.
+PROFILE_TAUS = np.geomspace(0.005, 1.0, 41)
+
+
+def _family(controller: str) -> str | None:
+    """The baseline family of a tuned controller's name (``"z_torque: (...)"``), None for an agent or a
+    tuned drive at an agent's set-point."""
+    if controller in AGENTS or " at PPO's set-point" in controller or ":" not in controller:
+        return None
+    return controller.split(":", 1)[0]
+
+
+def score_matrices(evals: dict[str, dict[str, Any]], key: str) -> dict[str, np.ndarray]:
+    """rliable's score matrices: controller -> (runs × scenarios) of each run's interquartile mean
+    of ``key`` over its held-out episodes. Agents by algorithm (PPO, SAC, the generalist PPO, which is
+    on its own training scenario the PPO of that scenario), tuned baselines by family (one run per
+    scenario: a tuned controller is deterministic); a controller missing from a scenario is left out."""
+    from stickslip.evaluation import iqm_of
+    from stickslip.training.benchmark import GENERALIST
+
+    per: dict[str, dict[str, list[float]]] = {}
+    for name, ev in evals.items():
+        for c in ev["controllers"]:
+            label = c["name"] if c["name"] in AGENTS else _family(c["name"])
+            if label is None:
+                continue
+            v = iqm_of([np.inf if x is None else x for x in c["metrics"][key]])
+            per.setdefault(label, {}).setdefault(name, []).append(v)
+            if name == GENERALIST and c["name"] == "PPO":
+                per.setdefault("generalist PPO", {}).setdefault(name, []).append(v)
+    out = {}
+    for label, by in per.items():
+        if set(by) != set(evals) or len({len(v) for v in by.values()}) != 1:
+            continue
+        out[label] = np.array([by[n] for n in evals]).T  # runs × scenarios
+    return out
+
+
+def aggregates(evals: dict[str, dict[str, Any]], reps: int = AGGREGATE_REPS, seed: int = 0) -> dict[str, Any]:
+    """rliable's aggregates over the scenarios (Agarwal et al. 2021): the IQM over runs × scenarios of
+    every :data:`AGGREGATE_METRICS` with its 95 % stratified-bootstrap interval (runs resampled within
+    each scenario), the probability that an agent's run has a lower steady severity than a tuned
+    baseline's on a scenario (Mann–Whitney, averaged over scenarios) with its interval, and the
+    performance profile (the share of runs × scenarios with a steady severity ≤ τ, with its interval).
+    Every interval is seeded (``seed``): the same results give the same numbers."""
+    import warnings
+
+    from rliable import library as rly
+    from rliable import metrics
+
+    def rs() -> np.random.RandomState:
+        return np.random.RandomState(seed)
+
+    # rliable's stratified resampling draws from NumPy's global generator (np.random.choice in its
+    # update_indices), whatever random_state it is given: seed that generator for each estimate, and
+    # put back the caller's state afterwards
+    saved = np.random.get_state()
+
+    def seeded() -> np.random.RandomState:
+        np.random.seed(seed)
+        return rs()
+
+    try:
+        with warnings.catch_warnings():
+            # rliable hands arch its RandomState as random_state=, which arch deprecates
+            warnings.filterwarnings("ignore", message="random_state is deprecated", category=FutureWarning)
+            return _aggregates(evals, reps, seeded, rly, metrics)
+    finally:
+        np.random.set_state(saved)
+
+
+def _aggregates(evals: dict[str, dict[str, Any]], reps: int, rs: Callable[[], Any], rly: Any, metrics: Any) -> dict[str, Any]:
+
+    doc: dict[str, Any] = {"scenarios": list(evals), "reps": reps, "iqm": {}, "profile": {}, "probability_of_improvement": {}}
+    sev = score_matrices(evals, "severity_index")
+    for key, *_ in AGGREGATE_METRICS:
+        sc = score_matrices(evals, key)
+        for label, m in sc.items():
+            point, ci = rly.get_interval_estimates({label: m}, lambda x: np.array([metrics.aggregate_iqm(x)]),
+                                                   reps=reps, random_state=rs())
+            doc["iqm"].setdefault(label, {"runs": int(m.shape[0])})[key] = [float(point[label][0]),
+                                                                            float(ci[label][0, 0]), float(ci[label][1, 0])]
+    taus = PROFILE_TAUS
+    for label, m in sev.items():
+        # a share of scores <= tau is a share of negated scores >= -tau; rliable counts > (ties at tau are measure zero)
+        point, ci = rly.get_interval_estimates({label: -m}, lambda x: rly.score_distributions(x, -taus), reps=reps,
+                                               random_state=rs())
+        doc["profile"][label] = {"share": point[label].tolist(), "low": ci[label][0].tolist(),
+                                 "high": ci[label][1].tolist()}
+    doc["profile_taus"] = taus.tolist()
+    baselines = [k for k in sev if k not in AGENTS]
+    for a in (k for k in AGENTS if k in sev):
+        for b in baselines:
+            pair = f"{a} vs {b}"
+            point, ci = rly.get_interval_estimates(
+                {pair: [-sev[a], -sev[b]]}, lambda x, y: np.array([metrics.probability_of_improvement(x, y)]),
+                reps=reps, random_state=rs())
+            doc["probability_of_improvement"].setdefault(a, {})[b] = [float(point[pair][0]), float(ci[pair][0, 0]),
+                                                                     float(ci[pair][1, 0])]
+    return doc
+
+
+def _profile_plot(agg: dict[str, Any], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from rliable import plot_utils
+
+    taus = np.asarray(agg["profile_taus"])
+    prof = {k: np.asarray(v["share"]) for k, v in agg["profile"].items()}
+    cis = {k: np.array([v["low"], v["high"]]) for k, v in agg["profile"].items()}
+    fig, ax = plt.subplots(figsize=(8.5, 4.8))
+    styles = {k: ("-" if k in AGENTS else "--") for k in prof}
+    plot_utils.plot_performance_profiles(prof, taus, performance_profile_cis=cis, ax=ax, linestyles=styles,
+                                         xlabel=r"steady severity index $\tau$",
+                                         ylabel=r"share of runs × scenarios with severity $\leq \tau$",
+                                         labelsize="medium", ticklabelsize="small")
+    ax.set_xscale("log")
+    ax.axvline(0.1, color="0.5", ls=":", lw=0.8)
+    ax.legend(fontsize=7, loc="upper left", ncol=2)
+    ax.set_title(f"Performance profiles over {len(agg['scenarios'])} scenarios (agents solid, tuned baselines dashed; "
+                 "95 % stratified-bootstrap bands)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def aggregate_markdown(agg: dict[str, Any], profile_png: str | None) -> list[str]:
+    """The leaderboard's section on the aggregates over scenarios."""
+    md = ["## Over all scenarios (rliable)", "",
+          f"Aggregates over the {len(agg['scenarios'])} scenarios with [rliable](https://github.com/google-research/rliable) "
+          "(Agarwal et al., *Deep RL at the edge of the statistical precipice*, 2021). A run's score on a scenario is "
+          "the interquartile mean of its held-out episodes; a tuned baseline family counts as one run per scenario (it "
+          "is deterministic), the generalist PPO is, on its own training scenario, that scenario's PPO. IQM: the "
+          "interquartile mean over runs × scenarios; intervals: 95 % stratified bootstrap (runs resampled within each "
+          f"scenario, {agg['reps']} replications, percentile). The severity index is dimensionless in every scenario, "
+          "so it aggregates unnormalised; ROP in m/h.", ""]
+    head = ["controller", "runs"] + [f"IQM {lab}" + (f" ({u})" if u else "") for _, lab, _, u, _ in AGGREGATE_METRICS]
+    md += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    order = sorted(agg["iqm"], key=lambda k: agg["iqm"][k].get("severity_index", [np.inf])[0])
+    for k in order:
+        v = agg["iqm"][k]
+        name = f"**{k}**" if k in AGENTS else k
+        md.append("| " + " | ".join([name, str(v["runs"])] + [fmt_cell(v[key], s) if key in v else "–"
+                                                          for key, _, s, _, _ in AGGREGATE_METRICS]) + " |")
+    poi = agg["probability_of_improvement"]
+    if poi:
+        base = list(next(iter(poi.values())))
+        md += ["", "Probability of improvement: the probability that the agent's run has a lower steady severity than "
+               "the tuned baseline's on a scenario drawn at random (Mann–Whitney U over the runs, averaged over "
+               "scenarios) [95 % interval]. It compares severity only, not ROP (see the IQM table).", "",
+               "| agent | " + " | ".join(f"P(lower than {b})" for b in base) + " |", "|" + "---|" * (len(base) + 1)]
+        for a, row in poi.items():
+            md.append(f"| **{a}** | " + " | ".join(f"{row[b][0]:.2f} [{row[b][1]:.2f}, {row[b][2]:.2f}]" for b in base)
+                      + " |")
+    if profile_png:
+        md += ["", "Performance profiles: the share of runs × scenarios whose steady severity is at most τ (higher is "
+               "better; the dotted line is the driller's rule, 0.1).", "", f"![performance profiles]({profile_png})"]
+    return md + [""]
+
+
+def write_leaderboard(evals: dict[str, dict[str, Any]], tunings: dict[str, dict[str, Any]], out: Path,
+                      provenance: dict[str, Any] | None = None,
+                      map_shares: dict[str, float] | None = None) -> dict[str, Path]:
+    """Write ``leaderboard.md``, ``leaderboard.json`` and the per-scenario plots into ``out``;
+    ``provenance`` (e.g. ``{"measured_at": commit, "command": ...}``) is recorded in both and said
+    above the tables. The hardest episodes' plot of a scenario needs the traces of its evaluation
+    (``hardest``, kept in the benchmark's cache but not in the committed per-episode metrics): without
+    them an existing plot is kept as it is. A scenario in ``map_shares`` (its fixed-setting map's
+    stick-slip share, measured before) keeps its map plot and that share: the map is not run again
+    (it would run today's code, not the code that measured the results)."""
     from stickslip import scenarios
     from stickslip.plotting import plot_stick_slip_maps
     from stickslip.vector import stick_slip_map
 
     out = Path(out)
-    doc: dict[str, Any] = {"scenarios": {}}
+    doc: dict[str, Any] = {"provenance": provenance or {}, "scenarios": {}}
     md = ["# stickslip benchmark suite: the leaderboard", "",
           "Every controller on the same held-out episodes of each scenario. Values: interquartile mean [95 % "
-          "bootstrap interval; for agents stratified over training runs, then episodes]. *Steady* metrics cover each "
+          "bootstrap interval, percentile; for agents a two-level bootstrap: training runs resampled, then episodes "
+          "within each drawn run]. *Steady* metrics cover each "
           "episode from the scenario's `metrics_start_s` on; the others the whole episode. Ranking: the driller's "
           "rule first (the highest ROP among controllers with a steady severity ≤ 0.1 and no sticking), then the "
           "severity, the stick time and the MSE; a controller that does not drill (ROP below 1 m/h) ranks last. ROP here is depth of cut × bit revolutions, so it ranks "
           "controllers only through their mean speed and WOB; it does not fall with vibration. Agents in bold.", ""]
+    if provenance:
+        md += [provenance_sentence(provenance), ""]
     sentences = []
     for name, ev in evals.items():
         rows = rows_of(ev)
@@ -203,30 +437,108 @@ def write_leaderboard(evals: dict[str, dict[str, Any]], tunings: dict[str, dict[
         sc = scenarios.scenario(name)
         pareto, hard, smap = out / f"{name}_pareto.png", out / f"{name}_hardest.png", out / f"{name}_map.png"
         _pareto(name, rows, tun, pareto)
-        _hardest(name, ev, rows, hard)
-        m = stick_slip_map(scenarios.config(name), 7, 7)
-        plot_stick_slip_maps([m], smap)
+        if all("hardest" in c for c in ev["controllers"]):
+            _hardest(name, ev, rows, hard)
+        if map_shares is not None and name in map_shares and smap.exists():
+            share = float(map_shares[name])
+        else:
+            m = stick_slip_map(scenarios.config(name), 7, 7)
+            plot_stick_slip_maps([m], smap)
+            share = m.stick_slip_share
         sent = sentence(name, rows)
         sentences.append(sent)
         doc["scenarios"][name] = {
             "id": sc.id, "summary": sc.summary, "stick_slip_frequency_hz": tun["stick_slip_frequency_hz"],
             "episodes": ev["episodes"], "rows": rows, "sentence": sent,
             "tuned": {f: {k: v for k, v in ch.items() if k != "candidates"} for f, ch in tun["families"].items()},
-            "fixed_map_stick_slip_share": m.stick_slip_share,
+            "fixed_map_stick_slip_share": share,
         }
         md += [f"## {sc.id}", "", sc.summary, "",
                f"Stick-slip frequency (measured, stiff drive): {tun['stick_slip_frequency_hz']:.3f} Hz; fixed settings "
-               f"that stick-slip under the stiff drive: {m.stick_slip_share:.0%} of a 7×7 grid. "
+               f"that stick-slip under the stiff drive: {share:.0%} of a 7×7 grid. "
                f"{ev['episodes']} held-out episodes per controller.", "", table(rows), "", sent, "",
                "Tuned on the validation episodes (the driller's rule):", ""]
         md += [f"* {f}: {ch['label']}{'' if ch['met_rule'] else ' — no candidate met the rule: the lowest severity'}"
                for f, ch in tun["families"].items()]
-        md += ["", f"![Pareto]({pareto.name}) ![hardest]({hard.name})", "", f"![map]({smap.name})", ""]
-    md[4:4] = ["## In one sentence per scenario", ""] + [f"* {s}" for s in sentences] + [""]
+        pics = f"![Pareto]({pareto.name})" + (f" ![hardest]({hard.name})" if hard.exists() else "")
+        md += ["", pics, "", f"![map]({smap.name})", ""]
+    agg = aggregates(evals)
+    doc["aggregates"] = agg
+    profile = out / "profiles.png"
+    if agg["profile"]:
+        _profile_plot(agg, profile)
+    head = ["## In one sentence per scenario", ""] + [f"* {s}" for s in sentences] + [""]
+    at = 6 if provenance else 4
+    md[at:at] = head + aggregate_markdown(agg, profile.name if agg["profile"] else None)
     paths = {"markdown": out / "leaderboard.md", "json": out / "leaderboard.json"}
     paths["markdown"].write_text("\n".join(md) + "\n")
     paths["json"].write_text(json.dumps(_safe(doc), indent=1))
     return paths
+
+
+def provenance_sentence(p: dict[str, Any]) -> str:
+    """Where the figures come from, in one sentence."""
+    s = f"These figures were measured at commit `{p.get('measured_at', 'unknown')}`"
+    if p.get("command"):
+        s += f" by `{p['command']}`"
+    if p.get("written_at"):
+        s += f"; this page was written from the saved results at commit `{p['written_at']}` (`{p.get('written_by', '')}`)"
+    return s + ". Newer code may measure other numbers: run the suite again to measure it."
+
+
+def load_results(folder: Path) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, Any]]]:
+    """(evaluations, tunings) by scenario from a folder of saved results: the benchmark's ``--out``
+    (``<Scenario>/results.json`` and ``tuning.json``) or the committed copy
+    (``<Scenario>_episodes.json`` and ``<Scenario>_tuning.json``), in the suite's order."""
+    from stickslip import scenarios
+
+    folder = Path(folder)
+    evals, tunings = {}, {}
+    for name in scenarios.SCENARIOS:
+        for ev, tu in ((folder / name / "results.json", folder / name / "tuning.json"),
+                       (folder / f"{name}_episodes.json", folder / f"{name}_tuning.json")):
+            if ev.is_file() and tu.is_file():
+                evals[name], tunings[name] = json.loads(ev.read_text()), json.loads(tu.read_text())
+                break
+    if not evals:
+        raise FileNotFoundError(f"{folder} holds no saved results (<Scenario>/results.json or <Scenario>_episodes.json)")
+    return evals, tunings
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m stickslip.training.report``: rewrite the leaderboard from saved results, without running anything."""
+    import argparse
+    import subprocess
+
+    ap = argparse.ArgumentParser(prog="python -m stickslip.training.report", description=main.__doc__)
+    ap.add_argument("--results", type=Path, default=Path("docs/benchmark/suite"),
+                    help="the saved results: the benchmark's --out, or docs/benchmark/suite (the committed copy)")
+    ap.add_argument("--out", type=Path, default=Path("docs/benchmark"))
+    ap.add_argument("--measured-at", default=None,
+                    help="the commit that measured the results (default: the provenance of the existing leaderboard.json)")
+    ap.add_argument("--command", default=None, help="the command that measured them (default: as --measured-at)")
+    a = ap.parse_args(argv)
+    try:
+        evals, tunings = load_results(a.results)
+    except FileNotFoundError as e:
+        ap.error(str(e))
+    old: dict[str, Any] = {}
+    shares: dict[str, float] = {}
+    if (a.out / "leaderboard.json").is_file():
+        before = json.loads((a.out / "leaderboard.json").read_text())
+        old = before.get("provenance") or {}
+        # the maps were measured with the results: kept, not run again with today's code
+        shares = {n: sc["fixed_map_stick_slip_share"] for n, sc in before.get("scenarios", {}).items()
+                  if sc.get("fixed_map_stick_slip_share") is not None}
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False,
+                            cwd=Path(__file__).parent).stdout.strip()
+    prov = {"measured_at": a.measured_at or old.get("measured_at", "unknown"),
+            "command": a.command if a.command is not None else old.get("command", ""),
+            "written_at": commit or "unknown", "written_by": "python -m stickslip.training.report"}
+    a.out.mkdir(parents=True, exist_ok=True)
+    paths = write_leaderboard(evals, tunings, a.out, provenance=prov, map_shares=shares)
+    print(f"wrote {paths['markdown']} and {paths['json']}")
+    return 0
 
 
 def _safe(x: Any) -> Any:
@@ -241,3 +553,7 @@ def _safe(x: Any) -> Any:
     if isinstance(x, np.bool_):
         return bool(x)
     return x
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
