@@ -386,3 +386,13 @@ def test_the_aggregates_over_scenarios_are_rliables():
     np.testing.assert_array_equal(share, [(sev["SAC"] <= t).mean() for t in taus])
     md = "\n".join(report.aggregate_markdown(agg, "profiles.png"))
     assert "| **PPO** | 3 |" in md and "P(lower than z_torque)" in md and "![performance profiles](profiles.png)" in md
+
+
+def test_every_committed_agent_has_a_card_naming_its_run_and_the_figures_commit():
+    lb = json.loads((ROOT / "docs" / "benchmark" / "leaderboard.json").read_text())
+    measured = lb["provenance"]["measured_at"]
+    for path in RUNS:
+        run = json.loads(path.read_text())
+        text = (path.parent / "README.md").read_text()
+        assert run["versions"]["git_commit"] in text and f"at commit `{measured}`" in text, path
+        assert f'load_agent("models/{path.parent.parent.name}/{path.parent.name}/best_model.zip")' in text
