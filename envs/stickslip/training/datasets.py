@@ -19,8 +19,9 @@ the env's spec (the scenario id and its configuration, with the baseline's drive
 ``minari.load_dataset(id).recover_environment()`` builds that env again.
 
 ``--out`` is the datasets' root (``MINARI_DATASETS_PATH``; default: Minari's own,
-``~/.minari/datasets``). A dataset of 100 episodes of 180–240 s is 10–20 MB: they are
-generated, not committed.
+``~/.minari/datasets``). A dataset of 100 episodes is 4.8 MB for ``Paper`` (60 s episodes,
+60 000 steps; about 30 s to write on one core here), about 3–4 times that for the 180–240 s
+scenarios: they are generated, not committed.
 """
 
 from __future__ import annotations
