@@ -270,6 +270,8 @@ class DrillStringVectorEnv(VectorEnv):
 
             logger.warn("render() was called without a render_mode (the vector env supports 'rgb_array')")
             return None
+        if not self._ready:
+            raise RuntimeError("call reset() before render()")
         from .plotting import env_frame
 
         return tuple(env_frame(np.array(h), self.config) for h in self._history)

@@ -376,7 +376,7 @@ def aggregate_markdown(agg: dict[str, Any], profile_png: str | None) -> list[str
           f"Aggregates over the {len(agg['scenarios'])} scenarios with [rliable](https://github.com/google-research/rliable) "
           "(Agarwal et al., *Deep RL at the edge of the statistical precipice*, 2021). A run's score on a scenario is "
           "the interquartile mean of its held-out episodes; a tuned baseline family counts as one run per scenario (it "
-          "is deterministic), the generalist PPO is, on its own training scenario, that scenario's PPO. IQM: the "
+          "is deterministic, so its interval, which resamples runs, is a point), the generalist PPO is, on its own training scenario, that scenario's PPO. IQM: the "
           "interquartile mean over runs × scenarios; intervals: 95 % stratified bootstrap (runs resampled within each "
           f"scenario, {agg['reps']} replications, percentile). The severity index is dimensionless in every scenario, "
           "so it aggregates unnormalised; ROP in m/h.", ""]
