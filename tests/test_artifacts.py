@@ -380,6 +380,10 @@ def test_the_aggregates_over_scenarios_are_rliables():
     # P(PPO's run has a lower severity than z_torque's), Mann-Whitney per scenario, averaged
     p, lo, hi = agg["probability_of_improvement"]["PPO"]["z_torque"]
     assert p == metrics.probability_of_improvement(-sev["PPO"], -sev["z_torque"]) == 1.0
+    rng = np.random.default_rng(1)  # the direct count is rliable's number, ties and identical samples included
+    for x, y in ((rng.integers(0, 4, (5, 3)), rng.integers(0, 4, (2, 3))), (rng.normal(size=(4, 2)),) * 2,
+                 (rng.normal(size=(3, 6)), rng.normal(size=(1, 6)))):
+        assert report.probability_of_improvement(x, y) == metrics.probability_of_improvement(x, y)
     assert agg["probability_of_improvement"]["SAC"]["fixed"][0] == 1.0
     taus = np.asarray(agg["profile_taus"])
     share = np.asarray(agg["profile"]["SAC"]["share"])

@@ -313,34 +313,51 @@ def aggregates(evals: dict[str, dict[str, Any]], reps: int = AGGREGATE_REPS, see
         np.random.set_state(saved)
 
 
-def _aggregates(evals: dict[str, dict[str, Any]], reps: int, rs: Callable[[], Any], rly: Any, metrics: Any) -> dict[str, Any]:
+def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
+    """P(X > Y) + P(X = Y) / 2 per task, averaged over the tasks, for score matrices (runs × tasks):
+    the Mann–Whitney U statistic over ``runs_x · runs_y``, the number rliable's
+    ``metrics.probability_of_improvement`` computes (a test checks they agree), counted directly
+    here because scipy's ``mannwhitneyu`` costs milliseconds a call and the bootstrap calls it
+    ``reps × tasks`` times."""
+    gt = (x[:, None, :] > y[None, :, :]).sum(axis=(0, 1))
+    eq = (x[:, None, :] == y[None, :, :]).sum(axis=(0, 1))
+    return float(np.mean((gt + 0.5 * eq) / (x.shape[0] * y.shape[0])))
 
+
+def _estimate(rly: Any, scores: Any, func: Callable[..., np.ndarray], reps: int,
+              rs: Callable[[], Any]) -> tuple[np.ndarray, np.ndarray]:
+    """rliable's point estimate of ``func`` on ``scores`` (a matrix, or a list of them) and its
+    stratified-bootstrap interval (2 × ...). With one run per task every resample is the sample
+    itself, so the interval is the point, and it is not resampled."""
+    arrays = scores if isinstance(scores, list) else [scores]
+    if all(a.shape[0] == 1 for a in arrays):
+        p = np.asarray(func(*arrays))
+        return p, np.stack([p, p])
+    point, ci = rly.get_interval_estimates({"x": scores}, func, reps=reps, random_state=rs())
+    return np.asarray(point["x"]), np.asarray(ci["x"])
+
+
+def _aggregates(evals: dict[str, dict[str, Any]], reps: int, rs: Callable[[], Any], rly: Any, metrics: Any) -> dict[str, Any]:
     doc: dict[str, Any] = {"scenarios": list(evals), "reps": reps, "iqm": {}, "profile": {}, "probability_of_improvement": {}}
     sev = score_matrices(evals, "severity_index")
     for key, *_ in AGGREGATE_METRICS:
         sc = score_matrices(evals, key)
         for label, m in sc.items():
-            point, ci = rly.get_interval_estimates({label: m}, lambda x: np.array([metrics.aggregate_iqm(x)]),
-                                                   reps=reps, random_state=rs())
-            doc["iqm"].setdefault(label, {"runs": int(m.shape[0])})[key] = [float(point[label][0]),
-                                                                            float(ci[label][0, 0]), float(ci[label][1, 0])]
+            point, ci = _estimate(rly, m, lambda x: np.array([metrics.aggregate_iqm(x)]), reps, rs)
+            doc["iqm"].setdefault(label, {"runs": int(m.shape[0])})[key] = [float(point[0]), float(ci[0, 0]),
+                                                                            float(ci[1, 0])]
     taus = PROFILE_TAUS
     for label, m in sev.items():
         # a share of scores <= tau is a share of negated scores >= -tau; rliable counts > (ties at tau are measure zero)
-        point, ci = rly.get_interval_estimates({label: -m}, lambda x: rly.score_distributions(x, -taus), reps=reps,
-                                               random_state=rs())
-        doc["profile"][label] = {"share": point[label].tolist(), "low": ci[label][0].tolist(),
-                                 "high": ci[label][1].tolist()}
+        point, ci = _estimate(rly, -m, lambda x: rly.score_distributions(x, -taus), reps, rs)
+        doc["profile"][label] = {"share": point.tolist(), "low": ci[0].tolist(), "high": ci[1].tolist()}
     doc["profile_taus"] = taus.tolist()
     baselines = [k for k in sev if k not in AGENTS]
     for a in (k for k in AGENTS if k in sev):
         for b in baselines:
-            pair = f"{a} vs {b}"
-            point, ci = rly.get_interval_estimates(
-                {pair: [-sev[a], -sev[b]]}, lambda x, y: np.array([metrics.probability_of_improvement(x, y)]),
-                reps=reps, random_state=rs())
-            doc["probability_of_improvement"].setdefault(a, {})[b] = [float(point[pair][0]), float(ci[pair][0, 0]),
-                                                                     float(ci[pair][1, 0])]
+            point, ci = _estimate(rly, [-sev[a], -sev[b]], lambda x, y: np.array([probability_of_improvement(x, y)]),
+                                  reps, rs)
+            doc["probability_of_improvement"].setdefault(a, {})[b] = [float(point[0]), float(ci[0, 0]), float(ci[1, 0])]
     return doc
 
 
