@@ -1,0 +1,209 @@
+"""Instructions per env step, by layer and by function, counted with valgrind's callgrind.
+
+    .venv/bin/python benchmarks/profile_step.py [--envs 1,16] [--steps 300] [--layers raw,native,vector,sb3,single]
+        [--simd avx2] [--out target/profile] [--top 25]
+
+Instruction counts do not depend on the machine's load (unlike times), so this is the
+per-call cost breakdown to trust on a shared machine. For every number of envs it runs
+the workload below under ``valgrind --tool=callgrind`` once with no timed steps (the
+baseline: imports, construction, reset, warm-up) and once per layer with ``--steps``
+steps of that layer; the difference divided by the steps is that layer's cost per call.
+The layers, each a superset of the one before:
+
+* ``raw``: ``_native.EnvBatch.step`` with preallocated buffers (the binding and the core);
+* ``native``: ``NativeBatch.step`` (adds ``check_actions``: the action array's conversion and checks);
+* ``vector``: ``DrillStringVectorEnv.step`` (adds autoreset bookkeeping, the flags, the info dict);
+* ``sb3``: ``DrillStringVecEnv.step`` (SB3's adapter: the per-env info dicts);
+* ``single``: ``gymnasium.make``'s env ``step`` with its wrappers (``--envs 1`` only).
+
+Per layer it prints instructions per call, grouped by shared object (the Python
+interpreter, numpy, ``_native``, libc/libm, the kernel) and the ``--top`` functions
+by self cost (inside ``_native``: the kernel, rayon, the GIL release, the checks).
+Threads are counted together (rayon's workers included). Under valgrind the CPU
+reports no AVX-512, so the AVX2 path runs (``--simd`` forces a path with
+``STICKSLIP_SIMD``; valgrind cannot run AVX-512 code). A thread's spin-waits are
+counted as they happen under valgrind's serialised scheduler, which is not how
+they happen on real cores: treat rayon's wait loops as indicative only.
+
+Writes ``profile.json`` and the callgrind files into ``--out``. Asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: The workload: set up every layer for n envs, warm each up, then step ``layer`` ``steps`` times.
+CHILD = r"""
+import sys
+n, layer, steps, warm = int(sys.argv[1]), sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+import numpy as np
+import gymnasium as gym
+import stickslip as ss
+from stickslip import _native
+from stickslip.env import INFO_KEYS
+from stickslip.sb3 import DrillStringVecEnv
+from stickslip.vector import DrillStringVectorEnv
+
+cfg = ss.EnvConfig(episode_s=1e4)  # no reset inside the loops
+act32 = np.tile(np.array([0.2, 0.3], np.float32), (n, 1))
+raw = _native.EnvBatch(cfg, n)
+obs = np.zeros((n, cfg.obs_dim), np.float32)
+info = np.zeros((n, len(INFO_KEYS)))
+raw.reset(np.arange(n), np.arange(n, dtype=np.uint64), np.zeros((n, 2)), np.tile([0.3, 0.3, 0.21, 0.9], (n, 1)), obs, info)
+r, c = np.zeros(n), np.zeros(n, np.uint8)
+act64 = act32.astype(np.float64)
+vec = DrillStringVectorEnv(n, config=cfg)
+vec.reset(seed=0)
+sb3 = DrillStringVecEnv(n, config=cfg)
+sb3.reset()
+steps_of = {
+    "raw": lambda: raw.step(act64, obs, r, info, c),
+    "native": lambda: vec._b.step(act32),
+    "vector": lambda: vec.step(act32),
+    "sb3": lambda: sb3.step(act32),
+}
+if n == 1:
+    single = gym.make(ss.ENV_ID, config=cfg, max_episode_steps=10**6)
+    single.reset(seed=0)
+    a1 = act32[0]
+    steps_of["single"] = lambda: single.step(a1)
+for f in steps_of.values():
+    for _ in range(warm):
+        f()
+if layer != "none":
+    f = steps_of[layer]
+    for _ in range(steps):
+        f()
+"""
+
+#: Shared objects grouped under a short name (the rest keep their file name).
+GROUPS = [
+    (re.compile(r"libpython|/python3"), "Python interpreter"),
+    (re.compile(r"_multiarray_umath|numpy"), "numpy"),
+    (re.compile(r"_native"), "_native (binding + core)"),
+    (re.compile(r"libc[.-]|libm[.-]|ld-linux"), "libc/libm/ld"),
+]
+
+
+def callgrind(n: int, layer: str, steps: int, warm: int, out: Path, simd: str | None) -> Path:
+    f = out / f"callgrind.n{n}.{layer}.out"
+    env = dict(os.environ, PYTHONHASHSEED="0")
+    if simd:
+        env["STICKSLIP_SIMD"] = simd
+    cmd = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={f}", "--dump-instr=no", "--compress-strings=no",
+           "--compress-pos=no", sys.executable, "-c", CHILD, str(n), layer, str(steps if layer != "none" else 0), str(warm)]
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=out)
+    if r.returncode != 0:
+        raise RuntimeError(f"callgrind n={n} {layer} failed:\n{r.stderr[-3000:]}")
+    return f
+
+
+def self_costs(path: Path) -> dict[tuple[str, str], int]:
+    """Self instruction counts per (object file, function) from a callgrind file (uncompressed names)."""
+    costs: dict[tuple[str, str], int] = defaultdict(int)
+    ob = fn = ""
+    in_call = False
+    for line in path.read_text(errors="replace").splitlines():
+        if not line:
+            continue
+        ch = line[0]
+        if line.startswith("ob="):
+            ob = line[3:]
+        elif line.startswith("fn="):
+            fn = line[3:]
+        elif line.startswith("calls="):
+            in_call = True  # the next cost line is the call's inclusive cost, not self
+        elif ch.isdigit() or ch in "+-*":
+            parts = line.split()
+            if in_call:
+                in_call = False
+                continue
+            if len(parts) >= 2:
+                costs[(ob, fn)] += int(parts[1])
+        elif line.startswith(("cob=", "cfn=", "cfi=", "cfl=")):
+            pass
+        elif line.startswith(("fl=", "fi=", "fe=")):
+            pass
+    return costs
+
+
+def demangle(names: list[str]) -> dict[str, str]:
+    tool = shutil.which("rustfilt") or shutil.which("c++filt")
+    if not tool or not names:
+        return {x: x for x in names}
+    r = subprocess.run([tool], input="\n".join(names), capture_output=True, text=True)
+    out = r.stdout.splitlines()
+    return dict(zip(names, out)) if len(out) == len(names) else {x: x for x in names}
+
+
+def short(fn: str) -> str:
+    fn = re.sub(r"::h[0-9a-f]{16}$", "", fn)
+    fn = re.sub(r"<[^<>]*>", "<>", fn) if len(fn) > 110 else fn
+    return fn[:110]
+
+
+def group(ob: str) -> str:
+    for pat, name in GROUPS:
+        if pat.search(ob):
+            return name
+    return Path(ob).name or "?"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--envs", default="1,16")
+    ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--warm", type=int, default=20)
+    ap.add_argument("--layers", default="raw,native,vector,sb3,single")
+    ap.add_argument("--simd", default="avx2", help="STICKSLIP_SIMD for the runs ('' for the default choice)")
+    ap.add_argument("--out", type=Path, default=ROOT / "target" / "profile")
+    ap.add_argument("--top", type=int, default=25)
+    a = ap.parse_args(argv)
+    if not shutil.which("valgrind"):
+        print("valgrind is not installed (Debian: apt-get install valgrind)", file=sys.stderr)
+        return 2
+    a.out.mkdir(parents=True, exist_ok=True)
+    layers = [x for x in a.layers.split(",") if x]
+    result: dict[str, object] = {"steps": a.steps, "warm": a.warm, "simd": a.simd or "default", "layers": {}}
+    for n in [int(x) for x in a.envs.split(",") if x]:
+        base = self_costs(callgrind(n, "none", 0, a.warm, a.out, a.simd or None))
+        for layer in layers:
+            if layer == "single" and n != 1:
+                continue
+            c = self_costs(callgrind(n, layer, a.steps, a.warm, a.out, a.simd or None))
+            diff = {k: (v - base.get(k, 0)) / a.steps for k, v in c.items()}
+            total = sum(diff.values())
+            groups: dict[str, float] = defaultdict(float)
+            for (ob, _), v in diff.items():
+                groups[group(ob)] += v
+            top = sorted(diff.items(), key=lambda kv: -kv[1])[: a.top]
+            names = demangle([fn for (_, fn), _ in top])
+            print(f"\n== {n} env{'s' if n > 1 else ''}, layer {layer}: {total:,.0f} instructions per call "
+                  f"({total / n:,.0f} per env step)")
+            for g, v in sorted(groups.items(), key=lambda kv: -kv[1]):
+                if abs(v) >= 0.005 * total:
+                    print(f"   {v:12,.0f}  {v / total:6.1%}  {g}")
+            print("   top functions (self):")
+            for (ob, fn), v in top:
+                print(f"   {v:12,.0f}  {v / total:6.1%}  [{group(ob)}] {short(names[fn])}")
+            result["layers"][f"{n}:{layer}"] = {  # type: ignore[index]
+                "n": n, "layer": layer, "per_call": total, "per_env_step": total / n, "groups": dict(groups),
+                "top": [{"object": group(ob), "function": short(names[fn]), "per_call": v} for (ob, fn), v in top],
+            }
+    (a.out / "profile.json").write_text(json.dumps(result, indent=1))
+    print(f"\nwrote {a.out / 'profile.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
