@@ -38,6 +38,7 @@ nav:
       - Training with other libraries: other-libraries.md
       - Training with RLlib: rllib.md
       - Running on a cluster: cluster.md
+      - Speed and profiling: speed.md
   - API reference:
       - api/index.md
       - stickslip.model: api/model.md
