@@ -17,7 +17,8 @@ The layers (each of the first four a superset of the one before):
 * ``vector``: ``DrillStringVectorEnv.step`` (adds autoreset bookkeeping, the flags, the info dict);
 * ``sb3``: ``DrillStringVecEnv.step`` (SB3's adapter: the per-env info dicts);
 * ``single``: ``gymnasium.make``'s env ``step`` with its wrappers (``--envs 1`` only);
-* ``single_bare``: ``DrillStringEnv.step`` without wrappers (``--envs 1`` only).
+* ``single_bare``: ``DrillStringEnv.step`` without wrappers (``--envs 1`` only);
+* parts: ``check_actions`` (the action check of ``native``), ``infos`` (the info dict of ``vector``).
 
 Per layer it prints instructions per call, grouped by shared object (the Python
 interpreter, numpy, ``_native``, libc/libm, the kernel) and the ``--top`` functions
@@ -71,6 +72,15 @@ elif layer in ("native", "vector"):
     vec = DrillStringVectorEnv(n, config=cfg)
     vec.reset(seed=0)
     f = (lambda: vec._b.step(act32)) if layer == "native" else (lambda: vec.step(act32))
+elif layer == "check_actions":  # the part of `native` above `raw`'s engine call
+    from stickslip.vector import check_actions
+    f = lambda: check_actions(act32, n)
+elif layer == "infos":  # the info dict DrillStringVectorEnv.step builds each step
+    from stickslip.vector import DrillStringVectorEnv
+    vec = DrillStringVectorEnv(n, config=cfg)
+    vec.reset(seed=0)
+    have, ended = np.ones(n, np.bool_), np.zeros(n, np.bool_)
+    f = lambda: vec._infos(have, ended)
 elif layer == "sb3":
     from stickslip.sb3 import DrillStringVecEnv
     sb3 = DrillStringVecEnv(n, config=cfg)
