@@ -1,0 +1,78 @@
+"""The benchmark scripts' bookkeeping (not their speed): the ratios' direction, the sweep's
+invariants, the callgrind file reader. Each runs in milliseconds."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parent.parent / "benchmarks"
+
+
+def load(name: str):
+    spec = importlib.util.spec_from_file_location(f"_bench_{name}", BENCH / f"{name}.py")
+    assert spec and spec.loader
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_compare_ratios_are_speedups():
+    cb = load("compare_builds")
+    runs = {
+        "today": [{"mc_s": 2.0, "mc_duration_s": 200.0, "batch": {"1": 300.0}, "single": 10.0},
+                  {"mc_s": 4.0, "mc_duration_s": 200.0, "batch": {"1": 100.0}, "single": 30.0}],
+        "baseline": [{"mc_s": 6.0, "batch": {"1": 100.0}, "single": 20.0}, {"mc_s": 6.0, "batch": {"1": 100.0}, "single": 20.0}],
+    }
+    rows = {r["figure"]: r for r in cb.figure_rows(runs, ["today", "baseline"])}
+    assert set(rows) == {"mc", "batch1", "single"}  # figures without data are left out
+    assert rows["mc"]["speedup"] == pytest.approx(6.0 / 3.0)  # a time: baseline / today
+    assert rows["batch1"]["speedup"] == pytest.approx(200.0 / 100.0)  # a rate: today / baseline
+    assert rows["single"]["speedup"] == pytest.approx(1.0)
+    assert rows["mc"]["today"]["min"] == 2.0 and rows["mc"]["today"]["max"] == 4.0
+    assert "200" in rows["mc"]["label"]
+
+
+def test_compare_reads_rustflags(tmp_path):
+    cb = load("compare_builds")
+    cfg = tmp_path / "config.toml"
+    cfg.write_text('# no `target-cpu=native` here\n[build]\n')
+    assert cb.rustflags(cfg) == [] and cb.config_flags(cb.rustflags(cfg)) == []
+    cfg.write_text('[build]\nrustflags = ["-C", "target-cpu=native"]\n')
+    assert cb.config_flags(cb.rustflags(cfg)) == ["-C", "target-cpu=native"]
+    assert cb.rustflags(tmp_path / "missing.toml") == []
+
+
+def test_training_sweep_keeps_what_is_learned_per_sample():
+    bt = load("bench_training")
+    ppo = {"n_envs": 16, "n_steps": 256, "batch_size": 512, "n_epochs": 5}
+    rows = bt.sweep_settings("ppo", ppo)
+    assert rows[0] == ("suite", {})
+    same = [s for kind, s in rows if kind == "same per sample"]
+    assert same and all(s["n_envs"] * s["n_steps"] == 16 * 256 and "n_epochs" not in s for s in same)
+    sac = {"n_envs": 4, "train_freq": 4, "gradient_steps": 2, "batch_size": 256}
+    same = [s for kind, s in bt.sweep_settings("sac", sac) if kind == "same per transition"]
+    assert same and all(s["gradient_steps"] / (s["train_freq"] * s["n_envs"]) == pytest.approx(2 / 16) for s in same)
+    assert bt.parse_settings("n_envs=32,n_steps=128") == {"n_envs": 32, "n_steps": 128}
+    with pytest.raises(ValueError, match="key=value"):
+        bt.parse_settings("n_envs")
+
+
+def test_callgrind_reader_counts_self_cost_only(tmp_path):
+    ps = load("profile_step")
+    f = tmp_path / "callgrind.out"
+    f.write_text("\n".join([
+        "events: Ir", "ob=/x/_native.abi3.so", "fl=a.rs", "fn=kernel", "10 100", "11 50",
+        "cfn=helper", "calls=2 20", "12 999",  # a call's inclusive cost: not kernel's self cost
+        "fn=helper", "20 30", "ob=/usr/lib/libpython3.11.so", "fn=eval", "1 7", "totals: 187",
+    ]) + "\n")
+    c = ps.self_costs(f)
+    assert c[("/x/_native.abi3.so", "kernel")] == 150
+    assert c[("/x/_native.abi3.so", "helper")] == 30
+    assert c[("/usr/lib/libpython3.11.so", "eval")] == 7
+    assert ps.group("/x/_native.abi3.so") == "_native (binding + core)"
+    assert ps.group("/usr/lib/libpython3.11.so") == "Python interpreter"
