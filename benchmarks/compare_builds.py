@@ -2,12 +2,16 @@
 
     .venv/bin/python benchmarks/compare_builds.py [--baseline 8c6bc23] [--current HEAD|installed]
         [--rounds 5] [--quick] [--out target/compare/report] [--figures mc,batch,single]
+        [--baseline-rustflags "-C target-cpu=x86-64-v3"] [--simd avx2] [--build-only]
 
 The baseline (default 8c6bc23, the last ``target-cpu=native`` build) is exported with
 ``git archive`` into ``target/compare/<sha>/src``, built into a wheel there with its own
 ``.cargo/config.toml`` (so an old native build is built native, for this CPU) and installed
 with ``pip install --no-deps --target target/compare/<sha>/site``; a build is reused while
-its ``build.json`` exists. Each measurement is a fresh ``.venv/bin/python`` subprocess with
+its ``build.json`` exists. ``--baseline-rustflags`` builds the baseline with those
+``RUSTFLAGS`` instead (in a directory of its own): ``-C target-cpu=x86-64-v3`` is what an old
+native build gives on an AVX2-only CPU; ``--simd`` sets ``STICKSLIP_SIMD`` for today's build
+(``avx2`` for its AVX2 path on an AVX-512 CPU). Each measurement is a fresh ``.venv/bin/python`` subprocess with
 that ``site`` directory first on ``PYTHONPATH``, so both builds share this venv's
 third-party packages and only ``stickslip`` differs. ``--current installed`` (the default)
 is the ``stickslip`` this venv imports (the editable build of this worktree); ``--current
