@@ -23,11 +23,13 @@ The layers (each of the first four a superset of the one before):
 Per layer it prints instructions per call, grouped by shared object (the Python
 interpreter, numpy, ``_native``, libc/libm, the kernel) and the ``--top`` functions
 by self cost (inside ``_native``: the kernel, rayon, the GIL release, the checks).
-Threads are counted together (rayon's workers included). Under valgrind the CPU
-reports no AVX-512, so the AVX2 path runs (``--simd`` forces a path with
-``STICKSLIP_SIMD``; valgrind cannot run AVX-512 code). A thread's spin-waits are
-counted as they happen under valgrind's serialised scheduler, which is not how
-they happen on real cores: treat rayon's wait loops as indicative only.
+Only the calling thread is counted (callgrind's collection toggle is per thread): at
+sizes where rayon runs (from 33 envs at the default 50 FE steps per interval), the
+kernel's blocks on the pool's workers are missing and what is left is the calling
+thread's part (the binding, the hand-off to the pool, its own share of blocks). Under
+valgrind the CPU reports no AVX-512, so the AVX2 path runs (``--simd`` forces a path
+with ``STICKSLIP_SIMD``; valgrind cannot run AVX-512 code, and valgrind 3.19 not
+today's 8-lane AVX2 code either: ``--simd scalar`` then counts everything but the kernel).
 
 Writes ``profile.json`` and the callgrind files into ``--out``. Asserts nothing.
 """
