@@ -28,6 +28,7 @@ pub mod kernel;
 pub mod model;
 pub mod montecarlo;
 pub mod rgd;
+pub mod rgd_stability;
 pub mod sim;
 
 pub use bitrock::{BitRock, Friction, StickLaw};

@@ -174,6 +174,18 @@ impl BitHistory {
         })
     }
 
+    /// The rock surface of steady drilling: the bit at angle `phi0` (rad) and depth `u0` (m),
+    /// having advanced `slope_m_rad` metres per radian of bit rotation (V₀/Ω₀), so that the
+    /// surface one sector back is `u0 − slope·2π/n` (allocated fallibly).
+    pub fn steady(points: usize, n_blades: usize, phi0: f64, u0: f64, slope_m_rad: f64) -> Result<Self> {
+        let mut h = Self::new(points, n_blades, phi0, u0)?;
+        let m = h.n + 2;
+        for p in h.jmax - h.n - 1..=h.jmax {
+            h.ring[p.rem_euclid(m) as usize] = slope_m_rad.mul_add(p as f64 * h.dtheta - phi0, u0);
+        }
+        Ok(h)
+    }
+
     /// The latest grid point cut at the same angle within the sector as `p` (≤ the furthest).
     #[inline(always)]
     fn latest(&self, p: i64) -> i64 {
@@ -502,6 +514,45 @@ impl Rgd {
             torsion,
             axial,
         })
+    }
+
+    /// [`Rgd::new`] started in steady drilling instead of at rest (for [`Hook::Speed`] with
+    /// `V₀ > 0` and `ω > 0`): the bit turns at `Ω₀ = ω` and advances at `V₀`, the depth of cut
+    /// per blade `d_n0 = 2πV₀/(nΩ₀)`, the WOB `n a ζ ε d_n0 + n a ℓ σ`, the torque
+    /// `½ n a² ε d_n0 + ½ μ γ a n a ℓ σ`, the string statically twisted and stretched under them,
+    /// the rock surface the ramp that steady cutting leaves; then the bit's rotary speed is
+    /// kicked by `kick_rad_s` (the perturbation). See `crate::rgd_stability`.
+    pub fn new_steady(p: &RgdParams, seed: u64, kick_rad_s: f64) -> Result<Self> {
+        let v0 = match p.hook {
+            Hook::Speed { speed_m_s } if speed_m_s > 0.0 => speed_m_s,
+            _ => {
+                return Err(Error::invalid(
+                    "hook",
+                    0.0,
+                    "steady drilling needs a hoisting speed hook (Hook::Speed) with speed_m_s > 0",
+                ))
+            }
+        };
+        let om0 = p.base.rock_speed_rad_s;
+        if om0 <= 0.0 {
+            return Err(Error::invalid("rock_speed_rad_s", om0, "steady drilling needs rock_speed_rad_s > 0"));
+        }
+        check::within("kick_rad_s", kick_rad_s, -om0, om0, "rad/s")?;
+        let mut m = Self::new(p, seed)?;
+        let nb = p.drag_bit.n_blades as f64;
+        let dn0 = 2.0 * std::f64::consts::PI * v0 / (nb * om0);
+        let w0 = m.coefs.kw * dn0 + m.coefs.wf_max;
+        let t0 = m.coefs.kt * dn0 + m.coefs.tf_max;
+        let nt = m.torsion.n;
+        let mut e = vec![0.0; nt];
+        e[nt - 1] = t0;
+        m.q = crate::model::TridiagFactor::new(&m.torsion.stiffness).solve(&e);
+        let (y0, _) = p.axial.static_state(&p.base.string, p.hook, w0);
+        m.y = y0;
+        m.vq[nt - 1] = -kick_rad_s;
+        let (phi0, u0) = (m.bit_angle_rad(), m.bit_depth_m());
+        m.history = BitHistory::steady(p.drag_bit.history_points, p.drag_bit.n_blades, phi0, u0, v0 / om0)?;
+        Ok(m)
     }
 
     /// The twist q_i (rad) and v_{i−½} (rad/s) of every torsional DOF; the axial y_i (m) and v_{i−½} (m/s).
