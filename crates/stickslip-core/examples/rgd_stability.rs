@@ -6,7 +6,7 @@
 //! parameter is the hoisting speed V₀) or `eps` (the rock's intrinsic specific energy ε,
 //! hoisting at 10 mm/s). For each value of the second parameter: on the grid ω = 2, 3, …, 40
 //! rad/s the number of right-half-plane roots and the simulated growth rate (1/s) of a
-//! 1e-6·Ω₀ kick from steady drilling (60 s, 3 s windows); then the linear boundary (the speed
+//! 1e-6·Ω₀ kick from steady drilling (300 s, 3 s windows); then the linear boundary (the speed
 //! above which every root is stable) and the simulated onset, each by bisection to 0.1 %.
 use stickslip_core::axial::Hook;
 use stickslip_core::rgd::RgdParams;
@@ -25,7 +25,7 @@ fn main() {
     let mut rows = Vec::new();
     for &x in &values {
         let mut p = RgdParams::default();
-        p.base.duration_s = 60.0;
+        p.base.duration_s = 300.0;
         p.base.bit.noise_intensity = 0.0;
         p.hook = Hook::Speed { speed_m_s: 0.01 };
         match which.as_str() {

@@ -190,7 +190,8 @@ pub fn boundary_speed(p: &RgdParams, lo: f64, hi: f64, rel_tol: f64) -> Result<f
 /// The growth rate (1/s) of the bit-speed oscillation in simulation: [`Rgd::new_steady`]
 /// with the kick `kick_rad_s` (no noise: `bit.noise_intensity` must be 0), run for
 /// `p.base.duration_s`; the maxima of `|Ω − Ω₀|` over windows of `window_s` seconds,
-/// and the least-squares slope of their logarithm from the third window on, up to the
+/// and the least-squares slope of their logarithm from a third of the run on
+/// (the decay of the kick's other modes is over by then), up to the
 /// window where the amplitude first exceeds `100·|kick|` (still linear: the fit stops
 /// before the oscillation saturates into stick-slip). Positive: the oscillation grows.
 pub fn simulated_growth_rate(p: &RgdParams, kick_rad_s: f64, window_s: f64) -> Result<f64> {
@@ -219,8 +220,9 @@ pub fn simulated_growth_rate(p: &RgdParams, kick_rad_s: f64, window_s: f64) -> R
             cur = 0.0;
         }
     }
+    let skip = (n_steps / per / 3).max(2);
     let pts: Vec<(f64, f64)> =
-        maxima.iter().enumerate().skip(2).map(|(j, &a)| (j as f64 * window_s, a.max(1e-300).ln())).collect();
+        maxima.iter().enumerate().skip(skip).map(|(j, &a)| (j as f64 * window_s, a.max(1e-300).ln())).collect();
     if pts.len() < 3 {
         if maxima.last().is_some_and(|&a| a > cap) {
             return Ok(f64::INFINITY); // grew by 100 within three windows

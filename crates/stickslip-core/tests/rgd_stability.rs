@@ -1,0 +1,86 @@
+//! The linear stability boundary of steady drilling of the coupled (RGD) string against
+//! simulation (docs/rgd.md, "The linear stability boundary").
+use nalgebra::Complex;
+use stickslip_core::axial::Hook;
+use stickslip_core::model::Tridiag;
+use stickslip_core::rgd::{Rgd, RgdParams};
+use stickslip_core::rgd_stability::{
+    boundary_speed, simulated_growth_rate, simulated_onset_speed, tip_receptance, unstable_roots, Linearised,
+};
+
+fn params(v0: f64) -> RgdParams {
+    let mut p = RgdParams::default();
+    p.base.duration_s = 300.0;
+    p.base.bit.noise_intensity = 0.0;
+    p.hook = Hook::Speed { speed_m_s: v0 };
+    p
+}
+
+/// The bit receptances of the FE matrices: static compliance, and poles at the natural
+/// frequencies of the Rust eigen solvers (torsional and axial, top clamped).
+#[test]
+fn receptances_have_the_strings_poles_and_static_compliance() {
+    let p = params(0.01);
+    let lin = Linearised::new(&p).unwrap();
+    for (mck, modes) in [
+        (&lin.torsion, p.base.string.modes_clamped().unwrap()),
+        (&lin.axial, p.axial.modes_clamped(&p.base.string).unwrap()),
+    ] {
+        let k = &mck[2];
+        let n = k.len();
+        let mut e = vec![0.0; n];
+        e[n - 1] = 1.0;
+        let static_compliance = k.solve(&e)[n - 1];
+        let h0 = tip_receptance(&mck[0], &mck[1], k, Complex::new(0.0, 0.0));
+        assert!((h0.re / static_compliance - 1.0).abs() < 1e-12 && h0.im == 0.0, "{h0} vs {static_compliance}");
+        let zero = Tridiag::zeros(n);
+        for &w in &modes.omega_rad_s[..3] {
+            let at = |x: f64| 1.0 / tip_receptance(&mck[0], &zero, k, Complex::new(0.0, x)).norm();
+            let r = at(w) / at(1.01 * w);
+            assert!(r < 1e-6, "mode {w} rad/s: |1/H| ratio {r:e}");
+        }
+    }
+}
+
+/// The steady state of `Rgd::new_steady` is one of the simulator: without a kick it stays.
+#[test]
+fn steady_start_is_steady_and_bad_hook_is_refused() {
+    let mut p = params(0.01);
+    p.base.rock_speed_rad_s = 20.0;
+    let mut m = Rgd::new_steady(&p, 1, 0.0).unwrap();
+    let dn0 = 2.0 * std::f64::consts::PI * 0.01 / (4.0 * 20.0);
+    for _ in 0..5000 {
+        let s = m.advance().unwrap();
+        assert!((s.bit_speed_rad_s - 20.0).abs() < 1e-9, "{}", s.bit_speed_rad_s);
+        assert!((s.depth_of_cut_m / 4.0 - dn0).abs() < 1e-12 * 1e3, "{} vs {dn0}", s.depth_of_cut_m / 4.0);
+    }
+    p.hook = Hook::Load { load_n: 1e5 };
+    let e = Rgd::new_steady(&p, 1, 0.0).unwrap_err().to_string();
+    assert!(e.contains("hook"), "{e}");
+    let mut q = params(0.01);
+    q.base.bit.noise_intensity = 1.0;
+    let e = simulated_growth_rate(&q, 1e-5, 3.0).unwrap_err().to_string();
+    assert!(e.contains("bit.noise_intensity"), "{e}");
+}
+
+/// The onset of the oscillation in simulation (a 1e-6·Ω₀ kick from steady drilling, growth
+/// against decay) against the linear boundary (the right-half-plane roots of D): within 5 %.
+#[test]
+fn simulated_onset_falls_on_the_linear_boundary() {
+    let p = params(0.01);
+    let mut q = p.clone();
+    q.base.rock_speed_rad_s = 11.0;
+    assert!(unstable_roots(&q).unwrap().rhp_zeros > 0);
+    q.base.rock_speed_rad_s = 12.0;
+    assert_eq!(unstable_roots(&q).unwrap().rhp_zeros, 0);
+    let lin = boundary_speed(&p, 11.0, 12.0, 4e-3).unwrap();
+    let sim = simulated_onset_speed(&p, 11.0, 12.0, 4e-3, 1e-6, 3.0).unwrap();
+    let rel = (sim / lin - 1.0).abs();
+    eprintln!("linear boundary {lin:.4} rad/s, simulated onset {sim:.4} rad/s, relative {rel:.2e}");
+    assert!(rel < 0.05, "linear {lin} vs simulated {sim}");
+    // well inside either side, simulation agrees in sign with the root count
+    q.base.rock_speed_rad_s = 20.0;
+    assert!(simulated_growth_rate(&q, 2e-5, 3.0).unwrap() < 0.0);
+    q.base.rock_speed_rad_s = 8.0;
+    assert!(simulated_growth_rate(&q, 8e-6, 3.0).unwrap() > 0.0);
+}
