@@ -154,6 +154,35 @@ pub fn rhp_zeros(lin: &Linearised, omega_max_rad_s: f64) -> Result<RootCount> {
     Ok(RootCount { rhp_zeros: (-total / PI).round() as i64, min_abs_omega_rad_s: min_w, min_abs: min_a })
 }
 
+/// The rightmost root of D found by Newton's method (numerical derivative) from the starts
+/// `0.05 + iω` on the grid `ω = 0.5, 1.0, …, omega_top_rad_s`: the converged root
+/// (`|D| < 1e-10`, `Im s > 0`) of largest real part, or `None`. It may miss roots (a start
+/// need not converge to every one): use [`rhp_zeros`] for stability, this for the growth rate.
+pub fn rightmost_root(lin: &Linearised, omega_top_rad_s: f64) -> Option<C64> {
+    let mut best: Option<C64> = None;
+    let mut w0 = 0.5;
+    while w0 <= omega_top_rad_s {
+        let mut s = C64::new(0.05, w0);
+        for _ in 0..60 {
+            let d = lin.characteristic(s);
+            if d.norm() < 1e-10 {
+                if s.im > 1e-6 && best.is_none_or(|b| s.re > b.re) {
+                    best = Some(s);
+                }
+                break;
+            }
+            let h = 1e-6 * (1.0 + s.norm());
+            let dd = (lin.characteristic(s + h) - lin.characteristic(s - h)) / (2.0 * h);
+            s -= d / dd;
+            if !s.re.is_finite() || s.norm() > 1e4 {
+                break;
+            }
+        }
+        w0 += 0.5;
+    }
+    best
+}
+
 /// The number of unstable roots of steady drilling at the parameters `p`.
 pub fn unstable_roots(p: &RgdParams) -> Result<RootCount> {
     let lin = Linearised::new(p)?;

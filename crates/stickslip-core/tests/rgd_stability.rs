@@ -5,7 +5,8 @@ use stickslip_core::axial::Hook;
 use stickslip_core::model::Tridiag;
 use stickslip_core::rgd::{Rgd, RgdParams};
 use stickslip_core::rgd_stability::{
-    boundary_speed, simulated_growth_rate, simulated_onset_speed, tip_receptance, unstable_roots, Linearised,
+    boundary_speed, rightmost_root, simulated_growth_rate, simulated_onset_speed, tip_receptance, unstable_roots,
+    Linearised,
 };
 
 fn params(v0: f64) -> RgdParams {
@@ -83,4 +84,19 @@ fn simulated_onset_falls_on_the_linear_boundary() {
     assert!(simulated_growth_rate(&q, 2e-5, 3.0).unwrap() < 0.0);
     q.base.rock_speed_rad_s = 8.0;
     assert!(simulated_growth_rate(&q, 8e-6, 3.0).unwrap() > 0.0);
+}
+
+/// The simulated growth rate of the kicked steady state against the real part of the
+/// rightmost root of D (Newton), on the unstable side: far (ω = 10 rad/s) and near (11.7).
+#[test]
+fn simulated_growth_rate_is_the_rightmost_roots_real_part() {
+    for (w, dur) in [(10.0, 20.0), (11.7, 300.0)] {
+        let mut p = params(0.01);
+        p.base.rock_speed_rad_s = w;
+        p.base.duration_s = dur;
+        let root = rightmost_root(&Linearised::new(&p).unwrap(), 150.0).unwrap();
+        let g = simulated_growth_rate(&p, 1e-6 * w, 0.5).unwrap();
+        eprintln!("ω {w}: rightmost root {root}, simulated growth {g:.5} /s");
+        assert!(root.re > 0.0 && (g / root.re - 1.0).abs() < 0.05, "ω {w}: root {root} vs simulated {g}");
+    }
 }
