@@ -2,11 +2,12 @@
 
     cargo run --release --example rgd_stability -- hook > /tmp/rgd_hook.json
     cargo run --release --example rgd_stability -- eps > /tmp/rgd_eps.json
+    cargo run --release --example rgd_stability -- zeta > /tmp/rgd_zeta.json
     .venv/bin/python benchmarks/plot_rgd_stability.py /tmp/rgd_hook.json /tmp/rgd_eps.json \
-        docs/figures/rgd_stability_map.png
+        /tmp/rgd_zeta.json docs/figures/rgd_stability_map.png
 
-Two panels, bit speed against the hoisting speed and against the rock's intrinsic specific
-energy: the linear boundary (every root of the characteristic equation stable above it), the
+Three panels, bit speed against the hoisting speed, the rock's intrinsic specific energy and
+the cutting force ratio: the linear boundary (every root of the characteristic equation stable above it), the
 simulated onset (the kicked steady state's oscillation grows below it, decays above), and on
 the grid ω = 2…40 rad/s the simulated growth (red ×) or decay (blue o). See docs/rgd.md,
 "The linear stability boundary".
@@ -42,15 +43,21 @@ def panel(ax: plt.Axes, data: dict, scale: float, label: str) -> None:
 
 
 def main() -> None:
-    hook, eps, out = sys.argv[1], sys.argv[2], sys.argv[3]
-    with open(hook) as f:
-        dh = json.load(f)
-    with open(eps) as f:
-        de = json.load(f)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
-    panel(axes[0], dh, 1e3, "hoisting speed V₀ (mm/s)  [ε = 60 MPa]")
-    panel(axes[1], de, 1e-6, "intrinsic specific energy ε (MPa)  [V₀ = 10 mm/s]")
-    axes[0].legend(fontsize=8, loc="upper right")
+    *inputs, out = sys.argv[1:]
+    data = []
+    for path in inputs:
+        with open(path) as f:
+            data.append(json.load(f))
+    labels = {
+        "hook": (1e3, "hoisting speed V₀ (mm/s)  [ε = 60 MPa, ζ = 0.6]"),
+        "eps": (1e-6, "intrinsic specific energy ε (MPa)  [V₀ = 10 mm/s]"),
+        "zeta": (1.0, "cutting force ratio ζ  [V₀ = 10 mm/s, ε = 60 MPa]"),
+    }
+    fig, axes = plt.subplots(1, len(data), figsize=(5.5 * len(data), 4.5), squeeze=False)
+    for ax, d in zip(axes[0], data, strict=True):
+        scale, label = labels[d["param"]]
+        panel(ax, d, scale, label)
+    axes[0][0].legend(fontsize=8, loc="upper right")
     fig.suptitle("Steady drilling of the coupled string (RGD bit, paper string): stable above the boundary")
     fig.tight_layout()
     fig.savefig(out, dpi=120)

@@ -3,8 +3,8 @@
 //! boundary"; plotted by `benchmarks/plot_rgd_stability.py`).
 //!
 //! `cargo run --release --example rgd_stability -- PARAM` with PARAM `hook` (the second
-//! parameter is the hoisting speed V₀) or `eps` (the rock's intrinsic specific energy ε,
-//! hoisting at 10 mm/s). For each value of the second parameter: on the grid ω = 2, 3, …, 40
+//! parameter is the hoisting speed V₀), `eps` (the rock's intrinsic specific energy ε) or
+//! `zeta` (the cutting force ratio ζ), the last two hoisting at 10 mm/s. For each value of the second parameter: on the grid ω = 2, 3, …, 40
 //! rad/s the number of right-half-plane roots and the simulated growth rate (1/s) of a
 //! 1e-6·Ω₀ kick from steady drilling (300 s, 3 s windows); then the linear boundary (the speed
 //! above which every root is stable) and the simulated onset, each by bisection to 0.1 %.
@@ -20,7 +20,8 @@ fn main() {
     let values: Vec<f64> = match which.as_str() {
         "hook" => vec![0.0025, 0.005, 0.0075, 0.01, 0.015, 0.02],
         "eps" => vec![30e6, 45e6, 60e6, 75e6, 90e6],
-        _ => panic!("PARAM must be hook or eps"),
+        "zeta" => vec![0.4, 0.5, 0.6, 0.7, 0.8],
+        _ => panic!("PARAM must be hook, eps or zeta"),
     };
     let mut rows = Vec::new();
     for &x in &values {
@@ -30,7 +31,8 @@ fn main() {
         p.hook = Hook::Speed { speed_m_s: 0.01 };
         match which.as_str() {
             "hook" => p.hook = Hook::Speed { speed_m_s: x },
-            _ => p.drag_bit.intrinsic_specific_energy_pa = x,
+            "eps" => p.drag_bit.intrinsic_specific_energy_pa = x,
+            _ => p.drag_bit.cutting_force_ratio = x,
         }
         let mut grid = Vec::new();
         let (mut last_lin, mut last_sim) = (None, None);

@@ -16,6 +16,8 @@
 //! the bit advances and turns, so they do not enter). Steady drilling is stable
 //! when `D` has no zero with `Re s ≥ 0`, counted by the argument principle along
 //! the imaginary axis ([`rhp_zeros`]).
+//! The white-noise friction (`bit.noise_intensity`) is not part of the linearisation;
+//! [`simulated_growth_rate`], the check against simulation, requires it to be 0.
 
 use std::f64::consts::PI;
 
