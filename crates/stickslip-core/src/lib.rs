@@ -29,6 +29,7 @@ pub mod kernel;
 pub mod model;
 pub mod montecarlo;
 pub mod rgd;
+pub mod rgd_stability;
 pub mod sim;
 pub mod tridiag;
 
