@@ -138,51 +138,156 @@ fn every_drive_tracks_its_mean_set_point_and_the_soft_ones_cure_stick_slip() {
     }
 }
 
-#[test]
-fn one_lane_and_wide_blocks_are_bit_identical() {
-    // with every per-lane feature on: coloured noise, sensor noise, telemetry, starts, formations
-    let m = model(|c| {
+/// A configuration with every per-lane feature on: coloured noise, sensor noise, the
+/// downhole channel with delay and period, and the given drive and observation.
+fn every_feature(mode: DriveMode, obs: Observation) -> EnvModel {
+    model(|c| {
+        c.drive.mode = mode;
+        c.observation = obs;
         c.noise_correlation_s = 0.3;
-        c.observation = Observation::Telemetry;
         c.downhole_period_s = 1.0;
         c.downhole_delay_s = 0.5;
         c.surface_torque_noise_nm = 300.0;
         c.surface_speed_noise_rad_s = 0.05;
+        c.wob_noise_n = 500.0;
         c.downhole_noise_rad_s = 0.2;
-    });
-    let mut batch = EnvBatch::new(&m.cfg, 11).unwrap();
-    let specs: Vec<ResetSpec> = (0..11)
+        c.metrics_start_s = 1.0;
+    })
+}
+
+/// Varied starts: at rest, short and long warm-ups under every drive, formation changes.
+fn varied_specs(n: usize) -> Vec<ResetSpec> {
+    (0..n)
         .map(|i| ResetSpec {
-            warmup_intervals: Some([0, 50, 300][i % 3]),
-            warmup_drive: if i % 2 == 0 { DriveMode::StiffPi } else { DriveMode::TorqueFeedback },
+            warmup_intervals: Some([0, 53, 151][i % 3]),
+            warmup_drive: DRIVE_MODE_TABLE[i % DRIVE_MODE_TABLE.len()].mode,
             cutting_scale: 0.8 + 0.05 * i as f64,
-            formations: vec![(5 + i as u64, Friction::new(0.35, 0.35, 0.22, 1.2), 1.3)],
+            formations: vec![
+                (5 + 12 * i as u64, Friction::new(0.35, 0.35, 0.22 - 0.005 * i as f64, 1.2), 1.3),
+                (115 + 3 * i as u64, Friction::new(0.32, 0.3, 0.15, 1.0 + 0.05 * i as f64), 0.9 + 0.02 * i as f64),
+            ],
             ..ResetSpec::new(
                 100 + i as u64,
                 [-0.8 + 0.1 * i as f64, 0.5],
                 Friction { mu1: 0.3, mu_cb: 0.2 + 0.005 * i as f64, mu_d: 0.1, gamma: 0.9 },
             )
         })
-        .collect();
-    let idx: Vec<usize> = (0..11).collect();
-    batch.reset(&idx, &specs).unwrap();
-    let mut singles: Vec<EnvBlock<1>> = specs.iter().map(|r| warm_up(&m, r).unwrap().0).collect();
-    let mut out = vec![IntervalOut::default(); 11];
-    for step in 0..200 {
-        let acts: Vec<[f64; 2]> = (0..11).map(|i| [((step * 7 + i) % 13) as f64 / 6.5 - 1.0, 0.3]).collect();
-        batch.step(&acts, &mut out).unwrap();
-        for i in 0..11 {
-            let o1 = singles[i].interval(&m, &[acts[i]])[0];
-            assert_eq!(o1, out[i], "env {i} differs at step {step}");
-            let (mut a, mut b) = ([0f32; 12], [0f32; 12]);
-            singles[i].observe(&m, 0, &o1, &mut a);
-            batch.observe(i, &out[i], &mut b);
-            assert_eq!(a, b, "env {i}'s observation differs at step {step}");
+        .collect()
+}
+
+fn action(step: usize, i: usize) -> [f64; 2] {
+    [((step * 7 + i) % 13) as f64 / 6.5 - 1.0, 0.3 - 0.1 * ((step + i) % 5) as f64]
+}
+
+#[test]
+fn one_lane_and_wide_blocks_are_bit_identical_for_every_drive_and_observation() {
+    // For every drive mode and observation kind: a batch of 11 (blocks of 8) against one-lane
+    // runs, step by step: reports, observations, episode metrics and formations. Beside them a
+    // wide block of 8 takes its lanes over from the one-lane warm-ups with copy_lane_from (as
+    // the batch does), and half-way through its lane 6 takes over lane 1's state mid-episode
+    // (another warm-up length, drive, downhole phase and formation schedule), so any state
+    // copy_lane_from misses changes what follows.
+    let n = 11;
+    let (src, dst, at) = (1, 6, 60);
+    for drive in &DRIVE_MODE_TABLE {
+        for obs in &OBSERVATION_TABLE {
+            let m = every_feature(drive.mode, obs.kind);
+            let tag = format!("{} / {}", drive.name, obs.name);
+            let specs = varied_specs(n);
+            let mut batch = EnvBatch::new(&m.cfg, n).unwrap();
+            let idx: Vec<usize> = (0..n).collect();
+            let first = batch.reset(&idx, &specs).unwrap();
+            let mut singles: Vec<EnvBlock<1>> = Vec::new();
+            for (i, r) in specs.iter().enumerate() {
+                let (b, o) = warm_up(&m, r).unwrap();
+                assert_eq!(o, first[i], "{tag}: env {i}'s warm-up differs");
+                singles.push(b);
+            }
+            let mut wide = EnvBlock::<8>::new(&m);
+            for k in 0..8 {
+                wide.copy_lane_from(k, &singles[k], 0);
+            }
+            let mut copy = singles[src].clone();
+            let dim = m.cfg.obs_dim();
+            let mut out = vec![IntervalOut::default(); n];
+            for step in 0..120 {
+                if step == at {
+                    let before = wide.clone();
+                    wide.copy_lane_from(dst, &before, src);
+                    copy = singles[src].clone();
+                }
+                let acts: Vec<[f64; 2]> = (0..n).map(|i| action(step, i)).collect();
+                batch.step(&acts, &mut out).unwrap();
+                // after the copy, lane dst follows lane src's actions from src's state
+                let wa: [[f64; 2]; 8] =
+                    std::array::from_fn(|k| if step >= at && k == dst { acts[src] } else { acts[k] });
+                let wo = wide.interval(&m, &wa);
+                let oc = copy.interval(&m, &[acts[src]])[0];
+                for i in 0..n {
+                    let o1 = singles[i].interval(&m, &[acts[i]])[0];
+                    assert_eq!(o1, out[i], "{tag}: env {i} differs from the batch at step {step}");
+                    let (mut a, mut b) = ([f32::NAN; 12], [f32::NAN; 12]);
+                    singles[i].observe(&m, 0, &o1, &mut a);
+                    batch.observe(i, &out[i], &mut b);
+                    assert_eq!(a[..dim], b[..dim], "{tag}: env {i}'s observation differs at step {step}");
+                    if i >= 8 {
+                        continue;
+                    }
+                    let (one, o1) = if step >= at && i == dst { (&copy, oc) } else { (&singles[i], o1) };
+                    assert_eq!(o1, wo[i], "{tag}: wide lane {i} differs at step {step}");
+                    one.observe(&m, 0, &o1, &mut a);
+                    wide.observe(&m, i, &wo[i], &mut b);
+                    assert_eq!(a[..dim], b[..dim], "{tag}: wide lane {i}'s observation differs at step {step}");
+                    assert_eq!(one.episode(&m, 0), wide.episode(&m, i), "{tag}: lane {i}'s episode at step {step}");
+                    assert_eq!(one.formation(0), wide.formation(i), "{tag}: lane {i}'s formation at step {step}");
+                }
+            }
+            for i in 0..n {
+                assert_eq!(singles[i].episode(&m, 0), batch.episode(i), "{tag}: env {i}'s episode metrics");
+                assert_eq!(singles[i].formation(0), batch.formation(i), "{tag}: env {i}'s formation");
+            }
+            // the formation changes happened in the kernel
+            assert_eq!(batch.formation(0), (specs[0].formations[1].1, specs[0].formations[1].2), "{tag}");
+            assert_eq!(batch.formation(9), (specs[9].formations[0].1, specs[9].formations[0].2), "{tag}");
         }
     }
-    // the formation change happened in the kernel
-    for i in 0..11 {
-        assert_eq!(batch.formation(i), (Friction::new(0.35, 0.35, 0.22, 1.2), 1.3));
+}
+
+#[test]
+fn every_observation_entry_of_every_kind_is_written() {
+    // fill the buffer with NaN before each observation: every entry of the kind's table must be
+    // written (finite, within the bound), and nothing beyond its length
+    for obs in &OBSERVATION_TABLE {
+        for drive in &DRIVE_MODE_TABLE {
+            let m = every_feature(drive.mode, obs.kind);
+            let dim = m.cfg.obs_dim();
+            assert_eq!(dim, obs.entries.len());
+            assert_eq!(dim, OBS_BASE + obs.kind.downhole_entries());
+            let (mut b, o) = warm_up(&m, &varied_specs(2)[1]).unwrap();
+            let mut seen_nonzero = vec![false; dim];
+            let mut check = |b: &EnvBlock<1>, o: &IntervalOut| {
+                let mut x = [f32::NAN; 16];
+                b.observe(&m, 0, o, &mut x);
+                for (j, v) in x.iter().enumerate() {
+                    if j < dim {
+                        let e = obs.entries[j].name;
+                        assert!(v.is_finite() && v.abs() <= OBS_BOUND as f32, "{}: entry {j} ({e}) = {v}", obs.name);
+                        seen_nonzero[j] |= *v != 0.0;
+                    } else {
+                        assert!(v.is_nan(), "{}: entry {j} beyond the observation was written", obs.name);
+                    }
+                }
+            };
+            check(&b, &o);
+            for step in 0..30 {
+                let o = b.interval(&m, &[action(step, 0)])[0];
+                check(&b, &o);
+            }
+            // and each entry carries a signal (none stays at 0 over an episode's start)
+            for (j, e) in obs.entries.iter().enumerate() {
+                assert!(seen_nonzero[j], "{} / {}: entry {j} ({}) stayed 0", obs.name, drive.name, e.name);
+            }
+        }
     }
 }
 

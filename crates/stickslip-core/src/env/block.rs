@@ -1,0 +1,267 @@
+//! [`EnvBlock`]: `L` environments stepped together in SIMD lanes, and the
+//! one-lane warm-up that starts an episode ([`warm_up`]).
+
+use std::sync::atomic::AtomicBool;
+
+use crate::bitrock::{bit_law, cutting_torque, Friction};
+use crate::{cancelled, Error, Result, CANCEL_CHECK_STEPS, NEVER};
+
+use super::config::ResetSpec;
+use super::drive::{DriveLanes, DriveMode};
+use super::lanes::{Axial, Commands, Downhole, Episode, FormationLanes, NoiseLanes, Sensors, StringLanes};
+use super::model::EnvModel;
+use super::observation::Measured;
+use super::report::{Acc, EpisodeOut, IntervalOut};
+
+/// `L` environments stepped together in SIMD lanes (see [`crate::kernel`]). The state
+/// is one struct per concern (see `lanes`), each with its own reset, lane copy and
+/// health check.
+#[derive(Clone)]
+pub struct EnvBlock<const L: usize> {
+    string: StringLanes<L>,
+    noise: NoiseLanes<L>,
+    formation: FormationLanes<L>,
+    cmd: Commands<L>,
+    drive: DriveLanes<L>,
+    axial: Axial<L>,
+    sensors: Sensors<L>,
+    downhole: Downhole<L>,
+    episode: Episode<L>,
+}
+
+impl<const L: usize> EnvBlock<L> {
+    pub fn new(m: &EnvModel) -> Self {
+        Self::try_new(m).expect("out of memory")
+    }
+
+    /// [`EnvBlock::new`], allocated fallibly.
+    pub fn try_new(m: &EnvModel) -> Result<Self> {
+        Ok(EnvBlock {
+            string: StringLanes::try_new(m)?,
+            noise: NoiseLanes::new(),
+            formation: FormationLanes::new(m),
+            cmd: Commands::new(),
+            drive: DriveLanes::new(),
+            axial: Axial::new(),
+            sensors: Sensors::new(),
+            downhole: Downhole::try_new(m)?,
+            episode: Episode::new(),
+        })
+    }
+
+    /// Put lane `k` at rest with the reset's parameters (no warm-up yet).
+    fn rest_lane(&mut self, m: &EnvModel, k: usize, r: &ResetSpec) {
+        self.string.rest(k);
+        self.noise.rest(k, r);
+        self.formation.rest(k, r);
+        self.cmd.rest(m, k, r);
+        self.drive.clear(k);
+        self.axial.rest(k, &self.cmd);
+        self.sensors.rest(k, r);
+        self.downhole.rest(k);
+        self.episode.clear(k);
+    }
+
+    /// Copy lane `sk` of `src` into lane `k` of `self`.
+    pub fn copy_lane_from<const M: usize>(&mut self, k: usize, src: &EnvBlock<M>, sk: usize) {
+        self.string.copy_lane_from(k, &src.string, sk);
+        self.noise.copy_lane_from(k, &src.noise, sk);
+        self.formation.copy_lane_from(k, &src.formation, sk);
+        self.cmd.copy_lane_from(k, &src.cmd, sk);
+        self.drive.copy_lane_from(k, &src.drive, sk);
+        self.axial.copy_lane_from(k, &src.axial, sk);
+        self.sensors.copy_lane_from(k, &src.sensors, sk);
+        self.downhole.copy_lane_from(k, &src.downhole, sk);
+        self.episode.copy_lane_from(k, &src.episode, sk);
+    }
+
+    /// Whether lane `k`'s state is finite.
+    pub fn finite(&self, k: usize) -> bool {
+        self.string.healthy(k) && self.drive.healthy(k) && self.downhole.healthy(k)
+    }
+
+    /// Whether lane `k`'s state and what it reports for interval `o` are finite
+    /// (the reward and every observed quantity; MSE may be infinite when the bit did not advance).
+    pub fn healthy(&self, k: usize, o: &IntervalOut) -> bool {
+        self.finite(k)
+            && [
+                o.reward,
+                o.surface_speed_mean,
+                o.surface_speed_min,
+                o.surface_speed_max,
+                o.surface_torque_mean,
+                o.surface_torque_min,
+                o.surface_torque_max,
+                o.wob,
+                o.bit_speed_mean,
+                o.rop_m_s,
+            ]
+            .iter()
+            .all(|x| x.is_finite())
+    }
+
+    /// Hand lane `k` over from the warm-up's drive to the configured one without a bump.
+    fn switch_on(&mut self, m: &EnvModel, k: usize, from: DriveMode) {
+        let omega_td = self.string.top_speed()[k];
+        let t_pipe = self.string.top_torque(m, k);
+        let err = self.cmd.omega_set[k] - omega_td;
+        self.drive.switch_on(&m.drive, k, from, m.cfg.drive.mode, err, omega_td, t_pipe, m.sweep.dt);
+    }
+
+    /// One FE step of all lanes; accumulates into `acc`.
+    #[inline(always)]
+    fn fe_step(&mut self, m: &EnvModel, acc: &mut Acc<L>, mode: DriveMode, z: &[f64; L]) {
+        let nb = m.n - 1;
+        let dt = m.sweep.dt;
+        // measurements at the step's start
+        let omega_td = self.string.top_speed();
+        let mut t_pipe = [0.0; L];
+        for k in 0..L {
+            t_pipe[k] = self.string.top_torque(m, k);
+        }
+        // the drive's controller
+        let tm = self.drive.torque(&m.drive, mode, &self.cmd.omega_set, &omega_td, &t_pipe, dt);
+        // the bit torque besides friction, scaled by W/W_0
+        let xi = self.noise.torque(m, z);
+        let mut other = [0.0; L];
+        for k in 0..L {
+            let s = self.axial.wob[k] * m.inv_w0;
+            let c = self.formation.cut_scale[k];
+            other[k] = s * (cutting_torque(c * m.a, c * m.b, m.n_cut, self.string.state.q()[nb][k]) + xi[k]);
+        }
+        let v_free = {
+            let (q, v, y) = self.string.state.parts_mut();
+            m.sweep.forward(q, v, y, Some(&tm))
+        };
+        let g = m.sweep.g;
+        let mut vbit = [0.0; L];
+        let mut torque = [0.0; L];
+        for k in 0..L {
+            let u = self.string.state.v()[nb][k];
+            let fr = &self.formation.fr[k];
+            let normal = self.axial.wob[k] * m.r_b;
+            let (t, u_next, st) = bit_law(m.law, fr, m.band, u, v_free[k], g, other[k], normal, self.string.stuck[k]);
+            vbit[k] = u_next;
+            torque[k] = t;
+            self.string.stuck[k] = st;
+        }
+        {
+            let (q, v, y) = self.string.state.parts_mut();
+            m.sweep.back(q, v, y, vbit);
+        }
+        acc.add(&omega_td, &t_pipe, &tm, &vbit, &torque, &self.string.stuck, &self.axial.wob, dt, m);
+        self.axial.lag(m, &self.cmd);
+    }
+
+    /// One control interval of all lanes; `actions` are clipped to [−1, 1].
+    /// Returns each lane's interval report (with its reward).
+    #[inline(always)]
+    pub fn interval(&mut self, m: &EnvModel, actions: &[[f64; 2]; L]) -> [IntervalOut; L] {
+        // formation changes due at the start of this interval of the episode
+        for k in 0..L {
+            self.formation.apply_due(k, self.episode.intervals[k]);
+        }
+        self.interval_with(m, actions, m.cfg.drive.mode)
+    }
+
+    #[inline(always)]
+    fn interval_with(&mut self, m: &EnvModel, actions: &[[f64; 2]; L], mode: DriveMode) -> [IntervalOut; L] {
+        for k in 0..L {
+            self.cmd.set(m, k, actions[k]);
+        }
+        let mut acc = Acc::<L>::new();
+        // the noise: one Box–Muller pair per lane every second step of the interval
+        // (pairs start afresh with each interval, so a lane's draws never depend on the batch)
+        let noisy = m.white_amp > 0.0 || m.ou_innov > 0.0;
+        let mut spare = [0.0; L];
+        for s in 0..m.steps_per_interval {
+            let z = if !noisy {
+                [0.0; L]
+            } else if s.is_multiple_of(2) {
+                let (z, next) = self.noise.rng.normal_pair();
+                spare = next;
+                z
+            } else {
+                spare
+            };
+            self.fe_step(m, &mut acc, mode, &z);
+        }
+        let mut out = acc.finish(m);
+        let w = &m.cfg.reward;
+        for k in 0..L {
+            let o = &mut out[k];
+            let last = self.cmd.action[k];
+            let da = (actions[k][0] - last[0]).powi(2) + (actions[k][1] - last[1]).powi(2);
+            o.reward_rop = w.rop * o.rop_m_s / m.rop_max;
+            o.reward_oscillation = -w.oscillation * acc.dev[k] / (m.steps_per_interval as f64 * m.cfg.speed_max_rad_s);
+            o.reward_stick = -w.stick * o.stuck_fraction;
+            o.reward_action_change = -w.action_change * da;
+            o.reward = o.reward_rop + o.reward_oscillation + o.reward_stick + o.reward_action_change;
+            self.cmd.action[k] = actions[k];
+            self.episode.add(m, k, &acc, o);
+        }
+        self.downhole.record(m, &out, &mut self.sensors);
+        self.sensors.draw(m);
+        out
+    }
+
+    /// The observation of lane `k` after the interval `o` (see the Python docs and
+    /// [`super::OBSERVATION_TABLE`]).
+    pub fn observe(&self, m: &EnvModel, k: usize, o: &IntervalOut, obs: &mut [f32]) {
+        let d = &self.downhole;
+        let x = Measured {
+            out: o,
+            noise: &self.sensors.noise[k],
+            action: self.cmd.action[k],
+            downhole: [d.value[k], d.min[k], d.max[k]],
+        };
+        m.cfg.observation.spec().write(&m.cfg, &x, obs);
+    }
+
+    pub fn episode(&self, m: &EnvModel, k: usize) -> EpisodeOut {
+        self.episode.out(m, k)
+    }
+
+    /// The friction and cutting-torque factor lane `k` drills with now.
+    pub fn formation(&self, k: usize) -> (Friction, f64) {
+        (self.formation.fr[k], self.formation.cut_scale[k])
+    }
+}
+
+/// Reset one environment: at rest, then `warmup_intervals` control intervals
+/// at the fixed warm-up action under the warm-up drive (by default the stiff PI,
+/// the rig before any mitigation is switched on), in a one-lane block; then the
+/// configured drive takes over without a bump. The episode's accumulators start after the warm-up.
+pub fn warm_up(m: &EnvModel, r: &ResetSpec) -> Result<(EnvBlock<1>, IntervalOut)> {
+    warm_up_with(m, r, &NEVER)
+}
+
+/// [`warm_up`] that stops with [`Error::Cancelled`] soon after `cancel` is set.
+pub fn warm_up_with(m: &EnvModel, r: &ResetSpec, cancel: &AtomicBool) -> Result<(EnvBlock<1>, IntervalOut)> {
+    r.validate(m.warmup_intervals, m.cfg.control_interval_s)?;
+    let n_warm = r.warmup_intervals.unwrap_or(m.warmup_intervals);
+    let mut b = EnvBlock::<1>::try_new(m)?;
+    b.rest_lane(m, 0, r);
+    let a = [r.warm_action];
+    let mut last = IntervalOut::default();
+    let every = (CANCEL_CHECK_STEPS / m.steps_per_interval).max(1);
+    for i in 0..n_warm {
+        if i % every == 0 {
+            cancelled(cancel)?;
+        }
+        last = m.simd.run(
+            #[inline(always)]
+            || b.interval_with(m, &a, r.warmup_drive),
+        )[0];
+    }
+    if n_warm == 0 {
+        // at rest: what the sensors read before anything moves
+        last = IntervalOut { wob: b.axial.wob[0], mse_pa: f64::INFINITY, ..Default::default() };
+    }
+    b.switch_on(m, 0, r.warmup_drive);
+    if !b.healthy(0, &last) {
+        return Err(Error::Diverged { time_s: m.cfg.warmup_s, detail: "non-finite state in the warm-up".into() });
+    }
+    b.episode.clear(0);
+    Ok((b, last))
+}

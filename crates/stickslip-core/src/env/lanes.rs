@@ -1,0 +1,418 @@
+//! The state of `L` environments in SIMD lanes, one struct per concern. Each keeps
+//! its own list of fields once, beside its reset (`rest`/`clear`), its lane copy
+//! (`copy_lane_from`, which a wide block uses to take over a one-lane warm-up) and its
+//! health check, so that a field cannot be added to one list and forgotten in another.
+//! (The drive's state, [`super::drive::DriveLanes`], lives with the control law.)
+
+use rand::rngs::Xoshiro256PlusPlus;
+
+use crate::bitrock::Friction;
+use crate::kernel::{sample_rng, standard_normal, stream_seed, LaneRng, LaneState};
+use crate::{try_vec, Result};
+
+use super::config::ResetSpec;
+use super::model::EnvModel;
+use super::report::{Acc, EpisodeOut, IntervalOut};
+
+/// A struct of per-lane arrays `[T; L]`, each with its initial value, and its
+/// `new` (every lane at the initial values), `clear(k)` (lane `k` back to them) and
+/// `copy_lane_from` (lane `sk` of a block of any width into lane `k`). Each field is
+/// named once.
+macro_rules! lanes {
+    ($(#[$m:meta])* $name:ident { $($(#[$fm:meta])* $f:ident: $t:ty = $init:expr),* $(,)? }) => {
+        $(#[$m])*
+        #[derive(Clone)]
+        pub(super) struct $name<const L: usize> {
+            $($(#[$fm])* pub $f: [$t; L],)*
+        }
+        impl<const L: usize> $name<L> {
+            pub fn new() -> Self {
+                $name { $($f: [$init; L],)* }
+            }
+            /// Lane `k` back to the initial values.
+            #[allow(dead_code)]
+            pub fn clear(&mut self, k: usize) {
+                $(self.$f[k] = $init;)*
+            }
+            /// Lane `sk` of `src` into lane `k`.
+            pub fn copy_lane_from<const M: usize>(&mut self, k: usize, src: &$name<M>, sk: usize) {
+                $(self.$f[k] = src.$f[sk];)*
+            }
+        }
+    };
+}
+pub(super) use lanes;
+
+/// The string's nodes and the bit's stick state.
+#[derive(Clone)]
+pub(super) struct StringLanes<const L: usize> {
+    /// q (rad), v (rad/s) and the sweep's scratch of every DOF, top to bit
+    pub state: LaneState<L>,
+    pub stuck: [bool; L],
+}
+
+impl<const L: usize> StringLanes<L> {
+    pub fn try_new(m: &EnvModel) -> Result<Self> {
+        Ok(StringLanes { state: LaneState::try_new(m.n, "the environments' state")?, stuck: [false; L] })
+    }
+    /// Lane `k` at rest.
+    pub fn rest(&mut self, k: usize) {
+        let (q, v, _) = self.state.parts_mut();
+        for j in 0..q.len() {
+            q[j][k] = 0.0;
+            v[j][k] = 0.0;
+        }
+        self.stuck[k] = false;
+    }
+    pub fn copy_lane_from<const M: usize>(&mut self, k: usize, src: &StringLanes<M>, sk: usize) {
+        let (q, v, _) = self.state.parts_mut();
+        for j in 0..q.len() {
+            q[j][k] = src.state.q()[j][sk];
+            v[j][k] = src.state.v()[j][sk];
+        }
+        self.stuck[k] = src.stuck[sk];
+    }
+    pub fn healthy(&self, k: usize) -> bool {
+        self.state.q().iter().chain(self.state.v().iter()).all(|x| x[k].is_finite())
+    }
+    /// The drive's speed (rad/s) of every lane.
+    #[inline(always)]
+    pub fn top_speed(&self) -> [f64; L] {
+        self.state.v()[0]
+    }
+    /// The torque in the top element (N·m) of lane `k`.
+    #[inline(always)]
+    pub fn top_torque(&self, m: &EnvModel, k: usize) -> f64 {
+        m.top_k * (self.state.q()[0][k] - self.state.q()[1][k])
+    }
+}
+
+/// The friction noise: the per-lane normal stream and the Ornstein–Uhlenbeck state.
+#[derive(Clone)]
+pub(super) struct NoiseLanes<const L: usize> {
+    pub rng: LaneRng<L>,
+    pub ou: [f64; L],
+}
+
+impl<const L: usize> NoiseLanes<L> {
+    pub fn new() -> Self {
+        NoiseLanes { rng: LaneRng::new(0, 0), ou: [0.0; L] }
+    }
+    pub fn rest(&mut self, k: usize, r: &ResetSpec) {
+        self.rng.seed_lane(k, stream_seed(r.seed, 0));
+        self.ou[k] = 0.0;
+    }
+    pub fn copy_lane_from<const M: usize>(&mut self, k: usize, src: &NoiseLanes<M>, sk: usize) {
+        self.rng.copy_lane(k, &src.rng, sk);
+        self.ou[k] = src.ou[sk];
+    }
+    /// The noise torque (N·m, before the W/W_0 scaling) of every lane for the normal draws `z`.
+    #[inline(always)]
+    pub fn torque(&mut self, m: &EnvModel, z: &[f64; L]) -> [f64; L] {
+        let mut xi = [0.0; L];
+        let ou = m.ou_innov > 0.0;
+        for k in 0..L {
+            xi[k] = if ou {
+                self.ou[k] = m.ou_rho.mul_add(self.ou[k], m.ou_innov * z[k]);
+                self.ou[k]
+            } else {
+                m.white_amp * z[k]
+            };
+        }
+        xi
+    }
+}
+
+/// The formation: the friction and the factor on the cutting torque now, and the changes
+/// still to come.
+#[derive(Clone)]
+pub(super) struct FormationLanes<const L: usize> {
+    pub fr: [Friction; L],
+    pub cut_scale: [f64; L],
+    /// (control interval of the episode at whose start it applies, friction, cutting factor)
+    pub changes: Vec<Vec<(u64, Friction, f64)>>,
+    pub next: [usize; L],
+}
+
+impl<const L: usize> FormationLanes<L> {
+    pub fn new(m: &EnvModel) -> Self {
+        FormationLanes { fr: [m.friction(); L], cut_scale: [1.0; L], changes: vec![Vec::new(); L], next: [0; L] }
+    }
+    pub fn rest(&mut self, k: usize, r: &ResetSpec) {
+        self.fr[k] = r.friction;
+        self.cut_scale[k] = r.cutting_scale;
+        self.changes[k] = r.formations.clone();
+        self.next[k] = 0;
+    }
+    pub fn copy_lane_from<const M: usize>(&mut self, k: usize, src: &FormationLanes<M>, sk: usize) {
+        self.fr[k] = src.fr[sk];
+        self.cut_scale[k] = src.cut_scale[sk];
+        self.changes[k] = src.changes[sk].clone();
+        self.next[k] = src.next[sk];
+    }
+    /// Apply lane `k`'s changes due at the start of interval `at` of the episode.
+    pub fn apply_due(&mut self, k: usize, at: u64) {
+        while let Some(&(due, fr, cut)) = self.changes[k].get(self.next[k]) {
+            if due > at {
+                break;
+            }
+            self.fr[k] = fr;
+            self.cut_scale[k] = cut;
+            self.next[k] += 1;
+        }
+    }
+}
+
+lanes! {
+    /// What the agent commands: its last action, and the surface speed and WOB it sets.
+    Commands {
+        /// the last action (in [−1, 1]²)
+        action: [f64; 2] = [0.0; 2],
+        /// the surface-speed set-point, rad/s
+        omega_set: f64 = 0.0,
+        /// the WOB command, N
+        wob_cmd: f64 = 0.0,
+    }
+}
+
+impl<const L: usize> Commands<L> {
+    /// Lane `k` at the reset's warm action.
+    pub fn rest(&mut self, m: &EnvModel, k: usize, r: &ResetSpec) {
+        self.set(m, k, r.warm_action);
+        self.action[k] = r.warm_action;
+    }
+    /// Lane `k`'s set-points from action `a` (already clipped to [−1, 1]).
+    pub fn set(&mut self, m: &EnvModel, k: usize, a: [f64; 2]) {
+        let (w, wob) = m.setpoints(a);
+        self.omega_set[k] = w;
+        self.wob_cmd[k] = wob;
+    }
+}
+
+lanes! {
+    /// The axial side: the WOB that acts on the bit (its command through the lag), N.
+    Axial {
+        wob: f64 = 0.0,
+    }
+}
+
+impl<const L: usize> Axial<L> {
+    /// Lane `k` at its commanded WOB.
+    pub fn rest(&mut self, k: usize, cmd: &Commands<L>) {
+        self.wob[k] = cmd.wob_cmd[k];
+    }
+    /// One FE step of the first-order lag towards the command.
+    #[inline(always)]
+    pub fn lag(&mut self, m: &EnvModel, cmd: &Commands<L>) {
+        for k in 0..L {
+            self.wob[k] = m.wob_lam.mul_add(self.wob[k] - cmd.wob_cmd[k], cmd.wob_cmd[k]);
+        }
+    }
+}
+
+/// The surface sensors' measurement noise: each lane's stream (also the downhole
+/// channel's) and the noise on the last interval's observed surface values (3 speeds,
+/// 3 torques, WOB).
+#[derive(Clone)]
+pub(super) struct Sensors<const L: usize> {
+    pub rng: Vec<Xoshiro256PlusPlus>,
+    pub noise: [[f64; 7]; L],
+}
+
+impl<const L: usize> Sensors<L> {
+    pub fn new() -> Self {
+        Sensors { rng: (0..L as u64).map(|k| sample_rng(0, k)).collect(), noise: [[0.0; 7]; L] }
+    }
+    pub fn rest(&mut self, k: usize, r: &ResetSpec) {
+        self.rng[k] = sample_rng(r.seed, 1);
+        self.noise[k] = [0.0; 7];
+    }
+    pub fn copy_lane_from<const M: usize>(&mut self, k: usize, src: &Sensors<M>, sk: usize) {
+        self.rng[k] = src.rng[sk].clone();
+        self.noise[k] = src.noise[sk];
+    }
+    /// Draw the noise on what the surface sensors report for the interval just ended.
+    pub fn draw(&mut self, m: &EnvModel) {
+        if !m.sensor_noise {
+            return;
+        }
+        for k in 0..L {
+            let sd = [
+                m.noise_speed,
+                m.noise_speed,
+                m.noise_speed,
+                m.noise_torque,
+                m.noise_torque,
+                m.noise_torque,
+                m.noise_wob,
+            ];
+            for (x, s) in self.noise[k].iter_mut().zip(sd) {
+                *x = if s > 0.0 {
+                    let z = standard_normal(&mut self.rng[k]);
+                    s * z
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+}
+
+/// The downhole channel: rings of the interval mean/min/max bit speed (newest at
+/// `pos - 1`, shared by the block's lanes), each lane's interval count, and the values
+/// it last delivered (rad/s).
+#[derive(Clone)]
+pub(super) struct Downhole<const L: usize> {
+    pub hist: Vec<[f64; L]>,
+    pub hist_min: Vec<[f64; L]>,
+    pub hist_max: Vec<[f64; L]>,
+    pub pos: usize,
+    pub intervals: [u64; L],
+    pub value: [f64; L],
+    pub min: [f64; L],
+    pub max: [f64; L],
+}
+
+impl<const L: usize> Downhole<L> {
+    pub fn try_new(m: &EnvModel) -> Result<Self> {
+        let h = m.history_len().max(1);
+        let what = "the downhole channel's history";
+        Ok(Downhole {
+            hist: try_vec(h, [0.0; L], what)?,
+            hist_min: try_vec(h, [0.0; L], what)?,
+            hist_max: try_vec(h, [0.0; L], what)?,
+            pos: 0,
+            intervals: [0; L],
+            value: [0.0; L],
+            min: [0.0; L],
+            max: [0.0; L],
+        })
+    }
+    pub fn rest(&mut self, k: usize) {
+        for h in self.hist.iter_mut().chain(self.hist_min.iter_mut()).chain(self.hist_max.iter_mut()) {
+            h[k] = 0.0;
+        }
+        self.intervals[k] = 0;
+        self.value[k] = 0.0;
+        self.min[k] = 0.0;
+        self.max[k] = 0.0;
+    }
+    pub fn copy_lane_from<const M: usize>(&mut self, k: usize, src: &Downhole<M>, sk: usize) {
+        // the history is stored newest-last relative to each block's ring position
+        let h = self.hist.len();
+        for i in 0..h {
+            let (a, b) = ((self.pos + h - 1 - i) % h, (src.pos + h - 1 - i) % h);
+            self.hist[a][k] = src.hist[b][sk];
+            self.hist_min[a][k] = src.hist_min[b][sk];
+            self.hist_max[a][k] = src.hist_max[b][sk];
+        }
+        self.intervals[k] = src.intervals[sk];
+        self.value[k] = src.value[sk];
+        self.min[k] = src.min[sk];
+        self.max[k] = src.max[sk];
+    }
+    pub fn healthy(&self, k: usize) -> bool {
+        [self.value[k], self.min[k], self.max[k]].iter().all(|x| x.is_finite())
+    }
+    /// Record the interval `out` of every lane; deliver a new value where a period ended
+    /// (with its telemetry noise drawn from the lane's sensor stream).
+    pub fn record(&mut self, m: &EnvModel, out: &[IntervalOut; L], sensors: &mut Sensors<L>) {
+        let h = self.hist.len();
+        for k in 0..L {
+            self.hist[self.pos][k] = out[k].bit_speed_mean;
+            self.hist_min[self.pos][k] = out[k].bit_speed_min;
+            self.hist_max[self.pos][k] = out[k].bit_speed_max;
+        }
+        self.pos = (self.pos + 1) % h;
+        for k in 0..L {
+            self.intervals[k] += 1;
+            if self.intervals[k].is_multiple_of(m.dh_period as u64) {
+                // mean (min, max) of the `period` intervals that ended `delay` intervals ago
+                let avail = (self.intervals[k] as usize).min(h);
+                let (mut s, mut lo, mut hi, mut cnt) = (0.0, f64::INFINITY, f64::NEG_INFINITY, 0.0);
+                for i in m.dh_delay..m.dh_delay + m.dh_period {
+                    if i < avail {
+                        let j = (self.pos + h - 1 - i) % h;
+                        s += self.hist[j][k];
+                        lo = lo.min(self.hist_min[j][k]);
+                        hi = hi.max(self.hist_max[j][k]);
+                        cnt += 1.0;
+                    }
+                }
+                if cnt > 0.0 {
+                    let mut v = [s / cnt, lo, hi];
+                    if m.noise_dh > 0.0 {
+                        for x in v.iter_mut() {
+                            let z = standard_normal(&mut sensors.rng[k]);
+                            *x = m.noise_dh.mul_add(z, *x);
+                        }
+                    }
+                    (self.value[k], self.min[k], self.max[k]) = (v[0], v[1], v[2]);
+                }
+            }
+        }
+    }
+}
+
+lanes! {
+    /// The episode's accumulators, from `metrics_start_s` into the episode on.
+    Episode {
+        /// FE steps accumulated, and those with the bit stuck
+        steps: u64 = 0,
+        stuck: u64 = 0,
+        /// sum, min and max of the bit speed, rad/s
+        sum: f64 = 0.0,
+        min: f64 = f64::INFINITY,
+        max: f64 = f64::NEG_INFINITY,
+        /// depth drilled (m), rotary work of the bit torque (J), sum of the WOB (N)
+        depth: f64 = 0.0,
+        erot: f64 = 0.0,
+        wob_sum: f64 = 0.0,
+        /// the largest surface torque, N·m
+        tmax: f64 = f64::NEG_INFINITY,
+        /// control intervals since the episode began
+        intervals: u64 = 0,
+    }
+}
+
+impl<const L: usize> Episode<L> {
+    /// Count lane `k`'s interval (report `o`, accumulators `acc`), and accumulate it once
+    /// the metrics have started.
+    #[inline(always)]
+    pub fn add(&mut self, m: &EnvModel, k: usize, acc: &Acc<L>, o: &IntervalOut) {
+        self.intervals[k] += 1;
+        if self.intervals[k] <= m.metrics_start_intervals {
+            return;
+        }
+        self.steps[k] += m.steps_per_interval as u64;
+        self.stuck[k] += acc.n_stuck[k];
+        self.sum[k] += acc.bit_sum[k];
+        self.min[k] = self.min[k].min(o.bit_speed_min);
+        self.max[k] = self.max[k].max(o.bit_speed_max);
+        self.depth[k] += acc.depth[k];
+        self.erot[k] += acc.e_rot[k];
+        self.wob_sum[k] += acc.wob_sum[k];
+        self.tmax[k] = self.tmax[k].max(o.surface_torque_max);
+    }
+
+    /// Lane `k`'s whole-episode metrics.
+    pub fn out(&self, m: &EnvModel, k: usize) -> EpisodeOut {
+        let steps = self.steps[k];
+        let t = steps as f64 * m.sweep.dt;
+        EpisodeOut {
+            steps,
+            bit_speed_mean: if steps > 0 { self.sum[k] / steps as f64 } else { 0.0 },
+            bit_speed_min: self.min[k],
+            bit_speed_max: self.max[k],
+            stick_fraction: if steps > 0 { self.stuck[k] as f64 / steps as f64 } else { 0.0 },
+            mean_rop_m_s: if t > 0.0 { self.depth[k] / t } else { 0.0 },
+            depth_m: self.depth[k],
+            mse_pa: if self.depth[k] > 0.0 {
+                (self.wob_sum[k] / steps as f64) / m.area + self.erot[k] / (m.area * self.depth[k])
+            } else {
+                f64::INFINITY
+            },
+            surface_torque_max_nm: self.tmax[k],
+        }
+    }
+}
