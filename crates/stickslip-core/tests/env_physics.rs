@@ -175,8 +175,14 @@ fn varied_specs(n: usize) -> Vec<ResetSpec> {
         .collect()
 }
 
+/// Env `i`'s action at `step`: env 1 in developed stick-slip, env 4 in smooth rotation, the
+/// others varying.
 fn action(step: usize, i: usize) -> [f64; 2] {
-    [((step * 7 + i) % 13) as f64 / 6.5 - 1.0, 0.3 - 0.1 * ((step + i) % 5) as f64]
+    match i {
+        1 => [-0.6, 0.9],
+        4 => [1.0, -1.0],
+        _ => [((step * 7 + i) % 13) as f64 / 6.5 - 1.0, 0.3 - 0.1 * ((step + i) % 5) as f64],
+    }
 }
 
 #[test]
@@ -184,11 +190,13 @@ fn one_lane_and_wide_blocks_are_bit_identical_for_every_drive_and_observation() 
     // For every drive mode and observation kind: a batch of 11 (blocks of 8) against one-lane
     // runs, step by step: reports, observations, episode metrics and formations. Beside them a
     // wide block of 8 takes its lanes over from the one-lane warm-ups with copy_lane_from (as
-    // the batch does), and half-way through its lane 6 takes over lane 1's state mid-episode
-    // (another warm-up length, drive, downhole phase and formation schedule), so any state
-    // copy_lane_from misses changes what follows.
+    // the batch does), and from step 40 on its lane 6 takes over, every 10 steps, the state of
+    // lane 1 (in stick-slip) or lane 4 (smooth) mid-episode — other warm-up lengths, drives,
+    // downhole phases, formation schedules and stick states — so any state copy_lane_from
+    // misses changes what follows.
     let n = 11;
-    let (src, dst, at) = (1, 6, 60);
+    let dst = 6;
+    let source = |step: usize| if step < 40 { None } else { Some([1, 4][(step - 40) / 10 % 2]) };
     for drive in &DRIVE_MODE_TABLE {
         for obs in &OBSERVATION_TABLE {
             let m = every_feature(drive.mode, obs.kind);
@@ -207,20 +215,20 @@ fn one_lane_and_wide_blocks_are_bit_identical_for_every_drive_and_observation() 
             for k in 0..8 {
                 wide.copy_lane_from(k, &singles[k], 0);
             }
-            let mut copy = singles[src].clone();
+            let mut copy = singles[dst].clone();
             let dim = m.cfg.obs_dim();
             let mut out = vec![IntervalOut::default(); n];
             for step in 0..120 {
-                if step == at {
+                let src = source(step).unwrap_or(dst);
+                if step >= 40 && step % 10 == 0 {
                     let before = wide.clone();
                     wide.copy_lane_from(dst, &before, src);
                     copy = singles[src].clone();
                 }
                 let acts: Vec<[f64; 2]> = (0..n).map(|i| action(step, i)).collect();
                 batch.step(&acts, &mut out).unwrap();
-                // after the copy, lane dst follows lane src's actions from src's state
-                let wa: [[f64; 2]; 8] =
-                    std::array::from_fn(|k| if step >= at && k == dst { acts[src] } else { acts[k] });
+                // lane dst follows its source's actions from the source's state
+                let wa: [[f64; 2]; 8] = std::array::from_fn(|k| if k == dst { acts[src] } else { acts[k] });
                 let wo = wide.interval(&m, &wa);
                 let oc = copy.interval(&m, &[acts[src]])[0];
                 for i in 0..n {
@@ -233,7 +241,7 @@ fn one_lane_and_wide_blocks_are_bit_identical_for_every_drive_and_observation() 
                     if i >= 8 {
                         continue;
                     }
-                    let (one, o1) = if step >= at && i == dst { (&copy, oc) } else { (&singles[i], o1) };
+                    let (one, o1) = if i == dst { (&copy, oc) } else { (&singles[i], o1) };
                     assert_eq!(o1, wo[i], "{tag}: wide lane {i} differs at step {step}");
                     one.observe(&m, 0, &o1, &mut a);
                     wide.observe(&m, i, &wo[i], &mut b);
