@@ -10,12 +10,15 @@ __version__: str
 __all__ = [
     "DEFAULTS",
     "DRIVE_MODES",
+    "DRIVE_MODE_TABLE",
     "EPISODE_KEYS",
     "EnvBatch",
     "INFO_KEYS",
     "InvalidParameterError",
     "NumericalError",
     "OBSERVATIONS",
+    "OBSERVATION_ENTRIES",
+    "OBSERVATION_TABLE",
     "OBS_DIMS",
     "OBS_BASE_DIM",
     "OBS_BOUND",
@@ -72,6 +75,13 @@ DRIVE_MODES: list[str]
 STICK_LAWS: list[str]
 OBSERVATIONS: list[str]
 OBS_DIMS: dict[str, int]
+#: Per drive mode: name, doc, gains and tuning (lists of dicts with field, unit, min, max,
+#: doc: the ``TopDrive`` fields it reads), inner_stiff_pi (bool), state (list of names).
+DRIVE_MODE_TABLE: list[dict[str, Any]]
+#: Per observation kind: name, doc, entries (dicts with name, normalised_by, doc, in order).
+OBSERVATION_TABLE: list[dict[str, Any]]
+#: The entry names of each observation kind, in order (``len`` is ``OBS_DIMS[kind]``).
+OBSERVATION_ENTRIES: dict[str, list[str]]
 
 def check_section(section: Any) -> None: ...
 def check_string(string: Any) -> None: ...

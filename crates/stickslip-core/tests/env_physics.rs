@@ -212,8 +212,8 @@ fn one_lane_and_wide_blocks_are_bit_identical_for_every_drive_and_observation() 
                 singles.push(b);
             }
             let mut wide = EnvBlock::<8>::new(&m);
-            for k in 0..8 {
-                wide.copy_lane_from(k, &singles[k], 0);
+            for (k, one) in singles.iter().take(8).enumerate() {
+                wide.copy_lane_from(k, one, 0);
             }
             let mut copy = singles[dst].clone();
             let dim = m.cfg.obs_dim();
@@ -250,9 +250,9 @@ fn one_lane_and_wide_blocks_are_bit_identical_for_every_drive_and_observation() 
                     assert_eq!(one.formation(0), wide.formation(i), "{tag}: lane {i}'s formation at step {step}");
                 }
             }
-            for i in 0..n {
-                assert_eq!(singles[i].episode(&m, 0), batch.episode(i), "{tag}: env {i}'s episode metrics");
-                assert_eq!(singles[i].formation(0), batch.formation(i), "{tag}: env {i}'s formation");
+            for (i, one) in singles.iter().enumerate() {
+                assert_eq!(one.episode(&m, 0), batch.episode(i), "{tag}: env {i}'s episode metrics");
+                assert_eq!(one.formation(0), batch.formation(i), "{tag}: env {i}'s formation");
             }
             // the formation changes happened in the kernel
             assert_eq!(batch.formation(0), (specs[0].formations[1].1, specs[0].formations[1].2), "{tag}");

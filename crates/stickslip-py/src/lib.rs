@@ -7,7 +7,8 @@
 //! * `env`: `EnvBatch`, the environment engine.
 //!
 //! The module's constants (`DEFAULTS`, `INFO_KEYS`, `EPISODE_KEYS`,
-//! `OBS_BOUND`, the names of the drive modes, stick laws and observations)
+//! `OBS_BOUND`, the names of the drive modes, stick laws and observations, the
+//! tables of drive modes and observation kinds)
 //! are the one definition the Python package builds its dataclasses and
 //! spaces from.
 
@@ -107,5 +108,69 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
         dims.set_item(name, core::env::OBS_BASE + o.downhole_entries())?;
     }
     m.add("OBS_DIMS", dims)?;
+    m.add("DRIVE_MODE_TABLE", drive_mode_table(py)?)?;
+    m.add("OBSERVATION_TABLE", observation_table(py)?)?;
+    let entries = PyDict::new(py);
+    for spec in &core::env::OBSERVATION_TABLE {
+        entries.set_item(spec.name, spec.entries.iter().map(|e| e.name).collect::<Vec<_>>())?;
+    }
+    m.add("OBSERVATION_ENTRIES", entries)?;
     Ok(())
+}
+
+/// `core::env::DRIVE_MODE_TABLE` as a list of dicts: name, doc, gains and tuning (each
+/// parameter's `field`, `unit`, `min`, `max`, `doc`), inner_stiff_pi, state.
+fn drive_mode_table(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    let params = |ps: &[core::env::DriveParam]| -> PyResult<Vec<Bound<'_, PyDict>>> {
+        ps.iter()
+            .map(|p| {
+                let d = PyDict::new(py);
+                d.set_item("field", p.field)?;
+                d.set_item("unit", p.unit)?;
+                d.set_item("min", p.range.0)?;
+                d.set_item("max", p.range.1)?;
+                d.set_item("doc", p.doc)?;
+                Ok(d)
+            })
+            .collect()
+    };
+    core::env::DRIVE_MODE_TABLE
+        .iter()
+        .map(|s| {
+            let d = PyDict::new(py);
+            d.set_item("name", s.name)?;
+            d.set_item("doc", s.doc)?;
+            d.set_item("gains", params(s.gains)?)?;
+            d.set_item("tuning", params(s.tuning)?)?;
+            d.set_item("inner_stiff_pi", s.inner_stiff_pi)?;
+            d.set_item("state", s.state.to_vec())?;
+            Ok(d)
+        })
+        .collect()
+}
+
+/// `core::env::OBSERVATION_TABLE` as a list of dicts: name, doc, entries (each entry's
+/// `name`, `normalised_by`, `doc`, in observation order).
+fn observation_table(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    core::env::OBSERVATION_TABLE
+        .iter()
+        .map(|s| {
+            let d = PyDict::new(py);
+            d.set_item("name", s.name)?;
+            d.set_item("doc", s.doc)?;
+            let entries = s
+                .entries
+                .iter()
+                .map(|e| {
+                    let x = PyDict::new(py);
+                    x.set_item("name", e.name)?;
+                    x.set_item("normalised_by", e.normalised_by)?;
+                    x.set_item("doc", e.doc)?;
+                    Ok(x)
+                })
+                .collect::<PyResult<Vec<_>>>()?;
+            d.set_item("entries", entries)?;
+            Ok(d)
+        })
+        .collect()
 }
