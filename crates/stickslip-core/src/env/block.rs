@@ -77,7 +77,15 @@ impl<const L: usize> EnvBlock<L> {
 
     /// Whether lane `k`'s state is finite.
     pub fn finite(&self, k: usize) -> bool {
-        self.string.healthy(k) && self.drive.healthy(k) && self.downhole.healthy(k)
+        self.string.healthy(k)
+            && self.noise.healthy(k)
+            && self.formation.healthy(k)
+            && self.cmd.healthy(k)
+            && self.drive.healthy(k)
+            && self.axial.healthy(k)
+            && self.sensors.healthy(k)
+            && self.downhole.healthy(k)
+            && self.episode.healthy(k)
     }
 
     /// Whether lane `k`'s state and what it reports for interval `o` are finite

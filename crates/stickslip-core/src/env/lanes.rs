@@ -106,6 +106,9 @@ impl<const L: usize> NoiseLanes<L> {
         self.rng.copy_lane(k, &src.rng, sk);
         self.ou[k] = src.ou[sk];
     }
+    pub fn healthy(&self, k: usize) -> bool {
+        self.ou[k].is_finite()
+    }
     /// The noise torque (N·m, before the W/W_0 scaling) of every lane for the normal draws `z`.
     #[inline(always)]
     pub fn torque(&mut self, m: &EnvModel, z: &[f64; L]) -> [f64; L] {
@@ -150,6 +153,10 @@ impl<const L: usize> FormationLanes<L> {
         self.changes[k] = src.changes[sk].clone();
         self.next[k] = src.next[sk];
     }
+    /// Always: the friction and cutting factors are checked when the episode starts.
+    pub fn healthy(&self, _k: usize) -> bool {
+        true
+    }
     /// Apply lane `k`'s changes due at the start of interval `at` of the episode.
     pub fn apply_due(&mut self, k: usize, at: u64) {
         while let Some(&(due, fr, cut)) = self.changes[k].get(self.next[k]) {
@@ -187,6 +194,9 @@ impl<const L: usize> Commands<L> {
         self.omega_set[k] = w;
         self.wob_cmd[k] = wob;
     }
+    pub fn healthy(&self, k: usize) -> bool {
+        [self.action[k][0], self.action[k][1], self.omega_set[k], self.wob_cmd[k]].iter().all(|x| x.is_finite())
+    }
 }
 
 lanes! {
@@ -200,6 +210,9 @@ impl<const L: usize> Axial<L> {
     /// Lane `k` at its commanded WOB.
     pub fn rest(&mut self, k: usize, cmd: &Commands<L>) {
         self.wob[k] = cmd.wob_cmd[k];
+    }
+    pub fn healthy(&self, k: usize) -> bool {
+        self.wob[k].is_finite()
     }
     /// One FE step of the first-order lag towards the command.
     #[inline(always)]
@@ -230,6 +243,9 @@ impl<const L: usize> Sensors<L> {
     pub fn copy_lane_from<const M: usize>(&mut self, k: usize, src: &Sensors<M>, sk: usize) {
         self.rng[k] = src.rng[sk].clone();
         self.noise[k] = src.noise[sk];
+    }
+    pub fn healthy(&self, k: usize) -> bool {
+        self.noise[k].iter().all(|x| x.is_finite())
     }
     /// Draw the noise on what the surface sensors report for the interval just ended.
     pub fn draw(&mut self, m: &EnvModel) {
@@ -376,6 +392,11 @@ lanes! {
 }
 
 impl<const L: usize> Episode<L> {
+    /// Whether lane `k`'s sums are finite (the extremes start at ±∞).
+    pub fn healthy(&self, k: usize) -> bool {
+        [self.sum[k], self.depth[k], self.erot[k], self.wob_sum[k]].iter().all(|x| x.is_finite())
+    }
+
     /// Count lane `k`'s interval (report `o`, accumulators `acc`), and accumulate it once
     /// the metrics have started.
     #[inline(always)]
