@@ -65,7 +65,11 @@ def test_ray_gives_the_serial_numbers_bit_for_bit(outs):
         assert ca["seeds"] == cb["seeds"]
         assert ca["metrics"] == cb["metrics"], ca["name"]  # every per-episode metric, exactly
         assert ca["trace"] == cb["trace"] and ca["hardest"] == cb["hardest"]
-    assert json.loads((serial / "leaderboard.json").read_text()) == json.loads((on_ray / "leaderboard.json").read_text())
+    la, lb = (json.loads((o / "leaderboard.json").read_text()) for o in outs)
+    # the same numbers; the provenance says how each was launched (the commit, then the command line)
+    pa, pb = la.pop("provenance"), lb.pop("provenance")
+    assert pa["measured_at"] == pb["measured_at"] and "--serial" in pa["command"] and "--serial" not in pb["command"]
+    assert la == lb
 
 
 def test_ray_trains_the_same_models(outs):
@@ -74,8 +78,9 @@ def test_ray_trains_the_same_models(outs):
     for run in RUNS:
         ra, rb = (json.loads((o / "runs" / run / "run.json").read_text()) for o in outs)
         assert {k: v for k, v in ra.items() if k not in LAUNCH} == {k: v for k, v in rb.items() if k not in LAUNCH}
-        assert ra["command"][1:] == [*SMALL, "--serial", "--out", str(serial)]
-        assert ra["config_file"] == str(benchmark.CONFIGS / "ppo.yaml")
+        # no absolute machine path: the job as a module, the out folder by name, the config by its repository path
+        assert ra["command"] == ["python", "-m", "stickslip.training.benchmark", *SMALL, "--serial", "--out", serial.name]
+        assert ra["config_file"] == "envs/stickslip/training/configs/ppo.yaml"
         files = [{p.relative_to(o / "runs" / run).as_posix() for p in (o / "runs" / run).rglob("*")
                   if p.is_file() and "tb" not in p.parts} for o in outs]
         assert files[0] == files[1]

@@ -1,6 +1,6 @@
 """Type stubs of the Rust extension module (kept by hand, checked by mypy.stubtest in CI)."""
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, final
 
 import numpy as np
@@ -16,6 +16,7 @@ __all__ = [
     "INFO_KEYS",
     "InvalidParameterError",
     "NumericalError",
+    "PanicError",
     "OBSERVATIONS",
     "OBSERVATION_ENTRIES",
     "OBSERVATION_TABLE",
@@ -23,10 +24,13 @@ __all__ = [
     "OBS_BASE_DIM",
     "OBS_BOUND",
     "MC_CHUNK_SAMPLES",
+    "MC_LIMITS",
     "STICK_LAWS",
     "SimulationDiverged",
+    "StickslipError",
     "UnstableTimeStepError",
     "__version__",
+    "_panic_for_tests",
     "check_bit",
     "check_env_config",
     "check_params",
@@ -44,7 +48,10 @@ __all__ = [
     "stability_limit",
 ]
 
-class InvalidParameterError(ValueError):
+class StickslipError(Exception):
+    """The base of every error stickslip raises for a kind of core error."""
+
+class InvalidParameterError(StickslipError, ValueError):
     """A parameter outside its allowed range."""
 
     field: str
@@ -57,19 +64,23 @@ class UnstableTimeStepError(InvalidParameterError):
     limit_s: float
     omega_max_rad_s: float
 
-class SimulationDiverged(RuntimeError):
+class SimulationDiverged(StickslipError, RuntimeError):
     """The simulation state became non-finite."""
 
     time_s: float
 
-class NumericalError(RuntimeError):
+class NumericalError(StickslipError, RuntimeError):
     """A numerical failure (factorisation, eigen-solution)."""
+
+class PanicError(StickslipError, RuntimeError):
+    """An internal error: the Rust core panicked (a bug)."""
 
 DEFAULTS: dict[str, dict[str, Any]]
 INFO_KEYS: list[str]
 EPISODE_KEYS: list[str]
 OBS_BOUND: float
 MC_CHUNK_SAMPLES: int
+MC_LIMITS: dict[str, float]
 OBS_BASE_DIM: int
 DRIVE_MODES: list[str]
 STICK_LAWS: list[str]
@@ -82,6 +93,9 @@ DRIVE_MODE_TABLE: list[dict[str, Any]]
 OBSERVATION_TABLE: list[dict[str, Any]]
 #: The entry names of each observation kind, in order (``len`` is ``OBS_DIMS[kind]``).
 OBSERVATION_ENTRIES: dict[str, list[str]]
+
+def _panic_for_tests() -> None:
+    """Panic inside the bindings' panic guard (raises PanicError; for the tests)."""
 
 def check_section(section: Any) -> None: ...
 def check_string(string: Any) -> None: ...
@@ -130,9 +144,9 @@ def monte_carlo_chunks(
 def monte_carlo_merge(
     params: Any,
     options: tuple[int, int, int, list[float], tuple[float, float, int, float, float, int] | None, tuple[float, float] | None, float, float],
-    parts: list[bytes],
+    parts: Sequence[bytes],
 ) -> dict[str, Any]:
-    """The nodes of every shard combined in the tree's order: monte_carlo's dictionary."""
+    """The nodes of every shard (bytes, borrowed) checked and combined in the tree's order: monte_carlo's dictionary."""
 
 def simd_path() -> tuple[str, list[str]]:
     """(the path the kernels run on, the paths this CPU supports)."""
@@ -163,17 +177,13 @@ class EnvBatch:
     def reset(
         self,
         idx: NDArray[np.int64],
-        seeds: NDArray[np.uint64],
-        warm_actions: NDArray[np.float64],
-        friction: NDArray[np.float64],
+        resets: Sequence[Any],
         obs: NDArray[np.float32],
         info: NDArray[np.float64],
-        starts: NDArray[np.float64] | None = None,
-        formations: list[NDArray[np.float64]] | None = None,
     ) -> None:
-        """Reset envs `idx` (friction rows: mu_static, mu_sb, mu_cb, gamma_b; starts rows: warm-up
-        intervals or -1, warm-up drive index, cutting factor; formations: (n, 6) per env); writes their
-        obs and info rows."""
+        """Reset envs `idx`, `resets[j]` read by attribute as `stickslip.env.Reset` has them (seed,
+        warm_action, friction, warmup_intervals, warmup_drive, cutting_scale, formations); writes
+        their obs and info rows."""
     def step(
         self,
         actions: NDArray[np.float64],

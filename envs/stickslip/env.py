@@ -8,7 +8,8 @@ The physics runs in Rust (:class:`stickslip._native.EnvBatch`); see
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+import json
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, NamedTuple
 
@@ -26,14 +27,22 @@ __all__ = [
     "RewardWeights",
     "EnvConfig",
     "DrillStringEnv",
+    "make_config",
+    "REWARD_FNS",
+    "register_reward_fn",
     "DRIVE_MODES",
     "INFO_KEYS",
     "EPISODE_KEYS",
 ]
 
+#: A top-drive mode's name (for type checkers; a test checks it against ``_native.DRIVE_MODES``).
 DriveMode = Literal["stiff_pi", "soft_speed", "z_torque", "torque_feedback"]
+#: An observation kind's name (checked against ``_native.OBSERVATIONS`` by a test).
+ObservationKind = Literal["full", "surface", "telemetry"]
 #: The top-drive modes (names from the Rust core).
 DRIVE_MODES: tuple[str, ...] = tuple(_native.DRIVE_MODES)
+#: The observation kinds (names from the Rust core).
+OBSERVATIONS: tuple[str, ...] = tuple(_native.OBSERVATIONS)
 #: Observations are clipped to ±this.
 OBS_BOUND: float = _native.OBS_BOUND
 
@@ -67,17 +76,27 @@ class TopDrive:
     """
 
     mode: DriveMode = _TD['mode']
+    """The speed controller, one of ``DRIVE_MODES`` (see the class docstring)."""
     inertia_kg_m2: float = _TD['inertia_kg_m2']
     """J_td, kg·m²."""
     torque_limit_nm: float = _TD['torque_limit_nm']
+    """The motor torque saturates at ± this, N·m."""
     stiff_kp_impedances: float = _TD['stiff_kp_impedances']
+    """``stiff_pi``: K_p in units of the top section's impedance ζ."""
     stiff_ki_per_s2: float = _TD['stiff_ki_per_s2']
+    """``stiff_pi``: K_i in units of J_td, 1/s²."""
     soft_kp_impedances: float = _TD['soft_kp_impedances']
+    """``soft_speed``: K_p in units of ζ."""
     soft_tuning_hz: float = _TD['soft_tuning_hz']
+    """``soft_speed``: the tuning frequency f_t of K_i = (2π f_t)² J_td, Hz (0: the string's first natural frequency)."""
     ztorque_kappa: float = _TD['ztorque_kappa']
+    """``z_torque``: κ, the gain on the high-passed torque estimate T̂_hp/ζ."""
     ztorque_highpass_s: float = _TD['ztorque_highpass_s']
+    """``z_torque``: time constant of the torque estimate's high-pass, s."""
     feedback_gain: float = _TD['feedback_gain']
+    """``torque_feedback``: k, the gain on (T − T̄)/ζ."""
     feedback_lowpass_s: float = _TD['feedback_lowpass_s']
+    """``torque_feedback``: time constant of the low-pass mean T̄, s."""
 
 
 @dataclass(frozen=True)
@@ -88,9 +107,13 @@ class RateOfPenetration:
     stuck). MSE (Teale) uses the bit area π D²/4."""
 
     bit_diameter_m: float = _ROP['bit_diameter_m']
+    """Bit diameter D, m (8½" by default)."""
     depth_of_cut_ref_m: float = _ROP['depth_of_cut_ref_m']
+    """Depth of cut per revolution at ``wob_ref_n``, m."""
     wob_ref_n: float = _ROP['wob_ref_n']
+    """The WOB of ``depth_of_cut_ref_m``, N."""
     wob_threshold_n: float = _ROP['wob_threshold_n']
+    """No cutting below this WOB, N."""
 
 
 @dataclass(frozen=True)
@@ -98,9 +121,13 @@ class RewardWeights:
     """Weights of the reward terms (see :class:`DrillStringEnv`)."""
 
     rop: float = _RW['rop']
+    """Weight of ROP/ROP_max."""
     oscillation: float = _RW['oscillation']
+    """Weight of the mean |Ω_bit − Ω_surface|/speed_max_rad_s."""
     stick: float = _RW['stick']
+    """Weight of the share of the interval with the bit stuck."""
     action_change: float = _RW['action_change']
+    """Weight of |a − a_prev|²."""
 
 
 @dataclass(frozen=True)
@@ -108,35 +135,45 @@ class EnvConfig:
     """Configuration of the drilling environment (SI units). Validated on construction."""
 
     string: DrillString = field(default_factory=lambda: DrillString(tuple(Section(**x) for x in _ENV["string"]["sections"]), _ENV["string"]["tip_inertia_kg_m2"]))
+    """The drill string (default: the paper's, Table 1)."""
     bit: BitRock = field(default_factory=lambda: BitRock(**_ENV["bit"]))
     """The paper's bit-rock law; ``bit.wob_n`` is the reference WOB W_0 by which the
     bit torque is scaled (T × W/W_0)."""
     alpha_per_s: float = _ENV['alpha_per_s']
+    """α of the Rayleigh damping C = αM + βK, 1/s."""
     beta_s: float = _ENV['beta_s']
+    """β of the Rayleigh damping C = αM + βK, s."""
     dt_s: float = _ENV['dt_s']
+    """Finite-element time step, s; must be below the stability limit 2/ω_max."""
     drive: TopDrive = field(default_factory=TopDrive)
+    """The top drive and its speed controller."""
     wob_time_constant_s: float = _ENV['wob_time_constant_s']
     """First-order lag of the WOB behind its command, s."""
     rop: RateOfPenetration = field(default_factory=RateOfPenetration)
+    """The bit's depth-of-cut law (ROP and MSE)."""
     control_interval_s: float = _ENV['control_interval_s']
     """Simulated time per env step, s (a whole number of ``dt_s``)."""
     episode_s: float = _ENV['episode_s']
     """Episode length, s (``episode_s / control_interval_s`` steps, then ``truncated``)."""
     speed_min_rad_s: float = _ENV['speed_min_rad_s']
+    """Surface speed of action[0] = −1, rad/s."""
     speed_max_rad_s: float = _ENV['speed_max_rad_s']
     """action[0] ∈ [−1, 1] maps linearly to [speed_min, speed_max] rad/s (29–143 rpm)."""
     wob_min_n: float = _ENV['wob_min_n']
+    """WOB of action[1] = −1, N."""
     wob_max_n: float = _ENV['wob_max_n']
     """action[1] ∈ [−1, 1] maps linearly to [wob_min, wob_max] N."""
     noise_correlation_s: float = _ENV['noise_correlation_s']
     """0: white friction noise (eq. 13); > 0: Ornstein–Uhlenbeck with this correlation time."""
-    observation: Literal["full", "surface", "telemetry"] = _ENV['observation']
+    observation: ObservationKind = _ENV['observation']
     """"surface": rig measurements only; "full": also the downhole mean bit speed; "telemetry": the
     downhole mean, min and max bit speed of each period (a mud-pulse summary)."""
     downhole_delay_s: float = _ENV['downhole_delay_s']
+    """Age of the downhole channel's value when it is observed, s."""
     downhole_period_s: float = _ENV['downhole_period_s']
     """The downhole channel is the mean bit speed over each period, available after the delay."""
     reward: RewardWeights = field(default_factory=RewardWeights)
+    """The weights of the reward's four terms."""
     warmup_s: float = _ENV['warmup_s']
     """Warm-up from rest at the reset setting under the stiff PI drive, s."""
     metrics_start_s: float = _ENV['metrics_start_s']
@@ -144,6 +181,7 @@ class EnvConfig:
     MSE, peaks) cover the episode from this time on, s, so that they measure the
     controller's steady state, not its way out of the start; must be below ``episode_s``."""
     warmup_speed_action: tuple[float, float] = _ENV['warmup_speed_action']
+    """Range of the warm-up's speed action (a pair in [−1, 1])."""
     warmup_wob_action: tuple[float, float] = _ENV['warmup_wob_action']
     """The reset setting is drawn uniformly from these action ranges (where stick-slip develops)."""
     randomize_friction: bool = _ENV['randomize_friction']
@@ -168,7 +206,9 @@ class EnvConfig:
     start_rest_probability: float = _ENV['start_rest_probability']
     """Probability of a start at rest (no warm-up); the rest start in developed stick-slip."""
     smooth_speed_action: tuple[float, float] = _ENV['smooth_speed_action']
+    """Range of the smooth start's speed action (a pair in [−1, 1])."""
     smooth_wob_action: tuple[float, float] = _ENV['smooth_wob_action']
+    """Range of the smooth start's WOB action (a pair in [−1, 1])."""
     formation_change_rate_per_s: float = _ENV['formation_change_rate_per_s']
     """Unannounced formation changes within an episode: mean number per second (Poisson); 0 for none."""
     formation_mu_static_range: tuple[float, float] = _ENV['formation_mu_static_range']
@@ -186,29 +226,31 @@ class EnvConfig:
     """Per-episode factor on every sensor-noise level, drawn uniformly from this range."""
 
     def __post_init__(self) -> None:
-        for name, cls in (("string", DrillString), ("bit", BitRock), ("drive", TopDrive),
-                          ("rop", RateOfPenetration), ("reward", RewardWeights)):
+        for name, cls in _PARTS.items():
             v = getattr(self, name)
-            if not isinstance(v, cls):
-                raise TypeError(f"{name} must be a stickslip.{cls.__name__}, got {v!r}")
+            if isinstance(v, Mapping):  # plain data (JSON, YAML): the part's fields over its defaults
+                object.__setattr__(self, name, _part(name, v, _PART_DEFAULTS[name]()))
+            elif not isinstance(v, cls):
+                raise TypeError(f"{name} must be a stickslip.{cls.__name__} or a mapping of its fields, got {v!r}")
+        for name in _PAIRS:
+            if isinstance(getattr(self, name), list):  # JSON and YAML have no tuples
+                object.__setattr__(self, name, tuple(getattr(self, name)))
         _native.check_env_config(self)  # types and ranges of every field, in Rust
-        for name in ("warmup_speed_action", "warmup_wob_action", "mu_static_range", "mu_kinetic_ratio_range", "gamma_range",
-                     "smooth_speed_action", "smooth_wob_action", "formation_mu_static_range",
-                     "formation_mu_kinetic_ratio_range", "formation_gamma_range", "formation_cutting_scale_range",
-                     "pipe_length_range_m", "sensor_noise_scale_range"):
+        for name in _PAIRS:
             lo, hi = getattr(self, name)
             object.__setattr__(self, name, (float(lo), float(hi)))
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> EnvConfig:
-        """The configuration ``dataclasses.asdict`` (or its JSON) gave ``d`` from."""
-        d = dict(d)
-        st = d.pop("string")
-        string = DrillString(tuple(Section(**x) for x in st["sections"]), st["tip_inertia_kg_m2"])
-        parts = {"bit": BitRock, "drive": TopDrive, "rop": RateOfPenetration, "reward": RewardWeights}
-        kw: dict[str, Any] = {k: c(**d.pop(k)) for k, c in parts.items()}
-        kw.update({k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
-        return cls(string=string, **kw)
+    def from_dict(cls, d: Mapping[str, Any]) -> EnvConfig:
+        """The configuration ``dataclasses.asdict`` (or its JSON, :meth:`to_dict`) gave ``d`` from:
+        :func:`make_config` ``(d)``."""
+        return make_config(d)
+
+    def to_dict(self) -> dict[str, Any]:
+        """This configuration as plain JSON data (lists for pairs and sections), which
+        :func:`make_config` (and so ``config=`` of the envs) turns back into an equal one."""
+        out: dict[str, Any] = json.loads(json.dumps(dataclasses.asdict(self)))
+        return out
 
     @property
     def varies_per_episode(self) -> bool:
@@ -242,6 +284,16 @@ class EnvConfig:
         return np.array([2 * (speed_rad_s - s0) / (s1 - s0) - 1, 2 * (wob_n - w0) / (w1 - w0) - 1], np.float32)
 
 
+_PARTS: dict[str, type] = {"string": DrillString, "bit": BitRock, "drive": TopDrive, "rop": RateOfPenetration,
+                           "reward": RewardWeights}
+#: The default of each part (the EnvConfig field's own default).
+_PART_DEFAULTS: dict[str, Callable[[], Any]] = {
+    f.name: f.default_factory for f in dataclasses.fields(EnvConfig) if f.name in _PARTS  # type: ignore[misc]
+}
+#: The (lo, hi) fields: tuples, given as lists in JSON or YAML.
+_PAIRS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(EnvConfig) if isinstance(_ENV.get(f.name), (tuple, list)))
+
+
 #: Per-step info keys (SI units; defined once, in the Rust core), plus ``action_clipped``
 #: (number of clipped action entries): surface_speed_rad_s, surface_torque_nm, motor_torque_nm,
 #: bit_speed_rad_s (interval mean), bit_speed_min_rad_s, bit_speed_max_rad_s, bit_torque_nm,
@@ -264,11 +316,85 @@ REWARD_KEYS: tuple[str, ...] = tuple(k for k in INFO_KEYS if k.startswith("rewar
 #: the reward out. See :class:`DrillStringEnv`'s ``reward_fn``.
 RewardFn = Callable[[dict[str, Any]], float]
 
+#: Reward functions by name (as gym-electric-motor names its reward functions), so that a run can
+#: name, record and rebuild its reward in plain data (``reward_fn="default"``). ``"default"`` is
+#: the weighted sum of the four terms, computed in Rust (None: nothing runs in Python).
+REWARD_FNS: dict[str, RewardFn | None] = {"default": None}
 
-def with_overrides(config: EnvConfig, overrides: dict[str, Any]) -> EnvConfig:
-    """``config`` with some fields replaced (validated again); an unknown name is a
-    TypeError naming it (``autoreset_mode`` belongs to the native vector env:
-    ``gymnasium.make_vec(id, num_envs=N, autoreset_mode=...)``)."""
+
+def register_reward_fn(name: str, fn: RewardFn) -> None:
+    """Register ``fn`` as the reward function ``name`` (``reward_fn=name`` of the envs, the
+    training's ``env_kwargs``). Written with plain arithmetic on the info values (e.g.
+    ``lambda i: i["reward_rop"] + 2 * i["reward_stick"]``) it serves the single env (floats)
+    and the vector envs (arrays) alike. A name is registered once."""
+    if not isinstance(name, str) or not name:
+        raise TypeError(f"a reward function's name must be a non-empty str, got {name!r}")
+    if not callable(fn):
+        raise TypeError(f"reward function {name!r} must be a callable(info) -> reward, got {fn!r}")
+    if name in REWARD_FNS and REWARD_FNS[name] is not fn:
+        raise ValueError(f"reward function {name!r} is already registered")
+    REWARD_FNS[name] = fn
+
+
+def reward_fn_named(reward_fn: str | Callable[..., Any] | None) -> tuple[str | None, Callable[..., Any] | None]:
+    """(name, function) of a ``reward_fn`` argument: a registered name, a callable (its name if
+    registered, else None) or None (``"default"``); the function is None for the default."""
+    if reward_fn is None:
+        return "default", None
+    if isinstance(reward_fn, str):
+        if reward_fn not in REWARD_FNS:
+            raise ValueError(f"reward_fn = {reward_fn!r} is invalid: must be a callable or one of {sorted(REWARD_FNS)}")
+        return reward_fn, REWARD_FNS[reward_fn]
+    if not callable(reward_fn):
+        raise TypeError(f"reward_fn must be a callable(info) -> float or a registered name, got {reward_fn!r}")
+    name = next((k for k, f in REWARD_FNS.items() if f is reward_fn), None)
+    return name, reward_fn
+
+
+def _part(name: str, value: Any, base: Any) -> Any:
+    """The part ``name`` of an EnvConfig from ``value``: an instance as it is, a mapping as
+    ``base`` with those fields replaced (a ``string`` mapping's ``sections`` may be mappings
+    of :class:`Section` fields)."""
+    cls = _PARTS[name]
+    if isinstance(value, cls):
+        return value
+    if not isinstance(value, Mapping):
+        raise TypeError(f"{name} must be a stickslip.{cls.__name__} or a mapping of its fields, got {value!r}")
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(value) - names)
+    if unknown:
+        raise TypeError(f"unknown {cls.__name__} field(s) {unknown} in {name}; the fields are {sorted(names)}")
+    kw = dict(value)
+    if cls is DrillString and "sections" in kw:
+        secs = kw["sections"]
+        if isinstance(secs, (str, bytes)) or not isinstance(secs, Sequence):
+            raise TypeError(f"string.sections must be a sequence of stickslip.Section or mappings, got {secs!r}")
+        kw["sections"] = tuple(Section(**x) if isinstance(x, Mapping) else x for x in secs)
+    return dataclasses.replace(base, **kw)
+
+
+def make_config(config: EnvConfig | Mapping[str, Any] | None = None, /, **overrides: Any) -> EnvConfig:
+    """The one way from plain data to an :class:`EnvConfig` (validated in Rust).
+
+    ``config``: an :class:`EnvConfig`, a mapping of its fields over the defaults (e.g. what
+    :meth:`EnvConfig.to_dict`, ``dataclasses.asdict`` or their JSON gave), or None (the
+    defaults). ``overrides`` replace fields of that; a part (``string``, ``bit``, ``drive``,
+    ``rop``, ``reward``) given as a mapping replaces only those fields of the part (e.g.
+    ``drive={"mode": "z_torque"}``), lists stand for pairs. ``gymnasium.make(id, **kw)``,
+    the vector envs, ``--env-kwargs``, the training YAML and ``run.json`` all come here.
+    An unknown name is a TypeError naming it."""
+    if config is None:
+        base = EnvConfig()
+    elif isinstance(config, EnvConfig):
+        base = config
+    elif isinstance(config, Mapping):
+        base = _replace(EnvConfig(), dict(config))
+    else:
+        raise TypeError(f"config must be a stickslip.EnvConfig, a mapping of its fields or None, got {config!r}")
+    return _replace(base, overrides) if overrides else base
+
+
+def _replace(base: EnvConfig, overrides: dict[str, Any]) -> EnvConfig:
     names = {f.name for f in dataclasses.fields(EnvConfig)}
     unknown = sorted(set(overrides) - names)
     if unknown:
@@ -278,26 +404,50 @@ def with_overrides(config: EnvConfig, overrides: dict[str, Any]) -> EnvConfig:
                     "autoreset_mode=AutoresetMode.SAME_STEP) with the default vectorization_mode, or "
                     "DrillStringVectorEnv(autoreset_mode=...))")
         raise TypeError(f"unknown EnvConfig field(s) {unknown}{hint}; the fields are {sorted(names)}")
-    return dataclasses.replace(config, **overrides)
+    kw = {k: _part(k, v, getattr(base, k)) if k in _PARTS else v for k, v in overrides.items()}
+    return dataclasses.replace(base, **kw)
 
 
 #: The kinds of episode start (``reset(options={"start": ...})`` fixes one).
 START_KINDS: tuple[str, ...] = ("stick_slip", "smooth", "rest")
-_DRIVE_INDEX = {m: i for i, m in enumerate(DRIVE_MODES)}
+
+
+class Friction(NamedTuple):
+    """The bit-rock friction coefficients of an episode, by the names :class:`BitRock` gives them."""
+
+    mu_static: float
+    mu_sb: float
+    mu_cb: float
+    gamma_b_s_per_rad: float
+
+
+class FormationChange(NamedTuple):
+    """An unannounced change of formation within an episode."""
+
+    interval: int
+    """The control interval of the episode at whose start it applies."""
+    friction: Friction
+    cutting_scale: float
+    """The new factor on the cutting torque (and its ripple)."""
 
 
 class Reset(NamedTuple):
-    """One episode's start, drawn from the env's ``np_random`` (see :func:`draw_reset`)."""
+    """One episode's start, drawn from the env's ``np_random`` (see :func:`draw_reset`); the
+    engine (``EnvBatch.reset``) reads it by attribute."""
 
     seed: int
     """Seed of the Rust noise streams (friction noise; sensor noise)."""
     warm_action: NDArray[np.float64]
-    friction: NDArray[np.float64]
-    """(mu_static, mu_sb, mu_cb, gamma_b_s_per_rad) at the start."""
-    start: NDArray[np.float64]
-    """(warm-up intervals or -1 for the config's, the warm-up drive's index in DRIVE_MODES, cutting-torque factor)."""
-    formations: NDArray[np.float64]
-    """[change, (interval, mu_static, mu_sb, mu_cb, gamma_b_s_per_rad, cutting factor)]."""
+    friction: Friction
+    """The friction coefficients at the start."""
+    warmup_intervals: int | None
+    """The warm-up's length in control intervals: None for the config's ``warmup_s``, 0 for a start at rest."""
+    warmup_drive: DriveMode
+    """The drive the warm-up runs under (one of :data:`DRIVE_MODES`)."""
+    cutting_scale: float
+    """The factor on the cutting torque at the start."""
+    formations: tuple[FormationChange, ...]
+    """The episode's formation changes, in order."""
     kind: str
     """The start's kind, one of :data:`START_KINDS`."""
 
@@ -341,26 +491,28 @@ def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any]
     warm = np.array([rng.uniform(lo0, hi0), rng.uniform(lo1, hi1)], dtype=float)
     b = cfg.bit
     if cfg.randomize_friction:
-        mu_sb = rng.uniform(*cfg.mu_static_range)
-        fr = np.array([mu_sb, mu_sb, mu_sb * rng.uniform(*cfg.mu_kinetic_ratio_range), rng.uniform(*cfg.gamma_range)])
+        mu_sb = float(rng.uniform(*cfg.mu_static_range))
+        mu_cb = mu_sb * float(rng.uniform(*cfg.mu_kinetic_ratio_range))
+        fr = Friction(mu_sb, mu_sb, mu_cb, float(rng.uniform(*cfg.gamma_range)))
     else:
-        fr = np.array([b.mu_static, b.mu_sb, b.mu_cb, b.gamma_b_s_per_rad], dtype=float)
+        fr = Friction(b.mu_static, b.mu_sb, b.mu_cb, b.gamma_b_s_per_rad)
     kind = "stick_slip"
     p_smooth, p_rest = cfg.start_smooth_probability, cfg.start_rest_probability
     if p_smooth + p_rest > 0:
         u = rng.uniform()
         kind = "rest" if u < p_rest else "smooth" if u < p_rest + p_smooth else "stick_slip"
         smooth_warm = np.array([rng.uniform(*cfg.smooth_speed_action), rng.uniform(*cfg.smooth_wob_action)])
-    formations = np.zeros((0, 6))
+    formations: list[FormationChange] = []
     if cfg.formation_change_rate_per_s > 0:
-        rows = []
         t = rng.exponential(1.0 / cfg.formation_change_rate_per_s)
         while t < cfg.episode_s:
-            mu = rng.uniform(*cfg.formation_mu_static_range)
-            rows.append([np.floor(t / cfg.control_interval_s), mu, mu, mu * rng.uniform(*cfg.formation_mu_kinetic_ratio_range),
-                         rng.uniform(*cfg.formation_gamma_range), rng.uniform(*cfg.formation_cutting_scale_range)])
+            mu = float(rng.uniform(*cfg.formation_mu_static_range))  # the draws in this order
+            mu_cb = mu * float(rng.uniform(*cfg.formation_mu_kinetic_ratio_range))
+            gamma = float(rng.uniform(*cfg.formation_gamma_range))
+            scale = float(rng.uniform(*cfg.formation_cutting_scale_range))
+            formations.append(FormationChange(int(np.floor(t / cfg.control_interval_s)), Friction(mu, mu, mu_cb, gamma),
+                                              scale))
             t += rng.exponential(1.0 / cfg.formation_change_rate_per_s)
-        formations = np.array(rows, dtype=float).reshape(-1, 6)
     if "start" in opts:
         if opts["start"] not in START_KINDS:
             raise ValueError(f"options['start'] = {opts['start']!r} is invalid: must be one of {START_KINDS}")
@@ -375,26 +527,23 @@ def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any]
             raise ValueError(f"options['warm_action'] = {opts['warm_action']!r} is invalid: must be 2 numbers in [-1, 1]")
     if "friction" in opts:
         try:
-            fr = np.asarray(opts["friction"], dtype=float).reshape(-1)
+            given = np.asarray(opts["friction"], dtype=float).reshape(-1)
         except (TypeError, ValueError):
-            fr = np.zeros(0)
-        if fr.shape != (4,):
+            given = np.zeros(0)
+        if given.shape != (4,):
             raise TypeError(
                 f"options['friction'] must be 4 numbers (mu_static, mu_sb, mu_cb, gamma_b_s_per_rad), "
                 f"got {opts['friction']!r}"
             )
-        _native.check_bit(dataclasses.replace(BitRock(), mu_static=fr[0], mu_sb=fr[1], mu_cb=fr[2], gamma_b_s_per_rad=fr[3]))
+        fr = Friction(*(float(x) for x in given))
+        _native.check_bit(dataclasses.replace(BitRock(), **fr._asdict()))
     if "noise_seed" in opts:
         s = opts["noise_seed"]
         if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or not 0 <= int(s) < 2**64:
             raise ValueError(f"options['noise_seed'] = {s!r} is invalid: must be an integer in [0, 2**64)")
         seed = int(s)
-    start = np.array([
-        0.0 if kind == "rest" else -1.0,
-        _DRIVE_INDEX["torque_feedback" if kind == "smooth" else "stiff_pi"],
-        1.0,
-    ])
-    return Reset(seed, warm, fr, start, formations, kind)
+    return Reset(seed, warm, fr, 0 if kind == "rest" else None, "torque_feedback" if kind == "smooth" else "stiff_pi", 1.0,
+                 tuple(formations), kind)
 
 
 class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -473,10 +622,10 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     | argument | default | description |
     |---|---|---|
-    | ``config`` | ``EnvConfig()`` | the whole configuration (:class:`EnvConfig`: string, bit, drive, ROP law, ranges, sensing, reward weights, start, episode) |
+    | ``config`` | ``EnvConfig()`` | the whole configuration (:class:`EnvConfig`: string, bit, drive, ROP law, ranges, sensing, reward weights, start, episode), or a mapping of its fields (plain data, as the registered scenarios give it) |
     | ``render_mode`` | ``None`` | ``"rgb_array"`` (frames of speed traces and the torque–bit-speed phase plane) or ``"human"`` |
-    | ``reward_fn`` | ``None`` | ``callable(info) -> float`` replacing the default reward |
-    | ``**overrides`` | | any :class:`EnvConfig` field, e.g. ``episode_s=120.0``, ``observation="surface"`` |
+    | ``reward_fn`` | ``None`` | ``callable(info) -> float`` replacing the default reward, or the name of one in :data:`REWARD_FNS` (``"default"``: the Rust sum) |
+    | ``**overrides`` | | any :class:`EnvConfig` field, e.g. ``episode_s=120.0``, ``observation="surface"``; a part as a mapping of some of its fields, e.g. ``drive={"mode": "z_torque"}`` (:func:`make_config`) |
 
     ## Version History
     * v0: the paper's string with a top drive, Karnopp stick law, WOB-scaled bit torque,
@@ -484,31 +633,29 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
       without changing any default (same dynamics, observations and rewards).
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+    #: ``render_fps`` here is the default control interval's; an instance has ``1 / config.control_interval_s``.
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10.0}
 
     def __init__(
         self,
-        config: EnvConfig | None = None,
+        config: EnvConfig | Mapping[str, Any] | None = None,
         render_mode: str | None = None,
-        reward_fn: RewardFn | None = None,
+        reward_fn: RewardFn | str | None = None,
         **overrides: Any,
     ) -> None:
-        cfg = config if config is not None else EnvConfig()
-        if not isinstance(cfg, EnvConfig):
-            raise TypeError(f"config must be a stickslip.EnvConfig, got {cfg!r}")
         overrides = dict(overrides)
         frameskip = overrides.pop("frameskip", 1)  # passed by some wrappers (e.g. TorchRL's GymEnv)
         if frameskip != 1:
             raise ValueError(f"frameskip = {frameskip!r} is invalid: must be 1 (lengthen control_interval_s instead)")
-        if overrides:
-            cfg = with_overrides(cfg, overrides)
+        cfg = make_config(config, **overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r} is invalid: must be None or one of {self.metadata['render_modes']}")
-        if reward_fn is not None and not callable(reward_fn):
-            raise TypeError(f"reward_fn must be a callable(info) -> float, got {reward_fn!r}")
+        self.reward_name, fn = reward_fn_named(reward_fn)
         self.config = cfg
+        # a frame per control interval: a video plays at the simulated speed
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / cfg.control_interval_s}
         self.render_mode = render_mode
-        self.reward_fn = reward_fn
+        self.reward_fn = fn
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (cfg.obs_dim,), np.float32)
         self._build()
@@ -527,7 +674,9 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def __getstate__(self) -> dict[str, Any]:
         # The Rust state is not pickled: an unpickled env must be reset first.
-        return {"config": self.config, "render_mode": self.render_mode, "reward_fn": self.reward_fn}
+        named = self.reward_name is not None and self.reward_name != "default"
+        return {"config": self.config, "render_mode": self.render_mode,
+                "reward_fn": self.reward_name if named else self.reward_fn}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__(state["config"], state["render_mode"], state.get("reward_fn"))  # type: ignore[misc]
@@ -548,10 +697,7 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                 self._batch = _native.EnvBatch(cfg, 1)
                 self._engine_config = cfg
         r = draw_reset(self.np_random, cfg, options)
-        self._batch.reset(
-            np.zeros(1, np.int64), np.array([r.seed], np.uint64), r.warm_action[None, :], r.friction[None, :],
-            self._obs, self._info, r.start[None, :], [r.formations],
-        )
+        self._batch.reset(np.zeros(1, np.int64), [r], self._obs, self._info)
         self._t = 0
         self._needs_reset = False
         info = self._info_dict(0)

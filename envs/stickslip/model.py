@@ -49,18 +49,27 @@ __all__ = [
     "monte_carlo",
     "natural_frequencies",
     "stability_limit",
+    "StickslipError",
     "SimulationDiverged",
     "InvalidParameterError",
     "UnstableTimeStepError",
     "NumericalError",
+    "PanicError",
     "PAPER_STICK_BAND_RAD_S",
 ]
 
+#: The error kinds (made in Rust, module ``stickslip._native``, so they pickle):
+#: every one is a :class:`StickslipError`.
+StickslipError = _native.StickslipError
 SimulationDiverged = _native.SimulationDiverged
 InvalidParameterError = _native.InvalidParameterError
 UnstableTimeStepError = _native.UnstableTimeStepError
 NumericalError = _native.NumericalError
+PanicError = _native.PanicError
+#: A stick law's name (for type checkers; a test checks it against ``_native.STICK_LAWS``).
 StickLaw = Literal["paper", "karnopp"]
+#: The Monte Carlo's limits (exported by Rust, where they are checked): samples, PDF bins per axis, ...
+MC_LIMITS: dict[str, float] = dict(_native.MC_LIMITS)
 
 _D = _native.DEFAULTS
 _SEC, _STR, _BIT, _PAR = _D["Section"], _D["DrillString"], _D["BitRock"], _D["Params"]
@@ -127,6 +136,7 @@ class DrillString:
     """The string, sections listed from the top to the bit. Default: Table 1 of the paper."""
 
     sections: tuple[Section, ...] = (PAPER_PIPE, PAPER_COLLAR)
+    """The sections from the top to the bit (default: Table 1, 1000 m of 5" pipe over 200 m of 9" collars)."""
     tip_inertia_kg_m2: float = _STR["tip_inertia_kg_m2"]
     """A lumped inertia at the bit node, kg·m² (0 in the paper)."""
 
@@ -210,7 +220,9 @@ class Params:
     """Everything a simulation needs. Defaults: the paper's Tables 1-2 (as reconstructed)."""
 
     string: DrillString = field(default_factory=DrillString)
+    """The drill string (default: Table 1)."""
     bit: BitRock = field(default_factory=BitRock)
+    """The bit-rock law (default: Table 2, the paper's stick law)."""
     rock_speed_rad_s: float = _PAR['rock_speed_rad_s']
     """ω: the rock's rotary speed in the paper's frame, rad/s (10 rad/s = 95.5 rpm)."""
     alpha_per_s: float = _PAR['alpha_per_s']
@@ -483,7 +495,7 @@ def _mc_args(
     paper_stick_band_rad_s: float,
 ) -> _McArgs:
     """The checked positional arguments of the native Monte Carlo functions (after ``params``)."""
-    n_samples = _check_int("n_samples", n_samples, 1, 10**8)
+    n_samples = _check_int("n_samples", n_samples, 1, int(MC_LIMITS["n_samples"]))
     seed = _check_int("seed", seed, 0, _SEED_MAX)
     record_every = _check_int("record_every", record_every, 1, 10**9)
     if isinstance(snapshot_times_s, (str, bytes)) or not hasattr(snapshot_times_s, "__iter__"):
@@ -496,10 +508,10 @@ def _mc_args(
         grid = (
             _check_float("pdf_grid.q_min_rad", pdf_grid.q_min_rad, -math.inf),
             _check_float("pdf_grid.q_max_rad", pdf_grid.q_max_rad, -math.inf),
-            _check_int("pdf_grid.n_q", pdf_grid.n_q, 1, 100_000),
+            _check_int("pdf_grid.n_q", pdf_grid.n_q, 1, int(MC_LIMITS["pdf_bins"])),
             _check_float("pdf_grid.u_min_rad_s", pdf_grid.u_min_rad_s, -math.inf),
             _check_float("pdf_grid.u_max_rad_s", pdf_grid.u_max_rad_s, -math.inf),
-            _check_int("pdf_grid.n_u", pdf_grid.n_u, 1, 100_000),
+            _check_int("pdf_grid.n_u", pdf_grid.n_u, 1, int(MC_LIMITS["pdf_bins"])),
         )
     window = None
     if path_window_s is not None:

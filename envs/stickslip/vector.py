@@ -13,7 +13,7 @@ follows exactly the trajectory of a single :class:`~stickslip.env.DrillStringEnv
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -24,7 +24,10 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from . import _native
-from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, episode_config, with_overrides
+from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, episode_config, make_config, reward_fn_named
+
+#: The info columns of a rendered frame's history row (after its time).
+_FRAME_COLS = [INFO_KEYS.index(k) for k in ("surface_speed_rad_s", "bit_speed_rad_s", "surface_torque_nm")]
 
 __all__ = ["DrillStringVectorEnv", "NativeBatch", "StickSlipMap", "check_actions", "stick_slip_map"]
 
@@ -36,21 +39,15 @@ class NativeBatch:
     def __init__(
         self,
         num_envs: int,
-        config: EnvConfig | None,
+        config: EnvConfig | Mapping[str, Any] | None,
         max_episode_steps: int | None,
         overrides: dict[str, Any],
         reward_fn: Any = None,
     ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or not 1 <= int(num_envs) <= 1_000_000:
             raise ValueError(f"num_envs = {num_envs!r} is invalid: must be an integer in [1, 1000000]")
-        cfg = config if config is not None else EnvConfig()
-        if not isinstance(cfg, EnvConfig):
-            raise ValueError(f"config = {cfg!r} is invalid: must be a stickslip.EnvConfig")
-        if overrides:
-            cfg = with_overrides(cfg, overrides)
-        if reward_fn is not None and not callable(reward_fn):
-            raise TypeError(f"reward_fn must be a callable(infos) -> array of num_envs rewards, got {reward_fn!r}")
-        self.reward_fn = reward_fn
+        cfg = make_config(config, **overrides)
+        self.reward_name, self.reward_fn = reward_fn_named(reward_fn)
         steps = cfg.max_episode_steps
         if max_episode_steps is not None:
             if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer)) or max_episode_steps < 1:
@@ -76,12 +73,8 @@ class NativeBatch:
     def reset(self, idx: NDArray[np.int64], seeds: Sequence[int | None], options: Sequence[dict[str, Any] | None]) -> None:
         """Reset environments ``idx`` (seeding a sub-env's generator where its seed is given)."""
         k = len(idx)
-        seed_col = np.zeros(k, np.uint64)
         warm = np.zeros((k, 2))
-        fric = np.zeros((k, 4))
-        starts = np.zeros((k, 3))
-        formations = []
-        kinds = []
+        resets = []
         for j, i in enumerate(idx):
             s = seeds[j]
             if s is not None or self.rngs[i] is None:
@@ -91,18 +84,16 @@ class NativeBatch:
                 cfg = episode_config(self.rngs[i], cfg)
                 self.engines[i] = _native.EnvBatch(cfg, 1)
             r = draw_reset(self.rngs[i], cfg, options[j])
-            seed_col[j], warm[j], fric[j], starts[j] = r.seed, r.warm_action, r.friction, r.start
-            formations.append(r.formations)
-            kinds.append(r.kind)
+            warm[j] = r.warm_action
+            resets.append(r)
         if self.engine is None:  # per_env: one engine per sub-env
             one = np.zeros(1, np.int64)
             for j, i in enumerate(idx):
-                self.engines[i].reset(one, seed_col[j:j + 1], warm[j:j + 1], fric[j:j + 1], self.obs[i:i + 1],
-                                      self.info[i:i + 1], starts[j:j + 1], [formations[j]])
+                self.engines[i].reset(one, [resets[j]], self.obs[i:i + 1], self.info[i:i + 1])
         else:
-            self.engine.reset(np.asarray(idx, np.int64), seed_col, warm, fric, self.obs, self.info, starts, formations)
+            self.engine.reset(np.asarray(idx, np.int64), resets, self.obs, self.info)
         for j, i in enumerate(idx):
-            self.start_kind[i] = kinds[j]
+            self.start_kind[i] = resets[j].kind
         self.t[idx] = 0
         self.clipped[idx] = 0
         self.warm[idx] = warm
@@ -214,31 +205,64 @@ class DrillStringVectorEnv(VectorEnv):
     serves the single env and the vector envs alike.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 10.0}
 
     def __init__(
         self,
         num_envs: int = 16,
-        config: EnvConfig | None = None,
+        config: EnvConfig | Mapping[str, Any] | None = None,
         max_episode_steps: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         reward_fn: Any = None,
+        render_mode: str | None = None,
         **overrides: Any,
     ) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode = {render_mode!r} is invalid for the vector env: must be None or 'rgb_array' "
+                             "(render() returns one frame per sub-environment; 'human' needs the single env)")
         mode = _autoreset_mode(autoreset_mode)
         self._b = NativeBatch(num_envs, config, max_episode_steps, overrides, reward_fn)
         cfg = self._b.config
         self.config = cfg
         self.autoreset_mode = mode
-        self.metadata = {"autoreset_mode": mode, "render_modes": []}
+        self.metadata = {"autoreset_mode": mode, "render_modes": ["rgb_array"],
+                         "render_fps": 1.0 / cfg.control_interval_s}
         self.num_envs = self._b.n
         self.single_action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.single_observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (cfg.obs_dim,), np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
-        self.render_mode = None
+        self.render_mode = render_mode
+        self._history: list[list[NDArray[np.float64]]] = [[] for _ in range(self.num_envs)]
         self._autoreset = np.zeros(self.num_envs, np.bool_)
         self._ready = False
+
+    def _record(self, idx: NDArray[np.int64], restart: bool) -> None:
+        """With a render mode: append the sub-envs ``idx``'s interval (time s, surface speed rad/s, bit
+        speed rad/s, surface torque N·m) to their frames' history, which ``restart`` begins anew."""
+        if self.render_mode is None:
+            return
+        b, dt = self._b, self.config.control_interval_s
+        for i in idx:
+            row = np.array([b.t[i] * dt, *b.info[i, _FRAME_COLS]])
+            if restart:
+                self._history[i] = [row]
+            else:
+                self._history[i].append(row)
+
+    def render(self) -> tuple[NDArray[np.uint8], ...] | None:  # type: ignore[override]
+        """With ``render_mode="rgb_array"``: one RGB frame per sub-environment (its episode so far, as
+        :class:`~stickslip.env.DrillStringEnv` draws it), as Gymnasium's vector envs return them."""
+        if self.render_mode is None:
+            from gymnasium import logger
+
+            logger.warn("render() was called without a render_mode (the vector env supports 'rgb_array')")
+            return None
+        if not self._ready:
+            raise RuntimeError("call reset() before render()")
+        from .plotting import env_frame
+
+        return tuple(env_frame(np.array(h), self.config) for h in self._history)
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
         n = self.num_envs
@@ -257,6 +281,7 @@ class DrillStringVectorEnv(VectorEnv):
         self._b.reset(idx, [seeds[i] for i in idx], [opts] * len(idx))
         self._autoreset[idx] = False
         self._ready = True
+        self._record(idx, restart=True)
         have = np.zeros(n, np.bool_)
         have[idx] = True
         infos = self._infos(have)
@@ -299,6 +324,7 @@ class DrillStringVectorEnv(VectorEnv):
             infos["final_info"], infos["_final_info"] = final_info, truncated.copy()
             self._add_warm(infos, truncated)
             self._autoreset[:] = False
+            restart = ended
         else:
             infos = self._infos(every, truncated)
             if restart.size:
@@ -306,6 +332,11 @@ class DrillStringVectorEnv(VectorEnv):
                 mask[restart] = True
                 self._add_warm(infos, mask)
             self._autoreset = truncated.copy()
+        if self.render_mode is not None:
+            fresh = np.zeros(n, np.bool_)
+            fresh[restart] = True
+            self._record(np.flatnonzero(~fresh), restart=False)
+            self._record(np.flatnonzero(fresh), restart=True)
         return b.obs.copy(), reward, terminated, truncated.copy(), infos
 
     def _add_warm(self, infos: dict[str, Any], have: NDArray[np.bool_]) -> None:

@@ -75,13 +75,14 @@ impl EnvModel {
         let s = c.bit.noise_intensity;
         let (white_amp, ou_rho, ou_innov) = if c.noise_correlation_s > 0.0 {
             let tau = c.noise_correlation_s;
-            let rho = (-dt / tau).exp();
+            let rho = crate::kernel::exp_neg(dt / tau);
             let sigma = (std::f64::consts::PI * s / tau).sqrt();
             (0.0, rho, sigma * (1.0 - rho * rho).sqrt())
         } else {
             (white_noise_amplitude(s, dt), 0.0, 0.0)
         };
-        let wob_lam = if c.wob_time_constant_s > 0.0 { (-dt / c.wob_time_constant_s).exp() } else { 0.0 };
+        let wob_lam =
+            if c.wob_time_constant_s > 0.0 { crate::kernel::exp_neg(dt / c.wob_time_constant_s) } else { 0.0 };
         let r = &c.rop;
         let d_slope = r.depth_of_cut_ref_m / (r.wob_ref_n - r.wob_threshold_n);
         let area = std::f64::consts::PI * r.bit_diameter_m * r.bit_diameter_m / 4.0;
