@@ -19,6 +19,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from . import _native
+from ._exclusive import exclusive
 from .model import BitRock, DrillString, Section
 
 __all__ = [
@@ -684,6 +685,7 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         info["action_clipped"] = clipped
         return info
 
+    @exclusive
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         cfg = self.config
@@ -706,6 +708,7 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             self.render()
         return self._obs[0].copy(), info
 
+    @exclusive
     def step(self, action: Any):
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (and after the episode ends)")

@@ -23,6 +23,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 from stable_baselines3.common.vec_env.subproc_vec_env import SubprocVecEnv as _SB3SubprocVecEnv
 
+from ._exclusive import exclusive
 from .env import INFO_KEYS, OBS_BOUND, EnvConfig
 from .vector import NativeBatch, check_actions
 
@@ -87,6 +88,7 @@ class DrillStringVecEnv(VecEnv):
         d["action_clipped"] = int(self._b.clipped[i])
         return d
 
+    @exclusive
     def reset(self) -> np.ndarray:
         n = self.num_envs
         seeds = list(self._seeds)
@@ -99,11 +101,13 @@ class DrillStringVecEnv(VecEnv):
         self._ready = True
         return self._b.obs.copy()
 
+    @exclusive
     def step_async(self, actions: np.ndarray) -> None:
         if not self._ready:
             raise RuntimeError("call reset() before step()")
         self._actions = check_actions(actions, self.num_envs)  # (num_envs, 2) only, never reshaped
 
+    @exclusive
     def step_wait(self):
         if self._actions is None:
             raise RuntimeError("step_async() must be called before step_wait()")

@@ -24,6 +24,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from . import _native
+from ._exclusive import exclusive
 from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, episode_config, make_config, reward_fn_named
 
 __all__ = ["DrillStringVectorEnv", "NativeBatch", "StickSlipMap", "check_actions", "stick_slip_map"]
@@ -228,6 +229,7 @@ class DrillStringVectorEnv(VectorEnv):
         self._autoreset = np.zeros(self.num_envs, np.bool_)
         self._ready = False
 
+    @exclusive
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
         n = self.num_envs
         seeds = _seed_list(seed, n)
@@ -251,6 +253,7 @@ class DrillStringVectorEnv(VectorEnv):
         self._add_warm(infos, have)
         return self._b.obs.copy(), infos
 
+    @exclusive
     def step(self, actions: Any):
         if not self._ready:
             raise RuntimeError("call reset() before step()")

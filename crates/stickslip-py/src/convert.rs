@@ -4,7 +4,7 @@
 //! dotted path) and its export as a dict (the defaults the dataclasses use).
 
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyList, PyString};
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
 
 use stickslip_core::env::{DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive};
 use stickslip_core::{BitRock, DrillString, Params, Section, StickLaw};
@@ -18,12 +18,35 @@ pub trait Field: Sized {
     fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>>;
 }
 
+/// A numpy scalar or 0-d array (its type comes from the numpy package).
+fn from_numpy(v: &Bound<'_, PyAny>) -> bool {
+    v.get_type().module().is_ok_and(|m| m.to_str().is_ok_and(|m| m == "numpy" || m.starts_with("numpy.")))
+}
+
+/// What a real-valued field takes. `Decimal` and `Fraction` are refused (the dataclasses keep the
+/// value they are given, and Python arithmetic on them fails later, far from the field): convert
+/// them with `float()`.
+const REAL: &str = "a real number (int, float or a numpy number; convert a Decimal or a Fraction with float())";
+
 impl Field for f64 {
     fn get(v: &Bound<'_, PyAny>, path: &str) -> PyResult<Self> {
-        if v.is_instance_of::<PyBool>() || v.is_instance_of::<PyString>() {
-            return Err(wrong_type(path, "a real number (int or float)", v));
+        if v.is_instance_of::<PyBool>()
+            || !(v.is_instance_of::<PyFloat>() || v.is_instance_of::<PyInt>() || from_numpy(v))
+        {
+            return Err(wrong_type(path, REAL, v));
         }
-        v.extract::<f64>().map_err(|_| wrong_type(path, "a real number (int or float)", v))
+        v.extract::<f64>().map_err(|_| {
+            if v.is_instance_of::<PyInt>() {
+                invalid(
+                    v.py(),
+                    path,
+                    f64::INFINITY,
+                    "must be a finite real number: this integer is too large for a float",
+                )
+            } else {
+                wrong_type(path, REAL, v)
+            }
+        })
     }
     fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         Ok(self.into_pyobject(py)?.into_any())
@@ -35,7 +58,14 @@ impl Field for usize {
         if v.is_instance_of::<PyBool>() {
             return Err(wrong_type(path, "an integer", v));
         }
-        let n: i64 = v.extract().map_err(|_| wrong_type(path, "an integer", v))?;
+        let n: i64 = v.extract().map_err(|_| {
+            if v.is_instance_of::<PyInt>() || (from_numpy(v) && v.hasattr("__index__").unwrap_or(false)) {
+                let x = v.extract::<f64>().unwrap_or(f64::INFINITY);
+                invalid(v.py(), path, x, "must be an integer in [0, 2**63): this one is too large")
+            } else {
+                wrong_type(path, "an integer", v)
+            }
+        })?;
         usize::try_from(n).map_err(|_| invalid(v.py(), path, n as f64, "must be a non-negative integer"))
     }
     fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {

@@ -1,6 +1,6 @@
 //! The environment: `EnvBatch`, N earth-frame drill strings stepped in Rust.
 
-use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2};
+use numpy::{BorrowError, Element, PyArray, PyArrayMethods, PyReadonlyArray, PyReadwriteArray};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -27,6 +27,31 @@ fn shared() -> PyErr {
         "this environment is in use by another thread: an env is not shared between threads \
          (give each thread its own env, or step many at once with the vector env)",
     )
+}
+
+/// A buffer's array, borrowed for reading. The buffers are taken as objects and borrowed
+/// only after the environment itself, so a second thread using the same env gets `shared()`
+/// (not numpy's "already borrowed" TypeError, which argument extraction would raise first).
+fn ro<'py, T: Element, D: numpy::ndarray::Dimension>(
+    a: &Bound<'py, PyAny>,
+    name: &str,
+) -> PyResult<PyReadonlyArray<'py, T, D>> {
+    let arr =
+        a.cast::<PyArray<T, D>>().map_err(|_| wrong_type(name, "a numpy array of the engine's dtype and rank", a))?;
+    arr.try_readonly().map_err(|_| shared())
+}
+
+/// A buffer's array, borrowed for writing (see `ro`).
+fn rw<'py, T: Element, D: numpy::ndarray::Dimension>(
+    a: &Bound<'py, PyAny>,
+    name: &str,
+) -> PyResult<PyReadwriteArray<'py, T, D>> {
+    let arr =
+        a.cast::<PyArray<T, D>>().map_err(|_| wrong_type(name, "a numpy array of the engine's dtype and rank", a))?;
+    arr.try_readwrite().map_err(|e| match e {
+        BorrowError::AlreadyBorrowed => shared(),
+        _ => PyValueError::new_err(format!("{name}: the array is not writeable")),
+    })
 }
 
 fn write_row(row: &mut [f64], o: &IntervalOut) {
@@ -145,13 +170,16 @@ impl EnvBatch {
     fn reset(
         slf: &Bound<'_, Self>,
         py: Python<'_>,
-        idx: PyReadonlyArray1<'_, i64>,
+        idx: &Bound<'_, PyAny>,
         resets: &Bound<'_, PyAny>,
-        mut obs: PyReadwriteArray2<'_, f32>,
-        mut info: PyReadwriteArray2<'_, f64>,
+        obs: &Bound<'_, PyAny>,
+        info: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
         let mut this = slf.try_borrow_mut().map_err(|_| shared())?;
         let this = &mut *this;
+        let idx = ro::<i64, numpy::Ix1>(idx, "idx")?;
+        let mut obs = rw::<f32, numpy::Ix2>(obs, "obs")?;
+        let mut info = rw::<f64, numpy::Ix2>(info, "info")?;
         let idx = idx.as_slice()?.to_vec();
         let k = idx.len();
         let resets: Vec<Bound<'_, PyAny>> = match resets.try_iter() {
@@ -203,14 +231,19 @@ impl EnvBatch {
     fn step(
         slf: &Bound<'_, Self>,
         py: Python<'_>,
-        actions: PyReadonlyArray2<'_, f64>,
-        mut obs: PyReadwriteArray2<'_, f32>,
-        mut reward: PyReadwriteArray1<'_, f64>,
-        mut info: PyReadwriteArray2<'_, f64>,
-        mut clipped: PyReadwriteArray1<'_, u8>,
+        actions: &Bound<'_, PyAny>,
+        obs: &Bound<'_, PyAny>,
+        reward: &Bound<'_, PyAny>,
+        info: &Bound<'_, PyAny>,
+        clipped: &Bound<'_, PyAny>,
     ) -> PyResult<()> {
         let mut this = slf.try_borrow_mut().map_err(|_| shared())?;
         let this = &mut *this;
+        let actions = ro::<f64, numpy::Ix2>(actions, "actions")?;
+        let mut obs = rw::<f32, numpy::Ix2>(obs, "obs")?;
+        let mut reward = rw::<f64, numpy::Ix1>(reward, "reward")?;
+        let mut info = rw::<f64, numpy::Ix2>(info, "info")?;
+        let mut clipped = rw::<u8, numpy::Ix1>(clipped, "clipped")?;
         let n = this.num_envs;
         let a = actions.as_array();
         if a.shape() != [n, 2] {
