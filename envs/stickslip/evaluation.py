@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._files import atomic_write_text, atomic_writer, out_dir
 from .controllers import Controller, FixedSetting
 from .env import DRIVE_MODES, EPISODE_KEYS, INFO_KEYS, EnvConfig
 from .vector import DrillStringVectorEnv
@@ -316,8 +317,7 @@ def write_report(
     ``results.json`` and the PNG plots into ``out``; return their paths."""
     from .plotting import plot_bars, plot_stick_slip_maps, plot_traces
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = out_dir(out)
     cfg = config if config is not None else EnvConfig()
     rows = summarise(results)
     paths = {
@@ -327,7 +327,7 @@ def write_report(
         "bars": out / "ssi_rop.png",
         "traces": out / "traces.png",
     }
-    with open(paths["csv"], "w", newline="") as f:
+    with atomic_writer(paths["csv"], "w", newline="", encoding="utf-8") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
@@ -340,7 +340,7 @@ def write_report(
         for r in results
     }
     safe_rows = [{k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in r.items()} for r in rows]
-    paths["json"].write_text(json.dumps({"summary": safe_rows, "episodes": per_episode}, indent=1))
+    atomic_write_text(paths["json"], json.dumps({"summary": safe_rows, "episodes": per_episode}, indent=1))
     plot_bars(rows, paths["bars"])
     firsts: dict[str, EpisodeResults] = {}
     for r in results:
@@ -381,7 +381,7 @@ def write_report(
                  "", "![map](stick_slip_map.png)"]
     if notes:
         text += ["", notes]
-    paths["report"].write_text("\n".join(text) + "\n")
+    atomic_write_text(paths["report"], "\n".join(text) + "\n")
     return paths
 
 

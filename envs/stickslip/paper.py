@@ -32,6 +32,7 @@ from typing import Any, TypedDict
 import numpy as np
 
 from . import metrics
+from ._files import atomic_write_text, out_dir, save_figure
 from .model import (
     MonteCarloResult,
     Params,
@@ -165,7 +166,7 @@ def _fig_det(trs: dict[str, Trajectory], omega: float, path: Path, window_s: flo
         for a in ax[r]:
             a.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
@@ -188,7 +189,7 @@ def _fig_mean(mc: MonteCarloResult, omega: float, law: str, path: Path, window_s
     for a in ax:
         a.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
@@ -211,7 +212,7 @@ def _fig_all_samples(mc: MonteCarloResult, det: Trajectory, law: str, path: Path
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
@@ -257,7 +258,7 @@ def _fig_density(mc: MonteCarloResult, det: Trajectory, law: str, path: Path) ->
     for ax in (a, b):
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
@@ -310,7 +311,7 @@ def _fig_switching(
         fontsize=9,
     )
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
@@ -382,7 +383,7 @@ def band_sweep(base: Params, n_samples: int, seed: int, duration_s: float) -> li
 
 def reproduce(out: Path, n_samples: int = 2000, duration_s: float = 200.0, seed: int = 2016) -> dict[str, Any]:
     """Run everything and write the figures and ``summary.json`` into ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
+    out = out_dir(out)
     t_start = time.perf_counter()
     base = Params(duration_s=duration_s)
     summary: dict[str, Any] = {
@@ -525,8 +526,7 @@ def reproduce(out: Path, n_samples: int = 2000, duration_s: float = 200.0, seed:
     _say(f"Paper-law stick band sweep ({min(n_samples, SWEEP_SAMPLES)} samples per band) ...")
     summary["paper_stick_band_sweep"] = band_sweep(base, min(n_samples, SWEEP_SAMPLES), seed, duration_s)
     summary["elapsed_s"] = time.perf_counter() - t_start
-    with open(out / "summary.json", "w") as f:
-        json.dump(_json_safe(summary), f, indent=2, allow_nan=False)
+    atomic_write_text(out / "summary.json", json.dumps(_json_safe(summary), indent=2, allow_nan=False))
     return summary
 
 
@@ -554,7 +554,12 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--samples = {a.samples} is invalid: must be at least 8")
     if a.duration < 190.0:
         ap.error(f"--duration = {a.duration} is invalid: must be at least 190 s (the switching points are near 184-187 s)")
-    s = reproduce(a.out, a.samples, a.duration, a.seed)
+    try:
+        out_dir(a.out)  # before the runs: an unusable --out fails at once
+        s = reproduce(a.out, a.samples, a.duration, a.seed)
+    except OSError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     for law in LAWS:
         for w in ("10_rad_s", "35_rad_s"):
             d = s["deterministic"][law][w]

@@ -7,6 +7,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._files import save_figure
+
 
 def env_frame(history: NDArray[np.float64], cfg: Any, size: tuple[int, int] = (960, 480)) -> NDArray[np.uint8]:
     """An RGB frame (H, W, 3) of the episode so far.
@@ -80,7 +82,7 @@ def plot_stick_slip_maps(maps: list[Any], path: Any) -> None:
     axs[0][0].legend(loc="lower left", fontsize=7)
     fig.suptitle("Fixed settings held for an episode after a warm-up into stick-slip under the stiff PI drive")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
@@ -110,7 +112,7 @@ def plot_bars(rows: list[dict[str, Any]], path: Any) -> None:
         ax.grid(axis="x", alpha=0.3)
     fig.suptitle("Held-out episodes: mean (IQM for agents over training seeds) with 95 % bootstrap intervals")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
@@ -140,5 +142,5 @@ def plot_traces(results: list[Any], path: Any) -> None:
     axs[0][0].legend(loc="upper right", fontsize=7)
     axs[-1][0].set_xlabel("time in episode (s)")
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     plt.close(fig)

@@ -64,6 +64,8 @@ from typing import Any
 
 import numpy as np
 
+from stickslip._files import OutputError, append_text, atomic_write_bytes, atomic_write_text, out_dir, sub_dir
+
 CONFIGS = Path(__file__).parent / "configs"
 ALGOS = ("ppo", "sac")
 #: The scenario whose PPO agents are the generalist, evaluated everywhere.
@@ -83,6 +85,24 @@ def _finished(run_dir: Path) -> bool:
         return "finished" in json.loads((run_dir / "run.json").read_text())
     except (OSError, ValueError):
         return False
+
+
+def _cached(path: Path) -> Any:
+    """The JSON document cached at ``path``, or None if there is none or it cannot be read (a
+    half-written or damaged file: a warning, and the work is done again)."""
+    if not path.exists():
+        return None
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as e:
+        print(f"stickslip.training.benchmark: warning: ignoring the unreadable cache file {path} ({e}); "
+              "redoing its work", file=sys.stderr)
+        return None
+    if not isinstance(doc, dict):
+        print(f"stickslip.training.benchmark: warning: ignoring the cache file {path} (not a JSON object); "
+              "redoing its work", file=sys.stderr)
+        return None
+    return doc
 
 
 def _json_safe(x: Any) -> Any:
@@ -297,6 +317,14 @@ def run_ray(tasks: list[Task], bar: Any, log: Callable[[str], None], max_cpus: i
 
 
 def main(argv: list[str] | None = None) -> int:
+    try:
+        return _main(argv)
+    except OSError as e:  # an unusable --out or --models, a file that cannot be written
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+def _main(argv: list[str] | None) -> int:
     ap = argparse.ArgumentParser(prog="python -m stickslip.training.benchmark", description=__doc__.splitlines()[0])
     ap.add_argument("--suite", default="all", help="'all' or scenario names, comma-separated (e.g. DeepWell,Telemetry)")
     ap.add_argument("--seeds", type=int, default=5, help="training seeds per algorithm (default 5)")
@@ -336,8 +364,10 @@ def main(argv: list[str] | None = None) -> int:
             print("stickslip.training.benchmark: Ray is not installed (pip install 'stickslip[ray]' for parallel runs): "
                   "running every task serially in this process", file=sys.stderr)
             serial = True
-    a.out.mkdir(parents=True, exist_ok=True)
-    logf = open(a.out / "benchmark.log", "a")
+    out_dir(a.out)
+    if a.models is not None:
+        out_dir(a.models)
+    logf = append_text(a.out / "benchmark.log")
 
     from tqdm.auto import tqdm
 
@@ -366,9 +396,7 @@ def main(argv: list[str] | None = None) -> int:
             doc, logs = out
             for m in logs:
                 log(m)
-            path = a.out / n / "tuning.json"
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps(doc, indent=1))
+            atomic_write_text(sub_dir(a.out / n) / "tuning.json", json.dumps(doc, indent=1))
             tunings[n] = doc
         return done
 
@@ -376,11 +404,12 @@ def main(argv: list[str] | None = None) -> int:
         def done(out: tuple[Any, Any]) -> None:
             files, _ = out
             run = a.out / "runs" / n / f"{algo}_s{s}"
+            if run.is_symlink():
+                raise OutputError(f"{run} is a symbolic link: refusing to write through it")
             shutil.rmtree(run, ignore_errors=True)  # an unfinished earlier attempt
             # run.json last: it marks the run as finished
             for rel in sorted(files, key=lambda f: f == "run.json"):
-                (run / rel).parent.mkdir(parents=True, exist_ok=True)
-                (run / rel).write_bytes(files[rel])
+                atomic_write_bytes(sub_dir((run / rel).parent) / Path(rel).name, files[rel])
             log(f"trained {algo} seed {s} on {n}")
         return done
 
@@ -389,15 +418,14 @@ def main(argv: list[str] | None = None) -> int:
             doc, logs = out
             for m in logs:
                 log(m)
-            (a.out / n).mkdir(parents=True, exist_ok=True)
-            (a.out / n / "results.json").write_text(json.dumps(doc))
+            atomic_write_text(sub_dir(a.out / n) / "results.json", json.dumps(doc))
             evals[n] = doc
         return done
 
     for n in names:
-        path = a.out / n / "tuning.json"
-        if path.exists():
-            tunings[n] = json.loads(path.read_text())
+        doc = _cached(a.out / n / "tuning.json")
+        if doc is not None:
+            tunings[n] = doc
         else:
             tasks.append(Task(f"tune {n}", me.tune_task, (n, a.validation), EVAL_CPUS, tuned(n)))
     steps = {"ppo": a.ppo_steps, "sac": a.sac_steps}
@@ -407,9 +435,9 @@ def main(argv: list[str] | None = None) -> int:
                           (algo, n, s, steps[algo], cfg_file.read_text(), str(cfg_file), command),
                           TRAIN_CPUS, trained(algo, n, s)))
     for n in names:
-        path = a.out / n / "results.json"
-        if path.exists():
-            evals[n] = json.loads(path.read_text())
+        doc = _cached(a.out / n / "results.json")
+        if doc is not None:
+            evals[n] = doc
             continue
         runs = eval_runs(n, algos, a.seeds)
         models: list[Any] = []
@@ -454,13 +482,12 @@ def main(argv: list[str] | None = None) -> int:
     if a.models is not None:
         for algo, n, s in jobs:
             run = a.out / "runs" / n / f"{algo}_s{s}"
-            dst = a.models / n / f"{algo}_s{s}"
-            dst.mkdir(parents=True, exist_ok=True)
+            dst = sub_dir(sub_dir(a.models / n) / f"{algo}_s{s}")
             for f in ("best_model.zip", "model.zip", "run.json"):
                 if f == "model.zip" and (run / "best_model.zip").exists():
                     continue
                 if (run / f).exists():
-                    shutil.copy2(run / f, dst / f)
+                    atomic_write_bytes(dst / f, (run / f).read_bytes())
     paths = write_leaderboard({n: evals[n] for n in names}, {n: tunings[n] for n in names}, a.out)
     log(f"leaderboard: {paths['markdown']}")
     print(paths["markdown"].read_text())

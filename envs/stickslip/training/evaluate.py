@@ -45,6 +45,7 @@ import numpy as np
 
 import stickslip
 from stickslip import controllers as ctl
+from stickslip._files import out_dir
 from stickslip.controllers import BASELINES, Controller, baseline
 from stickslip.env import DRIVE_MODES, EnvConfig, TopDrive, make_config
 from stickslip.evaluation import (
@@ -254,7 +255,13 @@ def run_config(model: Path) -> EnvConfig | None:
     path = Path(model).parent / "run.json"
     if not path.is_file():
         return None
-    run = json.loads(path.read_text())
+    try:
+        run = json.loads(path.read_text())
+    except ValueError as e:
+        raise ValueError(f"{path}: not valid JSON ({e}): a run.json as stickslip.training.train writes it") from e
+    if not isinstance(run, dict):
+        raise ValueError(f"{path}: must hold a JSON object (a run.json as stickslip.training.train writes it), "
+                         f"not a {type(run).__name__}")
     if run.get("env_id") and run.get("env_kwargs") is not None:
         from stickslip.scenarios import env_config
 
@@ -397,8 +404,9 @@ def main(argv: list[str] | None = None) -> int:
         if not isinstance(kw, dict):
             raise ValueError(f"--env-kwargs = {a.env_kwargs!r} must be a JSON object")
         cfg = env_config(a.env or stickslip.ENV_ID, kw) if a.env or kw else None
+        out_dir(a.out)  # before the episodes: an unusable --out fails at once
         run(a.items, a.out, a.episodes, a.speed, a.wob, config=cfg, with_map=not a.no_map, allow_pickle=a.allow_pickle)
-    except (ValueError, TypeError, FileNotFoundError) as e:
+    except (ValueError, TypeError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     return 0

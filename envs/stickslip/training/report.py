@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from stickslip._files import atomic_write_text, save_figure
+
 #: Leaderboard columns: key, label, scale, unit.
 COLUMNS: tuple[tuple[str, str, float, str], ...] = (
     ("severity_index", "severity (steady)", 1.0, ""),
@@ -144,7 +146,7 @@ def _pareto(name: str, rows: list[dict[str, Any]], tuning: dict[str, Any], path:
     ax.legend(fontsize=6, loc="lower left")
     ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
@@ -177,7 +179,7 @@ def _hardest(name: str, doc: dict[str, Any], rows: list[dict[str, Any]], path: P
     axs[-1, 0].set_xlabel("time in episode (s)")
     fig.suptitle(f"{name}: the hardest episodes", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     plt.close(fig)
 
 
@@ -224,8 +226,8 @@ def write_leaderboard(evals: dict[str, dict[str, Any]], tunings: dict[str, dict[
         md += ["", f"![Pareto]({pareto.name}) ![hardest]({hard.name})", "", f"![map]({smap.name})", ""]
     md[4:4] = ["## In one sentence per scenario", ""] + [f"* {s}" for s in sentences] + [""]
     paths = {"markdown": out / "leaderboard.md", "json": out / "leaderboard.json"}
-    paths["markdown"].write_text("\n".join(md) + "\n")
-    paths["json"].write_text(json.dumps(_safe(doc), indent=1))
+    atomic_write_text(paths["markdown"], "\n".join(md) + "\n")
+    atomic_write_text(paths["json"], json.dumps(_safe(doc), indent=1))
     return paths
 
 

@@ -36,6 +36,7 @@ import numpy as np
 import yaml
 
 import stickslip
+from stickslip._files import atomic_write_text, out_dir
 from stickslip.env import REWARD_FNS, EnvConfig
 from stickslip.env import reward_fn_named as reward_named
 from stickslip.evaluation import TRAIN_SEED_MAX, validation_seeds
@@ -165,8 +166,7 @@ def train(
                          f"({sorted(REWARD_FNS)}): a run records its reward by name")
     reward_named(reward_name)  # an unknown name fails here
     threads = set_torch_threads(torch_threads)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = out_dir(out)
 
     env = VecMonitor(DrillStringVecEnv(n_envs, config=cfg, reward_fn=reward_name))
     # the same validation episodes at every evaluation, so that "best" is not picked on noise
@@ -191,7 +191,7 @@ def train(
         "versions": versions(),
         "started": time.strftime("%Y-%m-%d %H:%M:%S"),
     }
-    (out / "config.yaml").write_text(yaml.safe_dump({env_id: hp}))
+    atomic_write_text(out / "config.yaml", yaml.safe_dump({env_id: hp}))
     callbacks = CallbackList([
         CheckpointCallback(max(checkpoint_freq // n_envs, 1), str(out / "checkpoints"), name_prefix=algo),
         EvalCallback(eval_env, n_eval_episodes=n_eval_episodes, eval_freq=max(eval_freq // n_envs, 1),
@@ -200,7 +200,7 @@ def train(
     final = out / "model.zip"
     t0 = time.perf_counter()
     try:
-        (out / "run.json").write_text(json.dumps(run, indent=1, default=str))
+        atomic_write_text(out / "run.json", json.dumps(run, indent=1, default=str))
         model.learn(total_timesteps=total, callback=callbacks, progress_bar=progress_bar, tb_log_name=algo)
     except KeyboardInterrupt:
         model.save(final)
@@ -213,7 +213,7 @@ def train(
     run["finished"] = time.strftime("%Y-%m-%d %H:%M:%S")
     run["train_seconds"] = time.perf_counter() - t0
     run["num_timesteps"] = int(model.num_timesteps)
-    (out / "run.json").write_text(json.dumps(run, indent=1, default=str))
+    atomic_write_text(out / "run.json", json.dumps(run, indent=1, default=str))
     return final
 
 
