@@ -141,8 +141,10 @@ class DrillString:
     """A lumped inertia at the bit node, kg·m² (0 in the paper)."""
 
     def __post_init__(self) -> None:
-        if not isinstance(self.sections, (str, bytes)) and hasattr(self.sections, "__iter__"):
-            object.__setattr__(self, "sections", tuple(self.sections))
+        if isinstance(self.sections, (str, bytes)) or not hasattr(self.sections, "__iter__"):
+            raise TypeError(f"sections must be a sequence of stickslip.Section, got {self.sections!r} "
+                            f"({type(self.sections).__name__})")
+        object.__setattr__(self, "sections", tuple(self.sections))
         for i, s in enumerate(self.sections):
             if not isinstance(s, Section):
                 raise TypeError(f"sections[{i}] must be a stickslip.Section, got {s!r}")

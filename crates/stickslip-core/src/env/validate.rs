@@ -253,6 +253,34 @@ impl EnvConfig {
                 format!("{most} elements (of {el} m) are more than {MAX_ELEMENTS}"),
             ));
         }
+        // what an episode can draw must be stable with dt_s: the pipe keeps its element length
+        // (n = max(1, round-half-even(L / el)) elements, as `stickslip.env.episode_config` builds
+        // it). For each element count n the range can give, its shortest elements are those of the
+        // shortest pipe with n elements: p0 for the first count, else (n - 1/2) el (the infimum, a
+        // conservative bound); those strings are checked, at most the first and last 256 counts
+        // (beyond, the elements are within 0.2 % of el, the fixed string's, which is checked).
+        let n_of = |l: f64| ((l / el).round_ties_even() as usize).max(1);
+        let (n0, n1) = (n_of(p0), n_of(p1));
+        let counts: Vec<usize> =
+            if n1 - n0 < 512 { (n0..=n1).collect() } else { (n0..n0 + 256).chain(n1 - 255..=n1).collect() };
+        let draws = counts.into_iter().map(|n| (if n == n0 { p0 } else { (n as f64 - 0.5) * el }, n));
+        for (length, n) in draws {
+            let mut string = self.string.clone();
+            string.sections[0].length_m = length;
+            string.sections[0].n_elements = n;
+            let frame = Frame::FreeTop { inertia_kg_m2: self.drive.inertia_kg_m2 };
+            StringModel::validate(&string, self.alpha_per_s, self.beta_s, self.dt_s, frame).map_err(|e| {
+                Error::invalid(
+                    "pipe_length_range_m",
+                    length,
+                    format!(
+                        "an episode of this range can draw a first section of {length} m in {n} elements ({} m \
+                         each), which fails: {e}; narrow the range or lower dt_s",
+                        length / n as f64
+                    ),
+                )
+            })?;
+        }
         Ok(())
     }
 
@@ -267,10 +295,27 @@ impl EnvConfig {
             100.0,
             &format!("and >= sensor_noise_scale_range[0] = {n0}"),
         )?;
-        check::within("surface_speed_noise_rad_s", self.surface_speed_noise_rad_s, 0.0, SPEED_MAX_RAD_S, "rad/s")?;
-        check::within("surface_torque_noise_nm", self.surface_torque_noise_nm, 0.0, TORQUE_LIMIT_NM.1, "N*m")?;
-        check::within("wob_noise_n", self.wob_noise_n, 0.0, WOB_MAX_N, "N")?;
-        check::within("downhole_noise_rad_s", self.downhole_noise_rad_s, 0.0, SPEED_MAX_RAD_S, "rad/s")
+        let levels = [
+            ("surface_speed_noise_rad_s", self.surface_speed_noise_rad_s, SPEED_MAX_RAD_S, "rad/s"),
+            ("surface_torque_noise_nm", self.surface_torque_noise_nm, TORQUE_LIMIT_NM.1, "N*m"),
+            ("wob_noise_n", self.wob_noise_n, WOB_MAX_N, "N"),
+            ("downhole_noise_rad_s", self.downhole_noise_rad_s, SPEED_MAX_RAD_S, "rad/s"),
+        ];
+        for (name, level, max, unit) in levels {
+            check::within(name, level, 0.0, max, unit)?;
+            // an episode's level is level * its factor, at most the top of the range
+            if level * n1 > max {
+                return Err(Error::invalid(
+                    "sensor_noise_scale_range[1]",
+                    n1,
+                    format!(
+                        "an episode's {name} = {level} * factor must be <= {max} {unit}: the factor at most {}",
+                        max / level
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 }
 

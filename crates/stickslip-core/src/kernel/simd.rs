@@ -139,7 +139,18 @@ pub fn simd() -> Result<Simd> {
         return Ok(s);
     }
     static PATH: OnceLock<Result<Simd>> = OnceLock::new();
-    PATH.get_or_init(|| Simd::from_name(&std::env::var(SIMD_ENV).unwrap_or_default())).clone()
+    PATH.get_or_init(|| match std::env::var_os(SIMD_ENV) {
+        None => Simd::from_name(""),
+        Some(v) => match v.into_string() {
+            Ok(v) => Simd::from_name(&v),
+            Err(v) => Err(Error::invalid(
+                SIMD_ENV,
+                f64::NAN,
+                format!("{v:?} is not UTF-8: use one of auto, scalar, avx2, avx512"),
+            )),
+        },
+    })
+    .clone()
 }
 #[cfg(test)]
 mod tests {
