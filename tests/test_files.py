@@ -45,6 +45,11 @@ def test_an_atomic_write_replaces_a_planted_link_and_leaves_its_target():
         (out / "sub").symlink_to(Path(d))
         with pytest.raises(_files.OutputError, match="symbolic link"):
             _files.sub_dir(out / "sub")
+        (out / "runs").mkdir()
+        (out / "runs" / "planted").symlink_to(Path(d))
+        with pytest.raises(_files.OutputError, match="planted' is a symbolic link"):
+            _files.sub_dir(out / "runs" / "planted" / "ppo_s0", root=out)
+        assert _files.sub_dir(out / "runs" / "fresh" / "ppo_s0", root=out).is_dir()
         (out / "log").symlink_to(target)
         with pytest.raises(_files.OutputError, match="symbolic link"):
             _files.append_text(out / "log")

@@ -46,11 +46,19 @@ def out_dir(path: str | os.PathLike[str]) -> Path:
     return p
 
 
-def sub_dir(path: str | os.PathLike[str]) -> Path:
-    """A folder inside an output folder, created if missing; never a symbolic link."""
+def sub_dir(path: str | os.PathLike[str], root: str | os.PathLike[str] | None = None) -> Path:
+    """A folder inside an output folder, created if missing; never a symbolic link, nor is any
+    folder between it and ``root`` (the output folder; default: its parent only is trusted)."""
     p = Path(path)
-    if p.is_symlink():
-        raise OutputError(f"{str(p)!r} is a symbolic link: refusing to write through it")
+    chain = [p]
+    if root is not None:
+        r = Path(root)
+        if r not in p.parents:
+            raise OutputError(f"{str(p)!r} is not inside {str(r)!r}")
+        chain = [q for q in [p, *p.parents] if q != r and r in q.parents]
+    for q in chain:
+        if q.is_symlink():
+            raise OutputError(f"{str(q)!r} is a symbolic link: refusing to write through it")
     if p.exists() and not p.is_dir():
         raise OutputError(f"{str(p)!r} exists and is not a folder")
     try:

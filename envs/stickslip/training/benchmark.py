@@ -411,7 +411,7 @@ def _main(argv: list[str] | None) -> int:
             shutil.rmtree(run, ignore_errors=True)  # an unfinished earlier attempt
             # run.json last: it marks the run as finished
             for rel in sorted(files, key=lambda f: f == "run.json"):
-                atomic_write_bytes(sub_dir((run / rel).parent) / Path(rel).name, files[rel])
+                atomic_write_bytes(sub_dir((run / rel).parent, root=a.out) / Path(rel).name, files[rel])
             log(f"trained {algo} seed {s} on {n}")
         return done
 
