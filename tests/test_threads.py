@@ -102,7 +102,11 @@ MC_CHILD = textwrap.dedent("""
     def run():
         t0 = time.perf_counter()
         try:
-            ss.monte_carlo(ss.Params(duration_s=4000.0), n_samples=512, record_every=1000)
+            if sys.argv[1] == "monte_carlo":
+                ss.monte_carlo(ss.Params(duration_s=4000.0), n_samples=512, record_every=1000)
+            else:  # the eigen-solution runs abandonably: the call returns, its thread finishes alone
+                s = ss.Section(length_m=1000.0, outer_diameter_m=0.127, inner_diameter_m=0.095, n_elements=2500)
+                ss.natural_frequencies(ss.DrillString(sections=(s,)))
             result["how"] = "finished"
         except KeyboardInterrupt:
             result["how"] = "KeyboardInterrupt"
@@ -123,13 +127,14 @@ MC_CHILD = textwrap.dedent("""
 """)
 
 
-def test_ctrl_c_cancels_a_monte_carlo_running_off_the_main_thread():
-    r = subprocess.run([sys.executable, "-c", MC_CHILD], capture_output=True, text=True, timeout=180, cwd=ROOT,
+@pytest.mark.parametrize("case", ["monte_carlo", "modes"])
+def test_ctrl_c_cancels_a_long_call_running_off_the_main_thread(case):
+    r = subprocess.run([sys.executable, "-c", MC_CHILD, case], capture_output=True, text=True, timeout=180, cwd=ROOT,
                        env=dict(os.environ, RAYON_NUM_THREADS="2"),
                        preexec_fn=lambda: __import__("signal").signal(2, __import__("signal").SIG_DFL))
     assert r.returncode == 0, r.stderr[-3000:]
     assert "main thread KeyboardInterrupt" in r.stdout, r.stdout + r.stderr[-2000:]
     line = r.stdout.split("worker ")[1].split()
     assert line[:2] == ["KeyboardInterrupt", "ended"], r.stdout
-    # the uninterrupted run takes minutes; the worker ended within 2 s of the signal
+    # the uninterrupted runs take far longer (the Monte Carlo ~45 s); the worker ended within 2 s of the signal
     assert float(line[2]) < 2.0, r.stdout

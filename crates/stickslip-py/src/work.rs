@@ -183,6 +183,7 @@ pub fn run_abandonable<T: Send + 'static>(
     py: Python<'_>,
     f: impl FnOnce() -> core::Result<T> + Send + 'static,
 ) -> PyResult<T> {
+    let sigints = watch_sigints(py);
     let (tx, rx) = mpsc::channel();
     std::thread::spawn(move || {
         let r = catch_unwind(AssertUnwindSafe(f));
@@ -199,7 +200,14 @@ pub fn run_abandonable<T: Send + 'static>(
             Err(mpsc::RecvTimeoutError::Disconnected) => {
                 return Err(panicked(py, "the worker thread ended without a result"))
             }
-            Err(mpsc::RecvTimeoutError::Timeout) => py.check_signals()?,
+            Err(mpsc::RecvTimeoutError::Timeout) => {
+                if sigints.is_some_and(|n| SIGINTS.load(Ordering::SeqCst) != n) {
+                    return Err(PyKeyboardInterrupt::new_err(
+                        "the process received SIGINT (Ctrl-C): this call, running off the main thread, was abandoned",
+                    ));
+                }
+                py.check_signals()?
+            }
         }
     }
 }
