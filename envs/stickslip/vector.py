@@ -24,6 +24,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from . import _native
+from ._exclusive import exclusive
 from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, episode_config, make_config, reward_fn_named
 
 #: The info columns of a rendered frame's history row (after its time).
@@ -264,6 +265,7 @@ class DrillStringVectorEnv(VectorEnv):
 
         return tuple(env_frame(np.array(h), self.config) for h in self._history)
 
+    @exclusive
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None):
         n = self.num_envs
         seeds = _seed_list(seed, n)
@@ -288,6 +290,7 @@ class DrillStringVectorEnv(VectorEnv):
         self._add_warm(infos, have)
         return self._b.obs.copy(), infos
 
+    @exclusive
     def step(self, actions: Any):
         if not self._ready:
             raise RuntimeError("call reset() before step()")
@@ -474,7 +477,9 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.n < 2:
         ap.error(f"--n = {a.n} is invalid: must be at least 2")
-    a.out.mkdir(parents=True, exist_ok=True)
+    from ._files import atomic_write_text, out_dir
+
+    out_dir(a.out)
     maps = [stick_slip_map(EnvConfig(drive=TopDrive(mode=m)), a.n, a.n) for m in DRIVE_MODES]  # type: ignore[arg-type]
     plot_stick_slip_maps(maps, a.out / "stick_slip_map.png")
     doc = {
@@ -487,7 +492,7 @@ def main(argv: list[str] | None = None) -> int:
         }
         for m in maps
     }
-    (a.out / "stick_slip_map.json").write_text(json.dumps(doc, indent=1))
+    atomic_write_text(a.out / "stick_slip_map.json", json.dumps(doc, indent=1))
     for m in maps:
         print(f"{m.drive_mode:16s} cells with stick-slip: {m.stick_slip_share:.0%}")
     print(f"wrote {a.out / 'stick_slip_map.png'}")

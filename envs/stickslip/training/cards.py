@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from stickslip._files import atomic_write_text
 from stickslip.training import zoo
 from stickslip.training.benchmark import GENERALIST
 from stickslip.training.report import COLUMNS, fmt_cell
@@ -233,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
             if not path.is_file() or path.read_text() != text:
                 stale.append(str(path))
         else:
-            path.write_text(text)
+            atomic_write_text(path, text)
     if a.check:
         if stale:
             print(f"{len(stale)} model cards are not what `python -m stickslip.training.cards` generates: "

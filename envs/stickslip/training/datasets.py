@@ -36,6 +36,8 @@ from typing import Any
 
 import numpy as np
 
+from stickslip._files import out_dir
+
 #: The namespace of the datasets' ids.
 NAMESPACE = "stickslip"
 #: Where the committed tuning of each scenario is (``<Scenario>_tuning.json``).
@@ -162,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
         if kw is not None and not isinstance(kw, dict):
             raise ValueError(f"--env-kwargs = {a.env_kwargs!r} must be a JSON object")
         if a.out is not None:
-            a.out.mkdir(parents=True, exist_ok=True)
+            out_dir(a.out)
             os.environ["MINARI_DATASETS_PATH"] = str(a.out.resolve())
         import minari
 
@@ -176,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
                 minari.delete_dataset(did)
             ds = collect(name, n, policy, cfg, a.episodes, what)
             print(f"{did}: {ds.total_episodes} episodes, {ds.total_steps} steps")
-    except (ValueError, TypeError, FileNotFoundError, json.JSONDecodeError) as e:
+    except (ValueError, TypeError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     return 0

@@ -45,6 +45,7 @@ import numpy as np
 
 import stickslip
 from stickslip import controllers as ctl
+from stickslip._files import out_dir
 from stickslip.controllers import BASELINES, Controller, baseline
 from stickslip.env import DRIVE_MODES, EnvConfig, TopDrive, make_config
 from stickslip.evaluation import (
@@ -256,7 +257,10 @@ def load_run(model: Path) -> dict[str, Any] | None:
     path = Path(model).parent / "run.json"
     if not path.is_file():
         return None
-    run = json.loads(path.read_text())
+    try:
+        run = json.loads(path.read_text())
+    except ValueError as e:
+        raise ValueError(f"{path} is not a run.json (not valid JSON: {e})") from e
     if not isinstance(run, dict):
         raise ValueError(f"{path} is not a run.json (not a JSON object)")
     run["config_path"] = resolve(run.get("config_file"))
@@ -412,8 +416,9 @@ def main(argv: list[str] | None = None) -> int:
         if not isinstance(kw, dict):
             raise ValueError(f"--env-kwargs = {a.env_kwargs!r} must be a JSON object")
         cfg = env_config(a.env or stickslip.ENV_ID, kw) if a.env or kw else None
+        out_dir(a.out)  # before the episodes: an unusable --out fails at once
         run(a.items, a.out, a.episodes, a.speed, a.wob, config=cfg, with_map=not a.no_map, allow_pickle=a.allow_pickle)
-    except (ValueError, TypeError, FileNotFoundError) as e:
+    except (ValueError, TypeError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     return 0

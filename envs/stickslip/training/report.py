@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from stickslip._files import atomic_write_text, out_dir, save_figure
+
 #: Leaderboard columns: key, label, scale, unit.
 COLUMNS: tuple[tuple[str, str, float, str], ...] = (
     ("severity_index", "severity (steady)", 1.0, ""),
@@ -198,7 +200,7 @@ def _pareto(name: str, rows: list[dict[str, Any]], tuning: dict[str, Any], path:
                            subsequent_indent=" " * 5) for r in rows]
     key.text(0.0, 1.0, "rank (* agent): controller\n\n" + "\n".join(lines), va="top", ha="left", fontsize=6.5,
              family="monospace", transform=key.transAxes)
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
@@ -231,7 +233,7 @@ def _hardest(name: str, doc: dict[str, Any], rows: list[dict[str, Any]], path: P
     axs[-1, 0].set_xlabel("time in episode (s)")
     fig.suptitle(f"{name}: the hardest episodes", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     plt.close(fig)
 
 
@@ -383,7 +385,7 @@ def _profile_plot(agg: dict[str, Any], path: Path) -> None:
     ax.set_title(f"Performance profiles over {len(agg['scenarios'])} scenarios (agents solid, tuned baselines dashed; "
                  "95 % stratified-bootstrap bands)", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
@@ -488,8 +490,8 @@ def write_leaderboard(evals: dict[str, dict[str, Any]], tunings: dict[str, dict[
     at = 6 if provenance else 4
     md[at:at] = head + aggregate_markdown(agg, profile.name if agg["profile"] else None)
     paths = {"markdown": out / "leaderboard.md", "json": out / "leaderboard.json"}
-    paths["markdown"].write_text("\n".join(md) + "\n")
-    paths["json"].write_text(json.dumps(_safe(doc), indent=1))
+    atomic_write_text(paths["markdown"], "\n".join(md) + "\n")
+    atomic_write_text(paths["json"], json.dumps(_safe(doc), indent=1))
     return paths
 
 
@@ -552,7 +554,7 @@ def main(argv: list[str] | None = None) -> int:
     prov = {"measured_at": a.measured_at or old.get("measured_at", "unknown"),
             "command": a.command if a.command is not None else old.get("command", ""),
             "written_at": commit or "unknown", "written_by": "python -m stickslip.training.report"}
-    a.out.mkdir(parents=True, exist_ok=True)
+    out_dir(a.out)
     paths = write_leaderboard(evals, tunings, a.out, provenance=prov, map_shares=shares)
     print(f"wrote {paths['markdown']} and {paths['json']}")
     return 0

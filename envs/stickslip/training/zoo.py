@@ -30,6 +30,8 @@ from typing import Any
 
 import yaml
 
+from stickslip._files import atomic_write_text
+
 #: The default folder of the layout, beside the agents.
 ZOO = "rl_zoo3"
 
@@ -94,7 +96,7 @@ def write(models: Path, out: Path | None = None, check: bool = False) -> list[st
                 stale.append(str(p))
                 if not check:
                     p.parent.mkdir(parents=True, exist_ok=True)
-                    p.write_text(text)
+                    atomic_write_text(p, text)
     return stale
 
 
