@@ -3,15 +3,17 @@
 This file is not published (``exclude_docs`` in ``mkdocs.yml``); ``tests/test_docs.py`` imports it.
 
 * **Generated tables and values.** The defaults (``stickslip._native.DEFAULTS``), the
-  scenarios (``stickslip.SCENARIOS``) and the exported name tables (``OBS_DIMS``,
-  ``OBSERVATIONS``, ``DRIVE_MODES``, ``STICK_LAWS``, ``INFO_KEYS``, ``EPISODE_KEYS``) are
+  scenarios (``stickslip.SCENARIOS``) and the exported tables (``OBS_DIMS``,
+  ``OBSERVATIONS``, ``OBSERVATION_TABLE``, ``OBSERVATION_ENTRIES``, ``DRIVE_MODES``,
+  ``DRIVE_MODE_TABLE``, ``STICK_LAWS``, ``INFO_KEYS``, ``EPISODE_KEYS``) are
   written once, in the code; the pages name what they show and this hook fills it in at
   build time, so no page keeps a copy that can drift:
 
   - a line ``<!-- gen: NAME ARGS -->`` is replaced by the table :data:`GENERATORS` makes
     (``fields EnvConfig``, ``env-card stickslip/Paper-v0``, ``scenarios``,
-    ``scenario-fields DeepWell``, ``history DeepWell``, ``observations``, ``info-keys``, ``episode-keys``,
-    ``options simulate``);
+    ``scenario-fields DeepWell``, ``history DeepWell``, ``observations``, ``observation-entries full``
+    (``observation-entries telemetry downhole``: the surface entries in one row), ``drive-modes``, ``info-keys``,
+    ``episode-keys``, ``options simulate``);
   - ``{{ EnvConfig.warmup_s }}`` (a dotted path into ``DEFAULTS``),
     ``{{ scenario DeepWell.wob_min_n }}`` (a scenario's field), ``{{ derived stability_limit_ms }}``
     (a number computed from the defaults) or ``{{ const evaluation.SUPPRESS_WINDOW_S }}`` (a module
@@ -25,10 +27,11 @@ This file is not published (``exclude_docs`` in ``mkdocs.yml``); ``tests/test_do
   the per-attribute entries of every configuration dataclass (whose defaults are expressions
   reading ``DEFAULTS``) by one table of every field with its value, unit, allowed values and
   meaning. The unit comes from the field's name (the house rule: ``_m``, ``_rad_s``, ...) or
-  its docstring; the allowed values from the exported name lists (``DRIVE_MODES``, ...) or what
-  the docstring states. The core does not export its numeric bounds yet (they live in the
-  ``validate`` code), so where no docstring states one the cell is empty: the range is in the
-  ``InvalidParameterError`` a value outside it raises. The keyword defaults of ``simulate`` and
+  its docstring; the allowed values from the exported name lists (``DRIVE_MODES``, ...), the
+  drive gains' ranges (``DRIVE_MODE_TABLE``) or what the docstring states. The core does not
+  export its other numeric bounds yet (they live in the ``validate`` code), so where no
+  docstring states one the cell is empty: the range is in the ``InvalidParameterError`` a
+  value outside it raises. The keyword defaults of ``simulate`` and
   ``monte_carlo`` (``DEFAULTS["simulate"]``, ...) are tabled under those functions.
 * **Equations offline.** ``pymdownx.arithmatex`` (generic mode) marks ``\\(...\\)`` and
   ``\\[...\\]``; they are converted to MathML here (``latex2mathml``), which browsers render
@@ -208,11 +211,36 @@ def unit(name: str, doc: str = "", value: Any = 0.0) -> str:
 _RANGE = re.compile(r"(must [^.;]*|at most [^.;]*|a pair in \[[^\]]*\])")
 
 
-def allowed(value: Any, doc: str) -> str:
-    """The allowed values: an exported name list, True/False, or what the docstring states."""
+def _unit_md(u: str) -> str:
+    """A unit as the drive table writes it (``1/s^2``, ``-``) for a page (1/s², –)."""
+    return "–" if u in {"-", ""} else u.replace("^2", "²").replace("^3", "³")
+
+
+def _range_md(lo: float, hi: float) -> str:
+    return f"[{fmt(lo, True)}, {fmt(hi, True)}]"
+
+
+@functools.cache
+def drive_params() -> dict[str, tuple[str, str, dict[str, Any]]]:
+    """Every ``TopDrive`` field a drive mode reads (``DRIVE_MODE_TABLE``): field -> (mode,
+    "gain" or "tuning", its row: field, unit, min, max, doc)."""
+    out: dict[str, tuple[str, str, dict[str, Any]]] = {}
+    for spec in _native().DRIVE_MODE_TABLE:
+        for kind in ("gains", "tuning"):
+            for p in spec[kind]:
+                out[p["field"]] = (spec["name"], kind.rstrip("s"), p)
+    return out
+
+
+def allowed(value: Any, doc: str, field: str = "", cls_name: str = "") -> str:
+    """The allowed values: an exported name list, True/False, a drive gain's range
+    (``DRIVE_MODE_TABLE``) or what the docstring states."""
     nat = _native()
     if isinstance(value, bool):
         return "True or False"
+    if cls_name == "TopDrive" and field in drive_params():
+        mode, _, p = drive_params()[field]
+        return f"{_range_md(p['min'], p['max'])} (`DRIVE_MODE_TABLE`, `{mode}`)"
     if isinstance(value, str):
         for table in ("DRIVE_MODES", "OBSERVATIONS", "STICK_LAWS"):
             names = getattr(nat, table, ())
@@ -266,7 +294,8 @@ def fields_table(cls_name: str) -> str:
     for f in dataclasses.fields(cls):
         doc = docs.get(f.name, "")
         value, default = (defaults[f.name], describe(defaults[f.name])) if f.name in defaults else (None, "required")
-        cells.append([f"`{f.name}`", default, unit(f.name, doc, value), allowed(value, doc), _doc_md(doc)])
+        cells.append([f"`{f.name}`", default, unit(f.name, doc, value), allowed(value, doc, f.name, cls_name),
+                      _doc_md(doc)])
     header = ["field", "default", "unit", "allowed", "meaning"]
     if not any(c[3] for c in cells):  # no field states its range: no empty column
         header.pop(3)
@@ -374,14 +403,73 @@ def history(name: str) -> str:
 
 
 def observations_table() -> str:
-    """The observation kinds (``OBSERVATIONS``) and their lengths (``OBS_DIMS``, ``OBS_BOUND``)."""
+    """The observation kinds (``OBSERVATION_TABLE``) and their lengths (``OBS_DIMS``, ``OBS_BOUND``)."""
     nat = _native()
     b = fmt(float(nat.OBS_BOUND))
-    rows = ["| `observation` | entries | downhole entries | space |", "|---|---|---|---|"]
-    for name in nat.OBSERVATIONS:
+    rows = ["| `observation` | what | entries | downhole entries | space |", "|---|---|---|---|---|"]
+    for spec in nat.OBSERVATION_TABLE:
+        name = spec["name"]
         n = nat.OBS_DIMS[name]
-        rows.append(f'| `"{name}"` | {n} | {n - nat.OBS_BASE_DIM} | `Box(-{b}, {b}, ({n},), float32)` |')
+        rows.append(f'| `"{name}"` | {_doc_md(spec["doc"])} | {n} | {n - nat.OBS_BASE_DIM} | '
+                    f'`Box(-{b}, {b}, ({n},), float32)` |')
     return "\n".join(rows)
+
+
+def _observation_spec(kind: str) -> dict[str, Any]:
+    nat = _native()
+    for spec in nat.OBSERVATION_TABLE:
+        if spec["name"] == kind:
+            return dict(spec)
+    raise KeyError(f"observation-entries {kind!r}: the kinds are {list(nat.OBSERVATIONS)}")
+
+
+def observation_entries(kind: str, *only: str) -> str:
+    """The entries of one observation kind, index by index (``OBSERVATION_ENTRIES``, with each
+    entry's meaning and normaliser from ``OBSERVATION_TABLE``); ``observation-entries KIND
+    downhole`` lists the downhole entries (from ``OBS_BASE_DIM`` on) one by one and the
+    surface entries before them in one row."""
+    spec = _observation_spec(kind)
+    names = _native().OBSERVATION_ENTRIES[kind]
+    entries = spec["entries"]
+    if [e["name"] for e in entries] != list(names):
+        raise ValueError(f"OBSERVATION_TABLE and OBSERVATION_ENTRIES disagree on {kind!r}")
+    if only not in ((), ("downhole",)):
+        raise KeyError(f"observation-entries {kind} {' '.join(only)}: the only option is `downhole`")
+    first = int(_native().OBS_BASE_DIM) if only else 0
+    rows = ["| index | entry | what | normalised by |", "|---|---|---|---|"]
+    if first > 0:
+        surface = _native().OBSERVATION_ENTRIES["surface"]
+        if list(names[:first]) != list(surface[:first]):
+            raise ValueError(f"the first {first} entries of {kind!r} are not those of \"surface\"")
+        rows.append(f'| 0–{first - 1} | {", ".join(f"`{n}`" for n in names[:first])} | as `"surface"` | '
+                    "see [DrillString-v0](drillstring-v0.md#observation-space) |")
+    for i, e in enumerate(entries[first:], first):
+        norm = "–" if e["normalised_by"] == "-" else f'`{e["normalised_by"]}`'
+        rows.append(f'| {i} | `{e["name"]}` | {_doc_md(e["doc"])} | {norm} |')
+    return "\n".join(rows)
+
+
+def drive_modes_table() -> str:
+    """The drive modes (``DRIVE_MODE_TABLE``): a table of the modes (what each is, whether it
+    runs the stiff PI, the state it keeps), then one of their gains and tuning parameters with
+    their ``TopDrive`` field, default and allowed range (with the unit) and meaning."""
+    nat = _native()
+    defaults = nat.DEFAULTS["TopDrive"]
+    modes = ["| `mode` | what | runs the stiff PI (`stiff_*` gains) | state it keeps |", "|---|---|---|---|"]
+    gains = ["| `mode` | field | default | allowed | meaning |", "|---|---|---|---|---|"]
+    for spec in nat.DRIVE_MODE_TABLE:
+        mode = f'`"{spec["name"]}"`'
+        state = ", ".join(f"`{x}`" for x in spec["state"]) or "–"
+        modes.append(f'| {mode} | {_doc_md(spec["doc"])} | {"yes" if spec["inner_stiff_pi"] else "no"} | {state} |')
+        for kind in ("gains", "tuning"):
+            for p in spec[kind]:
+                u = _unit_md(p["unit"])
+                u = unit(p["field"]) if u == "–" else u  # a gain in impedances says so in its name
+                u = "" if u == "–" else " " + u.replace(" (impedances)", "")
+                tag = " (tuning)" if kind == "tuning" else ""
+                gains.append(f'| {mode} | `{p["field"]}`{tag} | `{fmt(defaults[p["field"]])}`{u} | '
+                             f'{_range_md(p["min"], p["max"])}{u} | {_doc_md(p["doc"])} |')
+    return "\n".join(modes) + "\n\n" + "\n".join(gains)
 
 
 def _keys_table(keys: list[str], prefix: str) -> str:
@@ -410,6 +498,8 @@ GENERATORS: dict[str, Callable[..., str]] = {
     "scenario-fields": scenario_fields,
     "history": history,
     "observations": observations_table,
+    "observation-entries": observation_entries,
+    "drive-modes": drive_modes_table,
     "info-keys": info_keys,
     "episode-keys": episode_keys,
 }

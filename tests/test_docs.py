@@ -100,6 +100,59 @@ def test_scenario_and_observation_tables_follow_the_code():
     assert len(hooks.info_keys().splitlines()) == 2 + len(_native.INFO_KEYS)
 
 
+@pytest.mark.parametrize("kind", _native.OBSERVATIONS)
+def test_the_observation_entries_table_lists_every_entry_of_the_export(kind):
+    table = hooks.observation_entries(kind)
+    rows = table.splitlines()[2:]
+    names = _native.OBSERVATION_ENTRIES[kind]
+    assert len(rows) == len(names) == _native.OBS_DIMS[kind]
+    spec = next(o for o in _native.OBSERVATION_TABLE if o["name"] == kind)
+    for i, (row, name, entry) in enumerate(zip(rows, names, spec["entries"])):
+        assert row.startswith(f"| {i} | `{name}` |"), row
+        norm = entry["normalised_by"]
+        assert (f"`{norm}`" if norm != "-" else "–") in row
+    # the downhole form lists the surface entries in one row, then each downhole entry with its index
+    short = hooks.observation_entries(kind, "downhole").splitlines()[2:]
+    base = _native.OBS_BASE_DIM
+    assert all(f"`{n}`" in short[0] for n in names[:base])
+    assert [r.split(" | ")[1] for r in short[1:]] == [f"`{n}`" for n in names[base:]]
+    with pytest.raises(KeyError, match="the kinds are"):
+        hooks.observation_entries("no_such_kind")
+
+
+def test_the_drive_modes_table_lists_every_mode_and_gain_of_the_export():
+    table = hooks.drive_modes_table()
+    lines = table.splitlines()
+    for spec in _native.DRIVE_MODE_TABLE:
+        [head] = [r for r in lines if r.startswith(f'| `"{spec["name"]}"` | {hooks._doc_md(spec["doc"])} |')]
+        assert ("| yes |" in head) == spec["inner_stiff_pi"]
+        for p in spec["gains"] + spec["tuning"]:
+            tag = " (tuning)" if p in spec["tuning"] else ""
+            [row] = [r for r in lines if r.startswith(f'| `"{spec["name"]}"` | `{p["field"]}`{tag} |')]
+            assert f"[{hooks.fmt(p['min'], True)}, {hooks.fmt(p['max'], True)}]" in row
+            assert f"`{hooks.fmt(_native.DEFAULTS['TopDrive'][p['field']])}`" in row
+        for x in spec["state"]:
+            assert f"`{x}`" in head
+    # the API field table of TopDrive gives each gain the table's range in its "allowed" column
+    fields = hooks.fields_table("TopDrive").splitlines()
+    for spec in _native.DRIVE_MODE_TABLE:
+        for p in spec["gains"] + spec["tuning"]:
+            [row] = [r for r in fields if r.startswith(f'| `{p["field"]}` |')]
+            assert f"[{hooks.fmt(p['min'], True)}, {hooks.fmt(p['max'], True)}] (`DRIVE_MODE_TABLE`, `{spec['name']}`)" in row
+
+
+def test_the_env_pages_generate_the_observation_and_drive_tables():
+    page = (ROOT / "docs" / "envs" / "drillstring-v0.md").read_text()
+    assert "<!-- gen: observation-entries full -->" in page and "<!-- gen: drive-modes -->" in page
+    assert "| 0–2 |" not in page, "a hand copy of the observation entries is left"
+    out = hooks.render(page)
+    for name in _native.OBSERVATION_ENTRIES["full"]:
+        assert f"`{name}`" in out
+    scen = hooks.render((ROOT / "docs" / "envs" / "scenarios.md").read_text())
+    for name in _native.OBSERVATION_ENTRIES["telemetry"]:
+        assert f"`{name}`" in scen
+
+
 def test_values_in_the_text():
     assert hooks.render("{{ simulate.paper_stick_band_rad_s }}") == hooks.fmt(
         _native.DEFAULTS["simulate"]["paper_stick_band_rad_s"], True
