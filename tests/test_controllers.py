@@ -252,3 +252,72 @@ def test_bad_config_n_envs_and_observation():
             pol.reset(n)
     with pytest.raises(ValueError, match="observation"):
         pol.predict(np.zeros((2, 5), np.float32))
+
+
+# ----------------------------------------------------------------------------- the drive tables
+
+
+def _spec(mode):
+    return next(d for d in stickslip._native.DRIVE_MODE_TABLE if d["name"] == mode)
+
+
+def test_every_tuned_drive_gain_is_a_gain_of_its_mode_and_every_grid_value_in_its_range():
+    from stickslip import evaluation
+
+    assert set(evaluation.DRIVE_GAIN_GRIDS) <= set(stickslip._native.DRIVE_MODES)
+    assert set(evaluation.DRIVE_GAIN_GRIDS) == {f for f in evaluation.FAMILIES if f in stickslip._native.DRIVE_MODES}
+    for mode, grid in evaluation.DRIVE_GAIN_GRIDS.items():
+        gains = {p["field"]: p for p in _spec(mode)["gains"]}
+        for field, values in grid.items():
+            assert field in gains, f"{mode}: {field} is not one of its gains {sorted(gains)}"
+            assert all(gains[field]["min"] <= v <= gains[field]["max"] for v in values), (mode, field, values)
+        # and the candidates the suite tunes carry exactly those values, on a config the core accepts
+        cands = evaluation.candidates(mode, CFG, stick_slip_hz=0.2)
+        for c in cands:
+            tuning = {p["field"]: p for p in _spec(mode)["tuning"]}
+            for k, v in c.params.items():
+                p = gains.get(k) or tuning[k]
+                assert p["min"] <= v <= p["max"], (mode, k, v)
+        ctrl = evaluation._controller(cands[:1], CFG, 1, "x")
+        ctrl.config(CFG)  # validated in Rust
+
+
+def test_the_grids_are_the_documented_values():
+    from stickslip import evaluation
+
+    assert evaluation.DRIVE_GAIN_GRIDS == {
+        "soft_speed": {"soft_kp_impedances": (0.25, 0.5, 1.0, 2.0)},
+        "z_torque": {"ztorque_kappa": (0.1, 0.25, 0.5, 1.0)},
+        "torque_feedback": {"feedback_gain": (0.1, 0.25, 0.5, 1.0)},
+    }
+    soft = evaluation.candidates("soft_speed", CFG, stick_slip_hz=0.3)
+    assert len(soft) == 9 * 4
+    assert [c.params for c in soft[:4]] == [{"soft_kp_impedances": k, "soft_tuning_hz": 0.3} for k in (0.25, 0.5, 1.0, 2.0)]
+    assert [c.params for c in evaluation.candidates("z_torque", CFG)[:4]] == [{"ztorque_kappa": k} for k in (0.1, 0.25, 0.5, 1.0)]
+
+
+def test_the_command_line_gain_names_are_the_fields_of_their_mode():
+    from stickslip.controllers import drive_fields
+    from stickslip.training import evaluate as EV
+
+    for mode in stickslip._native.DRIVE_MODES:
+        spec = _spec(mode)
+        own = {p["field"] for p in spec["gains"] + spec["tuning"]}
+        assert set(EV.GAIN_NAMES[mode].values()) == own, mode
+        assert own <= drive_fields(mode)
+        stiff = {p["field"] for p in _spec("stiff_pi")["gains"]}
+        assert (stiff <= drive_fields(mode)) == spec["inner_stiff_pi"]
+
+
+def test_a_controller_rejects_a_gain_its_drive_mode_does_not_read():
+    from stickslip.controllers import Controller
+    from stickslip.training import evaluate as EV
+
+    Controller("ok", FixedSetting([0.0, 0.0]), "z_torque", drive={"ztorque_kappa": 0.5, "stiff_kp_impedances": 40.0,
+                                                                   "torque_limit_nm": 3e4})
+    with pytest.raises(ValueError, match=r"feedback_gain.*'z_torque'"):
+        Controller("bad", FixedSetting([0.0, 0.0]), "z_torque", drive={"feedback_gain": 0.5})
+    with pytest.raises(ValueError, match="stiff_kp_impedances"):
+        Controller("bad", FixedSetting([0.0, 0.0]), "soft_speed", drive={"stiff_kp_impedances": 40.0})
+    with pytest.raises(ValueError, match="feedback_gain"):
+        EV.parse_baseline("z_torque:feedback_gain=1")

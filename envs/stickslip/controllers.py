@@ -32,7 +32,8 @@ from typing import Any, TypeGuard
 import numpy as np
 from numpy.typing import NDArray
 
-from .env import DRIVE_MODES, DriveMode, EnvConfig
+from . import _native
+from .env import DRIVE_MODES, DriveMode, EnvConfig, TopDrive
 
 __all__ = ["FixedSetting", "StartupSchedule", "DrillerRule", "Controller", "BASELINES", "baseline", "fixed_sweep"]
 
@@ -78,11 +79,43 @@ class Controller:
     drive: dict[str, float] = dataclasses.field(default_factory=dict)
     """Tuned :class:`~stickslip.TopDrive` fields (e.g. ``{"feedback_gain": 0.5}``)."""
 
+    def __post_init__(self) -> None:
+        if self.drive_mode not in DRIVE_MODES:
+            raise ValueError(f"drive_mode = {self.drive_mode!r}: must be one of {DRIVE_MODES}")
+        allowed = drive_fields(self.drive_mode)
+        bad = sorted(set(self.drive) - allowed)
+        if bad:
+            raise ValueError(f"{self.name}: drive field(s) {bad} are not read by drive mode {self.drive_mode!r} "
+                             f"(its fields: {sorted(allowed)}; stickslip._native.DRIVE_MODE_TABLE)")
+
     def config(self, base: EnvConfig) -> EnvConfig:
         """``base`` with this controller's drive mode and drive fields."""
         if base.drive.mode == self.drive_mode and not self.drive:
             return base
         return dataclasses.replace(base, drive=dataclasses.replace(base.drive, mode=self.drive_mode, **self.drive))
+
+
+def drive_mode_spec(mode: str) -> dict[str, Any]:
+    """The row of ``stickslip._native.DRIVE_MODE_TABLE`` of a drive mode (its gains and tuning
+    parameters with their ranges); ValueError for an unknown mode."""
+    for spec in _native.DRIVE_MODE_TABLE:
+        if spec["name"] == mode:
+            return dict(spec)
+    raise ValueError(f"unknown drive mode {mode!r}: must be one of {DRIVE_MODES}")
+
+
+def drive_fields(mode: str) -> frozenset[str]:
+    """The :class:`~stickslip.TopDrive` fields (besides ``mode``) that drive mode ``mode`` reads,
+    from ``DRIVE_MODE_TABLE``: its own gains and tuning parameters, the stiff PI's gains if it
+    runs the stiff PI, and the fields no mode owns (the drive's inertia, torque limit, ...)."""
+    owned = {p["field"]: s for s in _native.DRIVE_MODE_TABLE for p in s["gains"] + s["tuning"]}
+    spec = drive_mode_spec(mode)
+    stiff = drive_mode_spec("stiff_pi")
+    mine = {p["field"] for p in spec["gains"] + spec["tuning"]}
+    if spec["inner_stiff_pi"]:
+        mine |= {p["field"] for p in stiff["gains"]}
+    shared = {f.name for f in dataclasses.fields(TopDrive)} - {"mode"} - set(owned)
+    return frozenset(mine | shared)
 
 
 #: The baseline names: fixed speed and WOB under the stiff drive, and each top-drive mode.

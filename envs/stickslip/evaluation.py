@@ -503,14 +503,35 @@ FAMILIES: tuple[str, ...] = ("fixed", *(m for m in DRIVE_MODES if m != "stiff_pi
 SETPOINT_FAMILIES: tuple[str, ...] = tuple(f for f in FAMILIES if f == "fixed" or f in DRIVE_MODES)
 
 
+#: The drive families' own search grids: the :class:`~stickslip.TopDrive` gain each sweeps and
+#: its values. Each field is a gain of that mode in ``stickslip._native.DRIVE_MODE_TABLE`` and each
+#: value lies in the gain's range there (``tests/test_controllers.py`` checks both).
+DRIVE_GAIN_GRIDS: dict[str, dict[str, tuple[float, ...]]] = {
+    "soft_speed": {"soft_kp_impedances": (0.25, 0.5, 1.0, 2.0)},
+    "z_torque": {"ztorque_kappa": (0.1, 0.25, 0.5, 1.0)},
+    "torque_feedback": {"feedback_gain": (0.1, 0.25, 0.5, 1.0)},
+}
+
+
+def _drive_grid(family: str, stick_slip_hz: float | None) -> list[dict[str, float]]:
+    """The drive parameter sets of a drive family: every combination of its gains' grid values
+    (``soft_speed`` also tuned at the measured stick-slip frequency)."""
+    import itertools
+
+    grid = DRIVE_GAIN_GRIDS[family]
+    extra = {"soft_tuning_hz": float(stick_slip_hz or 0.0)} if family == "soft_speed" else {}
+    return [dict(zip(grid, values)) | extra for values in itertools.product(*grid.values())]
+
+
 def candidates(family: str, config: EnvConfig, stick_slip_hz: float | None = None) -> list[Candidate]:
     """The search grid of a family: set-points (speed × WOB) and its own parameters.
 
     * ``fixed``: 5 speeds × 5 WOB over the whole action box, the stiff drive;
     * the others: set-points {60, 80, 100} % of the speed range's top × {50, 75, 100} % of
       the WOB range (the productive corner where the drilling is), and
-    * ``soft_speed``: K_p ∈ {0.25, 0.5, 1, 2} ζ, tuned at the measured stick-slip frequency;
-    * ``z_torque``: κ ∈ {0.1, 0.25, 0.5, 1}; ``torque_feedback``: k ∈ {0.1, 0.25, 0.5, 1};
+    * the drive families their gain's values of :data:`DRIVE_GAIN_GRIDS`: ``soft_speed``
+      K_p ∈ {0.25, 0.5, 1, 2} ζ, tuned at the measured stick-slip frequency; ``z_torque``
+      κ ∈ {0.1, 0.25, 0.5, 1}; ``torque_feedback`` k ∈ {0.1, 0.25, 0.5, 1};
     * ``startup``: WOB ramps of 10, 30 or 60 s after 10 s at the lowest WOB;
     * ``driller``: the rule's detection threshold 0.1 or 0.2.
     """
@@ -520,9 +541,7 @@ def candidates(family: str, config: EnvConfig, stick_slip_hz: float | None = Non
         return [Candidate("fixed", float(s), float(w), {}) for s, w in pts]
     pts = [(s0 + f * (s1 - s0), w0 + g * (w1 - w0)) for f in (0.6, 0.8, 1.0) for g in (0.5, 0.75, 1.0)]
     grids: dict[str, list[dict[str, float]]] = {
-        "soft_speed": [{"soft_kp_impedances": k, "soft_tuning_hz": float(stick_slip_hz or 0.0)} for k in (0.25, 0.5, 1.0, 2.0)],
-        "z_torque": [{"ztorque_kappa": k} for k in (0.1, 0.25, 0.5, 1.0)],
-        "torque_feedback": [{"feedback_gain": k} for k in (0.1, 0.25, 0.5, 1.0)],
+        **{f: _drive_grid(f, stick_slip_hz) for f in DRIVE_GAIN_GRIDS},
         "startup": [{"wob_ramp_s": r} for r in (10.0, 30.0, 60.0)],
         "driller": [{"threshold": t} for t in (0.1, 0.2)],
     }

@@ -11,7 +11,7 @@ schedule), ``driller`` (the driller's rule); ``all`` for every one but
 ``stiff_pi``), each optionally with its own gains and set-point after a colon:
 ``torque_feedback:k=0.25``, ``z_torque:kappa=0.1,speed=15,wob=5e5``,
 ``startup:ramp=10``, ``driller:threshold=0.2`` (:data:`GAIN_NAMES` lists the short
-names; any :class:`~stickslip.TopDrive` field of a drive, or argument of
+names; any :class:`~stickslip.TopDrive` field the drive reads (:func:`~stickslip.controllers.drive_fields`), or argument of
 :class:`~stickslip.controllers.StartupSchedule` / :class:`~stickslip.controllers.DrillerRule`,
 works by its full name; ``speed`` in rad/s, ``wob`` in N). A leaderboard row
 ``torque_feedback: (15.0 rad/s, 500 kN, feedback_gain 1)`` of ``stickslip/Paper-v0``
@@ -47,7 +47,7 @@ import stickslip
 from stickslip import controllers as ctl
 from stickslip._files import out_dir
 from stickslip.controllers import BASELINES, Controller, baseline
-from stickslip.env import DRIVE_MODES, EnvConfig, TopDrive, make_config
+from stickslip.env import DRIVE_MODES, EnvConfig, make_config
 from stickslip.evaluation import (
     FAMILIES,
     EpisodeResults,
@@ -80,8 +80,8 @@ def _gain_fields(family: str) -> set[str]:
     """The parameters a baseline takes by their full names."""
     import inspect
 
-    if family in DRIVE_MODES:
-        return {f.name for f in dataclasses.fields(TopDrive)} - {"mode"}
+    if family in DRIVE_MODES:  # the TopDrive fields the mode reads (DRIVE_MODE_TABLE)
+        return set(ctl.drive_fields(family))
     cls = {"startup": ctl.StartupSchedule, "driller": ctl.DrillerRule}.get(family)
     if cls is None:
         return set()
