@@ -131,7 +131,9 @@ def test_sb3_subproc_vec_env_fails_fast_and_names_the_error(capfd):
     pytest.importorskip("stable_baselines3")
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    envs = SubprocVecEnv([_make_env, _make_env])
+    # spawn: the workers inherit this test's stderr now (a forkserver started by an earlier test
+    # would write into that test's capture instead)
+    envs = SubprocVecEnv([_make_env, _make_env], start_method="spawn")
     try:
         envs.set_options({"friction": BAD_FRICTION})
         with pytest.raises((EOFError, ConnectionError)):
@@ -151,7 +153,9 @@ def test_stickslip_subproc_vec_env_raises_the_error_in_the_parent():
     pytest.importorskip("stable_baselines3")
     from stickslip.sb3 import SubprocVecEnv
 
-    envs = SubprocVecEnv([_make_env, _make_env])
+    # spawn: the workers inherit this test's stderr now (a forkserver started by an earlier test
+    # would write into that test's capture instead)
+    envs = SubprocVecEnv([_make_env, _make_env], start_method="spawn")
     try:
         obs = _within(120, envs.reset)
         assert obs.shape == (2, 10)
