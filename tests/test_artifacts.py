@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 
 from stickslip.training import paths
 
-ROOT = Path(__file__).resolve().parents[1]
+from _helpers import ROOT
+
 RUNS = sorted((ROOT / "models").glob("*/*/run.json"))
 
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import pickle
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -20,7 +19,8 @@ from stickslip import scenarios
 from stickslip.env import REWARD_FNS, make_config, register_reward_fn
 from stickslip.sb3 import DrillStringVecEnv
 
-ROOT = Path(__file__).resolve().parents[1]
+from _helpers import ROOT
+
 IDS = [i for i in gym.registry if i.startswith("stickslip/")]
 SHORT = {"episode_s": 4.0, "metrics_start_s": 0.0, "warmup_s": 1.0}
 

@@ -10,14 +10,13 @@ from __future__ import annotations
 import dataclasses
 import importlib.util
 import re
-from pathlib import Path
 
 import pytest
 
 import stickslip
 from stickslip import _native
 
-ROOT = Path(__file__).resolve().parent.parent
+from _helpers import ROOT
 
 
 def _load_hooks():

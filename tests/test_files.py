@@ -16,7 +16,8 @@ from stickslip import controllers as C
 from stickslip import evaluation as E
 from stickslip.training import benchmark, evaluate
 
-ROOT = Path(__file__).resolve().parent.parent
+from _helpers import ROOT
+
 FAST = ss.EnvConfig(episode_s=20.0, metrics_start_s=5.0, warmup_s=10.0)
 
 

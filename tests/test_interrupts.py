@@ -14,14 +14,13 @@ import subprocess
 import sys
 import textwrap
 import threading
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import stickslip as ss
 
-ROOT = Path(__file__).resolve().parent.parent
+from _helpers import ROOT
 
 
 def default_sigint() -> None:

@@ -25,7 +25,8 @@ from ray.rllib.algorithms.ppo import PPOConfig  # noqa: E402
 import stickslip  # noqa: E402
 from stickslip.rllib import env_ids, make_env  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+from _helpers import ROOT
+
 #: RealisticSensing with 10 s episodes (100 control intervals) so that episodes end within a tiny batch.
 SHORT = {"episode_s": 10.0, "metrics_start_s": 0.0}
 

@@ -6,7 +6,6 @@ import json
 import subprocess
 import sys
 import warnings
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -19,7 +18,8 @@ from stickslip import evaluation as E
 from stickslip import metrics, scenarios
 from stickslip.vector import DrillStringVectorEnv, stick_slip_map
 
-ROOT = Path(__file__).resolve().parent.parent
+from _helpers import ROOT
+
 SHORT = dict(episode_s=6.0, warmup_s=3.0, metrics_start_s=0.0)
 IDS = [s.id for s in scenarios.SCENARIOS.values()]
 

@@ -13,7 +13,6 @@ import sys
 import textwrap
 import threading
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,7 +23,8 @@ from stickslip.env import INFO_KEYS, draw_reset
 from stickslip.sb3 import DrillStringVecEnv
 from stickslip.vector import DrillStringVectorEnv
 
-ROOT = Path(__file__).resolve().parent.parent
+from _helpers import ROOT
+
 # heavy intervals (2 s each) and a warm-up, so that calls overlap
 HEAVY = dict(episode_s=2000.0, warmup_s=20.0, metrics_start_s=0.0, control_interval_s=2.0, downhole_period_s=2.0)
 

@@ -20,7 +20,8 @@ from stickslip import evaluation as E
 from stickslip.training import evaluate as ev
 from stickslip.training import train as tr
 
-ROOT = Path(__file__).resolve().parents[1]
+from _helpers import ROOT
+
 FAST = ss.EnvConfig(episode_s=10.0, warmup_s=5.0, metrics_start_s=2.0)
 torch.set_num_threads(1)
 
