@@ -21,6 +21,7 @@
 use std::f64::consts::PI;
 
 use crate::model::{generalized_eigen, max_eigenvalue, DrillString, Modes, Section, Tridiag, MAX_RAYLEIGH};
+use crate::tridiag::TridiagFactor;
 use crate::{check, Result};
 
 /// Steel's Young's modulus E, Pa.
@@ -236,15 +237,7 @@ impl Chain {
         let a = mass.combine(1.0, &damping, 0.5 * dt);
         let bm = mass.combine(1.0, &damping, -0.5 * dt);
         let bk = stiffness.combine(-dt, &stiffness, 0.0);
-        let mut l = vec![0.0; n];
-        let mut dinv = vec![0.0; n];
-        let mut d = a.diag[0];
-        dinv[0] = 1.0 / d;
-        for j in 1..n {
-            l[j] = a.off[j - 1] / d;
-            d = a.diag[j] - l[j] * a.off[j - 1];
-            dinv[j] = 1.0 / d;
-        }
+        let TridiagFactor { l, dinv, .. } = TridiagFactor::new(&a);
         let g = dt * dinv[n - 1];
         let off_dinv = (0..n).map(|j| if j + 1 < n { a.off[j] * dinv[j] } else { 0.0 }).collect();
         Chain { n, dt, off_dinv, mass, stiffness, damping, bm, bk, l, dinv, g }
