@@ -5,7 +5,7 @@ This file is not published (``exclude_docs`` in ``mkdocs.yml``); ``tests/test_do
 * **Generated tables and values.** The defaults (``stickslip._native.DEFAULTS``), the
   scenarios (``stickslip.SCENARIOS``) and the exported tables (``OBS_DIMS``,
   ``OBSERVATIONS``, ``OBSERVATION_TABLE``, ``OBSERVATION_ENTRIES``, ``DRIVE_MODES``,
-  ``DRIVE_MODE_TABLE``, ``STICK_LAWS``, ``INFO_KEYS``, ``EPISODE_KEYS``) are
+  ``DRIVE_MODE_TABLE``, ``ACTION_INTERFACE_TABLE``, ``STICK_LAWS``, ``INFO_KEYS``, ``EPISODE_KEYS``) are
   written once, in the code; the pages name what they show and this hook fills it in at
   build time, so no page keeps a copy that can drift:
 
@@ -472,6 +472,26 @@ def drive_modes_table() -> str:
     return "\n".join(modes) + "\n\n" + "\n".join(gains)
 
 
+def action_interfaces_table() -> str:
+    """The action interfaces (``ACTION_INTERFACE_TABLE``): a table of the interfaces (what each
+    is, its space), one of their entries (index, name, unit, what [−1, 1] maps to, meaning) and
+    one of the ``TopDrive`` field the ``gains`` interface schedules per drive mode."""
+    nat = _native()
+    kinds = ["| `action_interface` | what | space |", "|---|---|---|"]
+    entries = ["| `action_interface` | index | entry | unit | [−1, 1] maps linearly to | what |", "|---|---|---|---|---|---|"]
+    sched = ["| `drive.mode` | the `gains` interface's entry 2 sets |", "|---|---|"]
+    for spec in nat.ACTION_INTERFACE_TABLE:
+        name = f'`"{spec["name"]}"`'
+        n = nat.ACTION_DIMS[spec["name"]]
+        kinds.append(f'| {name} | {_doc_md(spec["doc"])} | `Box(-1, 1, ({n},), float32)` |')
+        for i, e in enumerate(spec["entries"]):
+            entries.append(f'| {name} | {i} | `{e["name"]}` | {_unit_md(e["unit"])} | `{e["maps_to"]}` | '
+                           f'{_doc_md(e["doc"])} |')
+        for mode, fld in spec["scheduled_gain"].items():
+            sched.append(f'| `"{mode}"` | ' + (f"`drive.{fld}`" if fld else "– (refused: no gain of its own)") + " |")
+    return "\n".join(kinds) + "\n\n" + "\n".join(entries) + "\n\n" + "\n".join(sched)
+
+
 def _keys_table(keys: list[str], prefix: str) -> str:
     rows = ["| key | unit |", "|---|---|"]
     for k in keys:
@@ -500,6 +520,7 @@ GENERATORS: dict[str, Callable[..., str]] = {
     "observations": observations_table,
     "observation-entries": observation_entries,
     "drive-modes": drive_modes_table,
+    "action-interfaces": action_interfaces_table,
     "info-keys": info_keys,
     "episode-keys": episode_keys,
 }

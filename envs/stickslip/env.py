@@ -32,6 +32,7 @@ __all__ = [
     "REWARD_FNS",
     "register_reward_fn",
     "DRIVE_MODES",
+    "ACTION_INTERFACES",
     "INFO_KEYS",
     "EPISODE_KEYS",
 ]
@@ -40,6 +41,12 @@ __all__ = [
 DriveMode = Literal["stiff_pi", "soft_speed", "z_torque", "torque_feedback"]
 #: An observation kind's name (checked against ``_native.OBSERVATIONS`` by a test).
 ObservationKind = Literal["full", "surface", "telemetry"]
+#: An action interface's name (checked against ``_native.ACTION_INTERFACES`` by a test).
+ActionInterface = Literal["set_point", "gains", "residual"]
+#: The action interfaces (names from the Rust core).
+ACTION_INTERFACES: tuple[str, ...] = tuple(_native.ACTION_INTERFACES)
+#: The length of each action interface's actions.
+ACTION_DIMS: dict[str, int] = dict(_native.ACTION_DIMS)
 #: The top-drive modes (names from the Rust core).
 DRIVE_MODES: tuple[str, ...] = tuple(_native.DRIVE_MODES)
 #: The observation kinds (names from the Rust core).
@@ -164,6 +171,23 @@ class EnvConfig:
     """WOB of action[1] = −1, N."""
     wob_max_n: float = _ENV['wob_max_n']
     """action[1] ∈ [−1, 1] maps linearly to [wob_min, wob_max] N."""
+    action_interface: ActionInterface = _ENV['action_interface']
+    """What an action commands, one of ``ACTION_INTERFACES`` (``ACTION_INTERFACE_TABLE`` lists
+    each one's entries): ``"set_point"`` (surface-speed set-point and WOB), ``"gains"`` (those and
+    the configured drive's own gain, per interval; not with ``drive.mode="stiff_pi"``) or
+    ``"residual"`` (a bounded speed and WOB correction of the configured drive at fixed set-points;
+    the zero action is the drive alone)."""
+    gain_action_range: tuple[float, float] = _ENV['gain_action_range']
+    """``gains``: the drive-gain entry (action[2]) ∈ [−1, 1] maps linearly to this range of the drive's
+    own gain (torque feedback's k, Z-Torque's κ, SoftSpeed's K_p/ζ), in the gain's unit."""
+    residual_speed_set_rad_s: float = _ENV['residual_speed_set_rad_s']
+    """``residual``: the fixed surface-speed set-point the speed correction is added to, rad/s."""
+    residual_wob_set_n: float = _ENV['residual_wob_set_n']
+    """``residual``: the fixed WOB command the WOB correction is added to, N."""
+    residual_speed_bound_rad_s: float = _ENV['residual_speed_bound_rad_s']
+    """``residual``: action[0] ∈ [−1, 1] adds ± this to the speed set-point the drive follows, rad/s."""
+    residual_wob_bound_n: float = _ENV['residual_wob_bound_n']
+    """``residual``: action[1] ∈ [−1, 1] adds ± this to the WOB command, N."""
     noise_correlation_s: float = _ENV['noise_correlation_s']
     """0: white friction noise (eq. 13); > 0: Ornstein–Uhlenbeck with this correlation time."""
     observation: ObservationKind = _ENV['observation']
@@ -261,6 +285,11 @@ class EnvConfig:
     @property
     def max_episode_steps(self) -> int:
         return int(round(self.episode_s / self.control_interval_s))
+
+    @property
+    def action_dim(self) -> int:
+        """Length of the action vector (the action interface's)."""
+        return ACTION_DIMS[self.action_interface]
 
     @property
     def obs_dim(self) -> int:
@@ -560,12 +589,17 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     of 2 ms, central difference).
 
     ## Action Space
-    ``Box(-1, 1, (2,), float32)``:
+    ``Box(-1, 1, (2,), float32)`` with the default ``action_interface="set_point"``:
 
     | index | meaning | maps to (default) |
     |---|---|---|
     | 0 | surface speed set-point | ``[speed_min_rad_s, speed_max_rad_s]`` = 3–15 rad/s |
     | 1 | weight on bit command | ``[wob_min_n, wob_max_n]`` = 100–500 kN (1 s lag) |
+
+    ``action_interface="gains"`` adds a third entry, the configured drive's own gain over
+    ``gain_action_range`` (``Box(-1, 1, (3,))``); ``"residual"`` makes the two entries a
+    speed and a WOB correction of the configured drive at fixed set-points (the zero action is
+    the drive alone). The docs' action-interface page tables every interface's entries.
 
     Out-of-range actions are clipped (counted in ``info["action_clipped"]``); a
     non-finite action or one of the wrong shape raises ValueError.
@@ -657,7 +691,7 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / cfg.control_interval_s}
         self.render_mode = render_mode
         self.reward_fn = fn
-        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (cfg.action_dim,), np.float32)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (cfg.obs_dim,), np.float32)
         self._build()
 
@@ -716,10 +750,13 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (and after the episode ends)")
         a = np.asarray(action, dtype=np.float64)
-        if a.shape != (2,):
-            raise ValueError(f"action has shape {a.shape}, expected (2,): {action!r}")
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action has shape {a.shape}, expected {self.action_space.shape}: {action!r}")
         try:
-            obs, reward, clipped, info = self._batch.step_one(a[0], a[1])  # ValueError if not finite
+            if a.shape[0] == 2:
+                obs, reward, clipped, info = self._batch.step_one(a[0], a[1])  # ValueError if not finite
+            else:
+                obs, reward, clipped, info = self._batch.step_one(a[0], a[1], a[2])
         except (KeyboardInterrupt, _native.SimulationDiverged):
             self._needs_reset = True  # an interrupted or diverged interval leaves no usable state
             raise

@@ -8,7 +8,7 @@ episode resets in the same step, its info carrying ``terminal_observation`` and
 ``TimeLimit.truncated`` (so PPO bootstraps time-outs and SAC stores the true
 next observation). Wrap it in ``VecMonitor`` for episode statistics. :class:`SubprocVecEnv` is
 SB3's class of that name whose workers raise their errors in the parent (SB3's let them die).
-Actions must have shape exactly ``(num_envs, 2)`` (any other shape raises
+Actions must have shape exactly ``(num_envs, action_dim)`` (any other shape raises
 ValueError, it is never reshaped); stepping before the first ``reset()`` raises
 RuntimeError, as the single env does.
 """
@@ -77,7 +77,7 @@ class DrillStringVecEnv(VecEnv):
         self.config = self._b.config
         self.render_mode = None
         obs_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (self.config.obs_dim,), np.float32)
-        act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        act_space = spaces.Box(-1.0, 1.0, (self.config.action_dim,), np.float32)
         super().__init__(self._b.n, obs_space, act_space)
         self._actions: np.ndarray | None = None
         self._ready = False
@@ -105,7 +105,7 @@ class DrillStringVecEnv(VecEnv):
     def step_async(self, actions: np.ndarray) -> None:
         if not self._ready:
             raise RuntimeError("call reset() before step()")
-        self._actions = check_actions(actions, self.num_envs)  # (num_envs, 2) only, never reshaped
+        self._actions = check_actions(actions, self.num_envs, self.config.action_dim)  # (num_envs, action_dim) only
 
     @exclusive
     def step_wait(self):

@@ -100,7 +100,7 @@ class NativeBatch:
         self.warm[idx] = warm
 
     def step(self, actions: Any) -> None:
-        a = check_actions(actions, self.n)
+        a = check_actions(actions, self.n, self.config.action_dim)
         if self.engine is None:  # per_env
             for i, e in enumerate(self.engines):
                 e.step(a[i:i + 1], self.obs[i:i + 1], self.reward[i:i + 1], self.info[i:i + 1], self.clipped[i:i + 1])
@@ -123,21 +123,22 @@ class NativeBatch:
         return self.engines[i].formation(0) if self.engine is None else self.engine.formation(int(i))
 
 
-def check_actions(actions: Any, n: int) -> NDArray[np.float64]:
-    """``actions`` as a float64 array of shape exactly ``(n, 2)`` (one row [speed, WOB] per
-    sub-environment). Any other shape is refused, never reshaped: a transposed ``(2, n)`` or
-    flattened ``(2n,)`` batch would put actions on the wrong environments."""
+def check_actions(actions: Any, n: int, dim: int = 2) -> NDArray[np.float64]:
+    """``actions`` as a float64 array of shape exactly ``(n, dim)`` (one row per sub-environment,
+    ``dim`` the action interface's :attr:`~stickslip.env.EnvConfig.action_dim`). Any other shape is
+    refused, never reshaped: a transposed ``(dim, n)`` or flattened ``(dim·n,)`` batch would put
+    actions on the wrong environments."""
     try:
         a = np.asarray(actions)
     except ValueError as e:  # ragged nested sequences
-        raise ValueError(f"actions = {actions!r} is invalid: must be an array of shape ({n}, 2) ({e})") from None
+        raise ValueError(f"actions = {actions!r} is invalid: must be an array of shape ({n}, {dim}) ({e})") from None
     if a.dtype.kind not in "iuf":
         raise ValueError(
-            f"actions have dtype {a.dtype}, expected real numbers (float or int) of shape ({n}, 2)"
+            f"actions have dtype {a.dtype}, expected real numbers (float or int) of shape ({n}, {dim})"
         )
-    if a.shape != (n, 2):
+    if a.shape != (n, dim):
         raise ValueError(
-            f"actions have shape {a.shape}, expected (num_envs, 2) = ({n}, 2): one row [speed, WOB] per "
+            f"actions have shape {a.shape}, expected (num_envs, action_dim) = ({n}, {dim}): one row per "
             "sub-environment (a transposed or flattened batch is refused, not reshaped)"
         )
     return np.ascontiguousarray(a, dtype=np.float64)
@@ -177,7 +178,8 @@ class DrillStringVectorEnv(VectorEnv):
     (``autoreset_mode=...`` may be passed there too). Spaces, rewards and infos are
     those of the single env, batched; infos are a dict of arrays with a boolean
     ``_key`` mask beside each key (entries outside the mask are 0). ``actions``
-    must have shape exactly ``(num_envs, 2)``; any other shape raises ValueError.
+    must have shape exactly ``(num_envs, action_dim)`` (2, or 3 with ``action_interface="gains"``);
+    any other shape raises ValueError.
 
     ``autoreset_mode`` (Gymnasium 1.x semantics, the same numbers as
     ``SyncVectorEnv`` of the single env in every mode):
@@ -229,7 +231,7 @@ class DrillStringVectorEnv(VectorEnv):
         self.metadata = {"autoreset_mode": mode, "render_modes": ["rgb_array"],
                          "render_fps": 1.0 / cfg.control_interval_s}
         self.num_envs = self._b.n
-        self.single_action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.single_action_space = spaces.Box(-1.0, 1.0, (cfg.action_dim,), np.float32)
         self.single_observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (cfg.obs_dim,), np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -302,7 +304,7 @@ class DrillStringVectorEnv(VectorEnv):
                 f"sub-environments {np.flatnonzero(self._autoreset).tolist()} have ended their episode and "
                 "autoreset_mode is DISABLED: call reset(options={'reset_mask': mask}) for them before step()"
             )
-        a = check_actions(actions, n)  # before anything changes
+        a = check_actions(actions, n, self.config.action_dim)  # before anything changes
         restart = np.flatnonzero(self._autoreset) if mode == AutoresetMode.NEXT_STEP else np.zeros(0, np.int64)
         if restart.size:
             a[restart] = 0.0  # ignored (reset below), as SyncVectorEnv never passes it on

@@ -6,7 +6,7 @@
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
 
-use stickslip_core::env::{DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive};
+use stickslip_core::env::{ActionInterface, DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive};
 use stickslip_core::{BitRock, DrillString, Params, Section, StickLaw};
 
 use crate::errors::{invalid, wrong_type};
@@ -134,6 +134,7 @@ macro_rules! named {
 named!(StickLaw);
 named!(DriveMode);
 named!(Observation);
+named!(ActionInterface);
 
 fn child(path: &str, name: &str) -> String {
     if path.is_empty() {
@@ -218,6 +219,12 @@ fields!(EnvConfig {
     speed_max_rad_s,
     wob_min_n,
     wob_max_n,
+    action_interface,
+    gain_action_range,
+    residual_speed_set_rad_s,
+    residual_wob_set_n,
+    residual_speed_bound_rad_s,
+    residual_wob_bound_n,
     noise_correlation_s,
     observation,
     downhole_delay_s,

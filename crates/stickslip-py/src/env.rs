@@ -5,7 +5,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use stickslip_core::env::{DriveMode, EnvConfig, IntervalOut, ResetSpec, EPISODE, INFO};
+use stickslip_core::env::{Action, DriveMode, EnvConfig, IntervalOut, ResetSpec, ACTION_DIM_MAX, EPISODE, INFO};
 use stickslip_core::Friction;
 
 use crate::convert::{from_py, Field};
@@ -111,9 +111,10 @@ pub struct EnvBatch {
     inner: stickslip_core::env::EnvBatch,
     num_envs: usize,
     obs_dim: usize,
+    action_dim: usize,
     max_episode_steps: usize,
     outs: Vec<IntervalOut>,
-    actions: Vec<[f64; 2]>,
+    actions: Vec<Action>,
 }
 
 #[pymethods]
@@ -126,15 +127,17 @@ impl EnvBatch {
             return Err(invalid(py, "num_envs", n as f64, "must be an integer in [1, 1000000]"));
         }
         let obs_dim = c.obs_dim();
+        let action_dim = c.action_dim();
         let max_episode_steps = c.max_episode_steps();
         let inner = run_detached(py, move || stickslip_core::env::EnvBatch::new(&c, n))?;
         Ok(EnvBatch {
             inner,
             num_envs: n,
             obs_dim,
+            action_dim,
             max_episode_steps,
             outs: vec![IntervalOut::default(); n],
-            actions: vec![[0.0; 2]; n],
+            actions: vec![[0.0; ACTION_DIM_MAX]; n],
         })
     }
 
@@ -145,6 +148,11 @@ impl EnvBatch {
     #[getter]
     fn obs_dim(&self) -> usize {
         self.obs_dim
+    }
+    /// The length of an action (the configured action interface's, `ACTION_DIMS`).
+    #[getter]
+    fn action_dim(&self) -> usize {
+        self.action_dim
     }
     #[getter]
     fn max_episode_steps(&self) -> usize {
@@ -225,7 +233,7 @@ impl EnvBatch {
     }
 
     /// One control interval of every environment with `actions` of shape
-    /// exactly (num_envs, 2), finite (clipped to [-1, 1] here). Writes the
+    /// exactly (num_envs, action_dim), finite (clipped to [-1, 1] here). Writes the
     /// observations, rewards, info columns and the number of clipped entries
     /// per environment in place.
     fn step(
@@ -245,9 +253,10 @@ impl EnvBatch {
         let mut info = rw::<f64, numpy::Ix2>(info, "info")?;
         let mut clipped = rw::<u8, numpy::Ix1>(clipped, "clipped")?;
         let n = this.num_envs;
+        let dim = this.action_dim;
         let a = actions.as_array();
-        if a.shape() != [n, 2] {
-            return Err(PyValueError::new_err(format!("actions must have shape ({n}, 2), got {:?}", a.shape())));
+        if a.shape() != [n, dim] {
+            return Err(PyValueError::new_err(format!("actions must have shape ({n}, {dim}), got {:?}", a.shape())));
         }
         if obs.as_array().shape() != [n, this.obs_dim]
             || info.as_array().shape() != [n, INFO.len()]
@@ -257,17 +266,14 @@ impl EnvBatch {
             return Err(PyValueError::new_err("step: an output buffer has the wrong shape"));
         }
         let mut clipped = clipped.as_array_mut();
-        let mut new_actions = vec![[0.0; 2]; n];
+        let mut new_actions = vec![[0.0; ACTION_DIM_MAX]; n];
         for i in 0..n {
             let mut c = 0u8;
-            for j in 0..2 {
+            for j in 0..dim {
                 let x = a[[i, j]];
                 if !x.is_finite() {
-                    return Err(PyValueError::new_err(format!(
-                        "action[{i}] = [{}, {}] is not finite",
-                        a[[i, 0]],
-                        a[[i, 1]]
-                    )));
+                    let row: Vec<f64> = (0..dim).map(|j| a[[i, j]]).collect();
+                    return Err(PyValueError::new_err(format!("action[{i}] = {row:?} is not finite")));
                 }
                 let y = x.clamp(-1.0, 1.0);
                 c += (y != x) as u8;
@@ -299,19 +305,35 @@ impl EnvBatch {
     }
 
     /// One control interval of a single environment (num_envs == 1): the fast
-    /// path of `DrillStringEnv.step`. Returns (obs, reward, clipped entries, info dict).
-    fn step_one<'py>(slf: &Bound<'py, Self>, py: Python<'py>, a0: f64, a1: f64) -> PyResult<StepOne<'py>> {
+    /// path of `DrillStringEnv.step`, with the action's entries as arguments (`a2` exactly
+    /// when `action_dim` is 3). Returns (obs, reward, clipped entries, info dict).
+    #[pyo3(signature = (a0, a1, a2=None))]
+    fn step_one<'py>(
+        slf: &Bound<'py, Self>,
+        py: Python<'py>,
+        a0: f64,
+        a1: f64,
+        a2: Option<f64>,
+    ) -> PyResult<StepOne<'py>> {
         let mut this = slf.try_borrow_mut().map_err(|_| shared())?;
         let this = &mut *this;
         if this.num_envs != 1 {
             return Err(PyValueError::new_err("step_one needs num_envs == 1"));
         }
-        if !(a0.is_finite() && a1.is_finite()) {
-            return Err(PyValueError::new_err(format!("action = [{a0}, {a1}] is not finite")));
+        let given = 2 + a2.is_some() as usize;
+        if given != this.action_dim {
+            return Err(PyValueError::new_err(format!(
+                "step_one got {given} action entries, the action interface has {}",
+                this.action_dim
+            )));
         }
-        let (b0, b1) = (a0.clamp(-1.0, 1.0), a1.clamp(-1.0, 1.0));
-        let clipped = (b0 != a0) as u8 + (b1 != a1) as u8;
-        this.actions[0] = [b0, b1];
+        let a = [a0, a1, a2.unwrap_or(0.0)];
+        if !a.iter().all(|x| x.is_finite()) {
+            return Err(PyValueError::new_err(format!("action = {:?} is not finite", &a[..given])));
+        }
+        let b = a.map(|x| x.clamp(-1.0, 1.0));
+        let clipped = a.iter().zip(&b).filter(|(x, y)| x != y).count() as u8;
+        this.actions[0] = b;
         let work = this.inner.interval_work();
         let (inner, acts, outs) = (&mut this.inner, &this.actions, &mut this.outs);
         run_work(py, work, |cancel| inner.step_with(acts, outs, cancel))?;

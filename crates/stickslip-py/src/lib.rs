@@ -22,7 +22,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use stickslip_core as core;
-use stickslip_core::env::{DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive};
+use stickslip_core::env::{ActionInterface, DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive};
 use stickslip_core::{BitRock, DrillString, Params, StickLaw};
 
 use convert::Field;
@@ -119,7 +119,49 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
         entries.set_item(spec.name, spec.entries.iter().map(|e| e.name).collect::<Vec<_>>())?;
     }
     m.add("OBSERVATION_ENTRIES", entries)?;
+    m.add("ACTION_INTERFACES", ActionInterface::NAMES.to_vec())?;
+    let dims = PyDict::new(py);
+    for spec in &core::env::ACTION_INTERFACE_TABLE {
+        dims.set_item(spec.name, spec.entries.len())?;
+    }
+    m.add("ACTION_DIMS", dims)?;
+    m.add("ACTION_INTERFACE_TABLE", action_interface_table(py)?)?;
     Ok(())
+}
+
+/// `core::env::ACTION_INTERFACE_TABLE` as a list of dicts: name, doc, entries (each entry's
+/// `name`, `unit`, `maps_to`, `doc`, in action order), and `scheduled_gain`: the `TopDrive`
+/// field the `gains` interface sets per drive mode (None for a mode without one).
+fn action_interface_table(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    core::env::ACTION_INTERFACE_TABLE
+        .iter()
+        .map(|s| {
+            let d = PyDict::new(py);
+            d.set_item("name", s.name)?;
+            d.set_item("doc", s.doc)?;
+            let entries = s
+                .entries
+                .iter()
+                .map(|e| {
+                    let x = PyDict::new(py);
+                    x.set_item("name", e.name)?;
+                    x.set_item("unit", e.unit)?;
+                    x.set_item("maps_to", e.maps_to)?;
+                    x.set_item("doc", e.doc)?;
+                    Ok(x)
+                })
+                .collect::<PyResult<Vec<_>>>()?;
+            d.set_item("entries", entries)?;
+            let gains = PyDict::new(py);
+            if s.interface == ActionInterface::Gains {
+                for mode in core::env::DRIVE_MODE_TABLE.iter().map(|m| m.mode) {
+                    gains.set_item(mode.name(), core::env::scheduled_gain(mode).map(|p| p.field))?;
+                }
+            }
+            d.set_item("scheduled_gain", gains)?;
+            Ok(d)
+        })
+        .collect()
 }
 
 /// `core::env::DRIVE_MODE_TABLE` as a list of dicts: name, doc, gains and tuning (each

@@ -204,10 +204,13 @@ def load_policy_weights_only(path: Path) -> tuple[str, Any]:
             f"{path}: its policy_kwargs are pickled (e.g. an activation_fn), so the model cannot be loaded "
             "weights-only; use --allow-pickle (load_agent(path, allow_pickle=True)) only if you trust the file"
         )
-    act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+    from stickslip import _native
+
+    saved_act = data.get("action_space")
+    adim = (saved_act or {}).get("_shape", [None])[0] if isinstance(saved_act, dict) else None
+    act_space = spaces.Box(-1.0, 1.0, (adim if adim in set(_native.ACTION_DIMS.values()) else 2,), np.float32)
     saved_obs = data.get("observation_space")
     dim = (saved_obs or {}).get("_shape", [None])[0] if isinstance(saved_obs, dict) else None
-    from stickslip import _native
 
     obs_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (dim if dim in set(_native.OBS_DIMS.values()) else 10,), np.float32)
     if not (_space_matches(saved_obs, obs_space) and _space_matches(data.get("action_space"), act_space)):

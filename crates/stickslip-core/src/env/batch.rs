@@ -23,10 +23,10 @@ pub enum EnvBatch {
 /// Below this many lane-steps per control interval a batch steps on one thread.
 pub const PARALLEL_MIN_LANE_STEPS: usize = 2048;
 
-fn step_blocks<const L: usize>(
+fn step_blocks<const L: usize, const A: usize>(
     m: &EnvModel,
     blocks: &mut [EnvBlock<L>],
-    actions: &[[f64; 2]],
+    actions: &[[f64; A]],
     out: &mut [IntervalOut],
     cancel: &AtomicBool,
 ) -> Result<()> {
@@ -34,7 +34,7 @@ fn step_blocks<const L: usize>(
     let path = m.simd.for_lanes(L);
     let one = |(bi, (blk, o)): (usize, (&mut EnvBlock<L>, &mut [IntervalOut]))| -> Result<()> {
         cancelled(cancel)?;
-        let mut a = [[0.0; 2]; L];
+        let mut a = [[0.0; A]; L];
         for (k, ak) in a.iter_mut().enumerate() {
             if let Some(x) = actions.get(bi * L + k) {
                 *ak = *x;
@@ -164,14 +164,20 @@ impl EnvBatch {
     }
 
     /// One control interval of the first `actions.len()` environments (actions
-    /// already clipped to [−1, 1]), in parallel over blocks.
-    pub fn step(&mut self, actions: &[[f64; 2]], out: &mut [IntervalOut]) -> Result<()> {
+    /// already clipped to [−1, 1]; entries beyond the action interface's dimension are
+    /// ignored, missing ones are 0), in parallel over blocks.
+    pub fn step<const A: usize>(&mut self, actions: &[[f64; A]], out: &mut [IntervalOut]) -> Result<()> {
         self.step_with(actions, out, &NEVER)
     }
 
     /// [`EnvBatch::step`] that stops with [`Error::Cancelled`] when `cancel` is
     /// set before a block starts (then every environment must be reset).
-    pub fn step_with(&mut self, actions: &[[f64; 2]], out: &mut [IntervalOut], cancel: &AtomicBool) -> Result<()> {
+    pub fn step_with<const A: usize>(
+        &mut self,
+        actions: &[[f64; A]],
+        out: &mut [IntervalOut],
+        cancel: &AtomicBool,
+    ) -> Result<()> {
         match self {
             EnvBatch::One(m, b) => {
                 let blk = &mut b[0];

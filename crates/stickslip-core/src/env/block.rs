@@ -6,6 +6,7 @@ use std::sync::atomic::AtomicBool;
 use crate::bitrock::{bit_law, cutting_torque, Friction};
 use crate::{cancelled, Error, Result, CANCEL_CHECK_STEPS, NEVER};
 
+use super::action::{Action, ActionInterface};
 use super::config::ResetSpec;
 use super::drive::{DriveLanes, DriveMode};
 use super::lanes::{Axial, Commands, Downhole, Episode, FormationLanes, NoiseLanes, Sensors, StringLanes};
@@ -118,7 +119,7 @@ impl<const L: usize> EnvBlock<L> {
 
     /// One FE step of all lanes; accumulates into `acc`.
     #[inline(always)]
-    fn fe_step(&mut self, m: &EnvModel, acc: &mut Acc<L>, mode: DriveMode, z: &[f64; L]) {
+    fn fe_step(&mut self, m: &EnvModel, acc: &mut Acc<L>, mode: DriveMode, gain: &[f64; L], z: &[f64; L]) {
         let nb = m.n - 1;
         let dt = m.sweep.dt;
         // measurements at the step's start
@@ -128,7 +129,7 @@ impl<const L: usize> EnvBlock<L> {
             t_pipe[k] = self.string.top_torque(m, k);
         }
         // the drive's controller
-        let tm = self.drive.torque(&m.drive, mode, &self.cmd.omega_set, &omega_td, &t_pipe, dt);
+        let tm = self.drive.torque(&m.drive, mode, gain, &self.cmd.omega_set, &omega_td, &t_pipe, dt);
         // the bit torque besides friction, scaled by W/W_0
         let xi = self.noise.torque(m, z);
         let mut other = [0.0; L];
@@ -161,22 +162,34 @@ impl<const L: usize> EnvBlock<L> {
         self.axial.lag(m, &self.cmd);
     }
 
-    /// One control interval of all lanes; `actions` are clipped to [−1, 1].
-    /// Returns each lane's interval report (with its reward).
+    /// One control interval of all lanes under the configured action interface; `actions`
+    /// are clipped to [−1, 1], and entries beyond the interface's dimension are ignored
+    /// (missing ones, `A` < the dimension, are 0). Returns each lane's interval report (with
+    /// its reward).
     #[inline(always)]
-    pub fn interval(&mut self, m: &EnvModel, actions: &[[f64; 2]; L]) -> [IntervalOut; L] {
+    pub fn interval<const A: usize>(&mut self, m: &EnvModel, actions: &[[f64; A]; L]) -> [IntervalOut; L] {
         // formation changes due at the start of this interval of the episode
         for k in 0..L {
             self.formation.apply_due(k, self.episode.intervals[k]);
         }
-        self.interval_with(m, actions, m.cfg.drive.mode)
+        let dim = m.cfg.action_interface.dim();
+        let a: [Action; L] = std::array::from_fn(|k| std::array::from_fn(|j| if j < dim && j < A { actions[k][j] } else { 0.0 }));
+        self.interval_with(m, &a, m.cfg.drive.mode, m.cfg.action_interface)
     }
 
     #[inline(always)]
-    fn interval_with(&mut self, m: &EnvModel, actions: &[[f64; 2]; L], mode: DriveMode) -> [IntervalOut; L] {
+    fn interval_with(
+        &mut self,
+        m: &EnvModel,
+        actions: &[Action; L],
+        mode: DriveMode,
+        interface: ActionInterface,
+    ) -> [IntervalOut; L] {
         for k in 0..L {
-            self.cmd.set(m, k, actions[k]);
+            self.cmd.set(m, k, interface, &actions[k]);
         }
+        // the lanes' own gains run the configured drive; another drive (a warm-up's) runs on its configured gain
+        let gain = if mode == m.cfg.drive.mode { self.cmd.gain } else { [m.drive.own_gain(mode); L] };
         let mut acc = Acc::<L>::new();
         // the noise: one Box–Muller pair per lane every second step of the interval
         // (pairs start afresh with each interval, so a lane's draws never depend on the batch)
@@ -192,19 +205,23 @@ impl<const L: usize> EnvBlock<L> {
             } else {
                 spare
             };
-            self.fe_step(m, &mut acc, mode, &z);
+            self.fe_step(m, &mut acc, mode, &gain, &z);
         }
         let mut out = acc.finish(m);
         let w = &m.cfg.reward;
         for k in 0..L {
             let o = &mut out[k];
             let last = self.cmd.action[k];
-            let da = (actions[k][0] - last[0]).powi(2) + (actions[k][1] - last[1]).powi(2);
+            // (an entry beyond the interface's dimension is 0 in both, and adds +0)
+            let da = (actions[k][0] - last[0]).powi(2) + (actions[k][1] - last[1]).powi(2) + (actions[k][2] - last[2]).powi(2);
             o.reward_rop = w.rop * o.rop_m_s / m.rop_max;
             o.reward_oscillation = -w.oscillation * acc.dev[k] / (m.steps_per_interval as f64 * m.cfg.speed_max_rad_s);
             o.reward_stick = -w.stick * o.stuck_fraction;
             o.reward_action_change = -w.action_change * da;
             o.reward = o.reward_rop + o.reward_oscillation + o.reward_stick + o.reward_action_change;
+            o.speed_set_rad_s = self.cmd.omega_set[k];
+            o.wob_set_n = self.cmd.wob_cmd[k];
+            o.drive_gain = gain[k];
             self.cmd.action[k] = actions[k];
             self.episode.add(m, k, &acc, o);
         }
@@ -220,7 +237,7 @@ impl<const L: usize> EnvBlock<L> {
         let x = Measured {
             out: o,
             noise: &self.sensors.noise[k],
-            action: self.cmd.action[k],
+            action: [self.cmd.action[k][0], self.cmd.action[k][1]],
             downhole: [d.value[k], d.min[k], d.max[k]],
         };
         m.cfg.observation.spec().write(&m.cfg, &x, obs);
@@ -250,7 +267,8 @@ pub fn warm_up_with(m: &EnvModel, r: &ResetSpec, cancel: &AtomicBool) -> Result<
     let n_warm = r.warmup_intervals.unwrap_or(m.warmup_intervals);
     let mut b = EnvBlock::<1>::try_new(m)?;
     b.rest_lane(m, 0, r);
-    let a = [r.warm_action];
+    // the warm-up commands through the set-points, whatever the episode's interface
+    let a = [[r.warm_action[0], r.warm_action[1], 0.0]];
     let mut last = IntervalOut::default();
     let every = (CANCEL_CHECK_STEPS / m.steps_per_interval).max(1);
     for i in 0..n_warm {
@@ -259,14 +277,22 @@ pub fn warm_up_with(m: &EnvModel, r: &ResetSpec, cancel: &AtomicBool) -> Result<
         }
         last = m.simd.run(
             #[inline(always)]
-            || b.interval_with(m, &a, r.warmup_drive),
+            || b.interval_with(m, &a, r.warmup_drive, ActionInterface::SetPoint),
         )[0];
     }
     if n_warm == 0 {
         // at rest: what the sensors read before anything moves
-        last = IntervalOut { wob: b.axial.wob[0], mse_pa: f64::INFINITY, ..Default::default() };
+        last = IntervalOut {
+            wob: b.axial.wob[0],
+            mse_pa: f64::INFINITY,
+            speed_set_rad_s: b.cmd.omega_set[0],
+            wob_set_n: b.cmd.wob_cmd[0],
+            drive_gain: b.cmd.gain[0],
+            ..Default::default()
+        };
     }
     b.switch_on(m, 0, r.warmup_drive);
+    b.cmd.action[0] = m.start_action(r.warm_action);
     if !b.healthy(0, &last) {
         return Err(Error::Diverged { time_s: m.cfg.warmup_s, detail: "non-finite state in the warm-up".into() });
     }

@@ -6,6 +6,7 @@ use crate::bitrock::{BitRock, Friction, StickLaw};
 use crate::model::{DrillString, Frame, StringModel};
 use crate::Result;
 
+use super::action::ActionInterface;
 use super::drive::DriveMode;
 use super::observation::Observation;
 
@@ -116,6 +117,20 @@ pub struct EnvConfig {
     /// action[1] = −1…1 maps linearly to this WOB range, N.
     pub wob_min_n: f64,
     pub wob_max_n: f64,
+    /// What the agent's action commands (see `env::action`): the set-points (`set_point`), also
+    /// the drive's own gain (`gains`), or a bounded correction of the drive (`residual`).
+    pub action_interface: ActionInterface,
+    /// `gains`: the drive-gain action entry −1…1 maps linearly to this range (in the unit of the
+    /// configured drive's gain: k, κ or K_p/ζ).
+    pub gain_action_range: (f64, f64),
+    /// `residual`: the fixed surface-speed set-point the corrections are added to, rad/s.
+    pub residual_speed_set_rad_s: f64,
+    /// `residual`: the fixed WOB command, N.
+    pub residual_wob_set_n: f64,
+    /// `residual`: action[0] = −1…1 adds −this…this to the speed set-point, rad/s.
+    pub residual_speed_bound_rad_s: f64,
+    /// `residual`: action[1] = −1…1 adds −this…this to the WOB command, N.
+    pub residual_wob_bound_n: f64,
     /// Correlation time of Ornstein–Uhlenbeck friction noise, s; 0 = white (eq. 13).
     pub noise_correlation_s: f64,
     /// Whether the observation has the downhole bit-speed channel.
@@ -197,6 +212,12 @@ impl Default for EnvConfig {
             speed_max_rad_s: 15.0,
             wob_min_n: 1.0e5,
             wob_max_n: 5.0e5,
+            action_interface: ActionInterface::SetPoint,
+            gain_action_range: (0.0, 2.0),
+            residual_speed_set_rad_s: 9.0,
+            residual_wob_set_n: 3.0e5,
+            residual_speed_bound_rad_s: 3.0,
+            residual_wob_bound_n: 1.0e5,
             noise_correlation_s: 0.0,
             observation: Observation::Full,
             downhole_delay_s: 0.0,
@@ -272,6 +293,11 @@ impl EnvConfig {
     /// 2/ω_max (s) and ω_max (rad/s) of the free string with the top drive.
     pub fn stability_limit(&self) -> Result<(f64, f64)> {
         StringModel::stability_limit(&self.string, Frame::FreeTop { inertia_kg_m2: self.drive.inertia_kg_m2 })
+    }
+
+    /// Length of the action vector.
+    pub fn action_dim(&self) -> usize {
+        self.action_interface.dim()
     }
 
     /// Length of the observation vector.

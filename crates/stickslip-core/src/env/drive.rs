@@ -187,6 +187,8 @@ pub(super) struct DriveGains {
     pub lp_b: f64,
     pub kappa: f64,
     pub feedback_gain: f64,
+    /// SoftSpeed's K_p in impedances (`kp` = this · ζ)
+    pub soft_kp_impedances: f64,
     /// torque limit, N·m
     pub t_lim: f64,
 }
@@ -218,8 +220,21 @@ impl DriveGains {
             lp_b: dt / (d.feedback_lowpass_s + dt),
             kappa: d.ztorque_kappa,
             feedback_gain: d.feedback_gain,
+            soft_kp_impedances: d.soft_kp_impedances,
             t_lim: d.torque_limit_nm,
         })
+    }
+
+    /// `mode`'s own gain as the configuration gives it (the value the `gains` action
+    /// interface replaces per lane; 0 for the stiff PI, which has none): SoftSpeed's
+    /// `soft_kp_impedances` (`K_p` = this · ζ), Z-Torque's κ, torque feedback's k.
+    pub fn own_gain(&self, mode: DriveMode) -> f64 {
+        match mode {
+            DriveMode::StiffPi => 0.0,
+            DriveMode::SoftSpeed => self.soft_kp_impedances,
+            DriveMode::ZTorque => self.kappa,
+            DriveMode::TorqueFeedback => self.feedback_gain,
+        }
     }
 }
 
@@ -247,11 +262,15 @@ impl<const L: usize> DriveLanes<L> {
 
     /// The motor torque of every lane for one FE step of `mode`, from the set speed, the
     /// drive's speed `omega_td` and the top element's torque `t_pipe` at the step's start.
+    /// `gain` is each lane's own gain of the mode ([`DriveGains::own_gain`] unless the
+    /// `gains` action interface sets it): SoftSpeed's `K_p`/ζ, Z-Torque's κ, torque feedback's k.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     pub fn torque(
         &mut self,
         g: &DriveGains,
         mode: DriveMode,
+        gain: &[f64; L],
         omega_set: &[f64; L],
         omega_td: &[f64; L],
         t_pipe: &[f64; L],
@@ -268,7 +287,7 @@ impl<const L: usize> DriveLanes<L> {
             DriveMode::SoftSpeed => {
                 for k in 0..L {
                     let e = omega_set[k] - omega_td[k];
-                    tm[k] = pi_step(&mut self.integ[k], e, g.kp, g.ki, g.t_lim, dt);
+                    tm[k] = pi_step(&mut self.integ[k], e, gain[k] * g.zeta, g.ki, g.t_lim, dt);
                 }
             }
             DriveMode::ZTorque => {
@@ -276,14 +295,14 @@ impl<const L: usize> DriveLanes<L> {
                     let est = self.tm_prev[k] - g.j_td * (omega_td[k] - self.vtop_prev[k]) / dt;
                     self.hp_out[k] = g.hp_a * (self.hp_out[k] + est - self.hp_in_prev[k]);
                     self.hp_in_prev[k] = est;
-                    let e = omega_set[k] - omega_td[k] - g.kappa * self.hp_out[k] / g.zeta;
+                    let e = omega_set[k] - omega_td[k] - gain[k] * self.hp_out[k] / g.zeta;
                     tm[k] = pi_step(&mut self.integ[k], e, g.kp_inner, g.ki_inner, g.t_lim, dt);
                 }
             }
             DriveMode::TorqueFeedback => {
                 for k in 0..L {
                     self.lp[k] += g.lp_b * (t_pipe[k] - self.lp[k]);
-                    let e = omega_set[k] - omega_td[k] - g.feedback_gain * (t_pipe[k] - self.lp[k]) / g.zeta;
+                    let e = omega_set[k] - omega_td[k] - gain[k] * (t_pipe[k] - self.lp[k]) / g.zeta;
                     tm[k] = pi_step(&mut self.integ[k], e, g.kp_inner, g.ki_inner, g.t_lim, dt);
                 }
             }

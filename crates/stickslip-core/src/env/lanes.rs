@@ -10,6 +10,7 @@ use crate::bitrock::Friction;
 use crate::kernel::{sample_rng, standard_normal, stream_seed, LaneRng, LaneState};
 use crate::{try_vec, Result};
 
+use super::action::{Action, ActionInterface, ACTION_DIM_MAX};
 use super::config::ResetSpec;
 use super::model::EnvModel;
 use super::report::{Acc, EpisodeOut, IntervalOut};
@@ -171,31 +172,40 @@ impl<const L: usize> FormationLanes<L> {
 }
 
 lanes! {
-    /// What the agent commands: its last action, and the surface speed and WOB it sets.
+    /// What the agent commands: its last action, and the surface speed, WOB and drive gain it sets.
     Commands {
-        /// the last action (in [−1, 1]²)
-        action: [f64; 2] = [0.0; 2],
+        /// the last action (entries in [−1, 1], those beyond the interface's dimension 0)
+        action: Action = [0.0; ACTION_DIM_MAX],
         /// the surface-speed set-point, rad/s
         omega_set: f64 = 0.0,
         /// the WOB command, N
         wob_cmd: f64 = 0.0,
+        /// the configured drive's own gain (see `DriveGains::own_gain`; set per interval by the
+        /// `gains` action interface)
+        gain: f64 = 0.0,
     }
 }
 
 impl<const L: usize> Commands<L> {
-    /// Lane `k` at the reset's warm action.
+    /// Lane `k` at the reset's warm action (a `set_point` action), with the configured gain.
     pub fn rest(&mut self, m: &EnvModel, k: usize, r: &ResetSpec) {
-        self.set(m, k, r.warm_action);
-        self.action[k] = r.warm_action;
+        let a = [r.warm_action[0], r.warm_action[1], 0.0];
+        self.set(m, k, ActionInterface::SetPoint, &a);
+        self.gain[k] = m.drive.own_gain(m.cfg.drive.mode);
+        self.action[k] = a;
     }
-    /// Lane `k`'s set-points from action `a` (already clipped to [−1, 1]).
-    pub fn set(&mut self, m: &EnvModel, k: usize, a: [f64; 2]) {
-        let (w, wob) = m.setpoints(a);
-        self.omega_set[k] = w;
-        self.wob_cmd[k] = wob;
+    /// Lane `k`'s set-points (and gain) from action `a` (already clipped to [−1, 1]) under `interface`.
+    #[inline(always)]
+    pub fn set(&mut self, m: &EnvModel, k: usize, interface: ActionInterface, a: &Action) {
+        let c = m.command(interface, a);
+        self.omega_set[k] = c.speed_rad_s;
+        self.wob_cmd[k] = c.wob_n;
+        if let Some(g) = c.gain {
+            self.gain[k] = g;
+        }
     }
     pub fn healthy(&self, k: usize) -> bool {
-        [self.action[k][0], self.action[k][1], self.omega_set[k], self.wob_cmd[k]].iter().all(|x| x.is_finite())
+        self.action[k].iter().chain([&self.omega_set[k], &self.wob_cmd[k], &self.gain[k]]).all(|x| x.is_finite())
     }
 }
 

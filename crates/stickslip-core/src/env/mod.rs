@@ -44,6 +44,9 @@
 //! * `config`: [`EnvConfig`] and its parts ([`TopDrive`], [`RateOfPenetration`],
 //!   [`RewardWeights`]), their defaults, [`limits`] and [`ResetSpec`].
 //! * `validate`: the checks, one function per part, each part checking its own fields.
+//! * `action`: [`ActionInterface`] and its table ([`ACTION_INTERFACE_TABLE`]: every
+//!   interface's named action entries, unit and range), the one place an action becomes
+//!   the drive's set-points and gain.
 //! * `drive`: [`DriveMode`], the table of drive modes ([`DRIVE_MODE_TABLE`]: names,
 //!   gains, tuning parameters, state), the gains and the per-mode control law.
 //! * `observation`: [`Observation`] and its table ([`OBSERVATION_TABLE`]: every kind's
@@ -57,6 +60,7 @@
 //! * `block`: [`EnvBlock`], `L` environments in SIMD lanes, and [`warm_up`].
 //! * `batch`: [`EnvBatch`], any number of environments over blocks and threads.
 
+mod action;
 mod batch;
 mod block;
 mod config;
@@ -67,6 +71,10 @@ mod observation;
 mod report;
 mod validate;
 
+pub use action::{
+    scheduled_gain, Action, ActionEntry, ActionInterface, ActionInterfaceSpec, Command, ACTION_DIM_MAX,
+    ACTION_INTERFACE_TABLE,
+};
 pub use batch::{EnvBatch, PARALLEL_MIN_LANE_STEPS};
 pub use block::{warm_up, warm_up_with, EnvBlock};
 pub use config::{limits, EnvConfig, RateOfPenetration, ResetSpec, RewardWeights, TopDrive};

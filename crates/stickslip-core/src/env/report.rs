@@ -30,6 +30,11 @@ pub struct IntervalOut {
     pub reward_oscillation: f64,
     pub reward_stick: f64,
     pub reward_action_change: f64,
+    /// What the interval's action commanded: the surface-speed set-point (rad/s), the WOB
+    /// command (N) and the drive's own gain (see `env::action`).
+    pub speed_set_rad_s: f64,
+    pub wob_set_n: f64,
+    pub drive_gain: f64,
 }
 
 /// An info entry: its name and how it is read.
@@ -40,7 +45,7 @@ pub type EpisodeField = (&'static str, fn(&EpisodeOut) -> f64);
 /// The per-step info of the environment: each entry's name (with its unit)
 /// and how it is read from an [`IntervalOut`]. The one definition of the info
 /// keys: the bindings and the Python package take names and order from here.
-pub const INFO: [InfoField; 16] = [
+pub const INFO: [InfoField; 19] = [
     ("surface_speed_rad_s", |o| o.surface_speed_mean),
     ("surface_torque_nm", |o| o.surface_torque_mean),
     ("motor_torque_nm", |o| o.motor_torque_mean),
@@ -53,6 +58,9 @@ pub const INFO: [InfoField; 16] = [
     ("rop_m_s", |o| o.rop_m_s),
     ("mse_pa", |o| o.mse_pa),
     ("surface_torque_max_nm", |o| o.surface_torque_max),
+    ("speed_set_rad_s", |o| o.speed_set_rad_s),
+    ("wob_set_n", |o| o.wob_set_n),
+    ("drive_gain", |o| o.drive_gain),
     ("reward_rop", |o| o.reward_rop),
     ("reward_oscillation", |o| o.reward_oscillation),
     ("reward_stick", |o| o.reward_stick),

@@ -7,6 +7,7 @@ use crate::model::{Frame, StringModel};
 use crate::{check, Error, Result};
 
 use super::config::{limits::*, EnvConfig, RateOfPenetration, ResetSpec, RewardWeights, TopDrive};
+use super::action::{scheduled_gain, ActionInterface};
 use super::drive::DRIVE_MODE_TABLE;
 
 /// `x` as a whole number of `unit`s (within 1e-6 relative).
@@ -81,6 +82,7 @@ impl EnvConfig {
         self.validate_wob()?;
         self.rop.validate()?;
         self.validate_control()?;
+        self.validate_action_interface()?;
         self.validate_friction_noise()?;
         self.validate_downhole()?;
         self.reward.validate()?;
@@ -133,6 +135,45 @@ impl EnvConfig {
         check::within("speed_min_rad_s", self.speed_min_rad_s, 0.0, SPEED_MAX_RAD_S, "rad/s")?;
         check::within_open_low("speed_max_rad_s", self.speed_max_rad_s, 0.0, SPEED_MAX_RAD_S, "rad/s")?;
         above("speed_max_rad_s", self.speed_max_rad_s, "speed_min_rad_s", self.speed_min_rad_s)
+    }
+
+    /// The action interface's ranges (checked whatever the interface, so that a configuration
+    /// stays valid when only its interface changes), and that `gains` has a gain to schedule.
+    fn validate_action_interface(&self) -> Result<()> {
+        let gain = scheduled_gain(self.drive.mode);
+        if self.action_interface == ActionInterface::Gains && gain.is_none() {
+            return Err(Error::invalid(
+                "action_interface",
+                f64::NAN,
+                format!(
+                    "\"gains\" schedules the drive's own gain, and drive.mode = {:?} has none (its K_p and K_i are \
+                     the inner loop of every feedback mode): use drive.mode \"soft_speed\", \"z_torque\" or \
+                     \"torque_feedback\", or action_interface \"set_point\" or \"residual\"",
+                    self.drive.mode.name()
+                ),
+            ));
+        }
+        let (g0, g1) = gain.map_or((0.0, GAIN_MAX), |p| p.range);
+        range("gain_action_range", self.gain_action_range, g0, g1)?;
+        check::within("residual_speed_set_rad_s", self.residual_speed_set_rad_s, 0.0, SPEED_MAX_RAD_S, "rad/s")?;
+        check::within("residual_wob_set_n", self.residual_wob_set_n, 0.0, WOB_MAX_N, "N")?;
+        let (w, wob) = (self.residual_speed_set_rad_s, self.residual_wob_set_n);
+        let speed_hi = w.min(SPEED_MAX_RAD_S - w);
+        check::within(
+            "residual_speed_bound_rad_s",
+            self.residual_speed_bound_rad_s,
+            0.0,
+            speed_hi,
+            &format!("rad/s: the set-point residual_speed_set_rad_s = {w} ± it must stay in [0, {SPEED_MAX_RAD_S}]"),
+        )?;
+        let wob_hi = wob.min(WOB_MAX_N - wob);
+        check::within(
+            "residual_wob_bound_n",
+            self.residual_wob_bound_n,
+            0.0,
+            wob_hi,
+            &format!("N: the command residual_wob_set_n = {wob} ± it must stay in [0, {WOB_MAX_N}]"),
+        )
     }
 
     /// White (0) or coloured friction noise (a correlation time of at least one time step).
