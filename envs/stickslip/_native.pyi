@@ -8,6 +8,9 @@ from numpy.typing import NDArray
 
 __version__: str
 __all__ = [
+    "ACTION_DIMS",
+    "ACTION_INTERFACES",
+    "ACTION_INTERFACE_TABLE",
     "DEFAULTS",
     "DRIVE_MODES",
     "DRIVE_MODE_TABLE",
@@ -93,6 +96,11 @@ DRIVE_MODE_TABLE: list[dict[str, Any]]
 OBSERVATION_TABLE: list[dict[str, Any]]
 #: The entry names of each observation kind, in order (``len`` is ``OBS_DIMS[kind]``).
 OBSERVATION_ENTRIES: dict[str, list[str]]
+ACTION_INTERFACES: list[str]
+ACTION_DIMS: dict[str, int]
+#: Per action interface: name, doc, entries (dicts with name, unit, maps_to, doc, in order) and
+#: scheduled_gain (for "gains": each drive mode's TopDrive field it sets, None for stiff_pi).
+ACTION_INTERFACE_TABLE: list[dict[str, Any]]
 
 def _panic_for_tests() -> None:
     """Panic inside the bindings' panic guard (raises PanicError; for the tests)."""
@@ -168,6 +176,9 @@ class EnvBatch:
     @property
     def obs_dim(self) -> int: ...
     @property
+    def action_dim(self) -> int:
+        """The length of an action (the configured action interface's, `ACTION_DIMS`)."""
+    @property
     def max_episode_steps(self) -> int: ...
     @property
     def steps_per_interval(self) -> int: ...
@@ -192,8 +203,10 @@ class EnvBatch:
         info: NDArray[np.float64],
         clipped: NDArray[np.uint8],
     ) -> None:
-        """One control interval of every env; actions (num_envs, 2) finite, clipped to [-1, 1]; writes in place."""
-    def step_one(self, a0: float, a1: float) -> tuple[NDArray[np.float32], float, int, dict[str, float]]:
+        """One control interval of every env; actions (num_envs, action_dim) finite, clipped to [-1, 1]; writes in place."""
+    def step_one(
+        self, a0: float, a1: float, a2: float | None = None
+    ) -> tuple[NDArray[np.float32], float, int, dict[str, float]]:
         """The single-env fast path: (obs, reward, clipped entries, info dict)."""
     def formation(self, i: int) -> dict[str, float]:
         """The friction coefficients and cutting-torque factor env `i` drills with now."""

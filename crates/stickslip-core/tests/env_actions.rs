@@ -192,7 +192,10 @@ fn invalid_field(c: &EnvConfig) -> String {
 #[test]
 fn bad_interface_settings_are_refused_by_name() {
     let e = config(|c| c.action_interface = ActionInterface::Gains).validate().unwrap_err();
-    assert!(matches!(&e, Error::InvalidParameter { field, allowed, .. } if field == "action_interface" && allowed.contains("stiff_pi")), "{e}");
+    assert!(
+        matches!(&e, Error::InvalidParameter { field, allowed, .. } if field == "action_interface" && allowed.contains("stiff_pi")),
+        "{e}"
+    );
     let gains = |r: (f64, f64)| {
         config(move |c| {
             c.drive.mode = DriveMode::ZTorque;
@@ -285,7 +288,8 @@ fn a_control_interval_of_10_ms_is_the_same_physics() {
                 c.bit.noise_intensity = 0.0;
                 c.surface_torque_noise_nm = 0.0;
                 // (gains needs a drive with a gain of its own)
-                c.drive.mode = if iface == ActionInterface::Gains { DriveMode::TorqueFeedback } else { DriveMode::StiffPi };
+                c.drive.mode =
+                    if iface == ActionInterface::Gains { DriveMode::TorqueFeedback } else { DriveMode::StiffPi };
                 c.action_interface = iface;
             })
         };

@@ -6,7 +6,9 @@
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
 
-use stickslip_core::env::{ActionInterface, DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive};
+use stickslip_core::env::{
+    ActionInterface, DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive,
+};
 use stickslip_core::{BitRock, DrillString, Params, Section, StickLaw};
 
 use crate::errors::{invalid, wrong_type};

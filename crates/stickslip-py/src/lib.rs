@@ -22,7 +22,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use stickslip_core as core;
-use stickslip_core::env::{ActionInterface, DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive};
+use stickslip_core::env::{
+    ActionInterface, DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive,
+};
 use stickslip_core::{BitRock, DrillString, Params, StickLaw};
 
 use convert::Field;

@@ -173,7 +173,8 @@ impl<const L: usize> EnvBlock<L> {
             self.formation.apply_due(k, self.episode.intervals[k]);
         }
         let dim = m.cfg.action_interface.dim();
-        let a: [Action; L] = std::array::from_fn(|k| std::array::from_fn(|j| if j < dim && j < A { actions[k][j] } else { 0.0 }));
+        let a: [Action; L] =
+            std::array::from_fn(|k| std::array::from_fn(|j| if j < dim && j < A { actions[k][j] } else { 0.0 }));
         self.interval_with(m, &a, m.cfg.drive.mode, m.cfg.action_interface)
     }
 
@@ -213,7 +214,9 @@ impl<const L: usize> EnvBlock<L> {
             let o = &mut out[k];
             let last = self.cmd.action[k];
             // (an entry beyond the interface's dimension is 0 in both, and adds +0)
-            let da = (actions[k][0] - last[0]).powi(2) + (actions[k][1] - last[1]).powi(2) + (actions[k][2] - last[2]).powi(2);
+            let da = (actions[k][0] - last[0]).powi(2)
+                + (actions[k][1] - last[1]).powi(2)
+                + (actions[k][2] - last[2]).powi(2);
             o.reward_rop = w.rop * o.rop_m_s / m.rop_max;
             o.reward_oscillation = -w.oscillation * acc.dev[k] / (m.steps_per_interval as f64 * m.cfg.speed_max_rad_s);
             o.reward_stick = -w.stick * o.stuck_fraction;

@@ -6,8 +6,8 @@
 use crate::model::{Frame, StringModel};
 use crate::{check, Error, Result};
 
-use super::config::{limits::*, EnvConfig, RateOfPenetration, ResetSpec, RewardWeights, TopDrive};
 use super::action::{scheduled_gain, ActionInterface};
+use super::config::{limits::*, EnvConfig, RateOfPenetration, ResetSpec, RewardWeights, TopDrive};
 use super::drive::DRIVE_MODE_TABLE;
 
 /// `x` as a whole number of `unit`s (within 1e-6 relative).
