@@ -138,8 +138,8 @@ def check_actions(actions: Any, n: int, dim: int = 2) -> NDArray[np.float64]:
         )
     if a.shape != (n, dim):
         raise ValueError(
-            f"actions have shape {a.shape}, expected (num_envs, action_dim) = ({n}, {dim}): one row per "
-            "sub-environment (a transposed or flattened batch is refused, not reshaped)"
+            f"actions have shape {a.shape}, expected (num_envs, {dim}) = ({n}, {dim}): one row of the action "
+            "interface's entries per sub-environment (a transposed or flattened batch is refused, not reshaped)"
         )
     return np.ascontiguousarray(a, dtype=np.float64)
 
