@@ -195,3 +195,26 @@ def test_the_default_interface_is_unchanged():
     assert ss.EnvConfig() == ss.EnvConfig(action_interface="set_point")
     env = DrillStringEnv(**TINY)
     assert env.action_space == gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+
+
+def test_the_evaluation_gives_agents_their_interface_and_baselines_the_set_points():
+    from stickslip.controllers import Controller, FixedSetting, baseline
+    from stickslip.training.evaluate import agent_config
+
+    from stickslip.scenarios import config as scenario_config
+
+    scenario = scenario_config("Paper")
+    own = make_config(scenario, action_interface="residual", residual_speed_bound_rad_s=1.0,
+                      drive={"mode": "torque_feedback", "feedback_gain": 0.5}, observation="surface")
+    ecfg = agent_config(scenario, own)
+    assert (ecfg.action_interface, ecfg.residual_speed_bound_rad_s, ecfg.drive, ecfg.observation) == (
+        "residual", 1.0, own.drive, "surface")
+    assert ecfg.string == scenario.string and agent_config(scenario, None) is scenario
+    # a set-point agent keeps the evaluation's drive
+    assert agent_config(scenario, make_config(scenario, drive={"mode": "z_torque"})).drive == scenario.drive
+    # the classical baselines command set-points: they run under set_point whatever the env has
+    fixed = Controller("fixed", FixedSetting(np.zeros(2)))
+    assert fixed.config(ecfg).action_interface == "set_point"
+    assert baseline("torque_feedback", ecfg, action=np.zeros(2)).config(ecfg).action_interface == "set_point"
+    agent = Controller("PPO", object(), "torque_feedback")
+    assert agent.config(ecfg) is ecfg

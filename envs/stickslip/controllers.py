@@ -89,7 +89,11 @@ class Controller:
                              f"(its fields: {sorted(allowed)}; stickslip._native.DRIVE_MODE_TABLE)")
 
     def config(self, base: EnvConfig) -> EnvConfig:
-        """``base`` with this controller's drive mode and drive fields."""
+        """``base`` with this controller's drive mode and drive fields; a baseline of this module
+        (:class:`FixedSetting`, :class:`StartupSchedule`, :class:`DrillerRule`) commands set-points,
+        so it runs under ``action_interface="set_point"`` whatever ``base`` has."""
+        if isinstance(self.policy, (FixedSetting, _StatefulPolicy)) and base.action_interface != "set_point":
+            base = dataclasses.replace(base, action_interface="set_point")
         if base.drive.mode == self.drive_mode and not self.drive:
             return base
         return dataclasses.replace(base, drive=dataclasses.replace(base.drive, mode=self.drive_mode, **self.drive))

@@ -665,7 +665,9 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ## Version History
     * v0: the paper's string with a top drive, Karnopp stick law, WOB-scaled bit torque,
       Detournay-type ROP, Teale MSE; the reward terms in ``info`` and ``reward_fn`` were added
-      without changing any default (same dynamics, observations and rewards).
+      without changing any default (same dynamics, observations and rewards); so were the
+      action interfaces ``gains`` and ``residual`` (``action_interface``, default ``"set_point"``:
+      the same bits) and the info keys ``speed_set_rad_s``, ``wob_set_n``, ``drive_gain``.
     """
 
     #: ``render_fps`` here is the default control interval's; an instance has ``1 / config.control_interval_s``.

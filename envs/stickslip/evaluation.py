@@ -451,7 +451,7 @@ class _Stacked:
         out, i = [], 0
         for p, n in self.parts:
             a, _ = p.predict(obs[i:i + n], deterministic=deterministic)
-            out.append(np.asarray(a, dtype=np.float32).reshape(n, 2))
+            out.append(np.asarray(a, dtype=np.float32).reshape(n, -1))
             i += n
         return np.concatenate(out), None
 

@@ -93,7 +93,7 @@ def rollouts(env: Any, policy: Any, seeds: list[int]) -> list[Any]:
         done = False
         while not done:
             action, _ = policy.predict(obs, deterministic=True)
-            a = np.asarray(action, np.float32).reshape(2)
+            a = np.asarray(action, np.float32).reshape(env.action_space.shape)
             obs, reward, terminated, truncated, _ = env.step(a)
             observations.append(obs)
             actions.append(a)

@@ -227,6 +227,25 @@ def load_policy_weights_only(path: Path) -> tuple[str, Any]:
     return algo, policy
 
 
+#: The fields of an agent's own configuration its policy depends on: what it observes and what its
+#: actions command (the action interface and its ranges).
+AGENT_FIELDS: tuple[str, ...] = ("observation", "action_interface", "gain_action_range", "residual_speed_set_rad_s",
+                                 "residual_wob_set_n", "residual_speed_bound_rad_s", "residual_wob_bound_n")
+
+
+def agent_config(cfg: EnvConfig, own: EnvConfig | None) -> EnvConfig:
+    """The evaluation configuration ``cfg`` as an agent trained on ``own`` (its ``run.json``) must see it:
+    its observation (e.g. the surface channels of a telemetry scenario) and its action interface
+    (:data:`AGENT_FIELDS`), and under ``gains`` or ``residual`` also its drive (the drive its actions
+    schedule or correct); everything else (string, bit, sensing, starts) is ``cfg``'s."""
+    if own is None:
+        return cfg
+    changes = {f: getattr(own, f) for f in AGENT_FIELDS if getattr(own, f) != getattr(cfg, f)}
+    if own.action_interface != "set_point" and own.drive != cfg.drive:
+        changes["drive"] = own.drive
+    return dataclasses.replace(cfg, **changes) if changes else cfg
+
+
 def load_agent(path: Path, allow_pickle: bool = False) -> tuple[str, Any]:
     """(algorithm, policy or model) of a saved SB3 PPO or SAC model.
 
@@ -336,9 +355,7 @@ def run(
     cfg = config if config is not None else own if own is not None else EnvConfig()
     results: list[EpisodeResults] = []
     for algo, path, model, acfg in agents:
-        # an agent sees the observation it was trained with (e.g. the surface channels of a telemetry scenario)
-        ecfg = cfg if acfg is None or acfg.observation == cfg.observation else dataclasses.replace(
-            cfg, observation=acfg.observation)
+        ecfg = agent_config(cfg, acfg)
         r = evaluate([Controller(algo.upper(), model, ecfg.drive.mode)], ecfg, n_episodes, progress=progress)[0]
         r.run = str(path)
         results.append(r)
