@@ -5,11 +5,13 @@ use stickslip_core::env::*;
 use stickslip_core::{Error, Friction};
 
 fn config(f: impl FnOnce(&mut EnvConfig)) -> EnvConfig {
-    let mut c = EnvConfig::default();
-    c.warmup_s = 5.0;
-    c.metrics_start_s = 1.0;
-    c.observation = Observation::Telemetry;
-    c.surface_torque_noise_nm = 30.0;
+    let mut c = EnvConfig {
+        warmup_s: 5.0,
+        metrics_start_s: 1.0,
+        observation: Observation::Telemetry,
+        surface_torque_noise_nm: 30.0,
+        ..Default::default()
+    };
     f(&mut c);
     c
 }
