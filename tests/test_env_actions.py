@@ -199,9 +199,8 @@ def test_the_default_interface_is_unchanged():
 
 def test_the_evaluation_gives_agents_their_interface_and_baselines_the_set_points():
     from stickslip.controllers import Controller, FixedSetting, baseline
-    from stickslip.training.evaluate import agent_config
-
     from stickslip.scenarios import config as scenario_config
+    from stickslip.training.evaluate import agent_config
 
     scenario = scenario_config("Paper")
     own = make_config(scenario, action_interface="residual", residual_speed_bound_rad_s=1.0,

@@ -297,14 +297,15 @@ class EnvConfig:
         return int(_native.OBS_DIMS[self.observation])
 
     def setpoints(self, action: NDArray[np.floating] | tuple[float, float]) -> tuple[float, float]:
-        """(surface speed rad/s, WOB N) commanded by an action in [−1, 1]²."""
+        """(surface speed rad/s, WOB N) commanded by a ``set_point`` action in [−1, 1]² (also the first
+        two entries of a ``gains`` action)."""
         a0, a1 = (float(x) for x in np.clip(np.asarray(action, dtype=float), -1.0, 1.0))
         s0, s1 = self.speed_min_rad_s, self.speed_max_rad_s
         w0, w1 = self.wob_min_n, self.wob_max_n
         return s0 + 0.5 * (a0 + 1) * (s1 - s0), w0 + 0.5 * (a1 + 1) * (w1 - w0)
 
     def action_for(self, speed_rad_s: float, wob_n: float) -> NDArray[np.float32]:
-        """The action that commands a surface speed (rad/s) and WOB (N) inside the ranges."""
+        """The ``set_point`` action that commands a surface speed (rad/s) and WOB (N) inside the ranges."""
         s0, s1 = self.speed_min_rad_s, self.speed_max_rad_s
         w0, w1 = self.wob_min_n, self.wob_max_n
         if not (s0 <= speed_rad_s <= s1):
@@ -327,7 +328,8 @@ _PAIRS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(EnvConfig) if
 #: Per-step info keys (SI units; defined once, in the Rust core), plus ``action_clipped``
 #: (number of clipped action entries): surface_speed_rad_s, surface_torque_nm, motor_torque_nm,
 #: bit_speed_rad_s (interval mean), bit_speed_min_rad_s, bit_speed_max_rad_s, bit_torque_nm,
-#: stuck_fraction, wob_n, rop_m_s, mse_pa, surface_torque_max_nm, and the reward's terms
+#: stuck_fraction, wob_n, rop_m_s, mse_pa, surface_torque_max_nm, what the action commanded
+#: (speed_set_rad_s: the set-point the drive follows, wob_set_n, drive_gain: the drive's own gain), and the reward's terms
 #: reward_rop, reward_oscillation, reward_stick, reward_action_change (weighted, signed, summing
 #: to the reward).
 INFO_KEYS: tuple[str, ...] = tuple(_native.INFO_KEYS)

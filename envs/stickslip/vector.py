@@ -410,7 +410,8 @@ def stick_slip_map(
     episode, all cells at once in the native vector env. With
     ``warm_from_setting`` each cell's warm-up runs at its own setting (the
     question "does this setting stick-slip?"); otherwise at the env's random
-    reset setting (the question "does holding this setting cure it?")."""
+    reset setting (the question "does holding this setting cure it?"). The cells are
+    set-points: the map runs under ``action_interface="set_point"``."""
     for name, count in (("n_speed", n_speed), ("n_wob", n_wob)):
         if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or not 1 <= count <= 1000:
             raise ValueError(f"{name} = {count!r} is invalid: must be an integer in [1, 1000]")
@@ -419,6 +420,8 @@ def stick_slip_map(
     cfg = config if config is not None else EnvConfig()
     if not isinstance(cfg, EnvConfig):
         raise ValueError(f"config = {cfg!r} is invalid: must be a stickslip.EnvConfig")
+    if cfg.action_interface != "set_point":  # a map of set-points, whatever interface an agent uses
+        cfg = dataclasses.replace(cfg, action_interface="set_point")
     grid = map_grid(n_speed, n_wob)
     return assemble_map(cfg, n_speed, n_wob, warm_from_setting, run_map_cells(cfg, grid, seed, warm_from_setting))
 
