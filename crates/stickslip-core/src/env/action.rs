@@ -14,7 +14,7 @@
 //!   ±`residual_speed_bound_rad_s` to the set-point the drive follows (before the drive's own
 //!   law, so torque feedback or Z-Torque still act on it), entry 1 a WOB correction of up to
 //!   ±`residual_wob_bound_n`. The zero action is the drive alone. A torque correction on the
-//!   motor torque is not offered: the stiff inner PI holds the drive's speed against a torque
+//!   motor torque is not offered: the stiff PI (of every mode but SoftSpeed) holds the drive's speed against a torque
 //!   added to its output (a correction ΔT moves it by only ΔT/K_p, K_p = 50 ζ, and the integral
 //!   removes even that within about K_p/K_i), so a speed correction is the one that reaches the string.
 //!
