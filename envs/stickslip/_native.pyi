@@ -22,6 +22,7 @@ __all__ = [
     "OBSERVATION_TABLE",
     "OBS_DIMS",
     "OBS_BASE_DIM",
+    "OBSERVATION_HISTORY_MAX",
     "OBS_BOUND",
     "MC_CHUNK_SAMPLES",
     "MC_LIMITS",
@@ -82,6 +83,8 @@ OBS_BOUND: float
 MC_CHUNK_SAMPLES: int
 MC_LIMITS: dict[str, float]
 OBS_BASE_DIM: int
+#: The most control intervals an observation stacks (``EnvConfig.observation_history``).
+OBSERVATION_HISTORY_MAX: int
 DRIVE_MODES: list[str]
 STICK_LAWS: list[str]
 OBSERVATIONS: list[str]

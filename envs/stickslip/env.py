@@ -169,6 +169,11 @@ class EnvConfig:
     observation: ObservationKind = _ENV['observation']
     """"surface": rig measurements only; "full": also the downhole mean bit speed; "telemetry": the
     downhole mean, min and max bit speed of each period (a mud-pulse summary)."""
+    observation_history: int = _ENV['observation_history']
+    """How many control intervals' observations the agent sees (1 to ``OBSERVATION_HISTORY_MAX``):
+    the kind's entries for this interval, then for each of the ``observation_history − 1``
+    before it, newest first (entry ``j`` of the observation ``s`` intervals old at
+    ``s · OBS_DIMS[observation] + j``). At a reset every slot holds the first observation."""
     downhole_delay_s: float = _ENV['downhole_delay_s']
     """Age of the downhole channel's value when it is observed, s."""
     downhole_period_s: float = _ENV['downhole_period_s']
@@ -264,8 +269,8 @@ class EnvConfig:
 
     @property
     def obs_dim(self) -> int:
-        """Length of the observation vector."""
-        return int(_native.OBS_DIMS[self.observation])
+        """Length of the observation vector (the kind's entries times ``observation_history``)."""
+        return int(_native.OBS_DIMS[self.observation]) * self.observation_history
 
     def setpoints(self, action: NDArray[np.floating] | tuple[float, float]) -> tuple[float, float]:
         """(surface speed rad/s, WOB N) commanded by an action in [−1, 1]²."""
@@ -580,6 +585,10 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | 6 | WOB (actual) | ``wob_max_n`` |
     | 7–8 | the last action | – |
     | 9 | downhole bit speed: mean over ``downhole_period_s``, ``downhole_delay_s`` old | ``speed_max_rad_s`` |
+
+    With ``observation_history=k`` the observation is ``k`` such vectors stacked, newest first
+    (the first ``OBS_DIMS[observation]`` entries are the table's, then the interval before, ...);
+    a reset repeats the first observation in every slot.
 
     ## Rewards
     The sum of four terms, each in ``info`` every step (weights :class:`RewardWeights`):

@@ -141,7 +141,13 @@ fn every_drive_tracks_its_mean_set_point_and_the_soft_ones_cure_stick_slip() {
 /// A configuration with every per-lane feature on: coloured noise, sensor noise, the
 /// downhole channel with delay and period, and the given drive and observation.
 fn every_feature(mode: DriveMode, obs: Observation) -> EnvModel {
+    every_feature_with_history(mode, obs, 1)
+}
+
+/// [`every_feature`] with an observation history of `history` intervals.
+fn every_feature_with_history(mode: DriveMode, obs: Observation, history: usize) -> EnvModel {
     model(|c| {
+        c.observation_history = history;
         c.drive.mode = mode;
         c.observation = obs;
         c.noise_correlation_s = 0.3;
@@ -193,14 +199,16 @@ fn one_lane_and_wide_blocks_are_bit_identical_for_every_drive_and_observation() 
     // the batch does), and from step 40 on its lane 6 takes over, every 10 steps, the state of
     // lane 1 (in stick-slip) or lane 4 (smooth) mid-episode — other warm-up lengths, drives,
     // downhole phases, formation schedules and stick states — so any state copy_lane_from
-    // misses changes what follows.
+    // misses changes what follows. The observation history cycles through 1, 2 and 3 intervals
+    // over the combinations (its slots are lane state too).
     let n = 11;
     let dst = 6;
     let source = |step: usize| if step < 40 { None } else { Some([1, 4][(step - 40) / 10 % 2]) };
-    for drive in &DRIVE_MODE_TABLE {
-        for obs in &OBSERVATION_TABLE {
-            let m = every_feature(drive.mode, obs.kind);
-            let tag = format!("{} / {}", drive.name, obs.name);
+    for (di, drive) in DRIVE_MODE_TABLE.iter().enumerate() {
+        for (oi, obs) in OBSERVATION_TABLE.iter().enumerate() {
+            let history = 1 + (di + oi) % 3;
+            let m = every_feature_with_history(drive.mode, obs.kind, history);
+            let tag = format!("{} / {} / history {history}", drive.name, obs.name);
             let specs = varied_specs(n);
             let mut batch = EnvBatch::new(&m.cfg, n).unwrap();
             let idx: Vec<usize> = (0..n).collect();
@@ -234,7 +242,7 @@ fn one_lane_and_wide_blocks_are_bit_identical_for_every_drive_and_observation() 
                 for i in 0..n {
                     let o1 = singles[i].interval(&m, &[acts[i]])[0];
                     assert_eq!(o1, out[i], "{tag}: env {i} differs from the batch at step {step}");
-                    let (mut a, mut b) = ([f32::NAN; 12], [f32::NAN; 12]);
+                    let (mut a, mut b) = (vec![f32::NAN; dim + 2], vec![f32::NAN; dim + 2]);
                     singles[i].observe(&m, 0, &o1, &mut a);
                     batch.observe(i, &out[i], &mut b);
                     assert_eq!(a[..dim], b[..dim], "{tag}: env {i}'s observation differs at step {step}");
@@ -403,4 +411,99 @@ fn the_drive_hand_over_after_the_warm_up_is_bumpless() {
         assert_eq!(w, warm_tm, "{mode}: the warm-up must not depend on the drive");
         assert!((tm - stiff).abs() < 0.002 * stiff.abs(), "{mode}: first torque {tm} vs the stiff PI's {stiff}");
     }
+}
+
+#[test]
+fn an_observation_history_stacks_the_last_intervals_observations_newest_first() {
+    // history k against history 1 with the same starts and actions, in a batch of 11 (blocks of
+    // 8, lanes copied from the warm-ups): the k-stack is the last k one-interval observations
+    // bit for bit, newest first, with the first observation repeated where the episode is
+    // younger than k intervals; a second reset mid-run starts the history afresh.
+    let n = 11;
+    for obs in &OBSERVATION_TABLE {
+        for k in [2, 5] {
+            let m1 = every_feature_with_history(DriveMode::TorqueFeedback, obs.kind, 1);
+            let mk = every_feature_with_history(DriveMode::TorqueFeedback, obs.kind, k);
+            let d = m1.cfg.obs_dim();
+            assert_eq!(mk.cfg.obs_dim(), k * d);
+            let specs = varied_specs(n);
+            let idx: Vec<usize> = (0..n).collect();
+            let (mut b1, mut bk) = (EnvBatch::new(&m1.cfg, n).unwrap(), EnvBatch::new(&mk.cfg, n).unwrap());
+            let (f1, fk) = (b1.reset(&idx, &specs).unwrap(), bk.reset(&idx, &specs).unwrap());
+            assert_eq!(f1, fk);
+            // per env, its one-interval observations since its reset, newest last
+            let mut seen: Vec<Vec<Vec<f32>>> = vec![Vec::new(); n];
+            let check = |seen: &Vec<Vec<Vec<f32>>>, bk: &EnvBatch, outs: &[IntervalOut], step: usize| {
+                for i in 0..n {
+                    let mut x = vec![f32::NAN; k * d];
+                    bk.observe(i, &outs[i], &mut x);
+                    let hist = &seen[i];
+                    for s in 0..k {
+                        // slot s is s intervals old, or the first observation
+                        let want = if s < hist.len() { &hist[hist.len() - 1 - s] } else { &hist[0] };
+                        assert_eq!(
+                            &x[s * d..(s + 1) * d],
+                            &want[..],
+                            "{} k={k}: env {i} slot {s} at step {step}",
+                            obs.name
+                        );
+                    }
+                }
+            };
+            for i in 0..n {
+                let mut x = vec![f32::NAN; d];
+                b1.observe(i, &f1[i], &mut x);
+                seen[i].push(x);
+            }
+            check(&seen, &bk, &fk, 0);
+            let (mut o1, mut ok) = (vec![IntervalOut::default(); n], vec![IntervalOut::default(); n]);
+            for step in 1..40 {
+                if step == 20 {
+                    // envs 3 and 9 start a new episode
+                    let again = [3, 9];
+                    let sp: Vec<ResetSpec> = again.iter().map(|&i| specs[(i + 4) % n].clone()).collect();
+                    let (r1, rk) = (b1.reset(&again, &sp).unwrap(), bk.reset(&again, &sp).unwrap());
+                    for (j, &i) in again.iter().enumerate() {
+                        assert_eq!(r1[j], rk[j]);
+                        let mut x = vec![f32::NAN; d];
+                        b1.observe(i, &r1[j], &mut x);
+                        seen[i] = vec![x.clone()];
+                        let mut y = vec![f32::NAN; k * d];
+                        bk.observe(i, &rk[j], &mut y);
+                        for s in 0..k {
+                            assert_eq!(
+                                &y[s * d..(s + 1) * d],
+                                &x[..],
+                                "{} k={k}: env {i} slot {s} after its reset",
+                                obs.name
+                            );
+                        }
+                    }
+                }
+                let acts: Vec<[f64; 2]> = (0..n).map(|i| action(step, i)).collect();
+                b1.step(&acts, &mut o1).unwrap();
+                bk.step(&acts, &mut ok).unwrap();
+                assert_eq!(o1, ok, "{}: the history changed the dynamics at step {step}", obs.name);
+                for i in 0..n {
+                    let mut x = vec![f32::NAN; d];
+                    b1.observe(i, &o1[i], &mut x);
+                    seen[i].push(x);
+                }
+                check(&seen, &bk, &ok, step);
+            }
+        }
+    }
+}
+
+#[test]
+fn a_bad_observation_history_is_an_error_naming_the_field() {
+    for k in [0, limits::OBSERVATION_HISTORY_MAX + 1] {
+        let mut c = EnvConfig::default();
+        c.observation_history = k;
+        let e = c.validate().unwrap_err();
+        assert!(e.to_string().contains("observation_history"), "{e}");
+    }
+    let mut c = EnvConfig::default();
+    c.observation_history = limits::OBSERVATION_HISTORY_MAX;
+    c.validate().unwrap();
 }

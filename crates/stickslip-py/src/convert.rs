@@ -220,6 +220,7 @@ fields!(EnvConfig {
     wob_max_n,
     noise_correlation_s,
     observation,
+    observation_history,
     downhole_delay_s,
     downhole_period_s,
     reward,

@@ -103,6 +103,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("EPISODE_KEYS", core::env::EPISODE.iter().map(|(k, _)| *k).collect::<Vec<_>>())?;
     m.add("OBS_BOUND", core::env::OBS_BOUND)?;
     m.add("OBS_BASE_DIM", core::env::OBS_BASE)?;
+    m.add("OBSERVATION_HISTORY_MAX", core::env::limits::OBSERVATION_HISTORY_MAX)?;
     m.add("DRIVE_MODES", DriveMode::NAMES.to_vec())?;
     m.add("STICK_LAWS", StickLaw::NAMES.to_vec())?;
     m.add("OBSERVATIONS", Observation::NAMES.to_vec())?;

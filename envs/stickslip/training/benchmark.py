@@ -1,7 +1,7 @@
 """The benchmark suite: tuned baselines and trained agents on every scenario, one leaderboard.
 
-    python -m stickslip.training.benchmark [--suite all|NAME[,NAME...]] [--seeds 5] [--algos ppo,sac]
-        [--ppo-steps N] [--sac-steps N] [--episodes 100] [--validation 16] [--workers 2]
+    python -m stickslip.training.benchmark [--suite all|NAME[,NAME...]] [--seeds 5] [--algos ppo,sac[,ppo_lstm]]
+        [--ppo-steps N] [--sac-steps N] [--ppo-lstm-steps N] [--episodes 100] [--validation 16] [--workers 2]
         [--address ADDR | --serial] [--out out/benchmark] [--models DIR]
 
 For each scenario of :mod:`stickslip.scenarios` (``--suite``):
@@ -12,7 +12,7 @@ For each scenario of :mod:`stickslip.scenarios` (``--suite``):
    gain; a start-up schedule; the driller's rule) is searched over its grid on the
    validation episodes and chosen by the driller's rule — the highest ROP with a
    steady-state severity index ≤ 0.1 and no sticking (:func:`~stickslip.evaluation.tune`).
-2. **Agents**: PPO and SAC with ``--seeds`` training seeds each (hyperparameters per
+2. **Agents**: PPO and SAC (and, with ``--algos ...,ppo_lstm``, RecurrentPPO) with ``--seeds`` training seeds each (hyperparameters per
    scenario in ``envs/stickslip/training/configs/<algo>.yaml``), each run with one torch thread. The PPO
    agents of ``Randomised`` are the generalist, evaluated on every scenario (on its
    surface observation).
@@ -68,7 +68,7 @@ from stickslip._files import OutputError, append_text, atomic_write_bytes, atomi
 from stickslip.training.paths import portable, portable_command
 
 CONFIGS = Path(__file__).parent / "configs"
-ALGOS = ("ppo", "sac")
+ALGOS = ("ppo", "sac", "ppo_lstm")
 #: The scenario whose PPO agents are the generalist, evaluated everywhere.
 GENERALIST = "Randomised"
 #: CPUs of a training task (one torch thread, one rayon thread: PPO's and SAC's small
@@ -181,7 +181,9 @@ def agent_runs(out: Path, name: str, algo: str, seeds: int) -> list[Path]:
 def eval_runs(name: str, algos: list[str], seeds: int) -> list[tuple[str, str, str]]:
     """The agents the evaluation of scenario ``name`` uses, in its fixed order:
     (label, scenario trained on, run name)."""
-    runs = [(algo.upper(), name, f"{algo}_s{s}") for algo in algos for s in range(seeds)]
+    from stickslip.training.train import ALGO_CLASSES
+
+    runs = [(ALGO_CLASSES[algo], name, f"{algo}_s{s}") for algo in algos for s in range(seeds)]
     if name != GENERALIST and "ppo" in algos:
         runs += [("generalist PPO", GENERALIST, f"ppo_s{s}") for s in range(seeds)]
     return runs
@@ -332,6 +334,7 @@ def _main(argv: list[str] | None) -> int:
     ap.add_argument("--algos", default="ppo,sac")
     ap.add_argument("--ppo-steps", type=int, default=None, help="override the YAML's n_timesteps for PPO")
     ap.add_argument("--sac-steps", type=int, default=None, help="override the YAML's n_timesteps for SAC")
+    ap.add_argument("--ppo-lstm-steps", type=int, default=None, help="override the YAML's n_timesteps for RecurrentPPO")
     ap.add_argument("--episodes", type=int, default=100, help="held-out episodes per controller (default 100)")
     ap.add_argument("--validation", type=int, default=16, help="validation episodes for the baseline tuning")
     ap.add_argument("--workers", type=int, default=2,
@@ -430,7 +433,7 @@ def _main(argv: list[str] | None) -> int:
             tunings[n] = doc
         else:
             tasks.append(Task(f"tune {n}", me.tune_task, (n, a.validation), EVAL_CPUS, tuned(n)))
-    steps = {"ppo": a.ppo_steps, "sac": a.sac_steps}
+    steps = {"ppo": a.ppo_steps, "sac": a.sac_steps, "ppo_lstm": a.ppo_lstm_steps}
     for algo, n, s in todo:
         cfg_file = CONFIGS / f"{algo}.yaml"
         tasks.append(Task(f"train {n} {algo}_s{s}", me.train_task,

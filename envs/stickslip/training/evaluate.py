@@ -3,8 +3,9 @@
     python -m stickslip.training.evaluate runs/ppo_s0/model.zip runs/ppo_s1/model.zip fixed z_torque \\
         [--episodes 100] [--out report] [--speed 9 --wob 3.5e5]
 
-Positional arguments are saved models (``.zip`` files of PPO or SAC; several
-runs of the same algorithm are reported together as an interquartile mean) or
+Positional arguments are saved models (``.zip`` files of PPO, SAC or sb3-contrib's
+RecurrentPPO, each with its Mlp policy; several runs of the same algorithm are reported
+together as an interquartile mean) or
 baselines: every one the leaderboard ranks, by name (``fixed``, ``stiff_pi``,
 ``soft_speed``, ``z_torque``, ``torque_feedback``, ``startup`` (the start-up
 schedule), ``driller`` (the driller's rule); ``all`` for every one but
@@ -21,6 +22,17 @@ Baselines hold their own set-point, else ``--speed``/``--wob`` (default: the mea
 surface speed and WOB of the first agent, else the middle of the box); every
 agent also gets ``fixed`` at its own mean speed and WOB, the baseline it has to
 beat. Writes ``report.md``, ``results.csv``, ``results.json`` and the plots into ``--out``.
+
+A recurrent agent (RecurrentPPO) runs with its LSTM state carried from step to step and
+reset at each episode's start (:class:`stickslip.wrappers.RecurrentPolicy`). A model the
+evaluator cannot run faithfully is refused with its policy class named, never evaluated
+another way: any policy class but PPO's and SAC's ``MlpPolicy`` and RecurrentPPO's
+``MlpLstmPolicy`` (the class is read from the file's plain JSON before anything is loaded, and
+checked again after an ``--allow-pickle`` load). ``--freeze-downhole [first|zero]`` evaluates
+the agents with the downhole entries of their observation held at the episode's first value
+(or at 0): an ablation that shows whether they use the downhole channel
+(:class:`stickslip.wrappers.FreezeDownhole`; the baselines do not observe, so they are not
+affected).
 
 **A model file is code.** An SB3 ``.zip`` contains Python pickles (in its
 ``data`` entry), and unpickling runs whatever code the file's author put there.
@@ -153,8 +165,43 @@ def _space_matches(saved: Any, space: Any) -> bool:
     )
 
 
+#: The policy classes the evaluator runs, by the class name a model file records: (algorithm, class).
+POLICY_CLASSES = {"ActorCriticPolicy": "ppo", "SACPolicy": "sac", "RecurrentActorCriticPolicy": "ppo_lstm"}
+
+
+def policy_class_name(data: dict[str, Any]) -> str:
+    """The policy class's name a model file's plain JSON ``data`` records (from the repr of its
+    ``__init__``; nothing unpickled), or "" if it records none."""
+    import re
+
+    pc = data.get("policy_class")
+    init = str(pc.get("__init__", "")) if isinstance(pc, dict) else ""
+    m = re.match(r"<function (\w+)\.__init__", init)
+    return m.group(1) if m else ""
+
+
+def model_algo(path: Path, data: dict[str, Any]) -> str:
+    """The algorithm (``ppo``, ``sac``, ``ppo_lstm``) of a model file's ``data``; ValueError naming the
+    policy class for one the evaluator cannot run faithfully."""
+    name = policy_class_name(data)
+    if name not in POLICY_CLASSES:
+        raise ValueError(
+            f"{path}: its policy class {name or '(none recorded)'!r} is not one the evaluator runs faithfully "
+            f"({', '.join(POLICY_CLASSES)}: PPO and SAC with MlpPolicy, RecurrentPPO with MlpLstmPolicy); refused")
+    return POLICY_CLASSES[name]
+
+
+def _obs_dims() -> set[int]:
+    """Every observation length an env can have: a kind's entries times an observation history."""
+    from stickslip import _native
+
+    return {d * k for d in _native.OBS_DIMS.values() for k in range(1, _native.OBSERVATION_HISTORY_MAX + 1)}
+
+
 def load_policy_weights_only(path: Path) -> tuple[str, Any]:
-    """(algorithm, policy) of an SB3 PPO or SAC ``.zip`` without unpickling anything.
+    """(algorithm, policy) of an SB3 PPO or SAC ``.zip``, or an sb3-contrib RecurrentPPO one, without
+    unpickling anything. A recurrent policy comes as a :class:`stickslip.wrappers.RecurrentPolicy`
+    (its LSTM state carried per episode).
 
     Reads the JSON of the zip's ``data`` entry (never decoding its ``:serialized:``
     pickles), checks that the saved spaces are this env's, builds a fresh SB3 policy
@@ -167,10 +214,12 @@ def load_policy_weights_only(path: Path) -> tuple[str, Any]:
 
     import torch
     from gymnasium import spaces
+    from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
     from stable_baselines3.common.policies import ActorCriticPolicy
     from stable_baselines3.sac.policies import SACPolicy
 
     from stickslip.env import OBS_BOUND
+    from stickslip.wrappers import RecurrentPolicy
 
     try:
         with zipfile.ZipFile(path) as z:
@@ -190,14 +239,9 @@ def load_policy_weights_only(path: Path) -> tuple[str, Any]:
         raise ValueError(f"{path}: policy.pth could not be loaded weights-only ({type(e).__name__}: {e})") from None
     if not isinstance(data, dict) or not isinstance(state, dict):
         raise ValueError(f"{path} is not an SB3 model file (unexpected 'data' or 'policy.pth' content)")
-    init = str((data.get("policy_class") or {}).get("__init__", "")) if isinstance(data.get("policy_class"), dict) else ""
-    cls: type[ActorCriticPolicy] | type[SACPolicy]
-    if "<function ActorCriticPolicy.__init__" in init:
-        algo, cls = "ppo", ActorCriticPolicy
-    elif "<function SACPolicy.__init__" in init:
-        algo, cls = "sac", SACPolicy
-    else:
-        raise ValueError(f"{path} is neither a PPO nor a SAC model with MlpPolicy (policy class: {init[:80]!r})")
+    algo = model_algo(path, data)
+    cls: type[ActorCriticPolicy] | type[SACPolicy] = {
+        "ppo": ActorCriticPolicy, "sac": SACPolicy, "ppo_lstm": RecurrentActorCriticPolicy}[algo]
     pk = data.get("policy_kwargs", {})
     if not isinstance(pk, dict) or ":serialized:" in pk:
         raise ValueError(
@@ -207,13 +251,11 @@ def load_policy_weights_only(path: Path) -> tuple[str, Any]:
     act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
     saved_obs = data.get("observation_space")
     dim = (saved_obs or {}).get("_shape", [None])[0] if isinstance(saved_obs, dict) else None
-    from stickslip import _native
-
-    obs_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (dim if dim in set(_native.OBS_DIMS.values()) else 10,), np.float32)
+    obs_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (dim if dim in _obs_dims() else 10,), np.float32)
     if not (_space_matches(saved_obs, obs_space) and _space_matches(data.get("action_space"), act_space)):
         raise ValueError(f"{path} is not a model of a stickslip environment (its observation or action space differs)")
     kwargs = dict(pk)
-    if algo == "ppo":
+    if algo in ("ppo", "ppo_lstm"):
         kwargs.setdefault("use_sde", bool(data.get("use_sde", False)))
     try:
         policy = cls(obs_space, act_space, lambda _: 0.0, **kwargs)
@@ -221,11 +263,13 @@ def load_policy_weights_only(path: Path) -> tuple[str, Any]:
     except (TypeError, ValueError, RuntimeError, KeyError) as e:
         raise ValueError(f"{path}: the {algo.upper()} policy could not be rebuilt from its weights ({e})") from None
     policy.set_training_mode(False)
-    return algo, policy
+    return algo, RecurrentPolicy(policy) if algo == "ppo_lstm" else policy
 
 
 def load_agent(path: Path, allow_pickle: bool = False) -> tuple[str, Any]:
-    """(algorithm, policy or model) of a saved SB3 PPO or SAC model.
+    """(algorithm, policy or model) of a saved SB3 PPO or SAC model or sb3-contrib RecurrentPPO model
+    (a recurrent one as a :class:`stickslip.wrappers.RecurrentPolicy`, which carries its LSTM state
+    per episode); ValueError naming the policy class of any other (:func:`model_algo`).
 
     By default weights-only (:func:`load_policy_weights_only`: nothing in the file is
     unpickled; returns an SB3 policy with ``predict``). ``allow_pickle=True`` uses SB3's
@@ -236,15 +280,33 @@ def load_agent(path: Path, allow_pickle: bool = False) -> tuple[str, Any]:
         raise FileNotFoundError(f"model file {path} does not exist")
     if not allow_pickle:
         return load_policy_weights_only(path)
+    import zipfile
+
+    from sb3_contrib import RecurrentPPO
     from stable_baselines3 import PPO, SAC
 
-    errors = []
-    for name, cls in (("ppo", PPO), ("sac", SAC)):
-        try:
-            return name, cls.load(str(path), device="cpu")
-        except Exception as e:  # noqa: BLE001 (the other algorithm's loader fails on this file)
-            errors.append(f"{name}: {e}")
-    raise ValueError(f"{path} is neither a PPO nor a SAC model ({'; '.join(errors)})")
+    from stickslip.wrappers import RecurrentPolicy
+
+    # the algorithm from the file's plain JSON first: a recurrent model loaded as PPO would run
+    # without its LSTM state, silently
+    try:
+        with zipfile.ZipFile(path) as z:
+            data = json.loads(z.read("data").decode())
+    except (zipfile.BadZipFile, KeyError, ValueError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path} is not an SB3 model file ({type(e).__name__}: {e})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path} is not an SB3 model file (its 'data' is not a JSON object)")
+    algo = model_algo(path, data)
+    cls: Any = {"ppo": PPO, "sac": SAC, "ppo_lstm": RecurrentPPO}[algo]
+    try:
+        model = cls.load(str(path), device="cpu")
+    except Exception as e:  # noqa: BLE001 (any failure of SB3's loader)
+        raise ValueError(f"{path}: {cls.__name__}.load failed ({type(e).__name__}: {e})") from None
+    got = type(model.policy).__name__
+    if POLICY_CLASSES.get(got) != algo or type(model) is not cls:
+        raise ValueError(f"{path}: loaded a {type(model).__name__} with policy {got}, not the {cls.__name__} its "
+                         "file records; refused")
+    return algo, RecurrentPolicy(model) if algo == "ppo_lstm" else model
 
 
 def load_run(model: Path) -> dict[str, Any] | None:
@@ -307,9 +369,17 @@ def run(
     with_map: bool = True,
     progress: bool = True,
     allow_pickle: bool = False,
+    freeze_downhole: str | None = None,
 ) -> list[dict[str, Any]]:
     """Evaluate ``items`` (model paths and baseline names) and write the report; returns the table rows.
-    Models load weights-only unless ``allow_pickle`` (see :func:`load_agent`: a model file is code)."""
+    Models load weights-only unless ``allow_pickle`` (see :func:`load_agent`: a model file is code).
+    ``freeze_downhole`` (``"first"`` or ``"zero"``) runs the agents with the downhole entries of their
+    observation frozen (:class:`stickslip.wrappers.FreezeDownhole`)."""
+    from stickslip.training.train import ALGO_CLASSES
+    from stickslip.wrappers import FREEZE_MODES, FreezeDownhole
+
+    if freeze_downhole is not None and freeze_downhole not in FREEZE_MODES:
+        raise ValueError(f"--freeze-downhole = {freeze_downhole!r} is invalid: must be one of {FREEZE_MODES}")
     if n_episodes < 1:
         raise ValueError(f"--episodes = {n_episodes} is invalid: must be at least 1")
     if not items:
@@ -334,9 +404,15 @@ def run(
     results: list[EpisodeResults] = []
     for algo, path, model, acfg in agents:
         # an agent sees the observation it was trained with (e.g. the surface channels of a telemetry scenario)
-        ecfg = cfg if acfg is None or acfg.observation == cfg.observation else dataclasses.replace(
-            cfg, observation=acfg.observation)
-        r = evaluate([Controller(algo.upper(), model, ecfg.drive.mode)], ecfg, n_episodes, progress=progress)[0]
+        # (and its observation history)
+        same = acfg is None or (acfg.observation, acfg.observation_history) == (cfg.observation, cfg.observation_history)
+        ecfg = cfg if same or acfg is None else dataclasses.replace(
+            cfg, observation=acfg.observation, observation_history=acfg.observation_history)
+        label = ALGO_CLASSES[algo]
+        if freeze_downhole is not None:
+            model = FreezeDownhole.policy(model, ecfg, freeze_downhole)  # type: ignore[arg-type]
+            label += f" (downhole frozen: {freeze_downhole})"
+        r = evaluate([Controller(label, model, ecfg.drive.mode)], ecfg, n_episodes, progress=progress)[0]
         r.run = str(path)
         results.append(r)
     groups: dict[str, list[EpisodeResults]] = {}
@@ -406,6 +482,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--allow-pickle", action="store_true",
                     help="load models with SB3's full load, which unpickles parts of the file and so runs any code "
                     "in it (only for model files you trust; needed when policy_kwargs hold Python objects)")
+    ap.add_argument("--freeze-downhole", nargs="?", const="first", default=None, choices=["first", "zero"],
+                    help="ablation: run the agents with the downhole entries of their observation held at the "
+                    "episode's first value ('first', the default) or at 0 ('zero'); stickslip.wrappers.FreezeDownhole")
     a = ap.parse_args(argv)
     try:
         from stickslip.scenarios import env_config
@@ -417,7 +496,8 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--env-kwargs = {a.env_kwargs!r} must be a JSON object")
         cfg = env_config(a.env or stickslip.ENV_ID, kw) if a.env or kw else None
         out_dir(a.out)  # before the episodes: an unusable --out fails at once
-        run(a.items, a.out, a.episodes, a.speed, a.wob, config=cfg, with_map=not a.no_map, allow_pickle=a.allow_pickle)
+        run(a.items, a.out, a.episodes, a.speed, a.wob, config=cfg, with_map=not a.no_map, allow_pickle=a.allow_pickle,
+            freeze_downhole=a.freeze_downhole)
     except (ValueError, TypeError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

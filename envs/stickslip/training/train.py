@@ -1,12 +1,19 @@
-"""Train a PPO or SAC controller on the native vector env.
+"""Train a PPO, SAC or recurrent PPO (sb3-contrib's RecurrentPPO, ``ppo_lstm``) controller on the native vector env.
 
-    python -m stickslip.training.train --algo ppo [--env stickslip/RealisticSensing-v0] [--config envs/stickslip/training/configs/ppo.yaml]
+    python -m stickslip.training.train --algo ppo|sac|ppo_lstm [--env stickslip/RealisticSensing-v0] [--config envs/stickslip/training/configs/ppo.yaml]
         [--env-kwargs '{"episode_s": 120}'] [--seed 0] [--timesteps N] [--torch-threads 1] [--out runs/ppo_s0]
 
 Hyperparameters come from a YAML file in rl_zoo3's format: a mapping from the env
 id to ``n_envs``, ``n_timesteps``, ``policy``, ``policy_kwargs``, ``env_kwargs``
 (the scenario's options: any :class:`stickslip.EnvConfig` field) and the
-algorithm's own arguments. ``--env-kwargs`` (JSON) adds to the YAML's. The run
+algorithm's own arguments. ``--env-kwargs`` (JSON) adds to the YAML's. rl_zoo3's
+``frame_stack: k`` is read as ``observation_history: k`` (the env stacks the last ``k``
+intervals' observations itself, in Rust, newest first: not ``VecFrameStack``'s oldest-first
+order); ``normalize`` is refused (the observations are already normalised in the env, and a
+``VecNormalize`` statistic would not be saved with the model), and so are ``env_wrapper`` and
+``callback`` (not part of a run this module can record and rebuild). The algorithms are
+rl_zoo3's names: ``ppo``, ``sac`` and ``ppo_lstm`` (``sb3_contrib.RecurrentPPO`` with
+``MlpLstmPolicy``). The run
 folder gets: ``model.zip`` (final), ``best_model.zip`` (best on the validation
 episodes of the evaluation callback, a separate env with seeds disjoint from
 training and from the held-out test seeds), ``checkpoints/``, tensorboard logs in
@@ -43,7 +50,9 @@ from stickslip.evaluation import TRAIN_SEED_MAX, validation_seeds
 from stickslip.scenarios import env_config
 from stickslip.training.paths import portable, portable_command
 
-ALGOS = ("ppo", "sac")
+ALGOS = ("ppo", "sac", "ppo_lstm")
+#: Each algorithm's SB3 class name (the label of its agents in reports).
+ALGO_CLASSES = {"ppo": "PPO", "sac": "SAC", "ppo_lstm": "RecurrentPPO"}
 CONFIGS = Path(__file__).parent / "configs"
 #: rl_zoo3 keys that are not constructor arguments of the algorithm.
 _ZOO_KEYS = {"n_envs", "n_timesteps", "policy", "policy_kwargs", "normalize", "env_wrapper", "frame_stack", "callback",
@@ -59,11 +68,28 @@ def load_hyperparams(path: Path, env_id: str = stickslip.ENV_ID) -> dict[str, An
         keys = sorted(doc) if isinstance(doc, dict) else []
         raise ValueError(f"{path} has no entry for {env_id!r} (it has {keys}; rl_zoo3 format: env id -> hyperparameters)")
     hp = dict(doc[env_id])
-    for k in ("normalize", "env_wrapper", "frame_stack", "callback"):
+    why = {
+        "normalize": "the env's observations are already normalised (OBS_BOUND) and a VecNormalize statistic "
+                     "would not be saved with the model",
+        "env_wrapper": "a run records only the env's configuration, so a wrapper could not be rebuilt for evaluation",
+        "callback": "a run records only the env's configuration and hyperparameters",
+    }
+    for k, reason in why.items():
         if hp.get(k):
-            raise ValueError(f"{path}: {k!r} is not supported by stickslip.training.train (the env is already normalised)")
+            raise ValueError(f"{path}: {k!r} is not supported by stickslip.training.train ({reason})")
     if not isinstance(hp.get("env_kwargs", {}), dict):
         raise ValueError(f"{path}: env_kwargs of {env_id} must be a mapping of EnvConfig fields")
+    fs = hp.pop("frame_stack", None)
+    if fs is not None and fs is not False:
+        if isinstance(fs, bool) or not isinstance(fs, int) or fs < 1:
+            raise ValueError(f"{path}: frame_stack = {fs!r} is invalid: must be an integer >= 1 (read as "
+                             "observation_history)")
+        kw = dict(hp.get("env_kwargs") or {})
+        if kw.get("observation_history", fs) != fs:
+            raise ValueError(f"{path}: frame_stack = {fs} and env_kwargs' observation_history = "
+                             f"{kw['observation_history']} disagree (frame_stack is read as observation_history)")
+        kw["observation_history"] = fs
+        hp["env_kwargs"] = kw
     return hp
 
 
@@ -86,6 +112,7 @@ def policy_kwargs(text: Any) -> dict[str, Any]:
 
 def versions() -> dict[str, str]:
     import gymnasium
+    import sb3_contrib
     import stable_baselines3
     import torch
 
@@ -99,6 +126,7 @@ def versions() -> dict[str, str]:
         "numpy": np.__version__,
         "torch": torch.__version__,
         "stable_baselines3": stable_baselines3.__version__,
+        "sb3_contrib": sb3_contrib.__version__,
         "gymnasium": gymnasium.__version__,
         "stickslip": stickslip.__version__,
         "git_commit": commit,
@@ -106,11 +134,13 @@ def versions() -> dict[str, str]:
 
 
 def make_model(algo: str, hp: dict[str, Any], env: Any, seed: int, tb: str | None, verbose: int = 0) -> Any:
+    from sb3_contrib import RecurrentPPO
     from stable_baselines3 import PPO, SAC
 
-    cls = {"ppo": PPO, "sac": SAC}[algo]
+    cls = {"ppo": PPO, "sac": SAC, "ppo_lstm": RecurrentPPO}[algo]
     kwargs = {k: v for k, v in hp.items() if k not in _ZOO_KEYS}
-    return cls(hp.get("policy", "MlpPolicy"), env, seed=seed, tensorboard_log=tb, verbose=verbose,
+    default_policy = "MlpLstmPolicy" if algo == "ppo_lstm" else "MlpPolicy"
+    return cls(hp.get("policy", default_policy), env, seed=seed, tensorboard_log=tb, verbose=verbose,
                policy_kwargs=policy_kwargs(hp.get("policy_kwargs")), **kwargs)
 
 

@@ -73,7 +73,9 @@ impl EnvBatch {
             return Err(Error::invalid("num_envs", n as f64, "must be an integer in [1, 1000000]"));
         }
         let m = EnvModel::new(cfg)?;
-        let values = n.next_multiple_of(16) as f64 * (3 * m.n + m.history_len()) as f64;
+        // (the observation history's f32 slots count as half a value each)
+        let obs_history = if cfg.observation_history > 1 { cfg.obs_dim() / 2 } else { 0 };
+        let values = n.next_multiple_of(16) as f64 * (3 * m.n + m.history_len() + obs_history) as f64;
         if values > BATCH_VALUES_MAX {
             return Err(Error::invalid(
                 "num_envs",

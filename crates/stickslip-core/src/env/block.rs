@@ -8,9 +8,9 @@ use crate::{cancelled, Error, Result, CANCEL_CHECK_STEPS, NEVER};
 
 use super::config::ResetSpec;
 use super::drive::{DriveLanes, DriveMode};
-use super::lanes::{Axial, Commands, Downhole, Episode, FormationLanes, NoiseLanes, Sensors, StringLanes};
+use super::lanes::{Axial, Commands, Downhole, Episode, FormationLanes, History, NoiseLanes, Sensors, StringLanes};
 use super::model::EnvModel;
-use super::observation::Measured;
+use super::observation::{Measured, OBS_ENTRIES_MAX};
 use super::report::{Acc, EpisodeOut, IntervalOut};
 
 /// `L` environments stepped together in SIMD lanes (see [`crate::kernel`]). The state
@@ -27,6 +27,7 @@ pub struct EnvBlock<const L: usize> {
     sensors: Sensors<L>,
     downhole: Downhole<L>,
     episode: Episode<L>,
+    history: History<L>,
 }
 
 impl<const L: usize> EnvBlock<L> {
@@ -46,6 +47,7 @@ impl<const L: usize> EnvBlock<L> {
             sensors: Sensors::new(),
             downhole: Downhole::try_new(m)?,
             episode: Episode::new(),
+            history: History::try_new(m)?,
         })
     }
 
@@ -60,6 +62,7 @@ impl<const L: usize> EnvBlock<L> {
         self.sensors.rest(k, r);
         self.downhole.rest(k);
         self.episode.clear(k);
+        self.history.rest(k);
     }
 
     /// Copy lane `sk` of `src` into lane `k` of `self`.
@@ -73,6 +76,7 @@ impl<const L: usize> EnvBlock<L> {
         self.sensors.copy_lane_from(k, &src.sensors, sk);
         self.downhole.copy_lane_from(k, &src.downhole, sk);
         self.episode.copy_lane_from(k, &src.episode, sk);
+        self.history.copy_lane_from(k, &src.history, sk);
     }
 
     /// Whether lane `k`'s state is finite.
@@ -86,6 +90,7 @@ impl<const L: usize> EnvBlock<L> {
             && self.sensors.healthy(k)
             && self.downhole.healthy(k)
             && self.episode.healthy(k)
+            && self.history.healthy(k)
     }
 
     /// Whether lane `k`'s state and what it reports for interval `o` are finite
@@ -169,7 +174,16 @@ impl<const L: usize> EnvBlock<L> {
         for k in 0..L {
             self.formation.apply_due(k, self.episode.intervals[k]);
         }
-        self.interval_with(m, actions, m.cfg.drive.mode)
+        let out = self.interval_with(m, actions, m.cfg.drive.mode);
+        if self.history.kept() {
+            let mut x = [0f32; OBS_ENTRIES_MAX];
+            for (k, o) in out.iter().enumerate() {
+                let d = self.history.dim;
+                self.observe_newest(m, k, o, &mut x[..d]);
+                self.history.push(k, &x[..d]);
+            }
+        }
+        out
     }
 
     #[inline(always)]
@@ -214,8 +228,18 @@ impl<const L: usize> EnvBlock<L> {
     }
 
     /// The observation of lane `k` after the interval `o` (see the Python docs and
-    /// [`super::OBSERVATION_TABLE`]).
+    /// [`super::OBSERVATION_TABLE`]): this interval's entries, then (with
+    /// `observation_history` = k > 1) the k − 1 before it, newest first.
     pub fn observe(&self, m: &EnvModel, k: usize, o: &IntervalOut, obs: &mut [f32]) {
+        let d = m.cfg.observation.spec().entries.len().min(obs.len());
+        let (newest, older) = obs.split_at_mut(d);
+        self.observe_newest(m, k, o, newest);
+        self.history.write_older(k, older);
+    }
+
+    /// The last interval's observation entries of lane `k` (one slot of the history).
+    #[inline(always)]
+    fn observe_newest(&self, m: &EnvModel, k: usize, o: &IntervalOut, obs: &mut [f32]) {
         let d = &self.downhole;
         let x = Measured {
             out: o,
@@ -271,5 +295,12 @@ pub fn warm_up_with(m: &EnvModel, r: &ResetSpec, cancel: &AtomicBool) -> Result<
         return Err(Error::Diverged { time_s: m.cfg.warmup_s, detail: "non-finite state in the warm-up".into() });
     }
     b.episode.clear(0);
+    if b.history.kept() {
+        // the history starts as the first observation repeated
+        let mut x = [0f32; OBS_ENTRIES_MAX];
+        let d = b.history.dim;
+        b.observe_newest(m, 0, &last, &mut x[..d]);
+        b.history.fill(0, &x[..d]);
+    }
     Ok((b, last))
 }

@@ -120,6 +120,9 @@ pub struct EnvConfig {
     pub noise_correlation_s: f64,
     /// Whether the observation has the downhole bit-speed channel.
     pub observation: Observation,
+    /// How many control intervals' observations the agent sees, stacked newest first
+    /// (1: the last interval's alone). At a reset every slot holds the first observation.
+    pub observation_history: usize,
     /// Delay of the downhole channel, s (a whole number of control intervals).
     pub downhole_delay_s: f64,
     /// Update period of the downhole channel (mean bit speed over it), s.
@@ -199,6 +202,7 @@ impl Default for EnvConfig {
             wob_max_n: 5.0e5,
             noise_correlation_s: 0.0,
             observation: Observation::Full,
+            observation_history: 1,
             downhole_delay_s: 0.0,
             downhole_period_s: 0.1,
             reward: RewardWeights::default(),
@@ -234,6 +238,8 @@ impl Default for EnvConfig {
 pub mod limits {
     /// Longest control interval, s.
     pub const CONTROL_INTERVAL_MAX_S: f64 = 60.0;
+    /// Most control intervals an observation stacks (`observation_history`).
+    pub const OBSERVATION_HISTORY_MAX: usize = 100;
     /// Most FE steps per control interval.
     pub const STEPS_PER_INTERVAL_MAX: usize = 1_000_000;
     /// Longest downhole delay or update period, s (they size a history buffer).
@@ -274,9 +280,9 @@ impl EnvConfig {
         StringModel::stability_limit(&self.string, Frame::FreeTop { inertia_kg_m2: self.drive.inertia_kg_m2 })
     }
 
-    /// Length of the observation vector.
+    /// Length of the observation vector: the kind's entries times `observation_history`.
     pub fn obs_dim(&self) -> usize {
-        self.observation.spec().entries.len()
+        self.observation.spec().entries.len() * self.observation_history
     }
 
     /// Steps of an episode (`episode_s / control_interval_s`).

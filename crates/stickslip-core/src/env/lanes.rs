@@ -437,3 +437,64 @@ impl<const L: usize> Episode<L> {
         }
     }
 }
+
+/// The observation history (`observation_history` = `k` > 1): each lane's last `k`
+/// observations of `dim` entries, newest first (slot 0 the newest, entry `j` of slot `s` at
+/// `obs[s * dim + j]`). Empty for `k` = 1, where nothing is kept or pushed. A reset fills
+/// every slot with the episode's first observation.
+#[derive(Clone)]
+pub(super) struct History<const L: usize> {
+    pub obs: Vec<[f32; L]>,
+    pub dim: usize,
+}
+
+impl<const L: usize> History<L> {
+    pub fn try_new(m: &EnvModel) -> Result<Self> {
+        let k = m.cfg.observation_history;
+        let dim = m.cfg.observation.spec().entries.len();
+        let len = if k > 1 { k * dim } else { 0 };
+        Ok(History { obs: try_vec(len, [0.0; L], "the observation history")?, dim })
+    }
+    /// Whether there is a history to keep (`observation_history` > 1).
+    #[inline(always)]
+    pub fn kept(&self) -> bool {
+        !self.obs.is_empty()
+    }
+    /// Lane `k` with every slot at zero (until its first observation fills it).
+    pub fn rest(&mut self, k: usize) {
+        for x in self.obs.iter_mut() {
+            x[k] = 0.0;
+        }
+    }
+    /// Every slot of lane `k` at the observation `first` (an episode's start).
+    pub fn fill(&mut self, k: usize, first: &[f32]) {
+        for (i, x) in self.obs.iter_mut().enumerate() {
+            x[k] = first[i % self.dim];
+        }
+    }
+    /// Lane `k`'s newest observation `new`: the older slots move one back, the oldest is dropped.
+    #[inline(always)]
+    pub fn push(&mut self, k: usize, new: &[f32]) {
+        let d = self.dim;
+        for i in (d..self.obs.len()).rev() {
+            self.obs[i][k] = self.obs[i - d][k];
+        }
+        for (x, v) in self.obs.iter_mut().zip(new) {
+            x[k] = *v;
+        }
+    }
+    /// Lane `k`'s slots 1.. (all but the newest), oldest last, into `dst`.
+    pub fn write_older(&self, k: usize, dst: &mut [f32]) {
+        for (y, x) in dst.iter_mut().zip(self.obs.iter().skip(self.dim)) {
+            *y = x[k];
+        }
+    }
+    pub fn copy_lane_from<const M: usize>(&mut self, k: usize, src: &History<M>, sk: usize) {
+        for (x, y) in self.obs.iter_mut().zip(&src.obs) {
+            x[k] = y[sk];
+        }
+    }
+    pub fn healthy(&self, k: usize) -> bool {
+        self.obs.iter().all(|x| x[k].is_finite())
+    }
+}

@@ -118,6 +118,18 @@ pub const OBSERVATION_TABLE: [ObservationSpec; 3] = [
     },
 ];
 
+/// The most entries one observation kind has (one slot of the history).
+pub(super) const OBS_ENTRIES_MAX: usize = {
+    let (mut n, mut i) = (0, 0);
+    while i < OBSERVATION_TABLE.len() {
+        if OBSERVATION_TABLE[i].entries.len() > n {
+            n = OBSERVATION_TABLE[i].entries.len();
+        }
+        i += 1;
+    }
+    n
+};
+
 impl Observation {
     pub const NAMES: [&'static str; OBSERVATION_TABLE.len()] = {
         let mut names = [""; OBSERVATION_TABLE.len()];

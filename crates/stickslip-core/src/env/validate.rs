@@ -83,6 +83,7 @@ impl EnvConfig {
         self.validate_control()?;
         self.validate_friction_noise()?;
         self.validate_downhole()?;
+        self.validate_observation_history()?;
         self.reward.validate()?;
         self.validate_episode()?;
         self.validate_starts()?;
@@ -161,6 +162,19 @@ impl EnvConfig {
                 "downhole_period_s",
                 self.downhole_period_s,
                 "must be at least one control interval",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The observation history: a whole number of intervals in [1, OBSERVATION_HISTORY_MAX].
+    fn validate_observation_history(&self) -> Result<()> {
+        let k = self.observation_history;
+        if !(1..=OBSERVATION_HISTORY_MAX).contains(&k) {
+            return Err(Error::invalid(
+                "observation_history",
+                k as f64,
+                format!("must be an integer in [1, {OBSERVATION_HISTORY_MAX}] (control intervals)"),
             ));
         }
         Ok(())
