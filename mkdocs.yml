@@ -38,6 +38,7 @@ nav:
   - Training and scale-out:
       - Training with other libraries: other-libraries.md
       - Training with RLlib: rllib.md
+      - "Memory: history, recurrent agents, the downhole freeze": memory.md
       - Running on a cluster: cluster.md
       - Speed and profiling: speed.md
   - API reference:

@@ -46,7 +46,7 @@ def test_history_is_a_config_field_from_rust_with_its_range():
         with pytest.raises(ss.InvalidParameterError, match="observation_history") as e:
             ss.EnvConfig(observation_history=bad)
         assert e.value.field == "observation_history"
-        assert str(_native.OBSERVATION_HISTORY_MAX) in str(e.value)
+        assert bad < 0 or f"[1, {_native.OBSERVATION_HISTORY_MAX}]" in str(e.value)
     for bad in (2.5, True, "3"):
         with pytest.raises(TypeError, match="observation_history"):
             ss.EnvConfig(observation_history=bad)
@@ -245,13 +245,12 @@ def test_the_evaluation_cli_runs_a_recurrent_agent_and_the_freeze(lstm_run, tmp_
 
     final, cfg = lstm_run
     rows = ev.run([str(final)], tmp_path / "r", n_episodes=2, with_map=False, progress=False)
-    assert rows[0]["controller"].startswith("RecurrentPPO") if "controller" in rows[0] else True
-    assert any("RecurrentPPO" in json.dumps(r) for r in rows)
+    assert rows[0]["controller"] == "RecurrentPPO"
     tcfg = ss.make_config(cfg.to_dict(), observation="telemetry")
     # the agent is a full-observation one: its downhole entry frozen
     rows = ev.run([str(final)], tmp_path / "f", n_episodes=2, with_map=False, progress=False, config=tcfg,
                   freeze_downhole="zero")
-    assert any("downhole frozen: zero" in json.dumps(r) for r in rows)
+    assert rows[0]["controller"] == "RecurrentPPO (downhole frozen: zero)"
 
 
 def test_a_model_the_evaluator_cannot_run_faithfully_is_refused_by_name(lstm_run, tmp_path):
