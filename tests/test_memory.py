@@ -208,6 +208,21 @@ def _manual(model, cfg, seeds, carry=True):
     return np.array(acts)
 
 
+class _Recording:
+    """A policy that records the actions the evaluator gets from ``policy``."""
+
+    def __init__(self, policy, seen):
+        self.policy, self.seen = policy, seen
+
+    def reset(self, n):
+        self.policy.reset(n)
+
+    def predict(self, obs, deterministic=True):
+        a, _ = self.policy.predict(obs, deterministic=deterministic)
+        self.seen.append(np.array(a))
+        return a, None
+
+
 def test_the_evaluator_carries_a_recurrent_agents_state_per_episode(lstm_run):
     from stickslip.training import evaluate as ev
 
@@ -218,25 +233,15 @@ def test_the_evaluator_carries_a_recurrent_agents_state_per_episode(lstm_run):
     for allow_pickle in (False, True):
         algo, pol = ev.load_agent(final, allow_pickle=allow_pickle)
         assert algo == "ppo_lstm" and isinstance(pol, RecurrentPolicy)
-        seen = []
-
-        class Spy:  # records what the evaluator asks of the policy
-            def reset(self, n):
-                pol.reset(n)
-
-            def predict(self, obs, deterministic=True):
-                a, _ = pol.predict(obs, deterministic=deterministic)
-                seen.append(np.array(a))
-                return a, None
-
-        E.evaluate([C.Controller("lstm", Spy())], cfg, seeds=seeds)
+        seen: list[np.ndarray] = []
+        E.evaluate([C.Controller("lstm", _Recording(pol, seen))], cfg, seeds=seeds)
         want = _manual(pol.model, cfg, seeds)
         assert np.array_equal(np.array(seen), want)
         # and the state matters: dropping it every step gives other actions
         assert not np.array_equal(_manual(pol.model, cfg, seeds, carry=False), want)
         # a second evaluation starts every episode afresh: the same actions again
         seen.clear()
-        E.evaluate([C.Controller("lstm", Spy())], cfg, seeds=seeds)
+        E.evaluate([C.Controller("lstm", _Recording(pol, seen))], cfg, seeds=seeds)
         assert np.array_equal(np.array(seen), want)
 
 

@@ -240,8 +240,9 @@ def load_policy_weights_only(path: Path) -> tuple[str, Any]:
     if not isinstance(data, dict) or not isinstance(state, dict):
         raise ValueError(f"{path} is not an SB3 model file (unexpected 'data' or 'policy.pth' content)")
     algo = model_algo(path, data)
-    cls: type[ActorCriticPolicy] | type[SACPolicy] = {
-        "ppo": ActorCriticPolicy, "sac": SACPolicy, "ppo_lstm": RecurrentActorCriticPolicy}[algo]
+    classes: dict[str, type[ActorCriticPolicy] | type[SACPolicy]] = {
+        "ppo": ActorCriticPolicy, "sac": SACPolicy, "ppo_lstm": RecurrentActorCriticPolicy}
+    cls = classes[algo]
     pk = data.get("policy_kwargs", {})
     if not isinstance(pk, dict) or ":serialized:" in pk:
         raise ValueError(

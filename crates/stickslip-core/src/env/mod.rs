@@ -52,7 +52,7 @@
 //! * `report`: [`IntervalOut`], [`INFO`], [`EpisodeOut`], [`EPISODE`], [`severity_index`]
 //!   and the per-interval accumulator.
 //! * `lanes`: the lane state, one struct per concern (string, friction noise, formation,
-//!   commands, drive, WOB, sensors, downhole channel, episode), each with its own reset,
+//!   commands, drive, WOB, sensors, downhole channel, episode, observation history), each with its own reset,
 //!   lane copy and health check.
 //! * `block`: [`EnvBlock`], `L` environments in SIMD lanes, and [`warm_up`].
 //! * `batch`: [`EnvBatch`], any number of environments over blocks and threads.
