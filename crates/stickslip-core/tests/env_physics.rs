@@ -498,12 +498,10 @@ fn an_observation_history_stacks_the_last_intervals_observations_newest_first() 
 #[test]
 fn a_bad_observation_history_is_an_error_naming_the_field() {
     for k in [0, limits::OBSERVATION_HISTORY_MAX + 1] {
-        let mut c = EnvConfig::default();
-        c.observation_history = k;
+        let c = EnvConfig { observation_history: k, ..Default::default() };
         let e = c.validate().unwrap_err();
         assert!(e.to_string().contains("observation_history"), "{e}");
     }
-    let mut c = EnvConfig::default();
-    c.observation_history = limits::OBSERVATION_HISTORY_MAX;
+    let c = EnvConfig { observation_history: limits::OBSERVATION_HISTORY_MAX, ..Default::default() };
     c.validate().unwrap();
 }
