@@ -49,6 +49,7 @@ nav:
       - stickslip.vector: api/vector.md
       - stickslip.distributed: api/distributed.md
       - stickslip.sb3: api/sb3.md
+      - stickslip.wrappers: api/wrappers.md
       - stickslip.metrics: api/metrics.md
       - stickslip.controllers: api/controllers.md
       - stickslip.evaluation: api/evaluation.md
