@@ -245,6 +245,19 @@ def test_the_evaluator_carries_a_recurrent_agents_state_per_episode(lstm_run):
         assert np.array_equal(np.array(seen), want)
 
 
+def test_a_bare_recurrent_model_is_evaluated_with_its_state(lstm_run):
+    # evaluate() given RecurrentPPO itself (not through the CLI's loader) carries its state too
+    from sb3_contrib import RecurrentPPO
+
+    final, cfg = lstm_run
+    model = RecurrentPPO.load(str(final), device="cpu")
+    seeds = E.eval_seeds(3)
+    bare = E.evaluate([C.Controller("lstm", model)], cfg, seeds=seeds)[0]
+    wrapped = E.evaluate([C.Controller("lstm", RecurrentPolicy(model))], cfg, seeds=seeds)[0]
+    assert np.array_equal(bare.metrics["severity_index"], wrapped.metrics["severity_index"])
+    assert np.array_equal(bare.trace["surface_speed_rad_s"], wrapped.trace["surface_speed_rad_s"])
+
+
 def test_the_evaluation_cli_runs_a_recurrent_agent_and_the_freeze(lstm_run, tmp_path):
     from stickslip.training import evaluate as ev
 

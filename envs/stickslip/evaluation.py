@@ -31,6 +31,7 @@ from ._files import atomic_write_text, atomic_writer, out_dir
 from .controllers import Controller, FixedSetting
 from .env import DRIVE_MODES, EPISODE_KEYS, INFO_KEYS, EnvConfig
 from .vector import DrillStringVectorEnv
+from .wrappers import stateful
 
 __all__ = [
     "TRAIN_SEED_MAX",
@@ -158,7 +159,8 @@ def evaluate(
     steady-state metrics (``episode_*`` of the env, from ``metrics_start_s`` on) and the
     whole-episode metrics (:func:`whole_episode_metrics`), and the per-step traces of
     its first and hardest episodes (of all episodes with ``keep_traces``). A policy with
-    a ``reset(n_envs)`` method is reset at the start."""
+    a ``reset(n_envs)`` method is reset at the start; a bare sb3-contrib recurrent model or policy
+    runs with its LSTM state carried (:func:`stickslip.wrappers.stateful`)."""
     if seeds is None:
         if isinstance(n_episodes, bool) or not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1:
             raise ValueError(f"n_episodes = {n_episodes!r} is invalid: must be an integer >= 1")
@@ -182,11 +184,12 @@ def evaluate(
         obs, _ = venv.reset(seed=seeds)
         b = venv._b
         steps = b.max_steps
-        if hasattr(c.policy, "reset"):
-            c.policy.reset(len(seeds))
+        policy = stateful(c.policy)  # a bare recurrent model gets its LSTM state carried
+        if hasattr(policy, "reset"):
+            policy.reset(len(seeds))
         tr = {k: np.zeros((len(seeds), steps)) for k in TRACE_KEYS}
         for t in range(steps):
-            act, _ = c.policy.predict(obs, deterministic=True)
+            act, _ = policy.predict(obs, deterministic=True)
             b.step(act)  # shape (episodes, 2), checked by the env
             obs = b.obs.copy()
             for k, j in col.items():

@@ -20,6 +20,7 @@ state per episode, and the downhole-freeze ablation.
 
 from __future__ import annotations
 
+import sys
 from typing import Any, Literal
 
 import gymnasium as gym
@@ -157,3 +158,20 @@ class RecurrentPolicy:
 
     def __repr__(self) -> str:
         return f"RecurrentPolicy({type(self.model).__name__})"
+
+
+def is_recurrent(policy: Any) -> bool:
+    """Whether ``policy`` is an sb3-contrib recurrent model or policy (which needs its state carried)."""
+    contrib = sys.modules.get("sb3_contrib")  # not imported: nothing can be one of its objects
+    if contrib is None:
+        return False
+    from sb3_contrib import RecurrentPPO
+    from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
+
+    return isinstance(policy, (RecurrentPPO, RecurrentActorCriticPolicy))
+
+
+def stateful(policy: Any) -> Any:
+    """``policy`` as the evaluation loop runs it: a bare recurrent model or policy in a
+    :class:`RecurrentPolicy` (so that its LSTM state is carried), anything else as it is."""
+    return RecurrentPolicy(policy) if is_recurrent(policy) else policy
