@@ -4,8 +4,9 @@ state per episode, and the downhole-freeze ablation.
 * :class:`RecurrentPolicy` carries an sb3-contrib recurrent policy's LSTM state from one
   ``predict`` to the next, with ``episode_start`` set on the first call after
   :meth:`~RecurrentPolicy.reset` (the evaluation loop's protocol for stateful controllers,
-  :func:`stickslip.evaluation.evaluate`). Without it every call would start from a zero
-  state, and the agent would run as if it had no memory.
+  :func:`stickslip.evaluation.evaluate`, which wraps a bare recurrent model in it:
+  :func:`stateful`). Without it every call would start from a zero state, and the agent would
+  run as if it had no memory.
 * :class:`FreezeDownhole` is a Gymnasium observation wrapper that holds the downhole
   entries of the observation (every entry whose name in ``OBSERVATION_TABLE`` starts with
   ``downhole_``, in every slot of an ``observation_history`` stack) at their value in the
