@@ -229,6 +229,7 @@ fields!(EnvConfig {
     residual_wob_bound_n,
     noise_correlation_s,
     observation,
+    observation_history,
     downhole_delay_s,
     downhole_period_s,
     reward,
