@@ -175,6 +175,12 @@ pub struct EnvConfig {
     /// Per-episode length of the first section (the drill pipe), m, drawn from this range with
     /// its element length kept; (0, 0) keeps the string as it is. Drawn by the Python package.
     pub pipe_length_range_m: (f64, f64),
+    /// 0: the pipe length is drawn from `pipe_length_range_m` continuously (each episode its own
+    /// string: the vector env then steps one engine per environment); K >= 2: from K lengths
+    /// equally spaced over the range, ends included ([`EnvConfig::episode_strings`]), each one
+    /// precomputed model, so that an [`super::EnvBatch`] steps the episodes of each length
+    /// together in SIMD lanes (the episode picks one by [`ResetSpec::string`]).
+    pub pipe_length_buckets: usize,
     /// Per-episode factor on every sensor-noise level, drawn from this range.
     pub sensor_noise_scale_range: (f64, f64),
 }
@@ -225,6 +231,7 @@ impl Default for EnvConfig {
             formation_gamma_range: (0.5, 2.0),
             formation_cutting_scale_range: (0.6, 1.6),
             pipe_length_range_m: (0.0, 0.0),
+            pipe_length_buckets: 0,
             sensor_noise_scale_range: (1.0, 1.0),
         }
     }
@@ -264,6 +271,10 @@ pub mod limits {
     pub const DEPTH_OF_CUT_MAX_M: f64 = 0.05;
     /// Largest magnitude of a reward weight.
     pub const REWARD_WEIGHT_MAX: f64 = 1.0e6;
+    /// Largest per-episode factor on the sensor-noise levels.
+    pub const SENSOR_NOISE_SCALE_MAX: f64 = 100.0;
+    /// Most lengths a per-episode pipe-length range is quantised into (`pipe_length_buckets`).
+    pub const PIPE_LENGTH_BUCKETS_MAX: usize = 256;
     /// Most environment-lanes × DOFs one batch holds (about 2 GB of state).
     pub const BATCH_VALUES_MAX: f64 = 8.0e7;
 }
@@ -282,6 +293,48 @@ impl EnvConfig {
     /// Steps of an episode (`episode_s / control_interval_s`).
     pub fn max_episode_steps(&self) -> usize {
         (self.episode_s / self.control_interval_s).round() as usize
+    }
+
+    /// Whether each episode draws its pipe length from `pipe_length_buckets` fixed lengths.
+    pub fn bucketed_strings(&self) -> bool {
+        self.pipe_length_range_m != (0.0, 0.0) && self.pipe_length_buckets >= 2
+    }
+
+    /// The strings an episode can drill: with `pipe_length_buckets` = K >= 2 (and a pipe-length
+    /// range), the first section at the K lengths `lo + (hi − lo)·j/(K − 1)`, j = 0..K, each in
+    /// `max(1, round-half-even(length / el))` elements (`el` the configured pipe's element length,
+    /// as `stickslip.env.episode_config` meshes a drawn length); otherwise the configured string alone.
+    pub fn episode_strings(&self) -> Vec<DrillString> {
+        if !self.bucketed_strings() {
+            return vec![self.string.clone()];
+        }
+        let (lo, hi) = self.pipe_length_range_m;
+        let k = self.pipe_length_buckets;
+        let s0 = &self.string.sections[0];
+        let el = s0.length_m / s0.n_elements as f64;
+        (0..k)
+            .map(|j| {
+                let length = lo + (hi - lo) * (j as f64 / (k - 1) as f64);
+                let mut s = self.string.clone();
+                s.sections[0].length_m = length;
+                s.sections[0].n_elements = ((length / el).round_ties_even() as usize).max(1);
+                s
+            })
+            .collect()
+    }
+
+    /// The configuration of one episode string `j` of [`EnvConfig::episode_strings`]: this one
+    /// with that string and no per-episode pipe length (the per-episode sensor-noise factor is
+    /// the lanes' own, [`ResetSpec::sensor_noise_scale`]).
+    pub fn with_episode_string(&self, j: usize) -> Option<EnvConfig> {
+        let string = self.episode_strings().into_iter().nth(j)?;
+        let mut c = self.clone();
+        if c.bucketed_strings() {
+            c.string = string;
+            c.pipe_length_range_m = (0.0, 0.0);
+            c.pipe_length_buckets = 0;
+        }
+        Some(c)
     }
 }
 
@@ -303,6 +356,10 @@ pub struct ResetSpec {
     /// Formation changes: (control interval of the episode at whose start it applies,
     /// new friction, new cutting-torque factor), in increasing interval order.
     pub formations: Vec<(u64, Friction, f64)>,
+    /// The episode's string: an index into [`EnvConfig::episode_strings`] (0 for a fixed string).
+    pub string: usize,
+    /// The episode's factor on every sensor-noise level (in `sensor_noise_scale_range`).
+    pub sensor_noise_scale: f64,
 }
 
 impl ResetSpec {
@@ -317,6 +374,8 @@ impl ResetSpec {
             warmup_drive: DriveMode::StiffPi,
             cutting_scale: 1.0,
             formations: Vec::new(),
+            string: 0,
+            sensor_noise_scale: 1.0,
         }
     }
 }

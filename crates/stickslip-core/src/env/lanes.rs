@@ -230,19 +230,23 @@ impl<const L: usize> Axial<L> {
 pub(super) struct Sensors<const L: usize> {
     pub rng: Vec<Xoshiro256PlusPlus>,
     pub noise: [[f64; 7]; L],
+    /// the episode's factor on every sensor-noise level
+    pub scale: [f64; L],
 }
 
 impl<const L: usize> Sensors<L> {
     pub fn new() -> Self {
-        Sensors { rng: (0..L as u64).map(|k| sample_rng(0, k)).collect(), noise: [[0.0; 7]; L] }
+        Sensors { rng: (0..L as u64).map(|k| sample_rng(0, k)).collect(), noise: [[0.0; 7]; L], scale: [1.0; L] }
     }
     pub fn rest(&mut self, k: usize, r: &ResetSpec) {
         self.rng[k] = sample_rng(r.seed, 1);
         self.noise[k] = [0.0; 7];
+        self.scale[k] = r.sensor_noise_scale;
     }
     pub fn copy_lane_from<const M: usize>(&mut self, k: usize, src: &Sensors<M>, sk: usize) {
         self.rng[k] = src.rng[sk].clone();
         self.noise[k] = src.noise[sk];
+        self.scale[k] = src.scale[sk];
     }
     pub fn healthy(&self, k: usize) -> bool {
         self.noise[k].iter().all(|x| x.is_finite())
@@ -253,15 +257,10 @@ impl<const L: usize> Sensors<L> {
             return;
         }
         for k in 0..L {
-            let sd = [
-                m.noise_speed,
-                m.noise_speed,
-                m.noise_speed,
-                m.noise_torque,
-                m.noise_torque,
-                m.noise_torque,
-                m.noise_wob,
-            ];
+            // the episode's levels: factor × configured level (0 stays 0: nothing drawn)
+            let c = self.scale[k];
+            let (sp, tq, wb) = (c * m.noise_speed, c * m.noise_torque, c * m.noise_wob);
+            let sd = [sp, sp, sp, tq, tq, tq, wb];
             for (x, s) in self.noise[k].iter_mut().zip(sd) {
                 *x = if s > 0.0 {
                     let z = standard_normal(&mut self.rng[k]);
@@ -357,10 +356,11 @@ impl<const L: usize> Downhole<L> {
                 }
                 if cnt > 0.0 {
                     let mut v = [s / cnt, lo, hi];
-                    if m.noise_dh > 0.0 {
+                    let noise_dh = sensors.scale[k] * m.noise_dh;
+                    if noise_dh > 0.0 {
                         for x in v.iter_mut() {
                             let z = standard_normal(&mut sensors.rng[k]);
-                            *x = m.noise_dh.mul_add(z, *x);
+                            *x = noise_dh.mul_add(z, *x);
                         }
                     }
                     (self.value[k], self.min[k], self.max[k]) = (v[0], v[1], v[2]);

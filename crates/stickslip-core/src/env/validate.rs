@@ -231,7 +231,22 @@ impl EnvConfig {
     /// The per-episode pipe length range ((0, 0): a fixed string), within the element limit.
     fn validate_pipe_length(&self) -> Result<()> {
         let (p0, p1) = self.pipe_length_range_m;
+        let k = self.pipe_length_buckets;
+        if k == 1 || k > PIPE_LENGTH_BUCKETS_MAX {
+            return Err(Error::invalid(
+                "pipe_length_buckets",
+                k as f64,
+                format!("must be 0 (a length drawn from the whole range) or an integer in [2, {PIPE_LENGTH_BUCKETS_MAX}]"),
+            ));
+        }
         if (p0, p1) == (0.0, 0.0) {
+            if k != 0 {
+                return Err(Error::invalid(
+                    "pipe_length_buckets",
+                    k as f64,
+                    "must be 0 when pipe_length_range_m is (0, 0) (a fixed string)",
+                ));
+            }
             return Ok(());
         }
         use crate::model::{MAX_ELEMENTS, MAX_LENGTH_M, MIN_LENGTH_M};
@@ -287,12 +302,12 @@ impl EnvConfig {
     /// The sensor-noise levels and the range of their per-episode factor.
     fn validate_sensor_noise(&self) -> Result<()> {
         let (n0, n1) = self.sensor_noise_scale_range;
-        check::within("sensor_noise_scale_range[0]", n0, 0.0, 100.0, "-")?;
+        check::within("sensor_noise_scale_range[0]", n0, 0.0, SENSOR_NOISE_SCALE_MAX, "-")?;
         check::within(
             "sensor_noise_scale_range[1]",
             n1,
             n0,
-            100.0,
+            SENSOR_NOISE_SCALE_MAX,
             &format!("and >= sensor_noise_scale_range[0] = {n0}"),
         )?;
         let levels = [
@@ -333,6 +348,7 @@ impl ResetSpec {
             ));
         }
         check::within("cutting_scale", self.cutting_scale, 0.0, CUTTING_SCALE_MAX, "-")?;
+        check::within("sensor_noise_scale", self.sensor_noise_scale, 0.0, SENSOR_NOISE_SCALE_MAX, "-")?;
         if self.formations.len() > FORMATION_CHANGES_MAX {
             return Err(Error::invalid(
                 "formations",
