@@ -33,6 +33,7 @@ __all__ = [
     "_panic_for_tests",
     "check_bit",
     "check_env_config",
+    "episode_pipe_lengths",
     "check_params",
     "check_section",
     "check_string",
@@ -102,6 +103,7 @@ def check_string(string: Any) -> None: ...
 def check_bit(bit: Any) -> None: ...
 def check_params(params: Any) -> None: ...
 def check_env_config(config: Any) -> None: ...
+def episode_pipe_lengths(config: Any) -> list[float]: ...
 def stability_limit(params: Any) -> tuple[float, float]:
     """(2/omega_max in s, omega_max in rad/s)."""
 
@@ -197,5 +199,6 @@ class EnvBatch:
         """The single-env fast path: (obs, reward, clipped entries, info dict)."""
     def formation(self, i: int) -> dict[str, float]:
         """The friction coefficients and cutting-torque factor env `i` drills with now."""
+    def string_index(self, i: int) -> int: ...
     def episode(self, i: int) -> dict[str, float]:
         """The episode metrics of env `i` by name (see EPISODE_KEYS)."""

@@ -223,6 +223,12 @@ class EnvConfig:
     pipe_length_range_m: tuple[float, float] = _ENV['pipe_length_range_m']
     """Per-episode length of the first section (the drill pipe), m, drawn uniformly with its element
     length kept (so the mesh, the stability limit and the time step stay valid); (0, 0): fixed."""
+    pipe_length_buckets: int = _ENV['pipe_length_buckets']
+    """0: the pipe length is drawn uniformly from ``pipe_length_range_m`` (each episode its own string:
+    the vector env then runs one engine per sub-env, stepped one by one); K ≥ 2: drawn from K lengths
+    equally spaced over the range, ends included (:func:`~stickslip._native.episode_pipe_lengths`), each
+    meshed as a drawn length is, so the native vector env steps the episodes of each length together
+    in SIMD lanes."""
     sensor_noise_scale_range: tuple[float, float] = _ENV['sensor_noise_scale_range']
     """Per-episode factor on every sensor-noise level, drawn uniformly from this range."""
 
@@ -257,6 +263,13 @@ class EnvConfig:
     def varies_per_episode(self) -> bool:
         """Whether each episode draws its own string or sensor-noise level (see :func:`episode_config`)."""
         return self.pipe_length_range_m != (0.0, 0.0) or self.sensor_noise_scale_range[0] != self.sensor_noise_scale_range[1]
+
+    @property
+    def engine_per_episode(self) -> bool:
+        """Whether each episode needs an engine of its own: a pipe length drawn from the whole range
+        (``pipe_length_buckets`` = 0; see :func:`episode_config`). Lengths drawn from buckets and the
+        sensor-noise factor are drawn per lane inside one engine (see :func:`episode_draw`)."""
+        return self.pipe_length_range_m != (0.0, 0.0) and self.pipe_length_buckets == 0
 
     @property
     def max_episode_steps(self) -> int:
@@ -451,6 +464,11 @@ class Reset(NamedTuple):
     """The episode's formation changes, in order."""
     kind: str
     """The start's kind, one of :data:`START_KINDS`."""
+    string_index: int = 0
+    """The episode's string: its index among the config's :func:`~stickslip._native.episode_pipe_lengths`
+    (0 for a fixed string)."""
+    sensor_noise_scale: float = 1.0
+    """The episode's factor on every sensor-noise level (in ``sensor_noise_scale_range``)."""
 
 
 def episode_config(rng: np.random.Generator, cfg: EnvConfig) -> EnvConfig:
@@ -471,6 +489,23 @@ def episode_config(rng: np.random.Generator, cfg: EnvConfig) -> EnvConfig:
         for name in ("surface_speed_noise_rad_s", "surface_torque_noise_nm", "wob_noise_n", "downhole_noise_rad_s"):
             changes[name] = k * getattr(cfg, name)
     return dataclasses.replace(cfg, **changes)
+
+
+def episode_draw(rng: np.random.Generator, cfg: EnvConfig) -> tuple[EnvConfig, int, float]:
+    """What one episode of ``cfg`` draws before its reset (:func:`draw_reset`): the configuration its
+    engine runs, the index of its string and its sensor-noise factor (the two fields of :class:`Reset`
+    that the engine applies per lane). A pipe length from the whole range (``engine_per_episode``) is
+    :func:`episode_config`'s (a configuration of its own, the factor inside it); otherwise the string's
+    index among the ``pipe_length_buckets`` lengths, then the factor, are drawn from ``rng`` in this order
+    (nothing for what does not vary: the same draws as :func:`episode_config` for the factor alone)."""
+    if cfg.engine_per_episode:
+        return episode_config(rng, cfg), 0, 1.0
+    j = 0
+    if cfg.pipe_length_range_m != (0.0, 0.0):
+        j = int(rng.integers(0, cfg.pipe_length_buckets))
+    a, b = cfg.sensor_noise_scale_range
+    k = float(rng.uniform(a, b)) if a != b else float(a)
+    return cfg, j, k
 
 
 def draw_reset(rng: np.random.Generator, cfg: EnvConfig, options: dict[str, Any] | None) -> Reset:
@@ -693,12 +728,13 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         super().reset(seed=seed)
         cfg = self.config
         self._needs_reset = True
+        string_index, noise_scale = 0, 1.0
         if cfg.varies_per_episode:
-            cfg = episode_config(self.np_random, cfg)
+            cfg, string_index, noise_scale = episode_draw(self.np_random, cfg)
             if cfg != self._engine_config:
                 self._batch = _native.EnvBatch(cfg, 1)
                 self._engine_config = cfg
-        r = draw_reset(self.np_random, cfg, options)
+        r = draw_reset(self.np_random, cfg, options)._replace(string_index=string_index, sensor_noise_scale=noise_scale)
         self._batch.reset(np.zeros(1, np.int64), [r], self._obs, self._info)
         self._t = 0
         self._needs_reset = False

@@ -11,7 +11,7 @@ single env :class:`~stickslip.env.DrillStringEnv` and the native vector env):
 | ``stickslip/Telemetry-v0`` | the paper's | noisy surface + a mud-pulse summary (mean, min, max bit speed of 4 s, 6 s late, noisy) | the paper's | the downhole data are slow, late and noisy | 69 % |
 | ``stickslip/FormationChange-v0`` | the paper's | noisy surface only | unannounced formation changes (friction, velocity weakening, cutting torque) about once a minute | a smooth string is thrown back into stick-slip: the controller must recover, not just start well | 69 % (before any change) |
 | ``stickslip/DeepWell-v0`` | 5000 m of 5" pipe + 200 m of collars (f₁ = 0.10 Hz), WOB 200–500 kN | noisy surface only | the paper's | every fixed setting stick-slips under the stiff drive | 100 % |
-| ``stickslip/Randomised-v0`` | pipe 1–5 km drawn per episode | noisy surface, noise level ×0.5–2 per episode | friction drawn per episode, formation changes | everything varies: for training a generalist | 86 % |
+| ``stickslip/Randomised-v1`` | pipe of 1–5 km (9 lengths, 500 m apart) drawn per episode | noisy surface, noise level ×0.5–2 per episode | friction drawn per episode, formation changes | everything varies: for training a generalist | 86 % |
 
 (The last column: the share of a 7×7 grid of fixed settings that stick-slips over an episode
 after a warm-up at that setting, from ``docs/benchmark/<Name>_map.png``.)
@@ -50,6 +50,9 @@ class Scenario:
     """One sentence: what makes it hard."""
     history: tuple[str, ...] = ("v0: first version.",)
     """The version history (a changed default is a new version)."""
+    previous: tuple[tuple[int, EnvConfig], ...] = ()
+    """Earlier versions still registered (``stickslip/<name>-v<n>``, their configuration), so that
+    agents and records made on them rebuild their env."""
 
     @property
     def id(self) -> str:
@@ -80,6 +83,10 @@ DEEP_STRING = DrillString(sections=(dataclasses.replace(_PIPE, length_m=5000.0, 
 
 def _scenarios() -> dict[str, Scenario]:
     base = EnvConfig()
+    randomised_v0 = dataclasses.replace(
+        base, **SURFACE_SENSORS, **dict(SUITE_EPISODES, episode_s=240.0), randomize_friction=True,
+        pipe_length_range_m=(1000.0, 5000.0), sensor_noise_scale_range=(0.5, 2.0),
+        formation_change_rate_per_s=1.0 / 90.0)
     out = [
         Scenario("Paper", 0, base, "The paper's string and friction with a live downhole bit speed; starts in "
                  "developed stick-slip. The same configuration as stickslip/DrillString-v0, kept for continuity."),
@@ -97,11 +104,13 @@ def _scenarios() -> dict[str, Scenario]:
             string=DEEP_STRING, wob_min_n=2.0e5, warmup_s=60.0),
             "A 5.2 km soft string (first natural frequency 0.10 Hz) on which every fixed setting stick-slips "
             "under the stiff drive."),
-        Scenario("Randomised", 0, dataclasses.replace(
-            base, **SURFACE_SENSORS, **dict(SUITE_EPISODES, episode_s=240.0), randomize_friction=True,
-            pipe_length_range_m=(1000.0, 5000.0), sensor_noise_scale_range=(0.5, 2.0),
-            formation_change_rate_per_s=1.0 / 90.0),
-            "String length, friction, formation changes and sensor noise drawn per episode: for a generalist."),
+        Scenario("Randomised", 1, dataclasses.replace(randomised_v0, pipe_length_buckets=9),
+                 "String length, friction, formation changes and sensor noise drawn per episode: for a generalist.",
+                 history=("v0: the pipe length drawn uniformly from 1-5 km (each episode its own string).",
+                          "v1: the pipe length drawn from 9 lengths 500 m apart over the same range "
+                          "(pipe_length_buckets = 9), so that the native vector env steps every length in SIMD "
+                          "lanes; the episodes' numbers differ from v0's."),
+                 previous=((0, randomised_v0),)),
     ]
     return {s.name: s for s in out}
 
@@ -131,14 +140,15 @@ def register() -> None:
     import gymnasium as gym
 
     for s in SCENARIOS.values():
-        if s.id not in gym.registry:
-            gym.register(
-                id=s.id,
-                entry_point="stickslip.env:DrillStringEnv",
-                vector_entry_point="stickslip.vector:DrillStringVectorEnv",
-                max_episode_steps=s.config.max_episode_steps,
-                kwargs={"config": s.config.to_dict()},
-            )
+        for env_id, cfg in ((s.id, s.config), *((f"stickslip/{s.name}-v{v}", c) for v, c in s.previous)):
+            if env_id not in gym.registry:
+                gym.register(
+                    id=env_id,
+                    entry_point="stickslip.env:DrillStringEnv",
+                    vector_entry_point="stickslip.vector:DrillStringVectorEnv",
+                    max_episode_steps=cfg.max_episode_steps,
+                    kwargs={"config": cfg.to_dict()},
+                )
 
 
 #: The arguments of the envs that are not configuration fields.

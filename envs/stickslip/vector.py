@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from . import _native
 from ._exclusive import exclusive
-from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, episode_config, make_config, reward_fn_named
+from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, episode_draw, make_config, reward_fn_named
 
 #: The info columns of a rendered frame's history row (after its time).
 _FRAME_COLS = [INFO_KEYS.index(k) for k in ("surface_speed_rad_s", "bit_speed_rad_s", "surface_torque_nm")]
@@ -58,8 +58,9 @@ class NativeBatch:
         self.config = cfg
         self.n = n = int(num_envs)
         self.max_steps = steps
-        # a configuration that varies per episode gets one engine per sub-env, rebuilt at its resets
-        self.per_env = cfg.varies_per_episode
+        # a pipe length drawn from the whole range gets one engine per sub-env, rebuilt at its resets
+        # (lengths from buckets and the sensor-noise factor vary per lane in the one engine)
+        self.per_env = cfg.engine_per_episode
         self.engine = _native.EnvBatch(cfg, n) if not self.per_env else None
         self.engines: list[Any] = [None] * n
         self.obs = np.zeros((n, cfg.obs_dim), np.float32)
@@ -80,11 +81,11 @@ class NativeBatch:
             s = seeds[j]
             if s is not None or self.rngs[i] is None:
                 self.rngs[i], _ = seeding.np_random(s)
-            cfg = self.config
+            cfg, string_index, noise_scale = episode_draw(self.rngs[i], self.config)
             if self.per_env:
-                cfg = episode_config(self.rngs[i], cfg)
                 self.engines[i] = _native.EnvBatch(cfg, 1)
-            r = draw_reset(self.rngs[i], cfg, options[j])
+            r = draw_reset(self.rngs[i], cfg, options[j])._replace(string_index=string_index,
+                                                                    sensor_noise_scale=noise_scale)
             warm[j] = r.warm_action
             resets.append(r)
         if self.engine is None:  # per_env: one engine per sub-env

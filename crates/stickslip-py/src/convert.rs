@@ -245,6 +245,7 @@ fields!(EnvConfig {
     formation_gamma_range,
     formation_cutting_scale_range,
     pipe_length_range_m,
+    pipe_length_buckets,
     sensor_noise_scale_range,
 });
 

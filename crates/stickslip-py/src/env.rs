@@ -19,6 +19,17 @@ pub fn check_env_config(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<(
     run_detached(py, move || c.validate())
 }
 
+/// The pipe lengths (m) an episode of `config` can drill: with `pipe_length_buckets` = K >= 2, the
+/// K lengths its episodes draw from (`Reset.string_index` picks one); otherwise the configured
+/// pipe's length alone (a continuous `pipe_length_range_m` draws any length of the range).
+#[pyfunction]
+pub fn episode_pipe_lengths(py: Python<'_>, config: &Bound<'_, PyAny>) -> PyResult<Vec<f64>> {
+    let c: EnvConfig = from_py(config)?;
+    let lengths = c.episode_strings().iter().map(|s| s.sections[0].length_m).collect();
+    run_detached(py, move || c.validate())?;
+    Ok(lengths)
+}
+
 /// What `step_one` returns: (observation, reward, clipped action entries, info).
 type StepOne<'py> = (Bound<'py, numpy::PyArray1<f32>>, f64, u8, Bound<'py, PyDict>);
 
@@ -89,6 +100,8 @@ fn reset_spec(o: &Bound<'_, PyAny>, path: &str) -> PyResult<ResetSpec> {
     }
     spec.warmup_drive = DriveMode::get(&attr(o, path, "warmup_drive")?, &p("warmup_drive"))?;
     spec.cutting_scale = f64::get(&attr(o, path, "cutting_scale")?, &p("cutting_scale"))?;
+    spec.string_index = usize::get(&attr(o, path, "string_index")?, &p("string_index"))?;
+    spec.sensor_noise_scale = f64::get(&attr(o, path, "sensor_noise_scale")?, &p("sensor_noise_scale"))?;
     let fs = attr(o, path, "formations")?;
     let it = fs.try_iter().map_err(|_| wrong_type(&p("formations"), "a sequence of FormationChange", &fs))?;
     for (r, f) in it.enumerate() {
@@ -164,8 +177,9 @@ impl EnvBatch {
     /// `seed`, `warm_action` (a pair), `friction` (`mu_static`, `mu_sb`, `mu_cb`,
     /// `gamma_b_s_per_rad`, checked as `BitRock` checks them), `warmup_intervals` (None: the
     /// config's warm-up; 0: at rest), `warmup_drive` (a name of DRIVE_MODES), `cutting_scale`
-    /// and `formations` (each with `interval`, the control interval of the episode at whose
-    /// start it applies, `friction` and `cutting_scale`). Writes the first observations into
+    /// `formations` (each with `interval`, the control interval of the episode at whose
+    /// start it applies, `friction` and `cutting_scale`), `string_index` (the episode's string
+    /// among `episode_pipe_lengths(config)`) and `sensor_noise_scale`. Writes the first observations into
     /// rows `idx` of `obs` and info into rows of `info`.
     fn reset(
         slf: &Bound<'_, Self>,
@@ -339,6 +353,16 @@ impl EnvBatch {
         d.set_item("gamma_b_s_per_rad", f.gamma)?;
         d.set_item("cutting_scale", c)?;
         Ok(d)
+    }
+
+    /// The string environment `i` drills in this episode: its index among
+    /// `episode_pipe_lengths(config)` (read back from the engine's lane placement).
+    fn string_index(slf: &Bound<'_, Self>, i: usize) -> PyResult<usize> {
+        let this = slf.try_borrow().map_err(|_| shared())?;
+        if i >= this.num_envs {
+            return Err(PyValueError::new_err(format!("env index {i} is out of range [0, {})", this.num_envs)));
+        }
+        Ok(this.inner.string_of(i))
     }
 
     /// The episode metrics of environment `i` so far, by name (see `EPISODE_KEYS`).

@@ -97,6 +97,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::severity_index, m)?)?;
     m.add_function(wrap_pyfunction!(layout, m)?)?;
     m.add_function(wrap_pyfunction!(env::check_env_config, m)?)?;
+    m.add_function(wrap_pyfunction!(env::episode_pipe_lengths, m)?)?;
     m.add_class::<env::EnvBatch>()?;
     m.add("DEFAULTS", defaults(py)?)?;
     m.add("INFO_KEYS", core::env::INFO.iter().map(|(k, _)| *k).collect::<Vec<_>>())?;

@@ -136,7 +136,6 @@ fn step_groups<const L: usize>(
     Ok(())
 }
 
-
 /// Below this many lane-steps per control interval a batch steps on one thread.
 pub const PARALLEL_MIN_LANE_STEPS: usize = 2048;
 
@@ -233,15 +232,15 @@ impl Strings {
             cancel: &AtomicBool,
         ) -> Result<Vec<IntervalOut>> {
             use rayon::prelude::*;
-            if let Some((j, r)) = specs.iter().enumerate().find(|(_, r)| r.string >= gs.len()) {
+            if let Some((j, r)) = specs.iter().enumerate().find(|(_, r)| r.string_index >= gs.len()) {
                 return Err(Error::invalid(
-                    &format!("resets[{j}].string"),
-                    r.string as f64,
+                    &format!("resets[{j}].string_index"),
+                    r.string_index as f64,
                     format!("must be < {}, the number of the config's episode strings", gs.len()),
                 ));
             }
             let gs_ro: &[Group<L>] = gs;
-            let warm1 = |r: &ResetSpec| warm_up_with(&gs_ro[r.string].model, r, cancel);
+            let warm1 = |r: &ResetSpec| warm_up_with(&gs_ro[r.string_index].model, r, cancel);
             let warm: Vec<(EnvBlock<1>, IntervalOut)> = if idx.len() > 1 {
                 specs.par_iter().map(warm1).collect::<Result<Vec<_>>>()?
             } else {
@@ -250,14 +249,14 @@ impl Strings {
             let mut outs = Vec::with_capacity(idx.len());
             for ((&i, r), (b1, last)) in idx.iter().zip(specs).zip(warm) {
                 let (g, slot) = place[i];
-                let slot = if g == r.string {
+                let slot = if g == r.string_index {
                     slot
                 } else {
                     gs[g].free(slot);
-                    gs[r.string].take(i)?
+                    gs[r.string_index].take(i)?
                 };
-                place[i] = (r.string, slot);
-                gs[r.string].blocks[slot / L].copy_lane_from(slot % L, &b1, 0);
+                place[i] = (r.string_index, slot);
+                gs[r.string_index].blocks[slot / L].copy_lane_from(slot % L, &b1, 0);
                 outs.push(last);
             }
             Ok(outs)
@@ -329,7 +328,12 @@ impl EnvBatch {
             return Ok(EnvBatch::Strings(Box::new(Strings::new(cfg, n)?)));
         }
         let m = EnvModel::new(cfg)?;
-        check_values(n, n.next_multiple_of(16), 3 * m.n + m.history_len(), &format!("{n} environments of {} DOFs", m.n))?;
+        check_values(
+            n,
+            n.next_multiple_of(16),
+            3 * m.n + m.history_len(),
+            &format!("{n} environments of {} DOFs", m.n),
+        )?;
         Ok(match n {
             1 => {
                 let b = vec![EnvBlock::<1>::try_new(&m)?];
@@ -407,10 +411,10 @@ impl EnvBatch {
         if let EnvBatch::Strings(s) = self {
             return s.reset_with(idx, specs, cancel);
         }
-        if let Some((j, r)) = specs.iter().enumerate().find(|(_, r)| r.string != 0) {
+        if let Some((j, r)) = specs.iter().enumerate().find(|(_, r)| r.string_index != 0) {
             return Err(Error::invalid(
-                &format!("resets[{j}].string"),
-                r.string as f64,
+                &format!("resets[{j}].string_index"),
+                r.string_index as f64,
                 "must be 0: the config has one string (pipe_length_buckets draws one of several)",
             ));
         }

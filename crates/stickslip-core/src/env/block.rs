@@ -248,7 +248,13 @@ pub fn warm_up(m: &EnvModel, r: &ResetSpec) -> Result<(EnvBlock<1>, IntervalOut)
 pub fn warm_up_with(m: &EnvModel, r: &ResetSpec, cancel: &AtomicBool) -> Result<(EnvBlock<1>, IntervalOut)> {
     r.validate(m.warmup_intervals, m.cfg.control_interval_s)?;
     let (s0, s1) = m.cfg.sensor_noise_scale_range;
-    crate::check::within("sensor_noise_scale", r.sensor_noise_scale, s0, s1, "-, within the config's sensor_noise_scale_range")?;
+    crate::check::within(
+        "sensor_noise_scale",
+        r.sensor_noise_scale,
+        s0,
+        s1,
+        "-, within the config's sensor_noise_scale_range",
+    )?;
     let n_warm = r.warmup_intervals.unwrap_or(m.warmup_intervals);
     let mut b = EnvBlock::<1>::try_new(m)?;
     b.rest_lane(m, 0, r);

@@ -179,7 +179,7 @@ pub struct EnvConfig {
     /// string: the vector env then steps one engine per environment); K >= 2: from K lengths
     /// equally spaced over the range, ends included ([`EnvConfig::episode_strings`]), each one
     /// precomputed model, so that an [`super::EnvBatch`] steps the episodes of each length
-    /// together in SIMD lanes (the episode picks one by [`ResetSpec::string`]).
+    /// together in SIMD lanes (the episode picks one by [`ResetSpec::string_index`]).
     pub pipe_length_buckets: usize,
     /// Per-episode factor on every sensor-noise level, drawn from this range.
     pub sensor_noise_scale_range: (f64, f64),
@@ -357,7 +357,7 @@ pub struct ResetSpec {
     /// new friction, new cutting-torque factor), in increasing interval order.
     pub formations: Vec<(u64, Friction, f64)>,
     /// The episode's string: an index into [`EnvConfig::episode_strings`] (0 for a fixed string).
-    pub string: usize,
+    pub string_index: usize,
     /// The episode's factor on every sensor-noise level (in `sensor_noise_scale_range`).
     pub sensor_noise_scale: f64,
 }
@@ -374,7 +374,7 @@ impl ResetSpec {
             warmup_drive: DriveMode::StiffPi,
             cutting_scale: 1.0,
             formations: Vec::new(),
-            string: 0,
+            string_index: 0,
             sensor_noise_scale: 1.0,
         }
     }

@@ -236,7 +236,9 @@ impl EnvConfig {
             return Err(Error::invalid(
                 "pipe_length_buckets",
                 k as f64,
-                format!("must be 0 (a length drawn from the whole range) or an integer in [2, {PIPE_LENGTH_BUCKETS_MAX}]"),
+                format!(
+                    "must be 0 (a length drawn from the whole range) or an integer in [2, {PIPE_LENGTH_BUCKETS_MAX}]"
+                ),
             ));
         }
         if (p0, p1) == (0.0, 0.0) {
