@@ -371,7 +371,9 @@ def _string_summary(cfg: Any) -> str:
     lo, hi = cfg.pipe_length_range_m
     if (lo, hi) != (0.0, 0.0):
         rest = " + ".join(f"{fmt(x.length_m, True)} m" for x in s.sections[1:])
-        return f"{fmt(lo, True)}–{fmt(hi, True)} m drawn per episode + {rest}"
+        k = cfg.pipe_length_buckets
+        step = f" ({k} lengths, {fmt((hi - lo) / (k - 1), True)} m apart)" if k >= 2 else ""
+        return f"{fmt(lo, True)}–{fmt(hi, True)} m{step} drawn per episode + {rest}"
     return f"{parts} (f₁ = {f1:.3g} Hz)"
 
 

@@ -26,7 +26,7 @@ SHORT = {"episode_s": 4.0, "metrics_start_s": 0.0, "warmup_s": 1.0}
 
 
 def test_every_id_is_registered_with_plain_data():
-    assert ss.ENV_ID in IDS and len(IDS) == 1 + len(ss.SCENARIOS)
+    assert ss.ENV_ID in IDS and len(IDS) == 1 + sum(1 + len(s.previous) for s in ss.SCENARIOS.values())
     for i in IDS:
         kw = gym.spec(i).kwargs
         assert json.loads(json.dumps(kw)) == kw  # JSON-serialisable, unchanged by a round trip
@@ -36,7 +36,7 @@ def test_every_id_is_registered_with_plain_data():
 def test_env_spec_json_round_trips(env_id):
     env = gym.make(env_id, **SHORT)
     back = gym.make(EnvSpec.from_json(env.spec.to_json()))  # as Minari's recover_environment rebuilds it
-    want = ss.EnvConfig() if env_id == ss.ENV_ID else scenarios.scenario(env_id).config
+    want = ss.EnvConfig() if env_id == ss.ENV_ID else scenarios.config(env_id)
     assert env.unwrapped.config == back.unwrapped.config == make_config(want, **SHORT)
     o1, _ = env.reset(seed=3)
     o2, _ = back.reset(seed=3)

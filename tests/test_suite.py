@@ -135,15 +135,38 @@ def test_sensor_noise_is_on_the_observation_not_on_the_physics():
     assert np.std(d_obs) == pytest.approx(noisy.surface_torque_noise_nm, rel=0.4)
 
 
-def test_randomised_draws_a_string_per_episode():
-    env = stickslip.DrillStringEnv(scenarios.config("Randomised", **SHORT))
-    lengths = set()
-    for s in range(6):
+def test_randomised_draws_a_string_per_episode_and_the_vector_env_steps_them_in_one_engine():
+    from stickslip import _native
+    from stickslip.vector import DrillStringVectorEnv
+
+    cfg = scenarios.config("Randomised", **SHORT)
+    assert _native.episode_pipe_lengths(cfg) == [1000.0 + 500.0 * j for j in range(9)]
+    env = stickslip.DrillStringEnv(cfg)
+    drawn = set()
+    for s in range(8):
         env.reset(seed=s)
-        lengths.add(env._engine_config.string.sections[0].length_m)
-        lo, hi = env.config.pipe_length_range_m
-        assert all(lo <= x <= hi for x in lengths)
-    assert len(lengths) == 6
+        drawn.add(env._batch.string_index(0))
+    assert len(drawn) >= 4 and env._engine_config is cfg  # one engine for every episode
+    # sub-env i of one native batch is the single env seeded 10 + i, bit for bit, on its own string
+    n = 6
+    v = DrillStringVectorEnv(n, config=cfg)
+    assert v._b.engine is not None and not v._b.per_env
+    obs, _ = v.reset(seed=10)
+    acts = np.random.default_rng(1).uniform(-1, 1, (20, n, 2))
+    singles = [stickslip.DrillStringEnv(cfg) for _ in range(n)]
+    want = [e.reset(seed=10 + i)[0] for i, e in enumerate(singles)]
+    assert np.array_equal(obs, np.array(want))
+    assert [v._b.engine.string_index(i) for i in range(n)] == [e._batch.string_index(0) for e in singles]
+    assert len({e._batch.string_index(0) for e in singles}) > 1
+    for a in acts:
+        obs, rew, _, _, _ = v.step(a)
+        for i, e in enumerate(singles):
+            o, r, *_ = e.step(a[i])
+            assert np.array_equal(o, obs[i]) and r == rew[i]
+    # the earlier version (a length from the whole range, an engine per episode) is still registered
+    old = gym.make("stickslip/Randomised-v0", **SHORT)
+    old.reset(seed=0)
+    assert old.unwrapped.config.pipe_length_buckets == 0 and old.unwrapped._engine_config.pipe_length_range_m == (0.0, 0.0)
 
 
 def test_whole_episode_metrics_by_hand():

@@ -112,7 +112,7 @@ class DrillStringVecEnv(VecEnv):
         if self._actions is None:
             raise RuntimeError("step_async() must be called before step_wait()")
         b = self._b
-        b.step(self._actions)
+        b.step_checked(self._actions)  # checked by step_async
         self._actions = None
         obs = b.obs.copy()
         rewards = b.reward.astype(np.float32)

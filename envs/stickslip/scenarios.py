@@ -128,8 +128,13 @@ def scenario(name: str) -> Scenario:
 
 
 def config(name: str, **overrides: Any) -> EnvConfig:
-    """The configuration of scenario ``name``, with fields replaced by ``overrides``
-    (:func:`~stickslip.env.make_config`: a part may be a mapping of some of its fields)."""
+    """The configuration of scenario ``name`` (or of one of its ids, an earlier version's too), with
+    fields replaced by ``overrides`` (:func:`~stickslip.env.make_config`: a part may be a mapping of
+    some of its fields)."""
+    for s in SCENARIOS.values():
+        for v, c in s.previous:
+            if name == f"stickslip/{s.name}-v{v}":
+                return make_config(c, **overrides)
     return make_config(scenario(name).config, **overrides)
 
 

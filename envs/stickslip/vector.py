@@ -27,6 +27,11 @@ from . import _native
 from ._exclusive import exclusive
 from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, episode_draw, make_config, reward_fn_named
 
+#: The per-step info keys, each followed by its mask's key, in the order the info dict has them.
+_STEP_KEYS: tuple[str, ...] = tuple(x for k in (*INFO_KEYS, "action_clipped") for x in (k, "_" + k))
+#: The episode keys of the info dict (``episode_<key>``) and their masks' keys.
+_EPISODE_INFO_KEYS: tuple[tuple[str, str, str], ...] = tuple((k, "episode_" + k, "_episode_" + k) for k in EPISODE_KEYS)
+
 #: The info columns of a rendered frame's history row (after its time).
 _FRAME_COLS = [INFO_KEYS.index(k) for k in ("surface_speed_rad_s", "bit_speed_rad_s", "surface_torque_nm")]
 
@@ -101,7 +106,10 @@ class NativeBatch:
         self.warm[idx] = warm
 
     def step(self, actions: Any) -> None:
-        a = check_actions(actions, self.n)
+        self.step_checked(check_actions(actions, self.n))
+
+    def step_checked(self, a: NDArray[np.float64]) -> None:
+        """:meth:`step` with actions :func:`check_actions` has returned (not checked again)."""
         if self.engine is None:  # per_env
             for i, e in enumerate(self.engines):
                 e.step(a[i:i + 1], self.obs[i:i + 1], self.reward[i:i + 1], self.info[i:i + 1], self.clipped[i:i + 1])
@@ -307,7 +315,7 @@ class DrillStringVectorEnv(VectorEnv):
         restart = np.flatnonzero(self._autoreset) if mode == AutoresetMode.NEXT_STEP else np.zeros(0, np.int64)
         if restart.size:
             a[restart] = 0.0  # ignored (reset below), as SyncVectorEnv never passes it on
-        b.step(a)
+        b.step_checked(a)
         if restart.size:
             b.reset(restart, [None] * restart.size, [None] * restart.size)
             b.reward[restart] = 0.0
@@ -354,25 +362,26 @@ class DrillStringVectorEnv(VectorEnv):
 
     def _infos(self, have: NDArray[np.bool_], ended: NDArray[np.bool_] | None = None) -> dict[str, Any]:
         # one copy of the info block; every key is a row of it (0 outside ``have``), and
-        # all the per-step keys share one (fresh) mask array
+        # all the per-step keys share one (fresh) mask array; the keys are made once (_STEP_KEYS)
         b = self._b
         cols = b.info.T.copy()
-        cols[:, ~have] = 0.0
+        clipped = b.clipped.astype(np.int64)
+        if not have.all():
+            cols[:, ~have] = 0.0
+            clipped[~have] = 0
         have = have.copy()
-        infos: dict[str, Any] = {}
-        for c, k in enumerate(INFO_KEYS):
-            infos[k] = cols[c]
-            infos["_" + k] = have
-        infos["action_clipped"] = np.where(have, b.clipped, 0).astype(np.int64)
-        infos["_action_clipped"] = have
+        values: list[Any] = [have] * len(_STEP_KEYS)
+        values[0:-2:2] = cols
+        values[-2] = clipped
+        infos: dict[str, Any] = dict(zip(_STEP_KEYS, values))
         if ended is not None and ended.any():
             ep = {k: np.zeros(self.num_envs) for k in EPISODE_KEYS}
             for i in np.flatnonzero(ended).tolist():
                 for k, v in b.episode(i).items():
                     ep[k][i] = v
-            for k in EPISODE_KEYS:
-                infos["episode_" + k] = ep[k]
-                infos["_episode_" + k] = ended.copy()
+            for k, key, mask in _EPISODE_INFO_KEYS:
+                infos[key] = ep[k]
+                infos[mask] = ended.copy()
         return infos
 
     def close_extras(self, **kwargs: Any) -> None:

@@ -36,3 +36,7 @@ stickslip/Randomised-v0:
   <<: *ppo
   n_timesteps: !!float 1e6
   gamma: 0.99
+stickslip/Randomised-v1:
+  <<: *ppo
+  n_timesteps: !!float 1e6
+  gamma: 0.99

@@ -33,3 +33,7 @@ stickslip/Randomised-v0:
   <<: *sac
   n_timesteps: !!float 6e4
   gamma: 0.99
+stickslip/Randomised-v1:
+  <<: *sac
+  n_timesteps: !!float 6e4
+  gamma: 0.99
