@@ -28,10 +28,10 @@ This file is not published (``exclude_docs`` in ``mkdocs.yml``); ``tests/test_do
   reading ``DEFAULTS``) by one table of every field with its value, unit, allowed values and
   meaning. The unit comes from the field's name (the house rule: ``_m``, ``_rad_s``, ...) or
   its docstring; the allowed values from the exported name lists (``DRIVE_MODES``, ...), the
-  drive gains' ranges (``DRIVE_MODE_TABLE``) or what the docstring states. The core does not
-  export its other numeric bounds yet (they live in the ``validate`` code), so where no
-  docstring states one the cell is empty: the range is in the ``InvalidParameterError`` a
-  value outside it raises. The keyword defaults of ``simulate`` and
+  drive gains' ranges (``DRIVE_MODE_TABLE``), the other configuration fields' ranges
+  (``FIELD_BOUNDS``: the table the ``validate`` code checks with) or what the docstring
+  states. Where none does (the paper model's parts) the cell is empty: the range is in the
+  ``InvalidParameterError`` a value outside it raises. The keyword defaults of ``simulate`` and
   ``monte_carlo`` (``DEFAULTS["simulate"]``, ...) are tabled under those functions.
 * **Equations offline.** ``pymdownx.arithmatex`` (generic mode) marks ``\\(...\\)`` and
   ``\\[...\\]``; they are converted to MathML here (``latex2mathml``), which browsers render
@@ -220,6 +220,16 @@ def _range_md(lo: float, hi: float) -> str:
     return f"[{fmt(lo, True)}, {fmt(hi, True)}]"
 
 
+def _bound_md(b: dict[str, Any]) -> str:
+    """An exported field range (a row of ``FIELD_BOUNDS``) for a table cell."""
+    lo, hi = fmt(b["min"], True), "∞" if b["max"] == float("inf") else fmt(b["max"], True)
+    r = f"{'(' if b['min_open'] else '['}{lo}, {hi}{')' if hi == '∞' else ']'}"
+    text = f"a pair (a, b), a ≤ b, each in {r}" if b["pair"] else r
+    if b["also"]:
+        text += "; " + b["also"].replace("<=", "≤").replace(">=", "≥")
+    return _doc_md(text) + " (`FIELD_BOUNDS`)"
+
+
 @functools.cache
 def drive_params() -> dict[str, tuple[str, str, dict[str, Any]]]:
     """Every ``TopDrive`` field a drive mode reads (``DRIVE_MODE_TABLE``): field -> (mode,
@@ -241,6 +251,9 @@ def allowed(value: Any, doc: str, field: str = "", cls_name: str = "") -> str:
     if cls_name == "TopDrive" and field in drive_params():
         mode, _, p = drive_params()[field]
         return f"{_range_md(p['min'], p['max'])} (`DRIVE_MODE_TABLE`, `{mode}`)"
+    bound = getattr(nat, "FIELD_BOUNDS", {}).get(cls_name, {}).get(field)
+    if bound is not None:
+        return _bound_md(bound)
     if isinstance(value, str):
         for table in ("DRIVE_MODES", "OBSERVATIONS", "STICK_LAWS"):
             names = getattr(nat, table, ())

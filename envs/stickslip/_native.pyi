@@ -20,6 +20,7 @@ __all__ = [
     "OBSERVATIONS",
     "OBSERVATION_ENTRIES",
     "OBSERVATION_TABLE",
+    "FIELD_BOUNDS",
     "OBS_DIMS",
     "OBS_BASE_DIM",
     "OBS_BOUND",
@@ -92,6 +93,7 @@ OBS_DIMS: dict[str, int]
 DRIVE_MODE_TABLE: list[dict[str, Any]]
 #: Per observation kind: name, doc, entries (dicts with name, normalised_by, doc, in order).
 OBSERVATION_TABLE: list[dict[str, Any]]
+FIELD_BOUNDS: dict[str, dict[str, dict[str, Any]]]
 #: The entry names of each observation kind, in order (``len`` is ``OBS_DIMS[kind]``).
 OBSERVATION_ENTRIES: dict[str, list[str]]
 

@@ -115,6 +115,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OBS_DIMS", dims)?;
     m.add("DRIVE_MODE_TABLE", drive_mode_table(py)?)?;
     m.add("OBSERVATION_TABLE", observation_table(py)?)?;
+    m.add("FIELD_BOUNDS", field_bounds(py)?)?;
     let entries = PyDict::new(py);
     for spec in &core::env::OBSERVATION_TABLE {
         entries.set_item(spec.name, spec.entries.iter().map(|e| e.name).collect::<Vec<_>>())?;
@@ -152,6 +153,32 @@ fn drive_mode_table(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
             Ok(d)
         })
         .collect()
+}
+
+/// `core::env::FIELD_BOUNDS` by class and field: each range's `min`, `max`, `min_open` (whether
+/// `min` itself is refused), `pair` (a pair of values, each in the range, in order), `unit` and
+/// `also` (what else bounds the field, or "").
+fn field_bounds(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let out = PyDict::new(py);
+    for b in &core::env::FIELD_BOUNDS {
+        let class = match out.get_item(b.class)? {
+            Some(d) => d.cast_into::<PyDict>()?,
+            None => {
+                let d = PyDict::new(py);
+                out.set_item(b.class, &d)?;
+                d
+            }
+        };
+        let d = PyDict::new(py);
+        d.set_item("min", b.lo)?;
+        d.set_item("max", b.hi)?;
+        d.set_item("min_open", b.lo_open)?;
+        d.set_item("pair", b.pair)?;
+        d.set_item("unit", b.unit)?;
+        d.set_item("also", b.also)?;
+        class.set_item(b.field, d)?;
+    }
+    Ok(out)
 }
 
 /// `core::env::OBSERVATION_TABLE` as a list of dicts: name, doc, entries (each entry's

@@ -74,3 +74,4 @@ pub use drive::{DriveMode, DriveModeSpec, DriveParam, DRIVE_MODE_TABLE};
 pub use model::EnvModel;
 pub use observation::{ObsEntry, Observation, ObservationSpec, OBSERVATION_TABLE, OBS_BASE, OBS_BOUND};
 pub use report::{severity_index, EpisodeField, EpisodeOut, InfoField, IntervalOut, EPISODE, INFO};
+pub use validate::{FieldBound, FIELD_BOUNDS};

@@ -33,12 +33,192 @@ fn above(hi_name: &str, hi: f64, lo_name: &str, lo: f64) -> Result<()> {
     Ok(())
 }
 
+/// The range a configuration field accepts, as its check applies it: the table
+/// [`FIELD_BOUNDS`] is exported (`stickslip._native.FIELD_BOUNDS`), and the checks below call
+/// [`FieldBound::check`] on its rows, so what is exported is what is checked. `also` says what
+/// else bounds the field (another field, a whole number of time steps, ...), checked besides.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FieldBound {
+    /// the configuration class: `EnvConfig`, `TopDrive`, `RateOfPenetration` or `RewardWeights`
+    pub class: &'static str,
+    /// the field's name in its class
+    pub field: &'static str,
+    pub lo: f64,
+    pub hi: f64,
+    /// whether `lo` itself is refused (`(lo, hi]`)
+    pub lo_open: bool,
+    /// a pair `(a, b)` of values, each in the range, with `a <= b`
+    pub pair: bool,
+    pub unit: &'static str,
+    /// what else bounds the field, or ""
+    pub also: &'static str,
+}
+
+impl FieldBound {
+    const fn new(class: &'static str, field: &'static str, lo: f64, hi: f64, unit: &'static str) -> Self {
+        FieldBound { class, field, lo, hi, lo_open: false, pair: false, unit, also: "" }
+    }
+    const fn env(field: &'static str, lo: f64, hi: f64, unit: &'static str) -> Self {
+        Self::new("EnvConfig", field, lo, hi, unit)
+    }
+    const fn open_low(self) -> Self {
+        FieldBound { lo_open: true, ..self }
+    }
+    const fn pair(self) -> Self {
+        FieldBound { pair: true, ..self }
+    }
+    const fn also(self, also: &'static str) -> Self {
+        FieldBound { also, ..self }
+    }
+
+    /// The name an error gives the field (`drive.torque_limit_nm`, `rop.wob_ref_n`, ...).
+    pub fn path(&self) -> String {
+        let part = match self.class {
+            "TopDrive" => "drive.",
+            "RateOfPenetration" => "rop.",
+            "RewardWeights" => "reward.",
+            _ => "",
+        };
+        format!("{part}{}", self.field)
+    }
+
+    /// `v` within the range.
+    pub fn check(&self, v: f64) -> Result<()> {
+        let name = self.path();
+        if self.lo_open {
+            check::within_open_low(&name, v, self.lo, self.hi, self.unit)
+        } else {
+            check::within(&name, v, self.lo, self.hi, self.unit)
+        }
+    }
+
+    /// A pair `(a, b)` with `lo <= a <= b <= hi`, named `field[0]`, `field[1]`.
+    pub fn check_pair(&self, p: (f64, f64)) -> Result<()> {
+        range(&self.path(), p, self.lo, self.hi)
+    }
+}
+
+mod b {
+    use super::super::config::limits::*;
+    use super::FieldBound as F;
+    use crate::bitrock::{GAMMA_MAX_S_PER_RAD, MU_MAX};
+    use crate::model::{MAX_LENGTH_M, MIN_LENGTH_M};
+
+    pub const TORQUE_LIMIT: F = F::new("TopDrive", "torque_limit_nm", TORQUE_LIMIT_NM.0, TORQUE_LIMIT_NM.1, "N*m");
+    pub const BIT_DIAMETER: F = F::new("RateOfPenetration", "bit_diameter_m", 0.01, 5.0, "m");
+    pub const DEPTH_OF_CUT: F = F::new("RateOfPenetration", "depth_of_cut_ref_m", 0.0, DEPTH_OF_CUT_MAX_M, "m");
+    pub const WOB_THRESHOLD: F = F::new("RateOfPenetration", "wob_threshold_n", 0.0, WOB_MAX_N, "N");
+    pub const WOB_REF: F =
+        F::new("RateOfPenetration", "wob_ref_n", 0.0, WOB_MAX_N, "N").open_low().also("> wob_threshold_n");
+    pub const REWARD: [F; 4] = {
+        let w = REWARD_WEIGHT_MAX;
+        [
+            F::new("RewardWeights", "rop", -w, w, "-"),
+            F::new("RewardWeights", "oscillation", -w, w, "-"),
+            F::new("RewardWeights", "stick", -w, w, "-"),
+            F::new("RewardWeights", "action_change", -w, w, "-"),
+        ]
+    };
+    pub const WOB_TIME_CONSTANT: F = F::env("wob_time_constant_s", 0.0, FILTER_S.1, "s");
+    pub const WOB_MIN: F = F::env("wob_min_n", 0.0, WOB_MAX_N, "N");
+    pub const WOB_MAX: F = F::env("wob_max_n", 0.0, WOB_MAX_N, "N").open_low().also("> wob_min_n");
+    pub const CONTROL_INTERVAL: F = F::env("control_interval_s", 0.0, CONTROL_INTERVAL_MAX_S, "s")
+        .open_low()
+        .also("a whole number of dt_s (1 to 1000000 steps)");
+    pub const SPEED_MIN: F = F::env("speed_min_rad_s", 0.0, SPEED_MAX_RAD_S, "rad/s");
+    pub const SPEED_MAX: F =
+        F::env("speed_max_rad_s", 0.0, SPEED_MAX_RAD_S, "rad/s").open_low().also("> speed_min_rad_s");
+    pub const NOISE_CORRELATION: F =
+        F::env("noise_correlation_s", 0.0, FILTER_S.1, "s").also("0 (white noise) or at least dt_s");
+    pub const DOWNHOLE_DELAY: F =
+        F::env("downhole_delay_s", 0.0, DOWNHOLE_MAX_S, "s").also("a whole number of control_interval_s");
+    pub const DOWNHOLE_PERIOD: F =
+        F::env("downhole_period_s", 0.0, DOWNHOLE_MAX_S, "s").open_low().also("a whole number of control_interval_s");
+    pub const WARMUP: F = F::env("warmup_s", 0.0, WARMUP_MAX_S, "s").also("a whole number of control_interval_s");
+    pub const EPISODE: F =
+        F::env("episode_s", 0.0, EPISODE_MAX_S, "s").open_low().also("a whole number of control_interval_s");
+    pub const METRICS_START: F =
+        F::env("metrics_start_s", 0.0, f64::INFINITY, "s").also("< episode_s, a whole number of control_interval_s");
+    pub const WARMUP_SPEED_ACTION: F = F::env("warmup_speed_action", -1.0, 1.0, "-").pair();
+    pub const WARMUP_WOB_ACTION: F = F::env("warmup_wob_action", -1.0, 1.0, "-").pair();
+    pub const SMOOTH_SPEED_ACTION: F = F::env("smooth_speed_action", -1.0, 1.0, "-").pair();
+    pub const SMOOTH_WOB_ACTION: F = F::env("smooth_wob_action", -1.0, 1.0, "-").pair();
+    pub const START_SMOOTH: F = F::env("start_smooth_probability", 0.0, 1.0, "-");
+    pub const START_REST: F = F::env("start_rest_probability", 0.0, 1.0, "-").also("<= 1 - start_smooth_probability");
+    pub const MU_STATIC: F = F::env("mu_static_range", 0.0, MU_MAX, "-").pair();
+    pub const MU_KINETIC_RATIO: F = F::env("mu_kinetic_ratio_range", 0.0, 1.0, "-").pair();
+    pub const GAMMA: F = F::env("gamma_range", 0.0, GAMMA_MAX_S_PER_RAD, "s/rad").pair();
+    pub const FORMATION_MU_STATIC: F = F::env("formation_mu_static_range", 0.0, MU_MAX, "-").pair();
+    pub const FORMATION_MU_KINETIC_RATIO: F = F::env("formation_mu_kinetic_ratio_range", 0.0, 1.0, "-").pair();
+    pub const FORMATION_GAMMA: F = F::env("formation_gamma_range", 0.0, GAMMA_MAX_S_PER_RAD, "s/rad").pair();
+    pub const FORMATION_CUTTING_SCALE: F = F::env("formation_cutting_scale_range", 0.0, CUTTING_SCALE_MAX, "-").pair();
+    pub const FORMATION_RATE: F = F::env("formation_change_rate_per_s", 0.0, FORMATION_RATE_MAX_PER_S, "1/s");
+    pub const PIPE_LENGTH: F = F::env("pipe_length_range_m", MIN_LENGTH_M, MAX_LENGTH_M, "m")
+        .pair()
+        .also("or (0, 0) for a fixed string; every length it can draw stable with dt_s");
+    pub const PIPE_LENGTH_BUCKETS: F = F::env("pipe_length_buckets", 2.0, PIPE_LENGTH_BUCKETS_MAX as f64, "-")
+        .also("or 0 (a length from the whole range); 0 when pipe_length_range_m is (0, 0)");
+    pub const SENSOR_NOISE_SCALE: F = F::env("sensor_noise_scale_range", 0.0, SENSOR_NOISE_SCALE_MAX, "-")
+        .pair()
+        .also("each level times the factor within its own range");
+    pub const SPEED_NOISE: F = F::env("surface_speed_noise_rad_s", 0.0, SPEED_MAX_RAD_S, "rad/s");
+    pub const TORQUE_NOISE: F = F::env("surface_torque_noise_nm", 0.0, TORQUE_LIMIT_NM.1, "N*m");
+    pub const WOB_NOISE: F = F::env("wob_noise_n", 0.0, WOB_MAX_N, "N");
+    pub const DOWNHOLE_NOISE: F = F::env("downhole_noise_rad_s", 0.0, SPEED_MAX_RAD_S, "rad/s");
+}
+
+/// Every range [`EnvConfig::validate`] applies from a constant (the drive gains' are in
+/// [`DRIVE_MODE_TABLE`]; the string's, the bit's and the time step's are the paper model's).
+pub const FIELD_BOUNDS: [FieldBound; 42] = [
+    b::TORQUE_LIMIT,
+    b::BIT_DIAMETER,
+    b::DEPTH_OF_CUT,
+    b::WOB_THRESHOLD,
+    b::WOB_REF,
+    b::REWARD[0],
+    b::REWARD[1],
+    b::REWARD[2],
+    b::REWARD[3],
+    b::WOB_TIME_CONSTANT,
+    b::WOB_MIN,
+    b::WOB_MAX,
+    b::CONTROL_INTERVAL,
+    b::SPEED_MIN,
+    b::SPEED_MAX,
+    b::NOISE_CORRELATION,
+    b::DOWNHOLE_DELAY,
+    b::DOWNHOLE_PERIOD,
+    b::WARMUP,
+    b::EPISODE,
+    b::METRICS_START,
+    b::WARMUP_SPEED_ACTION,
+    b::WARMUP_WOB_ACTION,
+    b::SMOOTH_SPEED_ACTION,
+    b::SMOOTH_WOB_ACTION,
+    b::START_SMOOTH,
+    b::START_REST,
+    b::MU_STATIC,
+    b::MU_KINETIC_RATIO,
+    b::GAMMA,
+    b::FORMATION_MU_STATIC,
+    b::FORMATION_MU_KINETIC_RATIO,
+    b::FORMATION_GAMMA,
+    b::FORMATION_CUTTING_SCALE,
+    b::FORMATION_RATE,
+    b::PIPE_LENGTH,
+    b::PIPE_LENGTH_BUCKETS,
+    b::SENSOR_NOISE_SCALE,
+    b::SPEED_NOISE,
+    b::TORQUE_NOISE,
+    b::WOB_NOISE,
+    b::DOWNHOLE_NOISE,
+];
+
 impl TopDrive {
     /// The torque limit, and every drive mode's gains and tuning parameters against the
     /// ranges of [`DRIVE_MODE_TABLE`] (the inertia is checked with the string's stability).
     pub fn validate(&self) -> Result<()> {
-        let (tl0, tl1) = TORQUE_LIMIT_NM;
-        check::within("drive.torque_limit_nm", self.torque_limit_nm, tl0, tl1, "N*m")?;
+        b::TORQUE_LIMIT.check(self.torque_limit_nm)?;
         for spec in &DRIVE_MODE_TABLE {
             for p in spec.gains.iter().chain(spec.tuning) {
                 check::within(&format!("drive.{}", p.field), (p.read)(self), p.range.0, p.range.1, p.unit)?;
@@ -50,23 +230,18 @@ impl TopDrive {
 
 impl RateOfPenetration {
     pub fn validate(&self) -> Result<()> {
-        check::within("rop.bit_diameter_m", self.bit_diameter_m, 0.01, 5.0, "m")?;
-        check::within("rop.depth_of_cut_ref_m", self.depth_of_cut_ref_m, 0.0, DEPTH_OF_CUT_MAX_M, "m")?;
-        check::within("rop.wob_threshold_n", self.wob_threshold_n, 0.0, WOB_MAX_N, "N")?;
-        check::within_open_low("rop.wob_ref_n", self.wob_ref_n, 0.0, WOB_MAX_N, "N")?;
+        b::BIT_DIAMETER.check(self.bit_diameter_m)?;
+        b::DEPTH_OF_CUT.check(self.depth_of_cut_ref_m)?;
+        b::WOB_THRESHOLD.check(self.wob_threshold_n)?;
+        b::WOB_REF.check(self.wob_ref_n)?;
         above("rop.wob_ref_n", self.wob_ref_n, "rop.wob_threshold_n", self.wob_threshold_n)
     }
 }
 
 impl RewardWeights {
     pub fn validate(&self) -> Result<()> {
-        for (name, w) in [
-            ("reward.rop", self.rop),
-            ("reward.oscillation", self.oscillation),
-            ("reward.stick", self.stick),
-            ("reward.action_change", self.action_change),
-        ] {
-            check::within(name, w, -REWARD_WEIGHT_MAX, REWARD_WEIGHT_MAX, "-")?;
+        for (bound, w) in b::REWARD.iter().zip([self.rop, self.oscillation, self.stick, self.action_change]) {
+            bound.check(w)?;
         }
         Ok(())
     }
@@ -106,9 +281,9 @@ impl EnvConfig {
 
     /// The WOB lag, the WOB command range and the reference WOB the bit torque is scaled by.
     fn validate_wob(&self) -> Result<()> {
-        check::within("wob_time_constant_s", self.wob_time_constant_s, 0.0, FILTER_S.1, "s")?;
-        check::within("wob_min_n", self.wob_min_n, 0.0, WOB_MAX_N, "N")?;
-        check::within_open_low("wob_max_n", self.wob_max_n, 0.0, WOB_MAX_N, "N")?;
+        b::WOB_TIME_CONSTANT.check(self.wob_time_constant_s)?;
+        b::WOB_MIN.check(self.wob_min_n)?;
+        b::WOB_MAX.check(self.wob_max_n)?;
         above("wob_max_n", self.wob_max_n, "wob_min_n", self.wob_min_n)?;
         check::within(
             "bit.wob_n",
@@ -121,7 +296,7 @@ impl EnvConfig {
 
     /// The control interval (a whole number of time steps) and the speed command range.
     fn validate_control(&self) -> Result<()> {
-        check::within_open_low("control_interval_s", self.control_interval_s, 0.0, CONTROL_INTERVAL_MAX_S, "s")?;
+        b::CONTROL_INTERVAL.check(self.control_interval_s)?;
         let m = whole("control_interval_s", self.control_interval_s, self.dt_s, "dt_s")?;
         if m == 0 || m > STEPS_PER_INTERVAL_MAX {
             return Err(Error::invalid(
@@ -130,21 +305,17 @@ impl EnvConfig {
                 format!("must be 1 to {STEPS_PER_INTERVAL_MAX} time steps of dt_s = {} s", self.dt_s),
             ));
         }
-        check::within("speed_min_rad_s", self.speed_min_rad_s, 0.0, SPEED_MAX_RAD_S, "rad/s")?;
-        check::within_open_low("speed_max_rad_s", self.speed_max_rad_s, 0.0, SPEED_MAX_RAD_S, "rad/s")?;
+        b::SPEED_MIN.check(self.speed_min_rad_s)?;
+        b::SPEED_MAX.check(self.speed_max_rad_s)?;
         above("speed_max_rad_s", self.speed_max_rad_s, "speed_min_rad_s", self.speed_min_rad_s)
     }
 
     /// White (0) or coloured friction noise (a correlation time of at least one time step).
     fn validate_friction_noise(&self) -> Result<()> {
         if self.noise_correlation_s != 0.0 {
-            check::within(
-                "noise_correlation_s",
-                self.noise_correlation_s,
-                self.dt_s,
-                FILTER_S.1,
-                "s: 0 for white noise, else at least dt_s",
-            )?;
+            let at_least_dt =
+                FieldBound { lo: self.dt_s, unit: "s: 0 for white noise, else at least dt_s", ..b::NOISE_CORRELATION };
+            at_least_dt.check(self.noise_correlation_s)?;
         }
         Ok(())
     }
@@ -152,9 +323,9 @@ impl EnvConfig {
     /// The downhole channel's delay and period, whole numbers of control intervals.
     fn validate_downhole(&self) -> Result<()> {
         let iv = self.control_interval_s;
-        check::within("downhole_delay_s", self.downhole_delay_s, 0.0, DOWNHOLE_MAX_S, "s")?;
+        b::DOWNHOLE_DELAY.check(self.downhole_delay_s)?;
         whole("downhole_delay_s", self.downhole_delay_s, iv, "control_interval_s")?;
-        check::within_open_low("downhole_period_s", self.downhole_period_s, 0.0, DOWNHOLE_MAX_S, "s")?;
+        b::DOWNHOLE_PERIOD.check(self.downhole_period_s)?;
         let p = whole("downhole_period_s", self.downhole_period_s, iv, "control_interval_s")?;
         if p == 0 {
             return Err(Error::invalid(
@@ -169,14 +340,14 @@ impl EnvConfig {
     /// Warm-up, episode and metrics start, whole numbers of control intervals.
     fn validate_episode(&self) -> Result<()> {
         let iv = self.control_interval_s;
-        check::within("warmup_s", self.warmup_s, 0.0, WARMUP_MAX_S, "s")?;
+        b::WARMUP.check(self.warmup_s)?;
         whole("warmup_s", self.warmup_s, iv, "control_interval_s")?;
-        check::within_open_low("episode_s", self.episode_s, 0.0, EPISODE_MAX_S, "s")?;
+        b::EPISODE.check(self.episode_s)?;
         let ep = whole("episode_s", self.episode_s, iv, "control_interval_s")?;
         if ep == 0 {
             return Err(Error::invalid("episode_s", self.episode_s, "must be at least one control interval"));
         }
-        check::non_negative("metrics_start_s", self.metrics_start_s, "s")?;
+        b::METRICS_START.check(self.metrics_start_s)?;
         if self.metrics_start_s >= self.episode_s {
             return Err(Error::invalid(
                 "metrics_start_s",
@@ -190,11 +361,12 @@ impl EnvConfig {
 
     /// The start kinds: their action ranges and probabilities.
     fn validate_starts(&self) -> Result<()> {
-        range("warmup_speed_action", self.warmup_speed_action, -1.0, 1.0)?;
-        range("warmup_wob_action", self.warmup_wob_action, -1.0, 1.0)?;
-        range("smooth_speed_action", self.smooth_speed_action, -1.0, 1.0)?;
-        range("smooth_wob_action", self.smooth_wob_action, -1.0, 1.0)?;
-        check::within("start_smooth_probability", self.start_smooth_probability, 0.0, 1.0, "-")?;
+        b::WARMUP_SPEED_ACTION.check_pair(self.warmup_speed_action)?;
+        b::WARMUP_WOB_ACTION.check_pair(self.warmup_wob_action)?;
+        b::SMOOTH_SPEED_ACTION.check_pair(self.smooth_speed_action)?;
+        b::SMOOTH_WOB_ACTION.check_pair(self.smooth_wob_action)?;
+        b::START_SMOOTH.check(self.start_smooth_probability)?;
+        b::START_REST.check(self.start_rest_probability)?;
         check::within(
             "start_rest_probability",
             self.start_rest_probability,
@@ -206,40 +378,27 @@ impl EnvConfig {
 
     /// The per-episode friction ranges (domain randomisation).
     fn validate_friction_draw(&self) -> Result<()> {
-        use crate::bitrock::{GAMMA_MAX_S_PER_RAD, MU_MAX};
-        range("mu_static_range", self.mu_static_range, 0.0, MU_MAX)?;
-        range("mu_kinetic_ratio_range", self.mu_kinetic_ratio_range, 0.0, 1.0)?;
-        range("gamma_range", self.gamma_range, 0.0, GAMMA_MAX_S_PER_RAD)
+        b::MU_STATIC.check_pair(self.mu_static_range)?;
+        b::MU_KINETIC_RATIO.check_pair(self.mu_kinetic_ratio_range)?;
+        b::GAMMA.check_pair(self.gamma_range)
     }
 
     /// Formation changes: their rate and the ranges a new formation is drawn from.
     fn validate_formations(&self) -> Result<()> {
-        use crate::bitrock::{GAMMA_MAX_S_PER_RAD, MU_MAX};
-        range("formation_mu_static_range", self.formation_mu_static_range, 0.0, MU_MAX)?;
-        range("formation_mu_kinetic_ratio_range", self.formation_mu_kinetic_ratio_range, 0.0, 1.0)?;
-        range("formation_gamma_range", self.formation_gamma_range, 0.0, GAMMA_MAX_S_PER_RAD)?;
-        range("formation_cutting_scale_range", self.formation_cutting_scale_range, 0.0, CUTTING_SCALE_MAX)?;
-        check::within(
-            "formation_change_rate_per_s",
-            self.formation_change_rate_per_s,
-            0.0,
-            FORMATION_RATE_MAX_PER_S,
-            "1/s",
-        )
+        b::FORMATION_MU_STATIC.check_pair(self.formation_mu_static_range)?;
+        b::FORMATION_MU_KINETIC_RATIO.check_pair(self.formation_mu_kinetic_ratio_range)?;
+        b::FORMATION_GAMMA.check_pair(self.formation_gamma_range)?;
+        b::FORMATION_CUTTING_SCALE.check_pair(self.formation_cutting_scale_range)?;
+        b::FORMATION_RATE.check(self.formation_change_rate_per_s)
     }
 
     /// The per-episode pipe length range ((0, 0): a fixed string), within the element limit.
     fn validate_pipe_length(&self) -> Result<()> {
         let (p0, p1) = self.pipe_length_range_m;
         let k = self.pipe_length_buckets;
-        if k == 1 || k > PIPE_LENGTH_BUCKETS_MAX {
-            return Err(Error::invalid(
-                "pipe_length_buckets",
-                k as f64,
-                format!(
-                    "must be 0 (a length drawn from the whole range) or an integer in [2, {PIPE_LENGTH_BUCKETS_MAX}]"
-                ),
-            ));
+        if k != 0 {
+            let bk = b::PIPE_LENGTH_BUCKETS;
+            check::within(bk.field, k as f64, bk.lo, bk.hi, "- (or 0: a length drawn from the whole range)")?;
         }
         if (p0, p1) == (0.0, 0.0) {
             if k != 0 {
@@ -251,15 +410,10 @@ impl EnvConfig {
             }
             return Ok(());
         }
-        use crate::model::{MAX_ELEMENTS, MAX_LENGTH_M, MIN_LENGTH_M};
-        check::within("pipe_length_range_m[0]", p0, MIN_LENGTH_M, MAX_LENGTH_M, "m (or (0, 0) for a fixed string)")?;
-        check::within(
-            "pipe_length_range_m[1]",
-            p1,
-            p0,
-            MAX_LENGTH_M,
-            &format!("m, and >= pipe_length_range_m[0] = {p0}"),
-        )?;
+        use crate::model::MAX_ELEMENTS;
+        let bp = b::PIPE_LENGTH;
+        check::within("pipe_length_range_m[0]", p0, bp.lo, bp.hi, "m (or (0, 0) for a fixed string)")?;
+        check::within("pipe_length_range_m[1]", p1, p0, bp.hi, &format!("m, and >= pipe_length_range_m[0] = {p0}"))?;
         let s0 = &self.string.sections[0];
         let el = s0.length_m / s0.n_elements as f64;
         let most = (p1 / el).round() + (self.string.n_elements() - s0.n_elements) as f64;
@@ -304,22 +458,16 @@ impl EnvConfig {
     /// The sensor-noise levels and the range of their per-episode factor.
     fn validate_sensor_noise(&self) -> Result<()> {
         let (n0, n1) = self.sensor_noise_scale_range;
-        check::within("sensor_noise_scale_range[0]", n0, 0.0, SENSOR_NOISE_SCALE_MAX, "-")?;
-        check::within(
-            "sensor_noise_scale_range[1]",
-            n1,
-            n0,
-            SENSOR_NOISE_SCALE_MAX,
-            &format!("and >= sensor_noise_scale_range[0] = {n0}"),
-        )?;
+        b::SENSOR_NOISE_SCALE.check_pair((n0, n1))?;
         let levels = [
-            ("surface_speed_noise_rad_s", self.surface_speed_noise_rad_s, SPEED_MAX_RAD_S, "rad/s"),
-            ("surface_torque_noise_nm", self.surface_torque_noise_nm, TORQUE_LIMIT_NM.1, "N*m"),
-            ("wob_noise_n", self.wob_noise_n, WOB_MAX_N, "N"),
-            ("downhole_noise_rad_s", self.downhole_noise_rad_s, SPEED_MAX_RAD_S, "rad/s"),
+            (b::SPEED_NOISE, self.surface_speed_noise_rad_s),
+            (b::TORQUE_NOISE, self.surface_torque_noise_nm),
+            (b::WOB_NOISE, self.wob_noise_n),
+            (b::DOWNHOLE_NOISE, self.downhole_noise_rad_s),
         ];
-        for (name, level, max, unit) in levels {
-            check::within(name, level, 0.0, max, unit)?;
+        for (bound, level) in levels {
+            bound.check(level)?;
+            let (name, max, unit) = (bound.field, bound.hi, bound.unit);
             // an episode's level is level * its factor, at most the top of the range
             if level * n1 > max {
                 return Err(Error::invalid(
@@ -350,7 +498,8 @@ impl ResetSpec {
             ));
         }
         check::within("cutting_scale", self.cutting_scale, 0.0, CUTTING_SCALE_MAX, "-")?;
-        check::within("sensor_noise_scale", self.sensor_noise_scale, 0.0, SENSOR_NOISE_SCALE_MAX, "-")?;
+        let bs = b::SENSOR_NOISE_SCALE;
+        check::within("sensor_noise_scale", self.sensor_noise_scale, bs.lo, bs.hi, "-")?;
         if self.formations.len() > FORMATION_CHANGES_MAX {
             return Err(Error::invalid(
                 "formations",
