@@ -586,13 +586,13 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """Suppress torsional stick-slip of a drill string with surface speed and WOB.
 
     ## Description
-    A finite-element drill string (by default the paper's 1000 m of 5" pipe over
-    200 m of collars, 30 elements) in the earth frame, driven by a top drive whose
+    A finite-element drill string (by default the paper's drill pipe over drill collars,
+    :data:`~stickslip._native.DEFAULTS`) in the earth frame, driven by a top drive whose
     speed controller (:class:`TopDrive`, stiff PI by default) follows the commanded
     surface speed; the bit meets the rock through the paper's friction law with
     random (white-noise) friction, the Karnopp stick law and WOB-scaled torque. One
-    step advances the Rust model one control interval (default 0.1 s = 50 FE steps
-    of 2 ms, central difference).
+    step advances the Rust model one control interval (``control_interval_s``, a whole
+    number of FE steps of ``dt_s``, central difference).
 
     ## Action Space
     ``Box(-1, 1, (2,), float32)``:
@@ -606,7 +606,8 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     non-finite action or one of the wrong shape raises ValueError.
 
     ## Observation Space
-    ``Box(-10, 10, (10,), float32)`` (9 entries with ``observation="surface"``):
+    ``Box(-OBS_BOUND, OBS_BOUND, (obs_dim,), float32)``, ``obs_dim`` per observation kind in
+    :data:`~stickslip._native.OBS_DIMS` (``observation="full"``, the default, below):
 
     | index | observation | normalised by |
     |---|---|---|
@@ -631,7 +632,7 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     Python (the default reward comes from Rust).
 
     ## Starting State
-    A warm-up of ``warmup_s`` (30 s) from rest at a fixed setting drawn from the
+    A warm-up of ``warmup_s`` from rest at a fixed setting drawn from the
     env's ``np_random`` in ``warmup_speed_action × warmup_wob_action`` (the region
     where stick-slip develops) under the stiff PI drive, so the episode begins in
     developed stick-slip; then the configured drive takes over without a bump. With
@@ -640,10 +641,10 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     :class:`BitRock` checks it) or ``noise_seed``.
 
     ## Episode End
-    Never ``terminated``; ``truncated`` after ``episode_s`` (60 s = 600 steps). A shorter
+    Never ``terminated``; ``truncated`` after ``episode_s`` (``episode_s / control_interval_s`` steps). A shorter
     ``max_episode_steps`` of ``gymnasium.make`` adds a ``TimeLimit`` that ends the episode
     first, without the episode metrics in ``info``: then read :meth:`episode_metrics`.
-    The last step's ``info`` carries, over the episode from ``metrics_start_s`` (20 s) on,
+    The last step's ``info`` carries, over the episode from ``metrics_start_s`` on,
     the stick-slip severity index in both forms (``episode_severity_index`` = (max−min)/(2·mean)
     and ``episode_severity_index_range`` = (max−min)/mean of the bit speed), the stick
     fraction, the mean ROP and more (:data:`EPISODE_KEYS`, prefixed ``episode_``).

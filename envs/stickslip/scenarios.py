@@ -1,26 +1,24 @@
 """The benchmark suite: scenarios that tell stick-slip controllers apart.
 
 Each scenario is one :class:`~stickslip.env.EnvConfig`, defined here and nowhere
-else, registered on import as the Gymnasium id ``stickslip/<Name>-v0`` (the
-single env :class:`~stickslip.env.DrillStringEnv` and the native vector env):
+else, registered on import as the Gymnasium id ``stickslip/<Name>-v<version>`` (the
+single env :class:`~stickslip.env.DrillStringEnv` and the native vector env; earlier
+versions stay registered, :attr:`Scenario.previous`).
 
-| id | string | sensing | friction and rock | what makes it hard | a fixed setting under the stiff drive |
-|---|---|---|---|---|---|
-| ``stickslip/Paper-v0`` | the paper's 1000 m of 5" pipe + 200 m of collars (f₁ = 0.28 Hz) | surface + the bit speed downhole, live | the paper's law, white noise, fixed | the start: developed stick-slip (= ``DrillString-v0``) | stick-slips in 69 % of the action box |
-| ``stickslip/RealisticSensing-v0`` | the paper's | surface speed, torque and WOB only, with measurement noise | the paper's | no downhole data; three kinds of start (stick-slip, smooth, rest) | 69 % |
-| ``stickslip/Telemetry-v0`` | the paper's | noisy surface + a mud-pulse summary (mean, min, max bit speed of 4 s, 6 s late, noisy) | the paper's | the downhole data are slow, late and noisy | 69 % |
-| ``stickslip/FormationChange-v0`` | the paper's | noisy surface only | unannounced formation changes (friction, velocity weakening, cutting torque) about once a minute | a smooth string is thrown back into stick-slip: the controller must recover, not just start well | 69 % (before any change) |
-| ``stickslip/DeepWell-v0`` | 5000 m of 5" pipe + 200 m of collars (f₁ = 0.10 Hz), WOB 200–500 kN | noisy surface only | the paper's | every fixed setting stick-slips under the stiff drive | 100 % |
-| ``stickslip/Randomised-v1`` | pipe of 1–5 km (9 lengths, 500 m apart) drawn per episode | noisy surface, noise level ×0.5–2 per episode | friction drawn per episode, formation changes | everything varies: for training a generalist | 86 % |
+The scenarios are ``Paper`` (the paper's string and friction with a live downhole bit speed,
+= ``DrillString-v0``), ``RealisticSensing`` (noisy surface data only), ``Telemetry`` (noisy surface
+data and a slow, late mud-pulse summary of the bit speed), ``FormationChange`` (unannounced new
+rock), ``DeepWell`` (a long soft string on which every fixed setting stick-slips under the stiff
+drive) and ``Randomised`` (string length, friction, formation changes and sensor noise drawn per
+episode: for a generalist). Their numbers (strings, sensing, episode lengths, start
+probabilities, versions) are the configurations below and nothing else: the docs' scenario page
+and README tabulate them from :data:`SCENARIOS` at build time, and the share of fixed settings
+that stick-slip in each is measured by ``python -m stickslip.training.benchmark`` (its stick-slip
+maps, ``docs/benchmark/``).
 
-(The last column: the share of a 7×7 grid of fixed settings that stick-slips over an episode
-after a warm-up at that setting, from ``docs/benchmark/<Name>_map.png``.)
-
-All but ``Paper-v0`` run 180–240 s episodes whose metrics (``episode_*``) cover the
-episode from ``metrics_start_s`` on, and draw the start per episode: developed
-stick-slip (60 %), smooth rotation (20 %) or rest (20 %). What a fixed setting does
-in each scenario is measured by ``python -m stickslip.training.benchmark`` and shown on its
-stick-slip maps (``docs/benchmark/``).
+All but ``Paper`` run the suite's longer episodes, whose metrics (``episode_*``) cover the episode
+from ``metrics_start_s`` on, and draw the start per episode (:data:`SUITE_EPISODES`): developed
+stick-slip, smooth rotation or rest.
 
 ``gymnasium.make("stickslip/DeepWell-v0", episode_s=60.0)`` overrides any field;
 :func:`config` gives a scenario's configuration, :data:`SCENARIOS` all of them.
