@@ -121,7 +121,8 @@ fn batch_matches_one_lane_blocks(k: usize, n: usize) {
 #[test]
 fn a_batch_over_strings_is_bit_identical_to_one_lane_blocks() {
     batch_matches_one_lane_blocks(5, 1); // one lane per string
-    batch_matches_one_lane_blocks(5, 13); // blocks of 8, part-filled
+    batch_matches_one_lane_blocks(5, 13); // blocks of 4, part-filled
+    batch_matches_one_lane_blocks(2, 13); // blocks of 8
     batch_matches_one_lane_blocks(2, 70); // blocks of 16
 }
 

@@ -73,6 +73,7 @@ impl<const L: usize> Group<L> {
 /// The groups of a [`EnvBatch::Strings`], all of one block width.
 enum Groups {
     One(Vec<Group<1>>),
+    Wide4(Vec<Group<4>>),
     Wide8(Vec<Group<8>>),
     Wide16(Vec<Group<16>>),
 }
@@ -205,17 +206,19 @@ impl Strings {
         }
         let groups = match width {
             1 => Groups::One(groups(models, n)?),
+            4 => Groups::Wide4(groups(models, n)?),
             8 => Groups::Wide8(groups(models, n)?),
             _ => Groups::Wide16(groups(models, n)?),
         };
         Ok(Strings { groups, place: (0..n).map(|i| (0, i)).collect() })
     }
 
-    /// The block width: one lane for a single env; 8 lanes while the strings hold up to 32
-    /// environments each on average; 16 beyond.
+    /// The block width: one lane for a single env; 4 lanes while the strings hold up to 4
+    /// environments each on average (fewer idle lanes in part-filled blocks), 8 up to 32; 16 beyond.
     fn width(n: usize, strings: usize) -> usize {
         match n {
             1 => 1,
+            _ if n <= 4 * strings => 4,
             _ if n <= 32 * strings => 8,
             _ => 16,
         }
@@ -263,6 +266,7 @@ impl Strings {
         }
         match &mut self.groups {
             Groups::One(gs) => go(gs, &mut self.place, idx, specs, cancel),
+            Groups::Wide4(gs) => go(gs, &mut self.place, idx, specs, cancel),
             Groups::Wide8(gs) => go(gs, &mut self.place, idx, specs, cancel),
             Groups::Wide16(gs) => go(gs, &mut self.place, idx, specs, cancel),
         }
@@ -291,6 +295,7 @@ macro_rules! with_groups {
     ($s:expr, |$g:ident| $body:expr) => {
         match $s {
             Groups::One($g) => $body,
+            Groups::Wide4($g) => $body,
             Groups::Wide8($g) => $body,
             Groups::Wide16($g) => $body,
         }
@@ -304,6 +309,10 @@ macro_rules! with_lane {
         match &$s.groups {
             Groups::One(gs) => {
                 let ($m, $b, $k) = (&gs[g].model, &gs[g].blocks[slot], 0);
+                $body
+            }
+            Groups::Wide4(gs) => {
+                let ($m, $b, $k) = (&gs[g].model, &gs[g].blocks[slot / 4], slot % 4);
                 $body
             }
             Groups::Wide8(gs) => {
