@@ -98,14 +98,15 @@ impl BitRock {
     /// Checks every field; error messages name fields as `{prefix}{field}`.
     pub fn validate_with(&self, prefix: &str) -> Result<()> {
         let f = |name: &str| format!("{prefix}{name}");
-        check::within(&f("cutting_torque_nm"), self.cutting_torque_nm, -1e7, 1e7, "N*m")?;
-        check::within(&f("cutting_ripple_nm"), self.cutting_ripple_nm, 0.0, 1e7, "N*m")?;
-        check::within(&f("n_cutters"), self.n_cutters, 0.0, 100.0, "-")?;
-        check::within(&f("wob_n"), self.wob_n, 0.0, 1e8, "N")?;
-        check::within_open_low(&f("bit_radius_m"), self.bit_radius_m, 0.0, 5.0, "m")?;
+        use bounds::*;
+        CUTTING_TORQUE.check_named(&f(CUTTING_TORQUE.field), self.cutting_torque_nm)?;
+        CUTTING_RIPPLE.check_named(&f(CUTTING_RIPPLE.field), self.cutting_ripple_nm)?;
+        N_CUTTERS.check_named(&f(N_CUTTERS.field), self.n_cutters)?;
+        WOB.check_named(&f(WOB.field), self.wob_n)?;
+        BIT_RADIUS.check_named(&f(BIT_RADIUS.field), self.bit_radius_m)?;
         check_coefficients(prefix, self.mu_static, self.mu_sb, self.mu_cb, self.gamma_b_s_per_rad)?;
-        check::within_open_low(&f("stick_band_rad_s"), self.stick_band_rad_s, 0.0, 1e3, "rad/s")?;
-        check::within(&f("noise_intensity"), self.noise_intensity, 0.0, 1e12, "(N*m)^2*s/rad")
+        STICK_BAND.check_named(&f(STICK_BAND.field), self.stick_band_rad_s)?;
+        NOISE_INTENSITY.check_named(&f(NOISE_INTENSITY.field), self.noise_intensity)
     }
 
     /// The coefficients in the kernel's form.
@@ -156,9 +157,10 @@ impl Friction {
 /// The friction coefficients' ranges, shared by [`BitRock`] and per-episode [`Friction`] rows.
 pub fn check_coefficients(prefix: &str, mu_static: f64, mu_sb: f64, mu_cb: f64, gamma_b_s_per_rad: f64) -> Result<()> {
     let f = |name: &str| format!("{prefix}{name}");
-    check::within(&f("mu_static"), mu_static, 0.0, MU_MAX, "-")?;
-    check::within(&f("mu_sb"), mu_sb, 0.0, MU_MAX, "-")?;
-    check::within(&f("mu_cb"), mu_cb, 0.0, MU_MAX, "-")?;
+    use bounds::*;
+    MU_STATIC.check_named(&f(MU_STATIC.field), mu_static)?;
+    MU_SB.check_named(&f(MU_SB.field), mu_sb)?;
+    MU_CB.check_named(&f(MU_CB.field), mu_cb)?;
     if mu_cb > mu_sb {
         return Err(Error::invalid(
             &f("mu_cb"),
@@ -166,7 +168,28 @@ pub fn check_coefficients(prefix: &str, mu_static: f64, mu_sb: f64, mu_cb: f64, 
             format!("the Coulomb level must not exceed mu_sb = {mu_sb} (eq. 7 decays from mu_sb to mu_cb)"),
         ));
     }
-    check::within(&f("gamma_b_s_per_rad"), gamma_b_s_per_rad, 0.0, GAMMA_MAX_S_PER_RAD, "s/rad")
+    GAMMA.check_named(&f(GAMMA.field), gamma_b_s_per_rad)
+}
+
+/// [`BitRock`]'s ranges, rows of [`crate::env::FIELD_BOUNDS`] (the table the docs show).
+pub(crate) mod bounds {
+    use super::{GAMMA_MAX_S_PER_RAD, MU_MAX};
+    use crate::env::FieldBound as F;
+
+    const fn b(field: &'static str, lo: f64, hi: f64, unit: &'static str) -> F {
+        F::new("BitRock", field, lo, hi, unit)
+    }
+    pub const CUTTING_TORQUE: F = b("cutting_torque_nm", -1e7, 1e7, "N*m");
+    pub const CUTTING_RIPPLE: F = b("cutting_ripple_nm", 0.0, 1e7, "N*m");
+    pub const N_CUTTERS: F = b("n_cutters", 0.0, 100.0, "-");
+    pub const WOB: F = b("wob_n", 0.0, 1e8, "N").also("in the earth frame (EnvConfig) at least 1e3 N, at most 1e7 N");
+    pub const BIT_RADIUS: F = b("bit_radius_m", 0.0, 5.0, "m").open_low();
+    pub const MU_STATIC: F = b("mu_static", 0.0, MU_MAX, "-");
+    pub const MU_SB: F = b("mu_sb", 0.0, MU_MAX, "-");
+    pub const MU_CB: F = b("mu_cb", 0.0, MU_MAX, "-").also("<= mu_sb");
+    pub const GAMMA: F = b("gamma_b_s_per_rad", 0.0, GAMMA_MAX_S_PER_RAD, "s/rad");
+    pub const STICK_BAND: F = b("stick_band_rad_s", 0.0, 1e3, "rad/s").open_low();
+    pub const NOISE_INTENSITY: F = b("noise_intensity", 0.0, 1e12, "(N*m)^2*s/rad");
 }
 
 /// The cutting torque of eq. 4 with its ripple, `a + b sin(N φ)`, N·m; `φ` is

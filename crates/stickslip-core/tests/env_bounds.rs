@@ -34,6 +34,17 @@ fn set(c: &mut EnvConfig, path: &str, v: f64) {
         "surface_torque_noise_nm" => &mut c.surface_torque_noise_nm,
         "wob_noise_n" => &mut c.wob_noise_n,
         "downhole_noise_rad_s" => &mut c.downhole_noise_rad_s,
+        "bit.cutting_torque_nm" => &mut c.bit.cutting_torque_nm,
+        "bit.cutting_ripple_nm" => &mut c.bit.cutting_ripple_nm,
+        "bit.n_cutters" => &mut c.bit.n_cutters,
+        "bit.wob_n" => &mut c.bit.wob_n,
+        "bit.bit_radius_m" => &mut c.bit.bit_radius_m,
+        "bit.mu_static" => &mut c.bit.mu_static,
+        "bit.mu_sb" => &mut c.bit.mu_sb,
+        "bit.mu_cb" => &mut c.bit.mu_cb,
+        "bit.gamma_b_s_per_rad" => &mut c.bit.gamma_b_s_per_rad,
+        "bit.stick_band_rad_s" => &mut c.bit.stick_band_rad_s,
+        "bit.noise_intensity" => &mut c.bit.noise_intensity,
         "pipe_length_buckets" => {
             c.pipe_length_range_m = (1000.0, 1200.0);
             c.pipe_length_buckets = v as usize;

@@ -8,6 +8,7 @@ use crate::{check, Error, Result};
 
 use super::config::{limits::*, EnvConfig, RateOfPenetration, ResetSpec, RewardWeights, TopDrive};
 use super::drive::DRIVE_MODE_TABLE;
+use crate::bitrock::bounds as bit;
 
 /// `x` as a whole number of `unit`s (within 1e-6 relative).
 fn whole(field: &str, x: f64, unit: f64, unit_name: &str) -> Result<usize> {
@@ -55,19 +56,19 @@ pub struct FieldBound {
 }
 
 impl FieldBound {
-    const fn new(class: &'static str, field: &'static str, lo: f64, hi: f64, unit: &'static str) -> Self {
+    pub(crate) const fn new(class: &'static str, field: &'static str, lo: f64, hi: f64, unit: &'static str) -> Self {
         FieldBound { class, field, lo, hi, lo_open: false, pair: false, unit, also: "" }
     }
     const fn env(field: &'static str, lo: f64, hi: f64, unit: &'static str) -> Self {
         Self::new("EnvConfig", field, lo, hi, unit)
     }
-    const fn open_low(self) -> Self {
+    pub(crate) const fn open_low(self) -> Self {
         FieldBound { lo_open: true, ..self }
     }
     const fn pair(self) -> Self {
         FieldBound { pair: true, ..self }
     }
-    const fn also(self, also: &'static str) -> Self {
+    pub(crate) const fn also(self, also: &'static str) -> Self {
         FieldBound { also, ..self }
     }
 
@@ -77,6 +78,7 @@ impl FieldBound {
             "TopDrive" => "drive.",
             "RateOfPenetration" => "rop.",
             "RewardWeights" => "reward.",
+            "BitRock" => "bit.",
             _ => "",
         };
         format!("{part}{}", self.field)
@@ -84,11 +86,15 @@ impl FieldBound {
 
     /// `v` within the range.
     pub fn check(&self, v: f64) -> Result<()> {
-        let name = self.path();
+        self.check_named(&self.path(), v)
+    }
+
+    /// [`FieldBound::check`] with the error naming the field `name` (a part checked under a prefix).
+    pub fn check_named(&self, name: &str, v: f64) -> Result<()> {
         if self.lo_open {
-            check::within_open_low(&name, v, self.lo, self.hi, self.unit)
+            check::within_open_low(name, v, self.lo, self.hi, self.unit)
         } else {
-            check::within(&name, v, self.lo, self.hi, self.unit)
+            check::within(name, v, self.lo, self.hi, self.unit)
         }
     }
 
@@ -167,9 +173,10 @@ mod b {
     pub const DOWNHOLE_NOISE: F = F::env("downhole_noise_rad_s", 0.0, SPEED_MAX_RAD_S, "rad/s");
 }
 
-/// Every range [`EnvConfig::validate`] applies from a constant (the drive gains' are in
-/// [`DRIVE_MODE_TABLE`]; the string's, the bit's and the time step's are the paper model's).
-pub const FIELD_BOUNDS: [FieldBound; 42] = [
+/// Every range [`EnvConfig::validate`] applies from a constant, and [`crate::BitRock`]'s (the drive
+/// gains' are in [`DRIVE_MODE_TABLE`]; the string's, the sections' and the time step's are not
+/// tabled yet: their checks are in `model.rs`).
+pub const FIELD_BOUNDS: [FieldBound; 53] = [
     b::TORQUE_LIMIT,
     b::BIT_DIAMETER,
     b::DEPTH_OF_CUT,
@@ -212,6 +219,17 @@ pub const FIELD_BOUNDS: [FieldBound; 42] = [
     b::TORQUE_NOISE,
     b::WOB_NOISE,
     b::DOWNHOLE_NOISE,
+    bit::CUTTING_TORQUE,
+    bit::CUTTING_RIPPLE,
+    bit::N_CUTTERS,
+    bit::WOB,
+    bit::BIT_RADIUS,
+    bit::MU_STATIC,
+    bit::MU_SB,
+    bit::MU_CB,
+    bit::GAMMA,
+    bit::STICK_BAND,
+    bit::NOISE_INTENSITY,
 ];
 
 impl TopDrive {
