@@ -9,7 +9,7 @@
 //! speed the bit would have after the step under zero bit torque.
 
 use crate::kernel::{exp_neg, sgn, sin_portable};
-use crate::{check, Error, Result};
+use crate::{Error, Result};
 
 /// How the bit behaves inside the stick band.
 ///
