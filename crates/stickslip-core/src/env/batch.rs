@@ -193,7 +193,7 @@ impl Strings {
         // the most lanes the groups can hold: n, each group's last block part-filled
         let width = Self::width(n, k);
         let lanes = (n + k * (width - 1)).min(n * width);
-        let dofs = models.iter().map(|m| 3 * m.n + m.history_len()).max().unwrap_or(0);
+        let dofs = models.iter().map(lane_values).max().unwrap_or(0);
         check_values(n, lanes, dofs, &format!("{n} environments on {k} strings of at most {} DOFs", dofs))?;
         fn groups<const L: usize>(models: Vec<EnvModel>, n: usize) -> Result<Vec<Group<L>>> {
             let mut gs: Vec<Group<L>> =
@@ -273,6 +273,13 @@ impl Strings {
     }
 }
 
+/// The values one lane of `m` holds: the string's state, the downhole history and the
+/// observation history (its f32 slots count as half a value each).
+fn lane_values(m: &EnvModel) -> usize {
+    let obs_history = if m.cfg.observation_history > 1 { m.cfg.obs_dim() / 2 } else { 0 };
+    3 * m.n + m.history_len() + obs_history
+}
+
 /// Refuse a batch of `lanes` lanes of `dofs` values each beyond [`BATCH_VALUES_MAX`].
 fn check_values(n: usize, lanes: usize, dofs: usize, what: &str) -> Result<()> {
     let values = lanes as f64 * dofs as f64;
@@ -337,12 +344,7 @@ impl EnvBatch {
             return Ok(EnvBatch::Strings(Box::new(Strings::new(cfg, n)?)));
         }
         let m = EnvModel::new(cfg)?;
-        check_values(
-            n,
-            n.next_multiple_of(16),
-            3 * m.n + m.history_len(),
-            &format!("{n} environments of {} DOFs", m.n),
-        )?;
+        check_values(n, n.next_multiple_of(16), lane_values(&m), &format!("{n} environments of {} DOFs", m.n))?;
         Ok(match n {
             1 => {
                 let b = vec![EnvBlock::<1>::try_new(&m)?];
