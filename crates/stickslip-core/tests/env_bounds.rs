@@ -45,6 +45,10 @@ fn set(c: &mut EnvConfig, path: &str, v: f64) {
         "bit.gamma_b_s_per_rad" => &mut c.bit.gamma_b_s_per_rad,
         "bit.stick_band_rad_s" => &mut c.bit.stick_band_rad_s,
         "bit.noise_intensity" => &mut c.bit.noise_intensity,
+        "observation_history" => {
+            c.observation_history = v as usize;
+            return;
+        }
         "pipe_length_buckets" => {
             c.pipe_length_range_m = (1000.0, 1200.0);
             c.pipe_length_buckets = v as usize;
@@ -127,10 +131,11 @@ fn every_exported_range_is_what_validate_checks() {
         let lo_out = if b.lo_open { b.lo } else { below(b.lo) };
         assert!(names_it(&with(lo_out)), "{path}: {lo_out} (below its range) must be refused");
         if b.hi.is_finite() {
-            let hi_out = if path == "pipe_length_buckets" { b.hi + 1.0 } else { above(b.hi) };
+            let integer = path == "pipe_length_buckets" || path == "observation_history";
+            let hi_out = if integer { b.hi + 1.0 } else { above(b.hi) };
             assert!(names_it(&with(hi_out)), "{path}: {hi_out} (above its range) must be refused");
         }
-        if b.also.is_empty() || path == "pipe_length_buckets" {
+        if b.also.is_empty() || path == "pipe_length_buckets" || path == "observation_history" {
             for v in [if b.lo_open { above(b.lo) } else { b.lo }, b.hi] {
                 assert!(!names_it(&with(v)), "{path} = {v} must be accepted: {:?}", named(&with(v)));
             }

@@ -171,12 +171,14 @@ mod b {
     pub const TORQUE_NOISE: F = F::env("surface_torque_noise_nm", 0.0, TORQUE_LIMIT_NM.1, "N*m");
     pub const WOB_NOISE: F = F::env("wob_noise_n", 0.0, WOB_MAX_N, "N");
     pub const DOWNHOLE_NOISE: F = F::env("downhole_noise_rad_s", 0.0, SPEED_MAX_RAD_S, "rad/s");
+    pub const OBSERVATION_HISTORY: F =
+        F::env("observation_history", 1.0, OBSERVATION_HISTORY_MAX as f64, "-").also("an integer (control intervals)");
 }
 
 /// Every range [`EnvConfig::validate`] applies from a constant, and [`crate::BitRock`]'s (the drive
 /// gains' are in [`DRIVE_MODE_TABLE`]; the string's, the sections' and the time step's are not
 /// tabled yet: their checks are in `model.rs`).
-pub const FIELD_BOUNDS: [FieldBound; 53] = [
+pub const FIELD_BOUNDS: [FieldBound; 54] = [
     b::TORQUE_LIMIT,
     b::BIT_DIAMETER,
     b::DEPTH_OF_CUT,
@@ -219,6 +221,7 @@ pub const FIELD_BOUNDS: [FieldBound; 53] = [
     b::TORQUE_NOISE,
     b::WOB_NOISE,
     b::DOWNHOLE_NOISE,
+    b::OBSERVATION_HISTORY,
     bit::CUTTING_TORQUE,
     bit::CUTTING_RIPPLE,
     bit::N_CUTTERS,
@@ -358,12 +361,12 @@ impl EnvConfig {
 
     /// The observation history: a whole number of intervals in [1, OBSERVATION_HISTORY_MAX].
     fn validate_observation_history(&self) -> Result<()> {
-        let k = self.observation_history;
-        if !(1..=OBSERVATION_HISTORY_MAX).contains(&k) {
+        let (k, bh) = (self.observation_history, b::OBSERVATION_HISTORY);
+        if !(bh.lo..=bh.hi).contains(&(k as f64)) {
             return Err(Error::invalid(
                 "observation_history",
                 k as f64,
-                format!("must be an integer in [1, {OBSERVATION_HISTORY_MAX}] (control intervals)"),
+                format!("must be an integer in [{}, {}] (control intervals)", bh.lo, bh.hi),
             ));
         }
         Ok(())
