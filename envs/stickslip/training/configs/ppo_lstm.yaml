@@ -37,3 +37,7 @@ stickslip/Randomised-v0:
   <<: *ppo_lstm
   n_timesteps: !!float 1e6
   gamma: 0.99
+stickslip/Randomised-v1:
+  <<: *ppo_lstm
+  n_timesteps: !!float 1e6
+  gamma: 0.99
