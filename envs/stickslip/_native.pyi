@@ -20,6 +20,7 @@ __all__ = [
     "OBSERVATIONS",
     "OBSERVATION_ENTRIES",
     "OBSERVATION_TABLE",
+    "FIELD_BOUNDS",
     "OBS_DIMS",
     "OBS_BASE_DIM",
     "OBSERVATION_HISTORY_MAX",
@@ -34,6 +35,7 @@ __all__ = [
     "_panic_for_tests",
     "check_bit",
     "check_env_config",
+    "episode_pipe_lengths",
     "check_params",
     "check_section",
     "check_string",
@@ -94,6 +96,7 @@ OBS_DIMS: dict[str, int]
 DRIVE_MODE_TABLE: list[dict[str, Any]]
 #: Per observation kind: name, doc, entries (dicts with name, normalised_by, doc, in order).
 OBSERVATION_TABLE: list[dict[str, Any]]
+FIELD_BOUNDS: dict[str, dict[str, dict[str, Any]]]
 #: The entry names of each observation kind, in order (``len`` is ``OBS_DIMS[kind]``).
 OBSERVATION_ENTRIES: dict[str, list[str]]
 
@@ -105,6 +108,7 @@ def check_string(string: Any) -> None: ...
 def check_bit(bit: Any) -> None: ...
 def check_params(params: Any) -> None: ...
 def check_env_config(config: Any) -> None: ...
+def episode_pipe_lengths(config: Any) -> list[float]: ...
 def stability_limit(params: Any) -> tuple[float, float]:
     """(2/omega_max in s, omega_max in rad/s)."""
 
@@ -200,5 +204,6 @@ class EnvBatch:
         """The single-env fast path: (obs, reward, clipped entries, info dict)."""
     def formation(self, i: int) -> dict[str, float]:
         """The friction coefficients and cutting-torque factor env `i` drills with now."""
+    def string_index(self, i: int) -> int: ...
     def episode(self, i: int) -> dict[str, float]:
         """The episode metrics of env `i` by name (see EPISODE_KEYS)."""
