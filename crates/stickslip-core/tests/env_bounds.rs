@@ -38,6 +38,10 @@ fn set(c: &mut EnvConfig, path: &str, v: f64) {
         "bit.cutting_ripple_nm" => &mut c.bit.cutting_ripple_nm,
         "bit.n_cutters" => &mut c.bit.n_cutters,
         "bit.wob_n" => &mut c.bit.wob_n,
+        "residual_speed_set_rad_s" => &mut c.residual_speed_set_rad_s,
+        "residual_wob_set_n" => &mut c.residual_wob_set_n,
+        "residual_speed_bound_rad_s" => &mut c.residual_speed_bound_rad_s,
+        "residual_wob_bound_n" => &mut c.residual_wob_bound_n,
         "bit.bit_radius_m" => &mut c.bit.bit_radius_m,
         "bit.mu_static" => &mut c.bit.mu_static,
         "bit.mu_sb" => &mut c.bit.mu_sb,
@@ -74,6 +78,7 @@ fn set_pair(c: &mut EnvConfig, path: &str, v: (f64, f64)) {
         "formation_cutting_scale_range" => &mut c.formation_cutting_scale_range,
         "pipe_length_range_m" => &mut c.pipe_length_range_m,
         "sensor_noise_scale_range" => &mut c.sensor_noise_scale_range,
+        "gain_action_range" => &mut c.gain_action_range,
         _ => panic!("no setter for the pair {path}: add it here"),
     };
     *f = v;

@@ -172,6 +172,15 @@ mod b {
     pub const TORQUE_NOISE: F = F::env("surface_torque_noise_nm", 0.0, TORQUE_LIMIT_NM.1, "N*m");
     pub const WOB_NOISE: F = F::env("wob_noise_n", 0.0, WOB_MAX_N, "N");
     pub const DOWNHOLE_NOISE: F = F::env("downhole_noise_rad_s", 0.0, SPEED_MAX_RAD_S, "rad/s");
+    pub const GAIN_ACTION_RANGE: F = F::env("gain_action_range", 0.0, GAIN_MAX, "-")
+        .pair()
+        .also("within the scheduled gain's range (DRIVE_MODE_TABLE)");
+    pub const RESIDUAL_SPEED_SET: F = F::env("residual_speed_set_rad_s", 0.0, SPEED_MAX_RAD_S, "rad/s");
+    pub const RESIDUAL_WOB_SET: F = F::env("residual_wob_set_n", 0.0, WOB_MAX_N, "N");
+    pub const RESIDUAL_SPEED_BOUND: F = F::env("residual_speed_bound_rad_s", 0.0, SPEED_MAX_RAD_S, "rad/s")
+        .also("residual_speed_set_rad_s ± it within [0, 100] rad/s");
+    pub const RESIDUAL_WOB_BOUND: F =
+        F::env("residual_wob_bound_n", 0.0, WOB_MAX_N, "N").also("residual_wob_set_n ± it within [0, 1e7] N");
     pub const OBSERVATION_HISTORY: F =
         F::env("observation_history", 1.0, OBSERVATION_HISTORY_MAX as f64, "-").also("an integer (control intervals)");
 }
@@ -179,7 +188,7 @@ mod b {
 /// Every range [`EnvConfig::validate`] applies from a constant, and [`crate::BitRock`]'s (the drive
 /// gains' are in [`DRIVE_MODE_TABLE`]; the string's, the sections' and the time step's are not
 /// tabled yet: their checks are in `model.rs`).
-pub const FIELD_BOUNDS: [FieldBound; 54] = [
+pub const FIELD_BOUNDS: [FieldBound; 59] = [
     b::TORQUE_LIMIT,
     b::BIT_DIAMETER,
     b::DEPTH_OF_CUT,
@@ -223,6 +232,11 @@ pub const FIELD_BOUNDS: [FieldBound; 54] = [
     b::WOB_NOISE,
     b::DOWNHOLE_NOISE,
     b::OBSERVATION_HISTORY,
+    b::GAIN_ACTION_RANGE,
+    b::RESIDUAL_SPEED_SET,
+    b::RESIDUAL_WOB_SET,
+    b::RESIDUAL_SPEED_BOUND,
+    b::RESIDUAL_WOB_BOUND,
     bit::CUTTING_TORQUE,
     bit::CUTTING_RIPPLE,
     bit::N_CUTTERS,
@@ -350,10 +364,14 @@ impl EnvConfig {
                 ),
             ));
         }
-        let (g0, g1) = gain.map_or((0.0, GAIN_MAX), |p| p.range);
-        range("gain_action_range", self.gain_action_range, g0, g1)?;
-        check::within("residual_speed_set_rad_s", self.residual_speed_set_rad_s, 0.0, SPEED_MAX_RAD_S, "rad/s")?;
-        check::within("residual_wob_set_n", self.residual_wob_set_n, 0.0, WOB_MAX_N, "N")?;
+        b::GAIN_ACTION_RANGE.check_pair(self.gain_action_range)?;
+        if let Some(p) = gain {
+            range("gain_action_range", self.gain_action_range, p.range.0, p.range.1)?;
+        }
+        b::RESIDUAL_SPEED_SET.check(self.residual_speed_set_rad_s)?;
+        b::RESIDUAL_WOB_SET.check(self.residual_wob_set_n)?;
+        b::RESIDUAL_SPEED_BOUND.check(self.residual_speed_bound_rad_s)?;
+        b::RESIDUAL_WOB_BOUND.check(self.residual_wob_bound_n)?;
         let (w, wob) = (self.residual_speed_set_rad_s, self.residual_wob_set_n);
         let speed_hi = w.min(SPEED_MAX_RAD_S - w);
         check::within(
