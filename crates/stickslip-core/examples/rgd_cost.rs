@@ -1,12 +1,12 @@
 //! Wall time of one sample path: the paper model (`simulate`) against the coupled RGD model
 //! (`simulate_rgd`), same string, same steps. `cargo run --release --example rgd_cost`
 use std::time::Instant;
-use stickslip_core::rgd::{simulate_rgd, RgdParams};
+use stickslip_core::rgd::simulate_rgd;
 use stickslip_core::{simulate, Params, SimOptions};
 fn main() {
     let mut p = Params::paper();
     p.duration_s = 400.0;
-    let r = RgdParams { base: p.clone(), ..RgdParams::default() };
+    let r = Params { bit_model: stickslip_core::BitModel::Rgd, ..p.clone() };
     let steps = p.n_steps() as f64;
     for _ in 0..2 {
         let t = Instant::now();

@@ -5,17 +5,18 @@
 //! `cargo run --release --example rgd_explore -- OMEGA_RAD_S HOOK AXIAL_BETA_S DURATION_S NOISE`
 //! with HOOK > 0 a hoisting speed (m/s) and HOOK < 0 minus a hook load (N).
 use stickslip_core::axial::Hook;
-use stickslip_core::rgd::{simulate_rgd, RgdParams};
+use stickslip_core::rgd::simulate_rgd;
+use stickslip_core::Params;
 fn main() {
     let args: Vec<f64> = std::env::args().skip(1).map(|a| a.parse().unwrap()).collect();
     let (omega, v0, beta_a, dur, noise) = (args[0], args[1], args[2], args[3], args[4]);
-    let mut p = RgdParams::default();
-    p.base.rock_speed_rad_s = omega;
-    p.base.bit.noise_intensity = noise;
-    p.base.duration_s = dur;
+    let mut p = Params::rgd();
+    p.rock_speed_rad_s = omega;
+    p.bit.noise_intensity = noise;
+    p.duration_s = dur;
     p.hook = if v0 > 0.0 { Hook::Speed { speed_m_s: v0 } } else { Hook::Load { load_n: -v0 } };
-    p.axial_beta_s = beta_a;
-    println!("limits {:?}", p.omega_max().unwrap());
+    p.axial.beta_s = beta_a;
+    println!("limits {:?}", p.rgd_omega_max().unwrap());
     let tr = simulate_rgd(&p, 1, 10).unwrap();
     for from in [0.0, dur / 2.0] {
         let s = tr.summary(from, p.drag_bit.bit_radius_m);

@@ -9,7 +9,7 @@
 //! 1e-6·Ω₀ kick from steady drilling (300 s, 3 s windows); then the linear boundary (the speed
 //! above which every root is stable) and the simulated onset, each by bisection to 0.1 %.
 use stickslip_core::axial::Hook;
-use stickslip_core::rgd::RgdParams;
+use stickslip_core::Params;
 use stickslip_core::rgd_stability::{boundary_speed, simulated_growth_rate, simulated_onset_speed, unstable_roots};
 
 const KICK: f64 = 1e-6;
@@ -25,9 +25,9 @@ fn main() {
     };
     let mut rows = Vec::new();
     for &x in &values {
-        let mut p = RgdParams::default();
-        p.base.duration_s = 300.0;
-        p.base.bit.noise_intensity = 0.0;
+        let mut p = Params::rgd();
+        p.duration_s = 300.0;
+        p.bit.noise_intensity = 0.0;
         p.hook = Hook::Speed { speed_m_s: 0.01 };
         match which.as_str() {
             "hook" => p.hook = Hook::Speed { speed_m_s: x },
@@ -39,7 +39,7 @@ fn main() {
         for i in 0..39 {
             let w = 2.0 + i as f64;
             let mut q = p.clone();
-            q.base.rock_speed_rad_s = w;
+            q.rock_speed_rad_s = w;
             let r = unstable_roots(&q).unwrap();
             let g = simulated_growth_rate(&q, KICK * w, WINDOW_S).unwrap();
             if r.rhp_zeros > 0 {

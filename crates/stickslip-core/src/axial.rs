@@ -48,29 +48,46 @@ pub enum Hook {
 }
 
 impl Hook {
+    /// The names of the kinds (`hook.kind` in Python).
     pub const NAMES: [&'static str; 2] = ["speed", "load"];
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Hook::Speed { .. } => "speed",
+            Hook::Load { .. } => "load",
+        }
+    }
     pub fn validate(&self) -> Result<()> {
         match *self {
             Hook::Speed { speed_m_s } => {
-                check::within("hook_speed_m_s", speed_m_s, -MAX_HOOK_SPEED_M_S, MAX_HOOK_SPEED_M_S, "m/s")
+                check::within("hook.speed_m_s", speed_m_s, -MAX_HOOK_SPEED_M_S, MAX_HOOK_SPEED_M_S, "m/s")
             }
-            Hook::Load { load_n } => check::within("hook_load_n", load_n, 0.0, MAX_HOOK_LOAD_N, "N"),
+            Hook::Load { load_n } => check::within("hook.load_n", load_n, 0.0, MAX_HOOK_LOAD_N, "N"),
         }
     }
 }
 
-/// The axial properties of the string: one Young's modulus for every section, and gravity.
+/// The axial properties of the string: one Young's modulus for every section, gravity, and
+/// the axial Rayleigh damping `C_a = α_a M_a + β_a K_a`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AxialString {
     /// Young's modulus E of every section, Pa.
     pub young_modulus_pa: f64,
     /// Gravity g along the string, m/s² (0: no weight; a vertical well is g).
     pub gravity_m_s2: f64,
+    /// α_a of the axial Rayleigh damping, 1/s (on the velocities of the frame's unknowns).
+    pub alpha_per_s: f64,
+    /// β_a of the axial Rayleigh damping, s.
+    pub beta_s: f64,
 }
 
 impl Default for AxialString {
     fn default() -> Self {
-        AxialString { young_modulus_pa: STEEL_YOUNG_MODULUS_PA, gravity_m_s2: GRAVITY_M_S2 }
+        AxialString {
+            young_modulus_pa: STEEL_YOUNG_MODULUS_PA,
+            gravity_m_s2: GRAVITY_M_S2,
+            alpha_per_s: 0.0,
+            beta_s: 1.0e-3,
+        }
     }
 }
 
@@ -85,8 +102,15 @@ pub struct AxialMatrices {
 
 impl AxialString {
     pub fn validate(&self) -> Result<()> {
-        check::within("young_modulus_pa", self.young_modulus_pa, 1.0e3, 1.0e13, "Pa")?;
-        check::within("gravity_m_s2", self.gravity_m_s2, 0.0, 100.0, "m/s^2")
+        check::within("axial.young_modulus_pa", self.young_modulus_pa, 1.0e3, 1.0e13, "Pa")?;
+        check::within("axial.gravity_m_s2", self.gravity_m_s2, 0.0, 100.0, "m/s^2")?;
+        check::within("axial.alpha_per_s", self.alpha_per_s, 0.0, MAX_RAYLEIGH, "1/s")?;
+        check::within("axial.beta_s", self.beta_s, 0.0, MAX_RAYLEIGH, "s")
+    }
+
+    /// The axial damping matrix `α_a M + β_a K` of assembled matrices.
+    pub fn damping(&self, a: &AxialMatrices) -> Tridiag {
+        a.mass.combine(self.alpha_per_s, &a.stiffness, self.beta_s)
     }
 
     /// Mass, stiffness and gravity load of every node (the top node free).
@@ -201,12 +225,6 @@ impl AxialString {
 
 fn drop_first(t: &Tridiag) -> Tridiag {
     Tridiag { diag: t.diag[1..].to_vec(), off: t.off[1..].to_vec() }
-}
-
-/// The checks of the axial Rayleigh coefficients.
-pub fn check_rayleigh(alpha_per_s: f64, beta_s: f64) -> Result<()> {
-    check::within("axial_alpha_per_s", alpha_per_s, 0.0, MAX_RAYLEIGH, "1/s")?;
-    check::within("axial_beta_s", beta_s, 0.0, MAX_RAYLEIGH, "s")
 }
 
 /// One chain of DOFs stepped by the central difference scheme in velocity form,

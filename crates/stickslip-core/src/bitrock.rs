@@ -40,6 +40,32 @@ impl StickLaw {
     }
 }
 
+/// Which bit law drives the string's bit: the option of both frames (`Params::bit_model`,
+/// `EnvConfig::bit_model`).
+/// * [`BitModel::Paper`]: the paper's torsional bit-rock law ([`BitRock`]), the default.
+/// * [`BitModel::Rgd`]: the coupled axial–torsional string with the drag-bit law of Richard,
+///   Germay & Detournay (2007) ([`crate::rgd::DragBit`], [`crate::axial::AxialString`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum BitModel {
+    #[default]
+    Paper = 0,
+    Rgd = 1,
+}
+
+impl BitModel {
+    pub const NAMES: [&'static str; 2] = ["paper", "rgd"];
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "paper" => Some(BitModel::Paper),
+            "rgd" => Some(BitModel::Rgd),
+            _ => None,
+        }
+    }
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+}
+
 /// Largest accepted friction coefficient (static or kinetic).
 pub const MU_MAX: f64 = 10.0;
 /// Largest accepted decay rate γ_b of eq. 7, s/rad.

@@ -33,7 +33,7 @@ pub mod rgd_stability;
 pub mod sim;
 pub mod tridiag;
 
-pub use bitrock::{BitRock, Friction, StickLaw};
+pub use bitrock::{BitModel, BitRock, Friction, StickLaw};
 pub use model::{DrillString, Modes, Section, StringModel};
 pub use montecarlo::{
     monte_carlo, monte_carlo_chunks, monte_carlo_merge, monte_carlo_merge_bytes, McOptions, McResult, Partial, PdfGrid,

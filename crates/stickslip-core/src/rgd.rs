@@ -35,7 +35,7 @@
 
 use std::sync::atomic::AtomicBool;
 
-use crate::axial::{area_m2, check_rayleigh, AxialString, Chain, Hook};
+use crate::axial::{area_m2, AxialString, Chain, Hook};
 use crate::kernel::LaneRng;
 use crate::model::{max_eigenvalue, white_noise_amplitude, Frame, StringModel};
 use crate::sim::{Params, MAX_STEPS};
@@ -172,6 +172,26 @@ impl BitHistory {
             last_phi: phi0,
             last_u: u0,
         })
+    }
+
+    /// Back to a flat bottom at depth `u0` (m), the bit at angle `phi0` (rad), in place.
+    pub fn reset(&mut self, phi0: f64, u0: f64) {
+        self.ring.fill(u0);
+        self.jmax = (phi0 / self.dtheta).floor() as i64;
+        self.last_phi = phi0;
+        self.last_u = u0;
+    }
+
+    /// Copy `src` (of the same number of points and blades) into `self`, in place.
+    pub fn copy_from(&mut self, src: &BitHistory) {
+        self.ring.copy_from_slice(&src.ring);
+        (self.n, self.dtheta, self.jmax, self.last_phi, self.last_u) =
+            (src.n, src.dtheta, src.jmax, src.last_phi, src.last_u);
+    }
+
+    /// Whether the recorded surface and the last position are finite.
+    pub fn finite(&self) -> bool {
+        self.last_phi.is_finite() && self.last_u.is_finite()
     }
 
     /// The rock surface of steady drilling: the bit at angle `phi0` (rad) and depth `u0` (m),
@@ -321,89 +341,63 @@ pub fn rgd_law(c: &LawCoefs, dn: f64, om_free: f64, v_free: f64, gt: f64, ga: f6
     }
 }
 
-/// Everything a coupled (RGD) paper-frame simulation needs.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RgdParams {
-    /// the string, ω (`rock_speed_rad_s`), torsional α and β, Δt, the duration
-    /// and the white-noise intensity `bit.noise_intensity`; the paper law's other
-    /// bit fields are not used
-    pub base: Params,
-    pub drag_bit: DragBit,
-    pub axial: AxialString,
-    pub hook: Hook,
-    /// axial Rayleigh damping `C = α M + β K`: α, 1/s
-    pub axial_alpha_per_s: f64,
-    /// β, s
-    pub axial_beta_s: f64,
-}
-
-impl Default for RgdParams {
-    fn default() -> Self {
-        RgdParams {
-            base: Params::paper(),
-            drag_bit: DragBit::default(),
-            axial: AxialString::default(),
-            hook: Hook::Speed { speed_m_s: 0.01 },
-            axial_alpha_per_s: 0.0,
-            axial_beta_s: 1.0e-3,
-        }
-    }
-}
-
-impl RgdParams {
-    /// Checks every field, then Δt against both stability limits.
-    pub fn validate(&self) -> Result<()> {
-        let b = &self.base;
-        b.string.validate()?;
-        check::within("bit.noise_intensity", b.bit.noise_intensity, 0.0, 1e12, "(N*m)^2*s/rad")?;
-        check::within("rock_speed_rad_s", b.rock_speed_rad_s, 0.0, crate::sim::MAX_ROCK_SPEED_RAD_S, "rad/s")?;
-        check::positive("duration_s", b.duration_s, "s")?;
-        check::positive("dt_s", b.dt_s, "s")?;
-        if b.duration_s / b.dt_s > MAX_STEPS as f64 {
+/// The coupled (RGD) paper frame's part of [`Params`]: its checks and stability limit.
+/// `Params` carries the string, ω (`rock_speed_rad_s`), the torsional α and β, Δt, the
+/// duration and the white-noise intensity `bit.noise_intensity` (the paper law's other bit
+/// fields are not used), and `drag_bit`, `axial`, `hook`.
+impl Params {
+    /// Checks every field used with `bit_model = rgd`, then Δt against both stability limits.
+    pub fn validate_rgd(&self) -> Result<()> {
+        self.string.validate()?;
+        check::within("bit.noise_intensity", self.bit.noise_intensity, 0.0, 1e12, "(N*m)^2*s/rad")?;
+        check::within("rock_speed_rad_s", self.rock_speed_rad_s, 0.0, crate::sim::MAX_ROCK_SPEED_RAD_S, "rad/s")?;
+        check::positive("duration_s", self.duration_s, "s")?;
+        check::positive("dt_s", self.dt_s, "s")?;
+        if self.duration_s / self.dt_s > MAX_STEPS as f64 {
             return Err(Error::invalid(
                 "duration_s",
-                b.duration_s,
+                self.duration_s,
                 format!("duration_s/dt_s must be at most {MAX_STEPS} steps"),
             ));
         }
-        check::within("alpha_per_s", b.alpha_per_s, 0.0, crate::model::MAX_RAYLEIGH, "1/s")?;
-        check::within("beta_s", b.beta_s, 0.0, crate::model::MAX_RAYLEIGH, "s")?;
-        check_rayleigh(self.axial_alpha_per_s, self.axial_beta_s)?;
+        check::within("alpha_per_s", self.alpha_per_s, 0.0, crate::model::MAX_RAYLEIGH, "1/s")?;
+        check::within("beta_s", self.beta_s, 0.0, crate::model::MAX_RAYLEIGH, "s")?;
         self.axial.validate()?;
         self.hook.validate()?;
         self.drag_bit.validate()?;
-        let (limit, w) = self.stability_limit()?;
-        if b.dt_s >= limit {
-            return Err(Error::UnstableTimeStep { dt_s: b.dt_s, limit_s: limit, omega_max_rad_s: w });
+        let (limit, w) = self.rgd_stability_limit()?;
+        if self.dt_s >= limit {
+            return Err(Error::UnstableTimeStep { dt_s: self.dt_s, limit_s: limit, omega_max_rad_s: w });
         }
         Ok(())
     }
 
     /// The torsional and the axial ω_max (rad/s; the axial one with the cutting
     /// stiffness `n a ζ ε` on the bit, the bit on bottom).
-    pub fn omega_max(&self) -> Result<(f64, f64)> {
-        let (_, wt) = StringModel::stability_limit(&self.base.string, Frame::Clamped)?;
-        self.axial.validate()?;
-        self.drag_bit.validate()?;
-        let mut a = self.axial.assemble(&self.base.string, self.hook);
-        let n = a.stiffness.len();
-        let kw = self.drag_bit.wob_per_depth_n_m();
-        a.stiffness.diag[n - 1] += kw;
-        let bound = self.axial.eigenvalue_bound(&self.base.string) + 1.01 * kw / a.mass.diag[n - 1];
-        let wa = max_eigenvalue(&a.mass, &a.stiffness, bound).sqrt();
-        Ok((wt, wa))
+    pub fn rgd_omega_max(&self) -> Result<(f64, f64)> {
+        let (_, wt) = StringModel::stability_limit(&self.string, Frame::Clamped)?;
+        Ok((wt, axial_omega_max(&self.string, &self.axial, self.hook, &self.drag_bit)?))
     }
 
     /// The central-difference stability limit of the coupled model: `2/max(ω_max)`, s, and that ω_max, rad/s.
-    pub fn stability_limit(&self) -> Result<(f64, f64)> {
-        let (wt, wa) = self.omega_max()?;
+    pub fn rgd_stability_limit(&self) -> Result<(f64, f64)> {
+        let (wt, wa) = self.rgd_omega_max()?;
         let w = wt.max(wa);
         Ok((2.0 / w, w))
     }
+}
 
-    pub fn n_steps(&self) -> usize {
-        self.base.n_steps()
-    }
+/// The axial ω_max (rad/s) of the hook's frame with the cutting stiffness `n a ζ ε` on the bit
+/// (the bit on bottom); shared by both frames.
+pub fn axial_omega_max(string: &crate::model::DrillString, axial: &AxialString, hook: Hook, bit: &DragBit) -> Result<f64> {
+    axial.validate()?;
+    bit.validate()?;
+    let mut a = axial.assemble(string, hook);
+    let n = a.stiffness.len();
+    let kw = bit.wob_per_depth_n_m();
+    a.stiffness.diag[n - 1] += kw;
+    let bound = axial.eigenvalue_bound(string) + 1.01 * kw / a.mass.diag[n - 1];
+    Ok(max_eigenvalue(&a.mass, &a.stiffness, bound).sqrt())
 }
 
 /// What one step reports, at the step's start `t_i` (speeds at `i−½`).
@@ -457,13 +451,13 @@ impl Rgd {
     /// Validates `p` and sets up the sample path `seed` (sample 0 of that seed's
     /// noise stream): the string at rest, hanging in static equilibrium, the bit
     /// on a flat bottom (`W = 0`; for `Hook::Load` under the static WOB weight − hook load).
-    pub fn new(p: &RgdParams, seed: u64) -> Result<Self> {
-        p.validate()?;
-        let b = &p.base;
+    pub fn new(p: &Params, seed: u64) -> Result<Self> {
+        p.validate_rgd()?;
+        let b = p;
         let sm = StringModel::new(&b.string, b.alpha_per_s, b.beta_s, b.dt_s, Frame::Clamped)?;
         let torsion = Chain::new(sm.mass.clone(), sm.stiffness.clone(), sm.damping.clone(), b.dt_s);
         let am = p.axial.assemble(&b.string, p.hook);
-        let damp = am.mass.combine(p.axial_alpha_per_s, &am.stiffness, p.axial_beta_s);
+        let damp = p.axial.damping(&am);
         let axial = Chain::new(am.mass.clone(), am.stiffness.clone(), damp, b.dt_s);
         let mut load = am.gravity_n.clone();
         let free = p.axial.assemble_free(&b.string);
@@ -522,7 +516,7 @@ impl Rgd {
     /// `½ n a² ε d_n0 + ½ μ γ a n a ℓ σ`, the string statically twisted and stretched under them,
     /// the rock surface the ramp that steady cutting leaves; then the bit's rotary speed is
     /// kicked by `kick_rad_s` (the perturbation). See `crate::rgd_stability`.
-    pub fn new_steady(p: &RgdParams, seed: u64, kick_rad_s: f64) -> Result<Self> {
+    pub fn new_steady(p: &Params, seed: u64, kick_rad_s: f64) -> Result<Self> {
         let v0 = match p.hook {
             Hook::Speed { speed_m_s } if speed_m_s > 0.0 => speed_m_s,
             _ => {
@@ -533,7 +527,7 @@ impl Rgd {
                 ))
             }
         };
-        let om0 = p.base.rock_speed_rad_s;
+        let om0 = p.rock_speed_rad_s;
         if om0 <= 0.0 {
             return Err(Error::invalid("rock_speed_rad_s", om0, "steady drilling needs rock_speed_rad_s > 0"));
         }
@@ -547,7 +541,7 @@ impl Rgd {
         let mut e = vec![0.0; nt];
         e[nt - 1] = t0;
         m.q = crate::model::TridiagFactor::new(&m.torsion.stiffness).solve(&e);
-        let (y0, _) = p.axial.static_state(&p.base.string, p.hook, w0);
+        let (y0, _) = p.axial.static_state(&p.string, p.hook, w0);
         m.y = y0;
         m.vq[nt - 1] = -kick_rad_s;
         let (phi0, u0) = (m.bit_angle_rad(), m.bit_depth_m());
@@ -712,12 +706,12 @@ impl RgdTrajectory {
 }
 
 /// Simulate one coupled sample path from rest, recorded every `record_every` steps.
-pub fn simulate_rgd(p: &RgdParams, seed: u64, record_every: usize) -> Result<RgdTrajectory> {
+pub fn simulate_rgd(p: &Params, seed: u64, record_every: usize) -> Result<RgdTrajectory> {
     simulate_rgd_with(p, seed, record_every, &crate::NEVER)
 }
 
 /// [`simulate_rgd`] that stops with [`Error::Cancelled`] soon after `cancel` is set.
-pub fn simulate_rgd_with(p: &RgdParams, seed: u64, record_every: usize, cancel: &AtomicBool) -> Result<RgdTrajectory> {
+pub fn simulate_rgd_with(p: &Params, seed: u64, record_every: usize, cancel: &AtomicBool) -> Result<RgdTrajectory> {
     let mut m = Rgd::new(p, seed)?;
     let n_steps = p.n_steps();
     crate::sim::check_record_every(record_every, n_steps)?;
@@ -748,7 +742,7 @@ pub fn simulate_rgd_with(p: &RgdParams, seed: u64, record_every: usize, cancel: 
                     if tr.contact_loss_time_s.len() + tr.stick_start_time_s.len() > crate::sim::MAX_EVENTS {
                         return Err(Error::invalid(
                             "duration_s",
-                            p.base.duration_s,
+                            p.duration_s,
                             "too many contact-loss and stick events",
                         ));
                     }

@@ -25,7 +25,8 @@ use nalgebra::Complex;
 
 use crate::axial::Hook;
 use crate::model::{Frame, StringModel, Tridiag};
-use crate::rgd::{Rgd, RgdParams};
+use crate::rgd::Rgd;
+use crate::sim::Params;
 use crate::{Error, Result};
 
 type C64 = Complex<f64>;
@@ -63,22 +64,22 @@ pub struct Linearised {
 
 impl Linearised {
     /// Validates `p` (a [`Hook::Speed`] with `V₀ > 0`, `ω > 0`) and assembles.
-    pub fn new(p: &RgdParams) -> Result<Self> {
-        p.validate()?;
+    pub fn new(p: &Params) -> Result<Self> {
+        p.validate_rgd()?;
         let v0 = match p.hook {
             Hook::Speed { speed_m_s } if speed_m_s > 0.0 => speed_m_s,
             _ => {
                 return Err(Error::invalid("hook", 0.0, "the stability analysis needs Hook::Speed with speed_m_s > 0"))
             }
         };
-        let om0 = p.base.rock_speed_rad_s;
+        let om0 = p.rock_speed_rad_s;
         if om0 <= 0.0 {
             return Err(Error::invalid("rock_speed_rad_s", om0, "the stability analysis needs rock_speed_rad_s > 0"));
         }
-        let b = &p.base;
+        let b = p;
         let sm = StringModel::new(&b.string, b.alpha_per_s, b.beta_s, b.dt_s, Frame::Clamped)?;
         let am = p.axial.assemble(&b.string, p.hook);
-        let ca = am.mass.combine(p.axial_alpha_per_s, &am.stiffness, p.axial_beta_s);
+        let ca = p.axial.damping(&am);
         Ok(Linearised {
             torsion: [sm.mass, sm.damping, sm.stiffness],
             axial: [am.mass, ca, am.stiffness],
@@ -186,19 +187,19 @@ pub fn rightmost_root(lin: &Linearised, omega_top_rad_s: f64) -> Option<C64> {
 }
 
 /// The number of unstable roots of steady drilling at the parameters `p`.
-pub fn unstable_roots(p: &RgdParams) -> Result<RootCount> {
+pub fn unstable_roots(p: &Params) -> Result<RootCount> {
     let lin = Linearised::new(p)?;
-    let (wt, wa) = p.omega_max()?;
+    let (wt, wa) = p.rgd_omega_max()?;
     rhp_zeros(&lin, wt.max(wa))
 }
 
 /// The stability boundary in the rock (surface) speed: the bit speed `Ω₀` (rad/s) in
 /// `[lo, hi]` above which steady drilling is stable, by bisection to `rel_tol`
 /// (`p`'s other fields fixed). `lo` must be unstable and `hi` stable.
-pub fn boundary_speed(p: &RgdParams, lo: f64, hi: f64, rel_tol: f64) -> Result<f64> {
+pub fn boundary_speed(p: &Params, lo: f64, hi: f64, rel_tol: f64) -> Result<f64> {
     let at = |w: f64| -> Result<bool> {
         let mut q = p.clone();
-        q.base.rock_speed_rad_s = w;
+        q.rock_speed_rad_s = w;
         Ok(unstable_roots(&q)?.rhp_zeros > 0)
     };
     if !at(lo)? || at(hi)? {
@@ -220,23 +221,23 @@ pub fn boundary_speed(p: &RgdParams, lo: f64, hi: f64, rel_tol: f64) -> Result<f
 
 /// The growth rate (1/s) of the bit-speed oscillation in simulation: [`Rgd::new_steady`]
 /// with the kick `kick_rad_s` (no noise: `bit.noise_intensity` must be 0), run for
-/// `p.base.duration_s`; the maxima of `|Ω − Ω₀|` over windows of `window_s` seconds,
+/// `p.duration_s`; the maxima of `|Ω − Ω₀|` over windows of `window_s` seconds,
 /// and the least-squares slope of their logarithm from a third of the run on
 /// (the decay of the kick's other modes is over by then), up to the
 /// window where the amplitude first exceeds `100·|kick|` (still linear: the fit stops
 /// before the oscillation saturates into stick-slip). Positive: the oscillation grows.
-pub fn simulated_growth_rate(p: &RgdParams, kick_rad_s: f64, window_s: f64) -> Result<f64> {
-    if p.base.bit.noise_intensity != 0.0 {
+pub fn simulated_growth_rate(p: &Params, kick_rad_s: f64, window_s: f64) -> Result<f64> {
+    if p.bit.noise_intensity != 0.0 {
         return Err(Error::invalid(
             "bit.noise_intensity",
-            p.base.bit.noise_intensity,
+            p.bit.noise_intensity,
             "must be 0 for the growth rate of the deterministic linearisation",
         ));
     }
     let mut m = Rgd::new_steady(p, 1, kick_rad_s)?;
-    let om0 = p.base.rock_speed_rad_s;
+    let om0 = p.rock_speed_rad_s;
     let n_steps = p.n_steps();
-    let per = ((window_s / p.base.dt_s).round() as usize).max(1);
+    let per = ((window_s / p.dt_s).round() as usize).max(1);
     let cap = 100.0 * kick_rad_s.abs();
     let mut maxima = Vec::new();
     let mut cur: f64 = 0.0;
@@ -258,7 +259,7 @@ pub fn simulated_growth_rate(p: &RgdParams, kick_rad_s: f64, window_s: f64) -> R
         if maxima.last().is_some_and(|&a| a > cap) {
             return Ok(f64::INFINITY); // grew by 100 within three windows
         }
-        return Err(Error::invalid("duration_s", p.base.duration_s, "too short for 5 windows of window_s"));
+        return Err(Error::invalid("duration_s", p.duration_s, "too short for 5 windows of window_s"));
     }
     let nf = pts.len() as f64;
     let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / nf, pts.iter().map(|p| p.1).sum::<f64>() / nf);
@@ -270,7 +271,7 @@ pub fn simulated_growth_rate(p: &RgdParams, kick_rad_s: f64, window_s: f64) -> R
 /// The simulated onset: the bit speed (rad/s) in `[lo, hi]` where
 /// [`simulated_growth_rate`] changes sign (growing at `lo`, decaying at `hi`), by bisection to `rel_tol`.
 pub fn simulated_onset_speed(
-    p: &RgdParams,
+    p: &Params,
     lo: f64,
     hi: f64,
     rel_tol: f64,
@@ -279,7 +280,7 @@ pub fn simulated_onset_speed(
 ) -> Result<f64> {
     let grows = |w: f64| -> Result<bool> {
         let mut q = p.clone();
-        q.base.rock_speed_rad_s = w;
+        q.rock_speed_rad_s = w;
         Ok(simulated_growth_rate(&q, kick_rel * w, window_s)? > 0.0)
     };
     if !grows(lo)? || grows(hi)? {

@@ -34,7 +34,9 @@
 use std::sync::atomic::AtomicBool;
 
 use crate::bitrock::{bit_law, cutting_torque, kinetic_torque, Friction};
-pub use crate::bitrock::{BitRock, StickLaw};
+pub use crate::axial::{AxialString, Hook};
+pub use crate::bitrock::{BitModel, BitRock, StickLaw};
+pub use crate::rgd::DragBit;
 pub use crate::kernel::sample_rng;
 use crate::kernel::{LaneRng, LaneState};
 use crate::model::{white_noise_amplitude, DrillString, Frame, StringModel, Tridiag};
@@ -55,6 +57,16 @@ pub struct Params {
     pub dt_s: f64,
     /// Simulated time, s.
     pub duration_s: f64,
+    /// The bit law: the paper's ([`BitModel::Paper`], the default: `bit`) or the coupled
+    /// axial–torsional drag bit ([`BitModel::Rgd`]: `drag_bit`, `axial`, `hook`; of `bit` only
+    /// the noise intensity is used). See `docs/rgd.md`.
+    pub bit_model: BitModel,
+    /// The drag bit of `bit_model = rgd`.
+    pub drag_bit: DragBit,
+    /// The axial string of `bit_model = rgd`.
+    pub axial: AxialString,
+    /// The hook of `bit_model = rgd`: a hoisting speed or a hook load.
+    pub hook: Hook,
 }
 
 /// The largest number of time steps one simulation may take.
@@ -72,11 +84,27 @@ impl Params {
             beta_s: 0.03,
             dt_s: 0.002,
             duration_s: 200.0,
+            bit_model: BitModel::Paper,
+            drag_bit: DragBit::default(),
+            axial: AxialString::default(),
+            hook: Hook::Speed { speed_m_s: 0.01 },
         }
     }
 
-    /// Checks every field, then the time step against the stability limit.
+    /// [`Params::paper`] with the coupled drag bit (`bit_model = rgd`).
+    pub fn rgd() -> Self {
+        Params { bit_model: BitModel::Rgd, ..Self::paper() }
+    }
+
+    /// Checks every field, then the time step against the stability limit (of the bit model's
+    /// strings: with `bit_model = rgd` also the axial one).
     pub fn validate(&self) -> Result<()> {
+        self.drag_bit.validate()?;
+        self.axial.validate()?;
+        self.hook.validate()?;
+        if self.bit_model == BitModel::Rgd {
+            return self.validate_rgd();
+        }
         self.string.validate()?;
         self.bit.validate()?;
         check::within("rock_speed_rad_s", self.rock_speed_rad_s, 0.0, MAX_ROCK_SPEED_RAD_S, "rad/s")?;
@@ -93,8 +121,12 @@ impl Params {
         StringModel::validate(&self.string, self.alpha_per_s, self.beta_s, self.dt_s, Frame::Clamped)
     }
 
-    /// The central-difference stability limit 2/ω_max (s) and ω_max (rad/s), eq. 10.
+    /// The central-difference stability limit 2/ω_max (s) and ω_max (rad/s), eq. 10 (with
+    /// `bit_model = rgd`, of both the torsional and the axial string, see [`Params::rgd_stability_limit`]).
     pub fn stability_limit(&self) -> Result<(f64, f64)> {
+        if self.bit_model == BitModel::Rgd {
+            return self.rgd_stability_limit();
+        }
         StringModel::stability_limit(&self.string, Frame::Clamped)
     }
 
@@ -127,6 +159,16 @@ pub struct Integrator {
 impl Integrator {
     /// Validates `p` (including the stability limit) and precomputes the step.
     pub fn new(p: &Params) -> Result<Self> {
+        if p.bit_model != BitModel::Paper {
+            return Err(Error::invalid(
+                "bit_model",
+                f64::NAN,
+                format!(
+                    "{:?} is not available here: the torsional integrator (Monte Carlo, the lane blocks) has the paper's bit only; one coupled path is crate::rgd::simulate_rgd (simulate in Python)",
+                    p.bit_model.name()
+                ),
+            ));
+        }
         p.validate()?;
         let string = StringModel::new(&p.string, p.alpha_per_s, p.beta_s, p.dt_s, Frame::Clamped)?;
         let b = &p.bit;

@@ -30,7 +30,7 @@ fn rel(a: f64, b: f64) -> f64 {
 }
 
 fn steel() -> AxialString {
-    AxialString { young_modulus_pa: STEEL_YOUNG_MODULUS_PA, gravity_m_s2: 0.0 }
+    AxialString { young_modulus_pa: STEEL_YOUNG_MODULUS_PA, gravity_m_s2: 0.0, ..AxialString::default() }
 }
 
 /// Bar wave speed sqrt(E/rho), m/s.
@@ -184,7 +184,8 @@ fn axial_static_state_is_equilibrium() {
 // 2. the coupled model: exact discrete energy balance
 // ---------------------------------------------------------------------------
 
-use stickslip_core::rgd::{simulate_rgd, DragBit, Rgd, RgdParams, MAX_HISTORY_POINTS};
+use stickslip_core::rgd::{simulate_rgd, DragBit, Rgd, MAX_HISTORY_POINTS};
+use stickslip_core::Params;
 use stickslip_core::{Error, Tridiag};
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -215,9 +216,9 @@ struct Balance {
 /// E = ½vᵀMv + ½ q_iᵀK q_{i+1}) for each chain; the bit's share of the work splits
 /// into the input (rotary T ω, hook frame W V₀, gravity and hook load) and the bit's
 /// dissipation T Ω_c + W U̇_c, of which cutting is T_c Ω_c + W_c U̇_c.
-fn energy_run(p: &RgdParams, seed: u64) -> Balance {
+fn energy_run(p: &Params, seed: u64) -> Balance {
     let mut m = Rgd::new(p, seed).unwrap();
-    let omega = p.base.rock_speed_rad_s;
+    let omega = p.rock_speed_rad_s;
     let v0 = m.hook_speed_m_s;
     let dt = m.dt;
     let (mt, kt, ct) = (m.torsion.mass.clone(), m.torsion.stiffness.clone(), m.torsion.damping.clone());
@@ -266,10 +267,10 @@ fn energy_balance_of_the_coupled_model() {
         ("hoisting speed, S = 15", Hook::Speed { speed_m_s: 0.01 }, 15.0),
         ("hook load", Hook::Load { load_n: 9.12e5 }, 15.0),
     ] {
-        let mut p = RgdParams::default();
-        p.base.rock_speed_rad_s = 3.0; // stick-slip: stuck phases and bounces in the run
-        p.base.bit.noise_intensity = noise;
-        p.base.duration_s = 30.0;
+        let mut p = Params::rgd();
+        p.rock_speed_rad_s = 3.0; // stick-slip: stuck phases and bounces in the run
+        p.bit.noise_intensity = noise;
+        p.duration_s = 30.0;
         p.hook = hook;
         let b = energy_run(&p, 5);
         let input = b.rotary_in + b.axial_in;
@@ -305,9 +306,9 @@ fn energy_balance_of_the_coupled_model() {
 // ---------------------------------------------------------------------------
 
 /// (severity (Ω_max − Ω_min)/(2 Ω_mean), stuck fraction, stick entries) over the last half.
-fn tail_stats(p: &RgdParams) -> (f64, f64, usize, stickslip_core::rgd::RgdSummary) {
+fn tail_stats(p: &Params) -> (f64, f64, usize, stickslip_core::rgd::RgdSummary) {
     let tr = simulate_rgd(p, 1, 1).unwrap();
-    let half = p.base.duration_s / 2.0;
+    let half = p.duration_s / 2.0;
     let i0 = tr.t_s.iter().position(|&t| t >= half).unwrap();
     let w = &tr.bit_speed_rad_s[i0..];
     let (lo, hi) = w.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
@@ -330,10 +331,10 @@ fn stick_slip_from_the_interaction_at_low_speed_steady_at_high_speed() {
     for hook in [Hook::Speed { speed_m_s: 0.01 }, Hook::Load { load_n: 9.12e5 }] {
         let mut sev = vec![];
         for omega in [3.0, 6.0, 10.0, 20.0, 40.0] {
-            let mut p = RgdParams::default();
-            p.base.rock_speed_rad_s = omega;
-            p.base.bit.noise_intensity = 0.0;
-            p.base.duration_s = 100.0;
+            let mut p = Params::rgd();
+            p.rock_speed_rad_s = omega;
+            p.bit.noise_intensity = 0.0;
+            p.duration_s = 100.0;
             p.hook = hook;
             let (s, frac, entries, sum) = tail_stats(&p);
             println!(
@@ -365,14 +366,14 @@ fn stick_slip_from_the_interaction_at_low_speed_steady_at_high_speed() {
 fn steady_drilling_matches_the_bit_law() {
     // at steady state with the hook load fixed, W = W0 = weight - hook load and
     // d = (W0 - n a l sigma)/(a zeta eps), T = (a/2)(eps a d + mu gamma n a l sigma), ROP = d Omega/(2 pi)
-    let mut p = RgdParams::default();
-    p.base.rock_speed_rad_s = 40.0;
-    p.base.bit.noise_intensity = 0.0;
-    p.base.duration_s = 60.0;
+    let mut p = Params::rgd();
+    p.rock_speed_rad_s = 40.0;
+    p.bit.noise_intensity = 0.0;
+    p.duration_s = 60.0;
     p.hook = Hook::Load { load_n: 9.12e5 };
     let tr = simulate_rgd(&p, 0, 1).unwrap();
     let s = tr.summary(40.0, p.drag_bit.bit_radius_m);
-    let free = p.axial.assemble_free(&p.base.string);
+    let free = p.axial.assemble_free(&p.string);
     let w0 = free.gravity_n.iter().sum::<f64>() - 9.12e5;
     let b = DragBit::default();
     let d = (w0 - b.flat_force_n()) / (b.bit_radius_m * b.cutting_force_ratio * b.intrinsic_specific_energy_pa);
@@ -432,11 +433,11 @@ fn every_contact_loss_is_reported_and_off_bottom_the_bit_is_free() {
     // the bounces are the same at three time steps (a physical bounce, not a numerical one)
     let mut longest = vec![];
     for dt in [0.002, 0.001, 0.0005] {
-        let mut p = RgdParams::default();
-        p.base.rock_speed_rad_s = 20.0;
-        p.base.bit.noise_intensity = 0.0;
-        p.base.duration_s = 20.0;
-        p.base.dt_s = dt;
+        let mut p = Params::rgd();
+        p.rock_speed_rad_s = 20.0;
+        p.bit.noise_intensity = 0.0;
+        p.duration_s = 20.0;
+        p.dt_s = dt;
         p.hook = Hook::Speed { speed_m_s: 0.002 };
         let tr = simulate_rgd(&p, 0, 1).unwrap();
         let (transitions, phases) = off_bottom(&tr, dt);
@@ -453,15 +454,15 @@ fn every_contact_loss_is_reported_and_off_bottom_the_bit_is_free() {
 #[test]
 fn undamped_axial_modes_graze_the_rock_at_a_coarse_step() {
     // without axial damping, at 2 ms (0.89 of the limit) the bit node's highest axial modes make
-    // one-step contact losses that vanish at 1 ms: what the default axial_beta_s damps out
+    // one-step contact losses that vanish at 1 ms: what the default axial.beta_s damps out
     let count = |dt: f64| {
-        let mut p = RgdParams::default();
-        p.base.rock_speed_rad_s = 20.0;
-        p.base.bit.noise_intensity = 0.0;
-        p.base.duration_s = 10.0;
-        p.base.dt_s = dt;
+        let mut p = Params::rgd();
+        p.rock_speed_rad_s = 20.0;
+        p.bit.noise_intensity = 0.0;
+        p.duration_s = 10.0;
+        p.dt_s = dt;
         p.hook = Hook::Speed { speed_m_s: 0.002 };
-        p.axial_beta_s = 0.0;
+        p.axial.beta_s = 0.0;
         let tr = simulate_rgd(&p, 0, 1).unwrap();
         let (t, _) = off_bottom(&tr, dt);
         t.iter().filter(|&&x| x > 2.0).count()
@@ -475,11 +476,11 @@ fn undamped_axial_modes_graze_the_rock_at_a_coarse_step() {
 fn the_bit_rests_exactly_when_the_wob_cannot_overcome_the_wear_flats() {
     // W0 = weight - hook load below n a l sigma: the bit lands and rests on its wear flats,
     // turning without cutting: U' = 0 and d = 0 exactly, no contact loss (no chatter)
-    let mut p = RgdParams::default();
-    p.base.rock_speed_rad_s = 10.0;
-    p.base.bit.noise_intensity = 0.0;
-    p.base.duration_s = 20.0;
-    let weight: f64 = p.axial.assemble_free(&p.base.string).gravity_n.iter().sum();
+    let mut p = Params::rgd();
+    p.rock_speed_rad_s = 10.0;
+    p.bit.noise_intensity = 0.0;
+    p.duration_s = 20.0;
+    let weight: f64 = p.axial.assemble_free(&p.string).gravity_n.iter().sum();
     let w0 = 0.8 * p.drag_bit.flat_force_n();
     p.hook = Hook::Load { load_n: weight - w0 };
     let tr = simulate_rgd(&p, 0, 1).unwrap();
@@ -504,9 +505,9 @@ fn the_bit_rests_exactly_when_the_wob_cannot_overcome_the_wear_flats() {
 
 #[test]
 fn same_seed_same_bits() {
-    let mut p = RgdParams::default();
-    p.base.rock_speed_rad_s = 3.0;
-    p.base.duration_s = 10.0;
+    let mut p = Params::rgd();
+    p.rock_speed_rad_s = 3.0;
+    p.duration_s = 10.0;
     let a = simulate_rgd(&p, 9, 1).unwrap();
     let b = simulate_rgd(&p, 9, 1).unwrap();
     let c = simulate_rgd(&p, 10, 1).unwrap();
@@ -525,10 +526,10 @@ fn same_seed_same_bits() {
 fn delay_buffer_resolution_converges() {
     // the history grid's resolution changes the steady state by less than its interpolation error
     let run = |points: usize| {
-        let mut p = RgdParams::default();
-        p.base.rock_speed_rad_s = 10.0;
-        p.base.bit.noise_intensity = 0.0;
-        p.base.duration_s = 30.0;
+        let mut p = Params::rgd();
+        p.rock_speed_rad_s = 10.0;
+        p.bit.noise_intensity = 0.0;
+        p.duration_s = 30.0;
         p.drag_bit.history_points = points;
         let tr = simulate_rgd(&p, 0, 1).unwrap();
         tr.summary(15.0, p.drag_bit.bit_radius_m)
@@ -543,7 +544,7 @@ fn delay_buffer_resolution_converges() {
     assert_eq!(DragBit::default().history_bytes(), 8 * (4096 + 2));
 }
 
-fn expect_field(p: &RgdParams, field: &str) {
+fn expect_field(p: &Params, field: &str) {
     match Rgd::new(p, 0) {
         Err(Error::InvalidParameter { field: f, allowed, .. }) => {
             assert_eq!(f, field, "{allowed}");
@@ -555,7 +556,7 @@ fn expect_field(p: &RgdParams, field: &str) {
 
 #[test]
 fn bad_input_is_an_error_naming_the_field() {
-    let ok = RgdParams::default();
+    let ok = Params::rgd();
     let mut p = ok.clone();
     p.drag_bit.history_points = MAX_HISTORY_POINTS + 1;
     expect_field(&p, "drag_bit.history_points");
@@ -572,29 +573,29 @@ fn bad_input_is_an_error_naming_the_field() {
     expect_field(&p, "drag_bit.wear_flat_length_m");
     p = ok.clone();
     p.hook = Hook::Load { load_n: -1.0 };
-    expect_field(&p, "hook_load_n");
+    expect_field(&p, "hook.load_n");
     p = ok.clone();
     p.hook = Hook::Speed { speed_m_s: f64::INFINITY };
-    expect_field(&p, "hook_speed_m_s");
+    expect_field(&p, "hook.speed_m_s");
     p = ok.clone();
     p.axial.young_modulus_pa = 0.0;
-    expect_field(&p, "young_modulus_pa");
+    expect_field(&p, "axial.young_modulus_pa");
     p = ok.clone();
-    p.axial_beta_s = -1.0;
-    expect_field(&p, "axial_beta_s");
+    p.axial.beta_s = -1.0;
+    expect_field(&p, "axial.beta_s");
 
     // the time step: the limit is the smaller of the torsional and the axial one
-    let (wt, wa) = ok.omega_max().unwrap();
+    let (wt, wa) = ok.rgd_omega_max().unwrap();
     let (limit, w) = ok.stability_limit().unwrap();
     println!("omega_max torsional {wt:.2} rad/s, axial {wa:.2} rad/s: dt limit {limit:.6} s");
     assert!(wa > wt, "the axial string is stiffer");
     assert_eq!(limit, 2.0 / wa);
     assert_eq!(w, wa);
-    assert!(ok.base.dt_s < limit, "the default dt is stable");
+    assert!(ok.dt_s < limit, "the default dt is stable");
     for dt in [1.01 * limit, 0.5 * (limit + 2.0 / wt)] {
         // between the two limits: stable for torsion alone, unstable for the coupled model
         p = ok.clone();
-        p.base.dt_s = dt;
+        p.dt_s = dt;
         match Rgd::new(&p, 0) {
             Err(Error::UnstableTimeStep { dt_s, limit_s, omega_max_rad_s }) => {
                 assert_eq!((dt_s, limit_s, omega_max_rad_s), (dt, limit, wa));
@@ -606,8 +607,8 @@ fn bad_input_is_an_error_naming_the_field() {
     }
     // just below the limit it runs
     p = ok.clone();
-    p.base.dt_s = 0.99 * limit;
-    p.base.duration_s = 1.0;
+    p.dt_s = 0.99 * limit;
+    p.duration_s = 1.0;
     assert!(simulate_rgd(&p, 0, 1).is_ok());
     // record_every is checked
     assert!(matches!(simulate_rgd(&ok, 0, 0), Err(Error::InvalidParameter { .. })));
@@ -657,10 +658,10 @@ fn stick_slip_grows_with_the_cutting_torque_weakening() {
     // torque adds none: at 10 rad/s the severity rises with the hoisting speed and with eps,
     // and does not depend much on the wear flats
     let run = |v0: f64, eps: f64, flat: f64| {
-        let mut p = RgdParams::default();
-        p.base.rock_speed_rad_s = 10.0;
-        p.base.bit.noise_intensity = 0.0;
-        p.base.duration_s = 80.0;
+        let mut p = Params::rgd();
+        p.rock_speed_rad_s = 10.0;
+        p.bit.noise_intensity = 0.0;
+        p.duration_s = 80.0;
         p.hook = Hook::Speed { speed_m_s: v0 };
         p.drag_bit.intrinsic_specific_energy_pa = eps;
         p.drag_bit.wear_flat_length_m = flat;
@@ -680,9 +681,9 @@ fn stick_slip_grows_with_the_cutting_torque_weakening() {
 #[test]
 fn every_simd_path_gives_the_same_bits() {
     use stickslip_core::kernel::{force_simd_on_this_thread, Simd};
-    let mut p = RgdParams::default();
-    p.base.rock_speed_rad_s = 3.0; // stick-slip, bounces, noise
-    p.base.duration_s = 20.0;
+    let mut p = Params::rgd();
+    p.rock_speed_rad_s = 3.0; // stick-slip, bounces, noise
+    p.duration_s = 20.0;
     let paths: Vec<Simd> = [Simd::Scalar, Simd::Avx2, Simd::Avx512].into_iter().filter(|s| s.supported()).collect();
     let runs: Vec<_> = paths
         .iter()
@@ -711,7 +712,7 @@ fn every_simd_path_gives_the_same_bits() {
 #[test]
 fn a_set_cancel_flag_stops_the_run() {
     use std::sync::atomic::AtomicBool;
-    let p = RgdParams::default();
+    let p = Params::rgd();
     let cancel = AtomicBool::new(true);
     assert!(matches!(stickslip_core::rgd::simulate_rgd_with(&p, 0, 1, &cancel), Err(Error::Cancelled)));
 }

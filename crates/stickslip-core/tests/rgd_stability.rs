@@ -3,16 +3,17 @@
 use nalgebra::Complex;
 use stickslip_core::axial::Hook;
 use stickslip_core::model::Tridiag;
-use stickslip_core::rgd::{Rgd, RgdParams};
+use stickslip_core::rgd::Rgd;
+use stickslip_core::Params;
 use stickslip_core::rgd_stability::{
     boundary_speed, rightmost_root, simulated_growth_rate, simulated_onset_speed, tip_receptance, unstable_roots,
     Linearised,
 };
 
-fn params(v0: f64) -> RgdParams {
-    let mut p = RgdParams::default();
-    p.base.duration_s = 300.0;
-    p.base.bit.noise_intensity = 0.0;
+fn params(v0: f64) -> Params {
+    let mut p = Params::rgd();
+    p.duration_s = 300.0;
+    p.bit.noise_intensity = 0.0;
     p.hook = Hook::Speed { speed_m_s: v0 };
     p
 }
@@ -24,8 +25,8 @@ fn receptances_have_the_strings_poles_and_static_compliance() {
     let p = params(0.01);
     let lin = Linearised::new(&p).unwrap();
     for (mck, modes) in [
-        (&lin.torsion, p.base.string.modes_clamped().unwrap()),
-        (&lin.axial, p.axial.modes_clamped(&p.base.string).unwrap()),
+        (&lin.torsion, p.string.modes_clamped().unwrap()),
+        (&lin.axial, p.axial.modes_clamped(&p.string).unwrap()),
     ] {
         let k = &mck[2];
         let n = k.len();
@@ -47,7 +48,7 @@ fn receptances_have_the_strings_poles_and_static_compliance() {
 #[test]
 fn steady_start_is_steady_and_bad_hook_is_refused() {
     let mut p = params(0.01);
-    p.base.rock_speed_rad_s = 20.0;
+    p.rock_speed_rad_s = 20.0;
     let mut m = Rgd::new_steady(&p, 1, 0.0).unwrap();
     let dn0 = 2.0 * std::f64::consts::PI * 0.01 / (4.0 * 20.0);
     for _ in 0..5000 {
@@ -59,7 +60,7 @@ fn steady_start_is_steady_and_bad_hook_is_refused() {
     let e = Rgd::new_steady(&p, 1, 0.0).unwrap_err().to_string();
     assert!(e.contains("hook"), "{e}");
     let mut q = params(0.01);
-    q.base.bit.noise_intensity = 1.0;
+    q.bit.noise_intensity = 1.0;
     let e = simulated_growth_rate(&q, 1e-5, 3.0).unwrap_err().to_string();
     assert!(e.contains("bit.noise_intensity"), "{e}");
 }
@@ -70,9 +71,9 @@ fn steady_start_is_steady_and_bad_hook_is_refused() {
 fn simulated_onset_falls_on_the_linear_boundary() {
     let p = params(0.01);
     let mut q = p.clone();
-    q.base.rock_speed_rad_s = 11.0;
+    q.rock_speed_rad_s = 11.0;
     assert!(unstable_roots(&q).unwrap().rhp_zeros > 0);
-    q.base.rock_speed_rad_s = 12.0;
+    q.rock_speed_rad_s = 12.0;
     assert_eq!(unstable_roots(&q).unwrap().rhp_zeros, 0);
     let lin = boundary_speed(&p, 11.0, 12.0, 4e-3).unwrap();
     let sim = simulated_onset_speed(&p, 11.0, 12.0, 4e-3, 1e-6, 3.0).unwrap();
@@ -80,9 +81,9 @@ fn simulated_onset_falls_on_the_linear_boundary() {
     eprintln!("linear boundary {lin:.4} rad/s, simulated onset {sim:.4} rad/s, relative {rel:.2e}");
     assert!(rel < 0.05, "linear {lin} vs simulated {sim}");
     // well inside either side, simulation agrees in sign with the root count
-    q.base.rock_speed_rad_s = 20.0;
+    q.rock_speed_rad_s = 20.0;
     assert!(simulated_growth_rate(&q, 2e-5, 3.0).unwrap() < 0.0);
-    q.base.rock_speed_rad_s = 8.0;
+    q.rock_speed_rad_s = 8.0;
     assert!(simulated_growth_rate(&q, 8e-6, 3.0).unwrap() > 0.0);
 }
 
@@ -92,8 +93,8 @@ fn simulated_onset_falls_on_the_linear_boundary() {
 fn simulated_growth_rate_is_the_rightmost_roots_real_part() {
     for (w, dur) in [(10.0, 20.0), (11.7, 300.0)] {
         let mut p = params(0.01);
-        p.base.rock_speed_rad_s = w;
-        p.base.duration_s = dur;
+        p.rock_speed_rad_s = w;
+        p.duration_s = dur;
         let root = rightmost_root(&Linearised::new(&p).unwrap(), 150.0).unwrap();
         let g = simulated_growth_rate(&p, 1e-6 * w, 0.5).unwrap();
         eprintln!("ω {w}: rightmost root {root}, simulated growth {g:.5} /s");

@@ -12,21 +12,24 @@ use super::lanes::{Axial, Commands, Downhole, Episode, FormationLanes, NoiseLane
 use super::model::EnvModel;
 use super::observation::Measured;
 use super::report::{Acc, EpisodeOut, IntervalOut};
+use super::rgd::RgdLanes;
 
 /// `L` environments stepped together in SIMD lanes (see [`crate::kernel`]). The state
 /// is one struct per concern (see `lanes`), each with its own reset, lane copy and
 /// health check.
 #[derive(Clone)]
 pub struct EnvBlock<const L: usize> {
-    string: StringLanes<L>,
-    noise: NoiseLanes<L>,
-    formation: FormationLanes<L>,
-    cmd: Commands<L>,
-    drive: DriveLanes<L>,
-    axial: Axial<L>,
+    pub(super) string: StringLanes<L>,
+    pub(super) noise: NoiseLanes<L>,
+    pub(super) formation: FormationLanes<L>,
+    pub(super) cmd: Commands<L>,
+    pub(super) drive: DriveLanes<L>,
+    pub(super) axial: Axial<L>,
     sensors: Sensors<L>,
     downhole: Downhole<L>,
     episode: Episode<L>,
+    /// the coupled string's state with `bit_model = rgd` (`super::rgd`)
+    pub(super) rgd: Option<RgdLanes<L>>,
 }
 
 impl<const L: usize> EnvBlock<L> {
@@ -46,6 +49,7 @@ impl<const L: usize> EnvBlock<L> {
             sensors: Sensors::new(),
             downhole: Downhole::try_new(m)?,
             episode: Episode::new(),
+            rgd: m.rgd.as_ref().map(RgdLanes::try_new).transpose()?,
         })
     }
 
@@ -57,6 +61,9 @@ impl<const L: usize> EnvBlock<L> {
         self.cmd.rest(m, k, r);
         self.drive.clear(k);
         self.axial.rest(k, &self.cmd);
+        if let (Some(r), Some(l)) = (m.rgd.as_ref(), self.rgd.as_mut()) {
+            l.rest(r, k, self.cmd.wob_cmd[k]);
+        }
         self.sensors.rest(k, r);
         self.downhole.rest(k);
         self.episode.clear(k);
@@ -73,6 +80,9 @@ impl<const L: usize> EnvBlock<L> {
         self.sensors.copy_lane_from(k, &src.sensors, sk);
         self.downhole.copy_lane_from(k, &src.downhole, sk);
         self.episode.copy_lane_from(k, &src.episode, sk);
+        if let (Some(l), Some(s)) = (self.rgd.as_mut(), src.rgd.as_ref()) {
+            l.copy_lane_from(k, s, sk);
+        }
     }
 
     /// Whether lane `k`'s state is finite.
@@ -86,6 +96,7 @@ impl<const L: usize> EnvBlock<L> {
             && self.sensors.healthy(k)
             && self.downhole.healthy(k)
             && self.episode.healthy(k)
+            && self.rgd.as_ref().is_none_or(|l| l.healthy(k))
     }
 
     /// Whether lane `k`'s state and what it reports for interval `o` are finite
@@ -192,9 +203,14 @@ impl<const L: usize> EnvBlock<L> {
             } else {
                 spare
             };
-            self.fe_step(m, &mut acc, mode, &z);
+            if m.rgd.is_some() {
+                self.fe_step_rgd(m, &mut acc, mode, &z);
+            } else {
+                self.fe_step(m, &mut acc, mode, &z);
+            }
         }
         let mut out = acc.finish(m);
+        self.finish_rgd(m, &acc, &mut out);
         let w = &m.cfg.reward;
         for k in 0..L {
             let o = &mut out[k];

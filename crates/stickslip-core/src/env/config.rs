@@ -2,7 +2,9 @@
 //! the bounds it accepts ([`limits`]) and how one episode starts ([`ResetSpec`]).
 //! The checks are in `validate`.
 
-use crate::bitrock::{BitRock, Friction, StickLaw};
+use crate::axial::AxialString;
+use crate::bitrock::{BitModel, BitRock, Friction, StickLaw};
+use crate::rgd::DragBit;
 use crate::model::{DrillString, Frame, StringModel};
 use crate::Result;
 
@@ -177,6 +179,15 @@ pub struct EnvConfig {
     pub pipe_length_range_m: (f64, f64),
     /// Per-episode factor on every sensor-noise level, drawn from this range.
     pub sensor_noise_scale_range: (f64, f64),
+    /// The bit law: the paper's (`paper`, the default: `bit`, `rop`) or the coupled
+    /// axial–torsional string with the drag bit (`rgd`: `drag_bit`, `axial`; the WOB command sets
+    /// the hook load; of `bit` the noise intensity and `mu_sb` as the formations' reference are
+    /// used). See `env::rgd` and `docs/rgd.md`.
+    pub bit_model: BitModel,
+    /// The drag bit of `bit_model = rgd`.
+    pub drag_bit: DragBit,
+    /// The axial string of `bit_model = rgd`.
+    pub axial: AxialString,
 }
 
 impl Default for EnvConfig {
@@ -226,6 +237,9 @@ impl Default for EnvConfig {
             formation_cutting_scale_range: (0.6, 1.6),
             pipe_length_range_m: (0.0, 0.0),
             sensor_noise_scale_range: (1.0, 1.0),
+            bit_model: BitModel::Paper,
+            drag_bit: DragBit::default(),
+            axial: AxialString::default(),
         }
     }
 }

@@ -388,6 +388,8 @@ lanes! {
         tmax: f64 = f64::NEG_INFINITY,
         /// control intervals since the episode began
         intervals: u64 = 0,
+        /// the bit's losses of contact with the rock
+        contact_losses: u64 = 0,
     }
 }
 
@@ -414,6 +416,7 @@ impl<const L: usize> Episode<L> {
         self.erot[k] += acc.e_rot[k];
         self.wob_sum[k] += acc.wob_sum[k];
         self.tmax[k] = self.tmax[k].max(o.surface_torque_max);
+        self.contact_losses[k] += acc.contact_losses[k];
     }
 
     /// Lane `k`'s whole-episode metrics.
@@ -434,6 +437,7 @@ impl<const L: usize> Episode<L> {
                 f64::INFINITY
             },
             surface_torque_max_nm: self.tmax[k],
+            contact_losses: self.contact_losses[k],
         }
     }
 }

@@ -56,6 +56,8 @@
 //!   lane copy and health check.
 //! * `block`: [`EnvBlock`], `L` environments in SIMD lanes, and [`warm_up`].
 //! * `batch`: [`EnvBatch`], any number of environments over blocks and threads.
+//! * `rgd`: the coupled axial–torsional string with the drag bit (`bit_model = rgd`): its
+//!   constants, lane state, FE step and what it reports.
 
 mod batch;
 mod block;
@@ -65,6 +67,7 @@ mod lanes;
 mod model;
 mod observation;
 mod report;
+mod rgd;
 mod validate;
 
 pub use batch::{EnvBatch, PARALLEL_MIN_LANE_STEPS};

@@ -52,6 +52,10 @@ pub struct EnvModel {
     pub(super) noise_wob: f64,
     pub(super) noise_dh: f64,
     pub(super) sensor_noise: bool,
+    /// the string's weight, N (`axial.gravity_m_s2` times its steel mass)
+    pub(super) weight_n: f64,
+    /// the coupled string's constants with `bit_model = rgd`
+    pub(super) rgd: Option<super::rgd::RgdEnv>,
 }
 
 fn map(a: f64, lo: f64, hi: f64) -> f64 {
@@ -89,7 +93,14 @@ impl EnvModel {
         let rop_max =
             d_slope * (c.wob_max_n - r.wob_threshold_n).max(0.0) * c.speed_max_rad_s / (2.0 * std::f64::consts::PI);
         let iv = c.control_interval_s;
+        let rgd = super::rgd::RgdEnv::new(&c)?;
+        let (area, rop_max) = match &rgd {
+            Some(r) => (r.area_m2, r.rop_max(&c)),
+            None => (area, rop_max),
+        };
         Ok(EnvModel {
+            weight_n: super::rgd::string_weight_n(&c),
+            rgd,
             simd: crate::kernel::simd()?,
             n: string.n,
             sweep: string.sweep,
@@ -136,6 +147,11 @@ impl EnvModel {
     /// The configuration's own friction coefficients.
     pub fn friction(&self) -> Friction {
         self.cfg.bit.friction()
+    }
+
+    /// Values (f64) of state per lane besides the torsional DOFs and the downhole history.
+    pub fn extra_values_per_lane(&self) -> usize {
+        self.rgd.as_ref().map_or(0, |r| r.values_per_lane())
     }
 
     /// Control intervals of bit-speed history the downhole channel keeps (delay + period).

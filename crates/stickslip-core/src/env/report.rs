@@ -30,6 +30,14 @@ pub struct IntervalOut {
     pub reward_oscillation: f64,
     pub reward_stick: f64,
     pub reward_action_change: f64,
+    /// The WOB on the bit (the bit law's, mean over the interval), N; with the paper's bit the
+    /// WOB that acts (`wob`).
+    pub bit_wob_n: f64,
+    /// The hook load the surface measures at the interval's end, N (with the paper's bit, the
+    /// string's weight less `wob`).
+    pub hook_load_n: f64,
+    /// The bit's losses of contact with the rock (bit bounce) in the interval.
+    pub contact_losses: f64,
 }
 
 /// An info entry: its name and how it is read.
@@ -40,7 +48,7 @@ pub type EpisodeField = (&'static str, fn(&EpisodeOut) -> f64);
 /// The per-step info of the environment: each entry's name (with its unit)
 /// and how it is read from an [`IntervalOut`]. The one definition of the info
 /// keys: the bindings and the Python package take names and order from here.
-pub const INFO: [InfoField; 16] = [
+pub const INFO: [InfoField; 19] = [
     ("surface_speed_rad_s", |o| o.surface_speed_mean),
     ("surface_torque_nm", |o| o.surface_torque_mean),
     ("motor_torque_nm", |o| o.motor_torque_mean),
@@ -57,10 +65,13 @@ pub const INFO: [InfoField; 16] = [
     ("reward_oscillation", |o| o.reward_oscillation),
     ("reward_stick", |o| o.reward_stick),
     ("reward_action_change", |o| o.reward_action_change),
+    ("bit_wob_n", |o| o.bit_wob_n),
+    ("hook_load_n", |o| o.hook_load_n),
+    ("contact_losses", |o| o.contact_losses),
 ];
 
 /// The episode metrics (reported with the prefix `episode_`): names and readers.
-pub const EPISODE: [EpisodeField; 10] = [
+pub const EPISODE: [EpisodeField; 11] = [
     ("severity_index", |e| e.severity_index().0),
     ("severity_index_range", |e| e.severity_index().1),
     ("stick_fraction", |e| e.stick_fraction),
@@ -71,6 +82,7 @@ pub const EPISODE: [EpisodeField; 10] = [
     ("depth_m", |e| e.depth_m),
     ("mse_pa", |e| e.mse_pa),
     ("surface_torque_max_nm", |e| e.surface_torque_max_nm),
+    ("contact_losses", |e| e.contact_losses as f64),
 ];
 
 /// The stick-slip severity index of a bit-speed record in its two forms,
@@ -100,12 +112,31 @@ pub struct EpisodeOut {
     pub mse_pa: f64,
     /// the largest surface (top-element) torque, N·m
     pub surface_torque_max_nm: f64,
+    /// the bit's losses of contact with the rock (bit bounce; `bit_model = rgd`)
+    pub contact_losses: u64,
 }
 
 impl EpisodeOut {
     /// [`severity_index`] of the episode's bit speed.
     pub fn severity_index(&self) -> (f64, f64) {
         severity_index(self.bit_speed_min, self.bit_speed_max, self.bit_speed_mean)
+    }
+}
+
+#[inline(always)]
+fn lo(a: f64, b: f64) -> f64 {
+    if b < a {
+        b
+    } else {
+        a
+    }
+}
+#[inline(always)]
+fn hi(a: f64, b: f64) -> f64 {
+    if b > a {
+        b
+    } else {
+        a
     }
 }
 
@@ -129,6 +160,7 @@ pub(super) struct Acc<const L: usize> {
     pub e_rot: [f64; L],
     pub wob: [f64; L],
     pub wob_sum: [f64; L],
+    pub contact_losses: [u64; L],
 }
 
 impl<const L: usize> Acc<L> {
@@ -152,10 +184,12 @@ impl<const L: usize> Acc<L> {
             e_rot: [0.0; L],
             wob: [0.0; L],
             wob_sum: [0.0; L],
+            contact_losses: [0; L],
         }
     }
 
-    /// Accumulate one FE step of every lane (branch-free, so it vectorises).
+    /// Accumulate one FE step of every lane (branch-free, so it vectorises), the depth drilled
+    /// by the paper-bit ROP law.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub fn add(
@@ -170,24 +204,32 @@ impl<const L: usize> Acc<L> {
         dt: f64,
         m: &EnvModel,
     ) {
-        #[inline(always)]
-        fn lo(a: f64, b: f64) -> f64 {
-            if b < a {
-                b
-            } else {
-                a
-            }
-        }
-        #[inline(always)]
-        fn hi(a: f64, b: f64) -> f64 {
-            if b > a {
-                b
-            } else {
-                a
-            }
-        }
-        self.n += 1.0;
         let inv_2pi = 1.0 / (2.0 * std::f64::consts::PI);
+        let mut ddepth = [0.0; L];
+        for k in 0..L {
+            let dphi = bit[k] * dt;
+            let d = m.d_slope * hi(wob[k] - m.wob_th, 0.0);
+            ddepth[k] = d * hi(dphi, 0.0) * inv_2pi;
+        }
+        self.add_depth(surface, t_pipe, tm, bit, bit_torque, stuck, wob, &ddepth, dt);
+    }
+
+    /// Accumulate one FE step of every lane with the depth `ddepth` (m) it drilled.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_depth(
+        &mut self,
+        surface: &[f64; L],
+        t_pipe: &[f64; L],
+        tm: &[f64; L],
+        bit: &[f64; L],
+        bit_torque: &[f64; L],
+        stuck: &[bool; L],
+        wob: &[f64; L],
+        ddepth: &[f64; L],
+        dt: f64,
+    ) {
+        self.n += 1.0;
         for k in 0..L {
             self.s_sum[k] += surface[k];
             self.s_min[k] = lo(self.s_min[k], surface[k]);
@@ -203,8 +245,7 @@ impl<const L: usize> Acc<L> {
             self.dev[k] += (bit[k] - surface[k]).abs();
             self.n_stuck[k] += stuck[k] as u64;
             let dphi = bit[k] * dt;
-            let d = m.d_slope * hi(wob[k] - m.wob_th, 0.0);
-            self.depth[k] += d * hi(dphi, 0.0) * inv_2pi;
+            self.depth[k] += ddepth[k];
             self.e_rot[k] += bit_torque[k] * dphi;
             self.wob[k] = wob[k];
             self.wob_sum[k] += wob[k];
@@ -237,6 +278,9 @@ impl<const L: usize> Acc<L> {
                 } else {
                     f64::INFINITY
                 },
+                bit_wob_n: self.wob[k],
+                hook_load_n: m.weight_n - self.wob[k],
+                contact_losses: self.contact_losses[k] as f64,
                 ..Default::default()
             };
         }

@@ -1,0 +1,257 @@
+//! The earth frame with the coupled drag bit (`bit_model = rgd`): the option, every drive,
+//! lanes against one-lane blocks bit for bit, ROP and WOB of steady drilling, contact losses.
+
+use stickslip_core::env::*;
+use stickslip_core::{BitModel, Friction};
+
+/// The rgd configuration of these tests: WOB 40–140 kN (the drag bit's range), no noise.
+fn rgd(f: impl FnOnce(&mut EnvConfig)) -> EnvModel {
+    let mut c = EnvConfig { bit_model: BitModel::Rgd, wob_min_n: 40e3, wob_max_n: 140e3, ..EnvConfig::default() };
+    c.bit.noise_intensity = 0.0;
+    f(&mut c);
+    EnvModel::new(&c).unwrap()
+}
+
+fn spec(m: &EnvModel, a: [f64; 2]) -> ResetSpec {
+    ResetSpec::new(7, a, m.friction())
+}
+
+/// Run `n` intervals at a fixed action after the warm-up at it; the block and every report.
+fn run(m: &EnvModel, a: [f64; 2], n: usize) -> (EnvBlock<1>, Vec<IntervalOut>) {
+    let (mut b, _) = warm_up(m, &spec(m, a)).unwrap();
+    let out = (0..n).map(|_| b.interval(m, &[a])[0]).collect();
+    (b, out)
+}
+
+#[test]
+fn steady_drilling_at_high_speed_matches_the_closed_form() {
+    // 15 rad/s (above the stability boundary, ~12 rad/s), WOB 90 kN: the bit drills steadily
+    let m = rgd(|c| c.metrics_start_s = 0.0);
+    let a = [1.0, 0.0];
+    let (speed, wob) = m.setpoints(a);
+    let (b, out) = run(&m, a, 300);
+    let d = &m.cfg.drag_bit;
+    let n = d.n_blades as f64;
+    // W = n a ζ ε d_n + n a ℓ σ, T = ½ n a² ε d_n + ½ μ γ a n a ℓ σ, ROP = n d_n Ω/2π
+    let dn = (wob - d.flat_force_n()) / d.wob_per_depth_n_m();
+    let rop = n * dn * speed / (2.0 * std::f64::consts::PI);
+    let torque = d.torque_per_depth_n() * dn + d.flat_torque_nm();
+    // the mean over the last 10 s (the top drive's PI leaves a small oscillation that decays slowly)
+    let tail = &out[out.len() - 100..];
+    let mean = |f: fn(&IntervalOut) -> f64| tail.iter().map(f).sum::<f64>() / tail.len() as f64;
+    let last = IntervalOut {
+        rop_m_s: mean(|o| o.rop_m_s),
+        bit_torque_mean: mean(|o| o.bit_torque_mean),
+        bit_wob_n: mean(|o| o.bit_wob_n),
+        wob: mean(|o| o.wob),
+        hook_load_n: mean(|o| o.hook_load_n),
+        mse_pa: mean(|o| o.mse_pa),
+        stuck_fraction: mean(|o| o.stuck_fraction),
+        ..IntervalOut::default()
+    };
+    let last = &last;
+    let e = b.episode(&m, 0);
+    println!("rop {} vs {rop}, torque {} vs {torque}, severity {:?}", last.rop_m_s, last.bit_torque_mean, e.severity_index());
+    assert!((last.rop_m_s / rop - 1.0).abs() < 1e-3, "ROP {} vs {rop}", last.rop_m_s);
+    assert!((last.bit_torque_mean / torque - 1.0).abs() < 1e-3, "bit torque {} vs {torque}", last.bit_torque_mean);
+    assert!((last.bit_wob_n / wob - 1.0).abs() < 1e-4, "bit WOB {} vs {wob}", last.bit_wob_n);
+    // what the surface measures: the hook load the string hangs by, and the WOB from it
+    assert!((last.wob / wob - 1.0).abs() < 1e-3, "surface WOB {} vs {wob}", last.wob);
+    let weight: f64 = m.cfg.string.sections.iter().map(|s| s.density_kg_m3 * stickslip_core::axial::area_m2(s) * s.length_m).sum::<f64>() * m.cfg.axial.gravity_m_s2;
+    assert!((last.hook_load_n - (weight - wob)).abs() < 1e-3 * wob, "hook load {}", last.hook_load_n);
+    assert_eq!(last.stuck_fraction, 0.0);
+    assert_eq!(e.contact_losses, 0);
+    // the episode's ROP is the bit's advance over the episode
+    assert!((e.mean_rop_m_s / rop - 1.0).abs() < 0.02, "episode ROP {} vs {rop}", e.mean_rop_m_s);
+    // MSE from the bit's WOB and torque: W/A + T/(A d/2π)
+    let area = std::f64::consts::PI * d.bit_radius_m * d.bit_radius_m;
+    let mse = wob / area + torque * 2.0 * std::f64::consts::PI / (area * n * dn);
+    assert!((last.mse_pa / mse - 1.0).abs() < 2e-3, "MSE {} vs {mse}", last.mse_pa);
+}
+
+#[test]
+fn low_wob_rests_on_the_wear_flats_and_does_not_drill() {
+    // W < n a ℓ σ (44.8 kN): the bit turns on its wear flats, ROP 0 exactly
+    let m = rgd(|c| c.metrics_start_s = 0.0);
+    let (b, out) = run(&m, [1.0, -1.0], 100);
+    assert!(m.setpoints([1.0, -1.0]).1 < m.cfg.drag_bit.flat_force_n());
+    for o in &out {
+        assert_eq!(o.rop_m_s, 0.0);
+        assert_eq!(o.contact_losses, 0.0);
+        assert!(o.mse_pa.is_infinite());
+    }
+    assert_eq!(b.episode(&m, 0).depth_m, 0.0);
+}
+
+#[test]
+fn stick_slip_at_low_speed_and_every_contact_loss_is_counted() {
+    // 3 rad/s, 140 kN: severe stick-slip with bit bounces in the slip phases
+    let m = rgd(|c| c.metrics_start_s = 0.0);
+    let (b, out) = run(&m, [-1.0, 1.0], 600);
+    let e = b.episode(&m, 0);
+    let sum: f64 = out.iter().map(|o| o.contact_losses).sum();
+    println!("severity {:?} stick {} losses {}", e.severity_index(), e.stick_fraction, e.contact_losses);
+    assert!(e.severity_index().0 > 1.0 && e.stick_fraction > 0.1, "{e:?}");
+    assert!(e.contact_losses > 0);
+    assert_eq!(e.contact_losses as f64, sum);
+    assert!(out.iter().all(|o| o.rop_m_s.is_finite() && o.bit_wob_n >= 0.0));
+}
+
+/// Every per-lane feature on, with the drag bit.
+fn every_feature(mode: DriveMode) -> EnvModel {
+    rgd(|c| {
+        c.drive.mode = mode;
+        c.bit.noise_intensity = 2.0e5;
+        c.noise_correlation_s = 0.3;
+        c.downhole_period_s = 1.0;
+        c.downhole_delay_s = 0.5;
+        c.surface_torque_noise_nm = 300.0;
+        c.surface_speed_noise_rad_s = 0.05;
+        c.wob_noise_n = 500.0;
+        c.metrics_start_s = 1.0;
+    })
+}
+
+fn varied_specs(n: usize) -> Vec<ResetSpec> {
+    (0..n)
+        .map(|i| ResetSpec {
+            warmup_intervals: Some([0, 53, 151][i % 3]),
+            warmup_drive: DRIVE_MODE_TABLE[i % DRIVE_MODE_TABLE.len()].mode,
+            cutting_scale: 0.8 + 0.05 * i as f64,
+            formations: vec![(5 + 12 * i as u64, Friction::new(0.35, 0.35, 0.22, 1.2), 1.3)],
+            ..ResetSpec::new(100 + i as u64, [-0.8 + 0.15 * i as f64, 0.5], Friction::new(0.3, 0.3, 0.2, 0.9))
+        })
+        .collect()
+}
+
+fn action(step: usize, i: usize) -> [f64; 2] {
+    match i {
+        1 => [-1.0, 1.0],
+        4 => [1.0, 0.0],
+        _ => [((step * 7 + i) % 13) as f64 / 6.5 - 1.0, 0.3 - 0.1 * ((step + i) % 5) as f64],
+    }
+}
+
+#[test]
+fn one_lane_and_wide_blocks_are_bit_identical_for_every_drive() {
+    // a batch of 11 (blocks of 8) against one-lane runs for every drive; a wide block of 8
+    // takes its lanes over from the warm-ups, and from step 30 on its lane 6 takes over the
+    // state of lane 1 (stick-slip) or 4 (steady) every 10 steps: the axial state, the delay
+    // buffer and the contact state must all be copied
+    let n = 11;
+    let dst = 6;
+    for drive in &DRIVE_MODE_TABLE {
+        let m = every_feature(drive.mode);
+        let tag = drive.name;
+        let specs = varied_specs(n);
+        let mut batch = EnvBatch::new(&m.cfg, n).unwrap();
+        let idx: Vec<usize> = (0..n).collect();
+        let first = batch.reset(&idx, &specs).unwrap();
+        let mut singles: Vec<EnvBlock<1>> = Vec::new();
+        for (i, r) in specs.iter().enumerate() {
+            let (b, o) = warm_up(&m, r).unwrap();
+            assert_eq!(o, first[i], "{tag}: env {i}'s warm-up differs");
+            singles.push(b);
+        }
+        let mut wide = EnvBlock::<8>::new(&m);
+        for (k, one) in singles.iter().take(8).enumerate() {
+            wide.copy_lane_from(k, one, 0);
+        }
+        let mut copy = singles[dst].clone();
+        let mut out = vec![IntervalOut::default(); n];
+        let mut losses = 0.0;
+        for step in 0..80 {
+            let src = if step < 30 { dst } else { [1, 4][(step - 30) / 10 % 2] };
+            if step >= 30 && step % 10 == 0 {
+                let before = wide.clone();
+                wide.copy_lane_from(dst, &before, src);
+                copy = singles[src].clone();
+            }
+            let acts: Vec<[f64; 2]> = (0..n).map(|i| action(step, i)).collect();
+            batch.step(&acts, &mut out).unwrap();
+            let wa: [[f64; 2]; 8] = std::array::from_fn(|k| if k == dst { acts[src] } else { acts[k] });
+            let wo = wide.interval(&m, &wa);
+            let oc = copy.interval(&m, &[acts[src]])[0];
+            for i in 0..n {
+                let o1 = singles[i].interval(&m, &[acts[i]])[0];
+                assert_eq!(o1, out[i], "{tag}: env {i} differs from the batch at step {step}");
+                losses += o1.contact_losses;
+                let (mut a, mut b) = ([f32::NAN; 12], [f32::NAN; 12]);
+                singles[i].observe(&m, 0, &o1, &mut a);
+                batch.observe(i, &out[i], &mut b);
+                assert_eq!(a[..m.cfg.obs_dim()], b[..m.cfg.obs_dim()], "{tag}: env {i}'s observation");
+                if i >= 8 {
+                    continue;
+                }
+                let (one, o1) = if i == dst { (&copy, oc) } else { (&singles[i], o1) };
+                assert_eq!(o1, wo[i], "{tag}: wide lane {i} differs at step {step}");
+                assert_eq!(one.episode(&m, 0), wide.episode(&m, i), "{tag}: lane {i}'s episode at step {step}");
+            }
+        }
+        for (i, one) in singles.iter().enumerate() {
+            assert_eq!(one.episode(&m, 0), batch.episode(i), "{tag}: env {i}'s episode metrics");
+        }
+        println!("{tag}: {losses} contact losses over the run");
+    }
+}
+
+#[test]
+fn bad_rgd_configs_are_errors() {
+    let ok = EnvConfig { bit_model: BitModel::Rgd, wob_min_n: 40e3, wob_max_n: 140e3, ..EnvConfig::default() };
+    EnvModel::new(&ok).unwrap();
+    let field = |c: EnvConfig| match EnvModel::new(&c) {
+        Err(stickslip_core::Error::InvalidParameter { field, .. }) => field,
+        other => panic!("expected an invalid parameter, got {:?}", other.map(|_| ())),
+    };
+    // the hook load is the weight less the WOB: a WOB above the weight is refused
+    assert_eq!(field(EnvConfig { wob_max_n: 2.0e6, ..ok.clone() }), "wob_max_n");
+    let mut c = ok.clone();
+    c.drag_bit.history_points = 1 << 24;
+    assert_eq!(field(c), "drag_bit.history_points");
+    let mut c = ok.clone();
+    c.axial.beta_s = -1.0;
+    assert_eq!(field(c), "axial.beta_s");
+    let mut c = ok.clone();
+    c.drag_bit.n_blades = 0;
+    assert_eq!(field(c), "drag_bit.n_blades");
+    // checked with the paper's bit too, so a bad value is never silently carried
+    let mut c = EnvConfig::default();
+    c.drag_bit.contact_stress_pa = -1.0;
+    assert_eq!(field(c), "drag_bit.contact_stress_pa");
+    // the axial string sets the time step's limit: a stiffer axial string refuses the default Δt
+    let mut c = ok.clone();
+    c.axial.young_modulus_pa = 2.0e12;
+    assert!(matches!(EnvModel::new(&c), Err(stickslip_core::Error::UnstableTimeStep { .. })));
+    // the delay buffer counts in the batch's memory estimate
+    let mut c = ok;
+    c.drag_bit.history_points = 1 << 20;
+    assert!(matches!(EnvBatch::new(&c, 1_000_000), Err(stickslip_core::Error::InvalidParameter { .. })));
+}
+
+#[test]
+fn explore() {
+    for &(s, w) in &[(-1.0, 0.0), (-0.5, 0.0), (0.0, 0.0), (0.5, 0.0), (1.0, 0.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+        let m = rgd(|c| c.metrics_start_s = 0.0);
+        let a = [s, w];
+        let (mut b, _) = warm_up(&m, &spec(&m, a)).unwrap();
+        let mut o = IntervalOut::default();
+        for _ in 0..600 {
+            o = b.interval(&m, &[a])[0];
+        }
+        let e = b.episode(&m, 0);
+        println!(
+            "a={a:?} set={:?}: sev {:.3} stick {:.3} rop {:.3e} m/s depth {:.3} mse {:.3e} losses {} | last wob {:.0} bitwob {:.0} hook {:.0} torque {:.0}",
+            m.setpoints(a),
+            e.severity_index().0,
+            e.stick_fraction,
+            e.mean_rop_m_s,
+            e.depth_m,
+            e.mse_pa,
+            e.contact_losses,
+            o.wob,
+            o.bit_wob_n,
+            o.hook_load_n,
+            o.bit_torque_mean
+        );
+    }
+}
