@@ -26,12 +26,18 @@ __all__ = [
     "MC_CHUNK_SAMPLES",
     "MC_LIMITS",
     "STICK_LAWS",
+    "BIT_MODELS",
+    "HOOK_KINDS",
+    "RGD_LIMITS",
     "SimulationDiverged",
     "StickslipError",
     "UnstableTimeStepError",
     "__version__",
     "_panic_for_tests",
     "check_bit",
+    "check_drag_bit",
+    "check_axial",
+    "check_hook",
     "check_env_config",
     "check_params",
     "check_section",
@@ -84,6 +90,9 @@ MC_LIMITS: dict[str, float]
 OBS_BASE_DIM: int
 DRIVE_MODES: list[str]
 STICK_LAWS: list[str]
+BIT_MODELS: list[str]
+HOOK_KINDS: list[str]
+RGD_LIMITS: dict[str, float]
 OBSERVATIONS: list[str]
 OBS_DIMS: dict[str, int]
 #: Per drive mode: name, doc, gains and tuning (lists of dicts with field, unit, min, max,
@@ -100,6 +109,9 @@ def _panic_for_tests() -> None:
 def check_section(section: Any) -> None: ...
 def check_string(string: Any) -> None: ...
 def check_bit(bit: Any) -> None: ...
+def check_drag_bit(drag_bit: Any) -> None: ...
+def check_axial(axial: Any) -> None: ...
+def check_hook(hook: Any) -> None: ...
 def check_params(params: Any) -> None: ...
 def check_env_config(config: Any) -> None: ...
 def stability_limit(params: Any) -> tuple[float, float]:

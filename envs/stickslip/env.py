@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from . import _native
 from ._exclusive import exclusive
-from .model import BitRock, DrillString, Section
+from .model import AxialString, BitModel, BitRock, DragBit, DrillString, Section
 
 __all__ = [
     "TopDrive",
@@ -225,6 +225,19 @@ class EnvConfig:
     length kept (so the mesh, the stability limit and the time step stay valid); (0, 0): fixed."""
     sensor_noise_scale_range: tuple[float, float] = _ENV['sensor_noise_scale_range']
     """Per-episode factor on every sensor-noise level, drawn uniformly from this range."""
+    bit_model: BitModel = _ENV["bit_model"]
+    """The bit law: ``"paper"`` (the default: :attr:`bit` and the ROP law :attr:`rop`) or
+    ``"rgd"``, the coupled axial–torsional string with the drag bit (:attr:`drag_bit`,
+    :attr:`axial`): the WOB action sets the hook load (the string's weight less the WOB, through
+    the WOB lag), the WOB on the bit is the bit law's, ROP is the bit's axial advance, the
+    ``wob`` observation is the WOB measured at the surface (weight less the measured hook load),
+    and the info has ``bit_wob_n``, ``hook_load_n`` and ``contact_losses``. Of :attr:`bit` only
+    ``noise_intensity`` (on the wear-flat friction) and ``mu_sb`` (a formation's friction scales
+    μ by its ``mu_sb``/``bit.mu_sb``) are used. See ``docs/rgd.md``."""
+    drag_bit: DragBit = field(default_factory=lambda: DragBit(**_ENV["drag_bit"]))
+    """The drag bit of ``bit_model="rgd"``."""
+    axial: AxialString = field(default_factory=lambda: AxialString(**_ENV["axial"]))
+    """The axial string of ``bit_model="rgd"``."""
 
     def __post_init__(self) -> None:
         for name, cls in _PARTS.items():
@@ -286,7 +299,7 @@ class EnvConfig:
 
 
 _PARTS: dict[str, type] = {"string": DrillString, "bit": BitRock, "drive": TopDrive, "rop": RateOfPenetration,
-                           "reward": RewardWeights}
+                           "reward": RewardWeights, "drag_bit": DragBit, "axial": AxialString}
 #: The default of each part (the EnvConfig field's own default).
 _PART_DEFAULTS: dict[str, Callable[[], Any]] = {
     f.name: f.default_factory for f in dataclasses.fields(EnvConfig) if f.name in _PARTS  # type: ignore[misc]

@@ -39,7 +39,11 @@ __all__ = [
     "Section",
     "DrillString",
     "BitRock",
+    "DragBit",
+    "AxialString",
+    "Hook",
     "Params",
+    "AxialTrack",
     "PdfGrid",
     "Events",
     "Trajectory",
@@ -68,12 +72,18 @@ NumericalError = _native.NumericalError
 PanicError = _native.PanicError
 #: A stick law's name (for type checkers; a test checks it against ``_native.STICK_LAWS``).
 StickLaw = Literal["paper", "karnopp"]
+#: A bit model's name (checked against ``_native.BIT_MODELS``): the paper's torsional bit-rock
+#: law, or the coupled axial–torsional string with the Richard–Germay–Detournay drag bit.
+BitModel = Literal["paper", "rgd"]
+#: A hook's kind (checked against ``_native.HOOK_KINDS``).
+HookKind = Literal["speed", "load"]
 #: The Monte Carlo's limits (exported by Rust, where they are checked): samples, PDF bins per axis, ...
 MC_LIMITS: dict[str, float] = dict(_native.MC_LIMITS)
 
 _D = _native.DEFAULTS
 _SEC, _STR, _BIT, _PAR = _D["Section"], _D["DrillString"], _D["BitRock"], _D["Params"]
 _SIM, _MC = _D["simulate"], _D["monte_carlo"]
+_DB, _AX, _HK = _D["DragBit"], _D["AxialString"], _D["Hook"]
 
 #: Default band of the paper law's stick indicator (mean |u| over ``min_phase_s``), rad/s.
 PAPER_STICK_BAND_RAD_S: float = _SIM["paper_stick_band_rad_s"]
@@ -218,6 +228,73 @@ class BitRock:
 
 
 @dataclass(frozen=True)
+class DragBit:
+    """The drag bit of Richard, Germay & Detournay (2007) for ``bit_model="rgd"`` (see
+    ``docs/rgd.md``): cutting forces ``W_c = aζε d``, ``T_c = ½a²ε d`` from the depth of cut per
+    revolution ``d = n d_n`` (``d_n`` the bit's advance in one blade passage, a state-dependent
+    delay), and wear-flat contact ``W_f ≤ n a ℓ σ``, ``T_f = ½μγa W_f`` while the bit advances.
+    Defaults: a 12¼-inch four-bladed bit in a rock of ε = 60 MPa."""
+
+    n_blades: int = _DB["n_blades"]
+    """n: number of blades."""
+    bit_radius_m: float = _DB["bit_radius_m"]
+    """a: bit radius, m."""
+    intrinsic_specific_energy_pa: float = _DB["intrinsic_specific_energy_pa"]
+    """ε: intrinsic specific energy of the rock, Pa (60–100 MPa typical)."""
+    cutting_force_ratio: float = _DB["cutting_force_ratio"]
+    """ζ: ratio of the vertical to the horizontal cutting force (0.6–0.8)."""
+    wear_flat_length_m: float = _DB["wear_flat_length_m"]
+    """ℓ: wear-flat length of one blade, m."""
+    contact_stress_pa: float = _DB["contact_stress_pa"]
+    """σ: contact stress on the wear flats, Pa."""
+    friction_coefficient: float = _DB["friction_coefficient"]
+    """μ: friction coefficient at the wear flats (constant: no velocity weakening)."""
+    bit_geometry_factor: float = _DB["bit_geometry_factor"]
+    """γ: bit geometry factor of the friction torque."""
+    history_points: int = _DB["history_points"]
+    """Points of the rock-surface history per blade sector (the delay buffer: 8·(points + 2)
+    bytes per sample or environment; at most ``_native.RGD_LIMITS["history_points"]``)."""
+
+    def __post_init__(self) -> None:
+        _native.check_drag_bit(self)
+
+
+@dataclass(frozen=True)
+class AxialString:
+    """The string's axial properties for ``bit_model="rgd"``: axial finite elements on the
+    torsional mesh (consistent mass, stiffness EA/l), gravity, Rayleigh damping
+    ``C_a = α_a M_a + β_a K_a``."""
+
+    young_modulus_pa: float = _AX["young_modulus_pa"]
+    """E of every section, Pa."""
+    gravity_m_s2: float = _AX["gravity_m_s2"]
+    """g along the (vertical) string, m/s²."""
+    alpha_per_s: float = _AX["alpha_per_s"]
+    """α_a of the axial damping, 1/s."""
+    beta_s: float = _AX["beta_s"]
+    """β_a of the axial damping, s."""
+
+    def __post_init__(self) -> None:
+        _native.check_axial(self)
+
+
+@dataclass(frozen=True)
+class Hook:
+    """The top's axial boundary condition in the paper frame with ``bit_model="rgd"``:
+    ``kind="speed"``, the top moves down at ``speed_m_s`` (the hoisting speed); ``kind="load"``,
+    the top is free and carries the hook load ``load_n`` (upward). The WOB is a result."""
+
+    kind: HookKind = _HK["kind"]
+    speed_m_s: float = _HK["speed_m_s"]
+    """The top's downward speed with ``kind="speed"``, m/s."""
+    load_n: float = _HK["load_n"]
+    """The hook load with ``kind="load"``, N."""
+
+    def __post_init__(self) -> None:
+        _native.check_hook(self)
+
+
+@dataclass(frozen=True)
 class Params:
     """Everything a simulation needs. Defaults: the paper's Tables 1-2 (as reconstructed)."""
 
@@ -235,12 +312,24 @@ class Params:
     """Time step Δt, s; must be below the stability limit 2/ω_max (see :func:`stability_limit`)."""
     duration_s: float = _PAR['duration_s']
     """Simulated time, s."""
+    bit_model: BitModel = _PAR["bit_model"]
+    """The bit law: ``"paper"`` (the default: :attr:`bit`) or ``"rgd"``, the coupled
+    axial–torsional string with the drag bit (:attr:`drag_bit`, :attr:`axial`, :attr:`hook`; of
+    :attr:`bit` only ``noise_intensity`` is used, on the wear-flat friction). With ``"rgd"``,
+    :func:`simulate` also returns :attr:`Trajectory.axial`; :func:`monte_carlo` has the paper's
+    bit only."""
+    drag_bit: DragBit = field(default_factory=DragBit)
+    """The drag bit of ``bit_model="rgd"``."""
+    axial: AxialString = field(default_factory=AxialString)
+    """The axial string of ``bit_model="rgd"``."""
+    hook: Hook = field(default_factory=Hook)
+    """The hook of ``bit_model="rgd"`` (default: the top moves down at 10 mm/s)."""
 
     def __post_init__(self) -> None:
-        if not isinstance(self.string, DrillString):
-            raise TypeError(f"string must be a stickslip.DrillString, got {self.string!r}")
-        if not isinstance(self.bit, BitRock):
-            raise TypeError(f"bit must be a stickslip.BitRock, got {self.bit!r}")
+        for name, cls in (("string", DrillString), ("bit", BitRock), ("drag_bit", DragBit),
+                          ("axial", AxialString), ("hook", Hook)):
+            if not isinstance(getattr(self, name), cls):
+                raise TypeError(f"{name} must be a stickslip.{cls.__name__}, got {getattr(self, name)!r}")
         _native.check_params(self)
 
     @property
@@ -319,6 +408,34 @@ class Trajectory:
     """Stick-phase boundaries detected at every step (not only the recorded ones)."""
     params: Params
     seed: int
+    axial: AxialTrack | None = None
+    """The axial side with ``bit_model="rgd"`` (``u`` is then the bit's rotary speed Ω and the
+    events are the drag bit's exact stick decisions), else None."""
+
+
+@dataclass(frozen=True)
+class AxialTrack:
+    """The axial side of a path with ``bit_model="rgd"``, at the same records as the trajectory."""
+
+    bit_depth_m: NDArray[np.float64]
+    """U: the bit's depth (downwards), m."""
+    bit_axial_speed_m_s: NDArray[np.float64]
+    """U̇: the bit's axial speed (downwards), m/s."""
+    depth_of_cut_m: NDArray[np.float64]
+    """d = n d_n: the depth of cut per revolution (negative: off bottom), m."""
+    wob_n: NDArray[np.float64]
+    """W: the weight on bit the bit law returns, N."""
+    hook_load_n: NDArray[np.float64]
+    """The hook load (prescribed, or the top element's tension plus the top node's weight), N."""
+    contact: NDArray[np.bool_]
+    """Whether the bit touches the rock."""
+    contact_loss_time_s: NDArray[np.float64]
+    """Every loss of contact (bit bounce), from every step, s."""
+
+    def rop_m_s(self, t_s: NDArray[np.float64], from_s: float = 0.0) -> float:
+        """The ROP, the bit's mean axial advance rate from ``from_s`` on, m/s."""
+        i = int(np.searchsorted(t_s, from_s))
+        return float((self.bit_depth_m[-1] - self.bit_depth_m[i]) / (t_s[-1] - t_s[i]))
 
 
 @dataclass(frozen=True)
@@ -426,6 +543,17 @@ def simulate(
         events=_events(d),
         params=p,
         seed=seed,
+        axial=AxialTrack(
+            bit_depth_m=d["bit_depth_m"],
+            bit_axial_speed_m_s=d["bit_axial_speed_m_s"],
+            depth_of_cut_m=d["depth_of_cut_m"],
+            wob_n=d["wob_n"],
+            hook_load_n=d["hook_load_n"],
+            contact=d["contact"],
+            contact_loss_time_s=d["contact_loss_time_s"],
+        )
+        if p.bit_model == "rgd"
+        else None,
     )
 
 

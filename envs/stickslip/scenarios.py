@@ -12,6 +12,7 @@ single env :class:`~stickslip.env.DrillStringEnv` and the native vector env):
 | ``stickslip/FormationChange-v0`` | the paper's | noisy surface only | unannounced formation changes (friction, velocity weakening, cutting torque) about once a minute | a smooth string is thrown back into stick-slip: the controller must recover, not just start well | 69 % (before any change) |
 | ``stickslip/DeepWell-v0`` | 5000 m of 5" pipe + 200 m of collars (f₁ = 0.10 Hz), WOB 200–500 kN | noisy surface only | the paper's | every fixed setting stick-slips under the stiff drive | 100 % |
 | ``stickslip/Randomised-v0`` | pipe 1–5 km drawn per episode | noisy surface, noise level ×0.5–2 per episode | friction drawn per episode, formation changes | everything varies: for training a generalist | 86 % |
+| ``stickslip/DragBit-v0`` | the paper's, with its axial elements; WOB 50–150 kN through the hook load | noisy surface only; WOB from the measured hook load | the Richard–Germay–Detournay drag bit (constant friction, ε = 60 MPa) | stick-slip from the bit–rock interaction below ~12 rad/s; ROP is the bit's own advance | not measured yet |
 
 (The last column: the share of a 7×7 grid of fixed settings that stick-slips over an episode
 after a warm-up at that setting, from ``docs/benchmark/<Name>_map.png``.)
@@ -78,6 +79,12 @@ _PIPE, _COLLAR = DrillString().sections
 DEEP_STRING = DrillString(sections=(dataclasses.replace(_PIPE, length_m=5000.0, n_elements=100), _COLLAR))
 
 
+#: The coupled axial–torsional string with the drag bit (``bit_model="rgd"``): the WOB command
+#: sets the hook load; WOB 50–150 kN (the drag bit's wear flats carry 45 kN, so the low end
+#: barely cuts); the observed WOB is the surface's (weight less the measured hook load).
+DRAG_BIT: dict[str, Any] = dict(bit_model="rgd", wob_min_n=5.0e4, wob_max_n=1.5e5)
+
+
 def _scenarios() -> dict[str, Scenario]:
     base = EnvConfig()
     out = [
@@ -102,6 +109,11 @@ def _scenarios() -> dict[str, Scenario]:
             pipe_length_range_m=(1000.0, 5000.0), sensor_noise_scale_range=(0.5, 2.0),
             formation_change_rate_per_s=1.0 / 90.0),
             "String length, friction, formation changes and sensor noise drawn per episode: for a generalist."),
+        Scenario("DragBit", 0, dataclasses.replace(
+            base, **SURFACE_SENSORS, **SUITE_EPISODES, **DRAG_BIT),
+            "The coupled axial-torsional string with the Richard-Germay-Detournay drag bit: stick-slip from the "
+            "bit-rock interaction alone, ROP the bit's own advance, WOB set through the hook load and measured "
+            "at the surface."),
     ]
     return {s.name: s for s in out}
 

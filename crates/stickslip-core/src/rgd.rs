@@ -644,6 +644,8 @@ impl Rgd {
 #[derive(Clone, Debug, Default)]
 pub struct RgdTrajectory {
     pub t_s: Vec<f64>,
+    /// the string's twist at the bit q_bit, rad
+    pub bit_twist_rad: Vec<f64>,
     /// Ω, rad/s
     pub bit_speed_rad_s: Vec<f64>,
     /// U̇ (down), m/s
@@ -663,6 +665,9 @@ pub struct RgdTrajectory {
     /// times the bit stuck (Ω became 0) and resumed turning, s
     pub stick_start_time_s: Vec<f64>,
     pub stick_end_time_s: Vec<f64>,
+    /// the twist at the bit at those times, rad
+    pub stick_start_twist_rad: Vec<f64>,
+    pub stick_end_twist_rad: Vec<f64>,
 }
 
 /// Means over a window of a coupled path and what follows from them.
@@ -719,6 +724,7 @@ pub fn simulate_rgd_with(p: &Params, seed: u64, record_every: usize, cancel: &At
     let what = "the recorded path (raise record_every)";
     let mut tr = RgdTrajectory {
         t_s: try_with_capacity(cap, what)?,
+        bit_twist_rad: try_with_capacity(cap, what)?,
         bit_speed_rad_s: try_with_capacity(cap, what)?,
         bit_axial_speed_m_s: try_with_capacity(cap, what)?,
         bit_depth_m: try_with_capacity(cap, what)?,
@@ -750,16 +756,24 @@ pub fn simulate_rgd_with(p: &Params, seed: u64, record_every: usize, cancel: &At
                 let t = i as f64 * m.dt;
                 let surface = m.surface_torque_nm();
                 let hook = m.hook_load_n();
+                let twist = m.q()[m.torsion.n - 1];
                 let s = m.advance()?;
                 if contact && !s.law.contact {
                     tr.contact_loss_time_s.push(t);
                 }
                 if s.law.stuck != stuck {
-                    if s.law.stuck { &mut tr.stick_start_time_s } else { &mut tr.stick_end_time_s }.push(t);
+                    if s.law.stuck {
+                        tr.stick_start_time_s.push(t);
+                        tr.stick_start_twist_rad.push(twist);
+                    } else {
+                        tr.stick_end_time_s.push(t);
+                        tr.stick_end_twist_rad.push(twist);
+                    }
                 }
                 (contact, stuck) = (s.law.contact, s.law.stuck);
                 if i % record_every == 0 {
                     tr.t_s.push(t);
+                    tr.bit_twist_rad.push(twist);
                     tr.bit_speed_rad_s.push(s.bit_speed_rad_s);
                     tr.bit_axial_speed_m_s.push(s.bit_axial_speed_m_s);
                     tr.bit_depth_m.push(s.bit_depth_m);

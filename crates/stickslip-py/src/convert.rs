@@ -7,7 +7,9 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
 
 use stickslip_core::env::{DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive};
-use stickslip_core::{BitRock, DrillString, Params, Section, StickLaw};
+use stickslip_core::axial::{AxialString, Hook};
+use stickslip_core::rgd::DragBit;
+use stickslip_core::{BitModel, BitRock, DrillString, Params, Section, StickLaw};
 
 use crate::errors::{invalid, wrong_type};
 
@@ -132,6 +134,7 @@ macro_rules! named {
     };
 }
 named!(StickLaw);
+named!(BitModel);
 named!(DriveMode);
 named!(Observation);
 
@@ -187,7 +190,56 @@ fields!(BitRock {
     noise_intensity,
     stick_law,
 });
-fields!(Params { string, bit, rock_speed_rad_s, alpha_per_s, beta_s, dt_s, duration_s });
+fields!(Params { string, bit, rock_speed_rad_s, alpha_per_s, beta_s, dt_s, duration_s, bit_model, drag_bit, axial, hook });
+fields!(DragBit {
+    n_blades,
+    bit_radius_m,
+    intrinsic_specific_energy_pa,
+    cutting_force_ratio,
+    wear_flat_length_m,
+    contact_stress_pa,
+    friction_coefficient,
+    bit_geometry_factor,
+    history_points,
+});
+fields!(AxialString { young_modulus_pa, gravity_m_s2, alpha_per_s, beta_s });
+
+/// The hook crosses as `stickslip.Hook(kind, speed_m_s, load_n)`: `kind` "speed" (the top moves
+/// down at `speed_m_s`) or "load" (the top carries `load_n`); the other value is not used.
+impl Field for Hook {
+    fn get(o: &Bound<'_, PyAny>, path: &str) -> PyResult<Self> {
+        let attr = |name: &str| {
+            o.getattr(name).map_err(|_| {
+                wrong_type(
+                    if path.is_empty() { "the argument" } else { path },
+                    &format!("a stickslip.Hook (it has no attribute '{name}')"),
+                    o,
+                )
+            })
+        };
+        let kind_path = child(path, "kind");
+        let kind = attr("kind")?;
+        let s: String = kind.extract().map_err(|_| wrong_type(&kind_path, &format!("one of {:?}", Hook::NAMES), &kind))?;
+        let speed = f64::get(&attr("speed_m_s")?, &child(path, "speed_m_s"))?;
+        let load = f64::get(&attr("load_n")?, &child(path, "load_n"))?;
+        match s.as_str() {
+            "speed" => Ok(Hook::Speed { speed_m_s: speed }),
+            "load" => Ok(Hook::Load { load_n: load }),
+            _ => Err(invalid(o.py(), &kind_path, f64::NAN, format!("{s:?} is not one of {:?}", Hook::NAMES))),
+        }
+    }
+    fn put<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let d = PyDict::new(py);
+        let (speed, load) = match *self {
+            Hook::Speed { speed_m_s } => (speed_m_s, 0.0),
+            Hook::Load { load_n } => (0.0, load_n),
+        };
+        d.set_item("kind", self.kind())?;
+        d.set_item("speed_m_s", speed)?;
+        d.set_item("load_n", load)?;
+        Ok(d.into_any())
+    }
+}
 fields!(TopDrive {
     mode,
     inertia_kg_m2,
@@ -246,6 +298,9 @@ fields!(EnvConfig {
     formation_cutting_scale_range,
     pipe_length_range_m,
     sensor_noise_scale_range,
+    bit_model,
+    drag_bit,
+    axial,
 });
 
 /// Read a top-level parameter object.

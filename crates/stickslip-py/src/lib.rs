@@ -46,6 +46,9 @@ fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("DrillString", DrillString::paper().put(py)?)?;
     d.set_item("BitRock", BitRock::paper().put(py)?)?;
     d.set_item("Params", Params::paper().put(py)?)?;
+    d.set_item("DragBit", core::rgd::DragBit::default().put(py)?)?;
+    d.set_item("AxialString", core::axial::AxialString::default().put(py)?)?;
+    d.set_item("Hook", Params::paper().hook.put(py)?)?;
     d.set_item("TopDrive", TopDrive::default().put(py)?)?;
     d.set_item("RateOfPenetration", RateOfPenetration::default().put(py)?)?;
     d.set_item("RewardWeights", RewardWeights::default().put(py)?)?;
@@ -79,6 +82,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::check_string, m)?)?;
     m.add_function(wrap_pyfunction!(sim::check_bit, m)?)?;
     m.add_function(wrap_pyfunction!(sim::check_params, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::check_drag_bit, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::check_axial, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::check_hook, m)?)?;
     m.add_function(wrap_pyfunction!(sim::stability_limit, m)?)?;
     m.add_function(wrap_pyfunction!(sim::modes, m)?)?;
     m.add_function(wrap_pyfunction!(sim::omega_max, m)?)?;
@@ -105,6 +111,14 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OBS_BASE_DIM", core::env::OBS_BASE)?;
     m.add("DRIVE_MODES", DriveMode::NAMES.to_vec())?;
     m.add("STICK_LAWS", StickLaw::NAMES.to_vec())?;
+    m.add("BIT_MODELS", core::BitModel::NAMES.to_vec())?;
+    m.add("HOOK_KINDS", core::axial::Hook::NAMES.to_vec())?;
+    let rgd = PyDict::new(py);
+    rgd.set_item("history_points", core::rgd::MAX_HISTORY_POINTS)?;
+    rgd.set_item("n_blades", core::rgd::MAX_BLADES)?;
+    rgd.set_item("hook_speed_m_s", core::axial::MAX_HOOK_SPEED_M_S)?;
+    rgd.set_item("hook_load_n", core::axial::MAX_HOOK_LOAD_N)?;
+    m.add("RGD_LIMITS", rgd)?;
     m.add("OBSERVATIONS", Observation::NAMES.to_vec())?;
     let dims = PyDict::new(py);
     for name in Observation::NAMES {

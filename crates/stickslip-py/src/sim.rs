@@ -32,6 +32,24 @@ pub fn check_bit(py: Python<'_>, bit: &Bound<'_, PyAny>) -> PyResult<()> {
     from_py::<BitRock>(bit)?.validate_with("").map_err(|e| to_py_err(py, e))
 }
 
+/// Validate a `DragBit` (field names `drag_bit.*`).
+#[pyfunction]
+pub fn check_drag_bit(py: Python<'_>, drag_bit: &Bound<'_, PyAny>) -> PyResult<()> {
+    from_py::<core::rgd::DragBit>(drag_bit)?.validate().map_err(|e| to_py_err(py, e))
+}
+
+/// Validate an `AxialString` (field names `axial.*`).
+#[pyfunction]
+pub fn check_axial(py: Python<'_>, axial: &Bound<'_, PyAny>) -> PyResult<()> {
+    from_py::<core::axial::AxialString>(axial)?.validate().map_err(|e| to_py_err(py, e))
+}
+
+/// Validate a `Hook` (field names `hook.*`).
+#[pyfunction]
+pub fn check_hook(py: Python<'_>, hook: &Bound<'_, PyAny>) -> PyResult<()> {
+    from_py::<core::axial::Hook>(hook)?.validate().map_err(|e| to_py_err(py, e))
+}
+
 /// Validate a `Params` completely, including the time step's stability.
 #[pyfunction]
 pub fn check_params(py: Python<'_>, params: &Bound<'_, PyAny>) -> PyResult<()> {
@@ -91,6 +109,9 @@ pub fn simulate<'py>(
     paper_stick_band_rad_s: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let p: Params = from_py(params)?;
+    if p.bit_model == core::BitModel::Rgd {
+        return simulate_rgd(py, p, seed, record_every);
+    }
     let opts = core::SimOptions { record_every, min_phase_s, paper_stick_band_rad_s };
     let tr = run_interruptible(py, |cancel| core::simulate_with(&p, seed, &opts, cancel), |_| Ok(()))?;
     let d = PyDict::new(py);
@@ -101,6 +122,37 @@ pub fn simulate<'py>(
     d.set_item("bit_torque_nm", tr.bit_torque_nm.into_pyarray(py))?;
     d.set_item("surface_torque_nm", tr.surface_torque_nm.into_pyarray(py))?;
     events_into(py, &d, tr.events)?;
+    Ok(d)
+}
+
+/// One coupled (RGD) sample path: the torsional keys of `simulate` (the bit's twist, its rotary
+/// speed, stuck, bit and surface torque, the stick events from the stick decisions) and the
+/// axial ones.
+fn simulate_rgd(py: Python<'_>, p: Params, seed: u64, record_every: usize) -> PyResult<Bound<'_, PyDict>> {
+    let tr = run_interruptible(py, |cancel| core::rgd::simulate_rgd_with(&p, seed, record_every, cancel), |_| Ok(()))?;
+    let d = PyDict::new(py);
+    d.set_item("t_s", tr.t_s.into_pyarray(py))?;
+    d.set_item("bit_displacement_rad", tr.bit_twist_rad.into_pyarray(py))?;
+    d.set_item("bit_relative_velocity_rad_s", tr.bit_speed_rad_s.into_pyarray(py))?;
+    d.set_item("stuck", tr.stuck.into_pyarray(py))?;
+    d.set_item("bit_torque_nm", tr.bit_torque_nm.into_pyarray(py))?;
+    d.set_item("surface_torque_nm", tr.surface_torque_nm.into_pyarray(py))?;
+    // the stick events (every stick decision's change, at its step), in time order
+    let mut ev: Vec<(f64, bool, f64)> =
+        tr.stick_start_time_s.iter().zip(&tr.stick_start_twist_rad).map(|(&t, &q)| (t, true, q)).collect();
+    ev.extend(tr.stick_end_time_s.iter().zip(&tr.stick_end_twist_rad).map(|(&t, &q)| (t, false, q)));
+    ev.sort_by(|a, b| a.0.total_cmp(&b.0));
+    d.set_item("event_sample", vec![0u32; ev.len()].into_pyarray(py))?;
+    d.set_item("event_entering", ev.iter().map(|x| x.1).collect::<Vec<_>>().into_pyarray(py))?;
+    d.set_item("event_time_s", ev.iter().map(|x| x.0).collect::<Vec<_>>().into_pyarray(py))?;
+    d.set_item("event_displacement_rad", ev.iter().map(|x| x.2).collect::<Vec<_>>().into_pyarray(py))?;
+    d.set_item("bit_depth_m", tr.bit_depth_m.into_pyarray(py))?;
+    d.set_item("bit_axial_speed_m_s", tr.bit_axial_speed_m_s.into_pyarray(py))?;
+    d.set_item("depth_of_cut_m", tr.depth_of_cut_m.into_pyarray(py))?;
+    d.set_item("wob_n", tr.wob_n.into_pyarray(py))?;
+    d.set_item("hook_load_n", tr.hook_load_n.into_pyarray(py))?;
+    d.set_item("contact", tr.contact.into_pyarray(py))?;
+    d.set_item("contact_loss_time_s", tr.contact_loss_time_s.into_pyarray(py))?;
     Ok(d)
 }
 
