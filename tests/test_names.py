@@ -20,13 +20,15 @@ from stickslip.env import (
     Reset,
     draw_reset,
 )
-from stickslip.model import MC_LIMITS, StickLaw
+from stickslip.model import MC_LIMITS, BitModel, HookKind, StickLaw
 
 
 def test_literals_are_the_native_names():
     assert typing.get_args(DriveMode) == tuple(_native.DRIVE_MODES) == DRIVE_MODES
     assert typing.get_args(ObservationKind) == tuple(_native.OBSERVATIONS) == OBSERVATIONS
     assert typing.get_args(StickLaw) == tuple(_native.STICK_LAWS)
+    assert typing.get_args(BitModel) == tuple(_native.BIT_MODELS)
+    assert typing.get_args(HookKind) == tuple(_native.HOOK_KINDS)
 
 
 def test_baseline_families_follow_the_drive_modes():

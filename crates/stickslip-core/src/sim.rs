@@ -164,7 +164,7 @@ impl Integrator {
                 "bit_model",
                 f64::NAN,
                 format!(
-                    "{:?} is not available here: the torsional integrator (Monte Carlo, the lane blocks) has the paper's bit only; one coupled path is crate::rgd::simulate_rgd (simulate in Python)",
+                    "{:?} is not available here: the Monte Carlo (and the torsional integrator) has the paper's bit only; simulate runs one coupled path (crate::rgd::simulate_rgd)",
                     p.bit_model.name()
                 ),
             ));

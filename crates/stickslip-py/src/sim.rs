@@ -10,7 +10,7 @@ use pyo3::types::{PyBytes, PyDict, PySequence};
 use stickslip_core as core;
 use stickslip_core::{BitRock, DrillString, Params, Section};
 
-use crate::convert::from_py;
+use crate::convert::{from_py, Field};
 use crate::errors::to_py_err;
 use crate::work::{run_abandonable, run_detached, run_interruptible};
 
@@ -47,7 +47,7 @@ pub fn check_axial(py: Python<'_>, axial: &Bound<'_, PyAny>) -> PyResult<()> {
 /// Validate a `Hook` (field names `hook.*`).
 #[pyfunction]
 pub fn check_hook(py: Python<'_>, hook: &Bound<'_, PyAny>) -> PyResult<()> {
-    from_py::<core::axial::Hook>(hook)?.validate().map_err(|e| to_py_err(py, e))
+    core::axial::Hook::get(hook, "hook")?.validate().map_err(|e| to_py_err(py, e))
 }
 
 /// Validate a `Params` completely, including the time step's stability.
