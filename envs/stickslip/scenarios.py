@@ -12,7 +12,7 @@ single env :class:`~stickslip.env.DrillStringEnv` and the native vector env):
 | ``stickslip/FormationChange-v0`` | the paper's | noisy surface only | unannounced formation changes (friction, velocity weakening, cutting torque) about once a minute | a smooth string is thrown back into stick-slip: the controller must recover, not just start well | 69 % (before any change) |
 | ``stickslip/DeepWell-v0`` | 5000 m of 5" pipe + 200 m of collars (f₁ = 0.10 Hz), WOB 200–500 kN | noisy surface only | the paper's | every fixed setting stick-slips under the stiff drive | 100 % |
 | ``stickslip/Randomised-v0`` | pipe 1–5 km drawn per episode | noisy surface, noise level ×0.5–2 per episode | friction drawn per episode, formation changes | everything varies: for training a generalist | 86 % |
-| ``stickslip/DragBit-v0`` | the paper's, with its axial elements; WOB 50–150 kN through the hook load | noisy surface only; WOB from the measured hook load | the Richard–Germay–Detournay drag bit (constant friction, ε = 60 MPa) | stick-slip from the bit–rock interaction below ~12 rad/s; ROP is the bit's own advance | not measured yet |
+| ``stickslip/DragBit-v0`` | the paper's, with its axial elements; WOB 50–150 kN through the hook load | noisy surface only; WOB from the measured hook load | the Richard–Germay–Detournay drag bit (constant friction, ε = 60 MPa) | stick-slip from the bit–rock interaction below ~12 rad/s; ROP is the bit's own advance | 61 % (of a 9×6 grid, `benchmarks/rop_vs_severity.py`) |
 
 (The last column: the share of a 7×7 grid of fixed settings that stick-slips over an episode
 after a warm-up at that setting, from ``docs/benchmark/<Name>_map.png``.)
