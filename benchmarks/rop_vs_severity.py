@@ -30,7 +30,6 @@ from stickslip import scenarios  # noqa: E402
 from stickslip.env import EnvConfig  # noqa: E402
 from stickslip.vector import map_grid, run_map_cells  # noqa: E402
 
-
 #: Where a cell whose bit stuck for good (severity infinite or above this) is drawn.
 STUCK_SEVERITY = 100.0
 

@@ -9,8 +9,8 @@
 //! 1e-6·Ω₀ kick from steady drilling (300 s, 3 s windows); then the linear boundary (the speed
 //! above which every root is stable) and the simulated onset, each by bisection to 0.1 %.
 use stickslip_core::axial::Hook;
-use stickslip_core::Params;
 use stickslip_core::rgd_stability::{boundary_speed, simulated_growth_rate, simulated_onset_speed, unstable_roots};
+use stickslip_core::Params;
 
 const KICK: f64 = 1e-6;
 const WINDOW_S: f64 = 3.0;

@@ -389,7 +389,12 @@ impl Params {
 
 /// The axial ω_max (rad/s) of the hook's frame with the cutting stiffness `n a ζ ε` on the bit
 /// (the bit on bottom); shared by both frames.
-pub fn axial_omega_max(string: &crate::model::DrillString, axial: &AxialString, hook: Hook, bit: &DragBit) -> Result<f64> {
+pub fn axial_omega_max(
+    string: &crate::model::DrillString,
+    axial: &AxialString,
+    hook: Hook,
+    bit: &DragBit,
+) -> Result<f64> {
     axial.validate()?;
     bit.validate()?;
     let mut a = axial.assemble(string, hook);

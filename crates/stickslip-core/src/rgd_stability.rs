@@ -270,14 +270,7 @@ pub fn simulated_growth_rate(p: &Params, kick_rad_s: f64, window_s: f64) -> Resu
 
 /// The simulated onset: the bit speed (rad/s) in `[lo, hi]` where
 /// [`simulated_growth_rate`] changes sign (growing at `lo`, decaying at `hi`), by bisection to `rel_tol`.
-pub fn simulated_onset_speed(
-    p: &Params,
-    lo: f64,
-    hi: f64,
-    rel_tol: f64,
-    kick_rel: f64,
-    window_s: f64,
-) -> Result<f64> {
+pub fn simulated_onset_speed(p: &Params, lo: f64, hi: f64, rel_tol: f64, kick_rel: f64, window_s: f64) -> Result<f64> {
     let grows = |w: f64| -> Result<bool> {
         let mut q = p.clone();
         q.rock_speed_rad_s = w;

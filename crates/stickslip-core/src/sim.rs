@@ -33,13 +33,13 @@
 
 use std::sync::atomic::AtomicBool;
 
-use crate::bitrock::{bit_law, cutting_torque, kinetic_torque, Friction};
 pub use crate::axial::{AxialString, Hook};
+use crate::bitrock::{bit_law, cutting_torque, kinetic_torque, Friction};
 pub use crate::bitrock::{BitModel, BitRock, StickLaw};
-pub use crate::rgd::DragBit;
 pub use crate::kernel::sample_rng;
 use crate::kernel::{LaneRng, LaneState};
 use crate::model::{white_noise_amplitude, DrillString, Frame, StringModel, Tridiag};
+pub use crate::rgd::DragBit;
 use crate::{cancelled, check, try_vec, try_with_capacity, Error, Result, CANCEL_CHECK_STEPS, NEVER};
 
 /// Everything a paper-frame simulation needs. Defaults: Tables 1-2 as reconstructed.

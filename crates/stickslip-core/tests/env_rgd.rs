@@ -51,13 +51,25 @@ fn steady_drilling_at_high_speed_matches_the_closed_form() {
     };
     let last = &last;
     let e = b.episode(&m, 0);
-    println!("rop {} vs {rop}, torque {} vs {torque}, severity {:?}", last.rop_m_s, last.bit_torque_mean, e.severity_index());
+    println!(
+        "rop {} vs {rop}, torque {} vs {torque}, severity {:?}",
+        last.rop_m_s,
+        last.bit_torque_mean,
+        e.severity_index()
+    );
     assert!((last.rop_m_s / rop - 1.0).abs() < 1e-3, "ROP {} vs {rop}", last.rop_m_s);
     assert!((last.bit_torque_mean / torque - 1.0).abs() < 1e-3, "bit torque {} vs {torque}", last.bit_torque_mean);
     assert!((last.bit_wob_n / wob - 1.0).abs() < 1e-4, "bit WOB {} vs {wob}", last.bit_wob_n);
     // what the surface measures: the hook load the string hangs by, and the WOB from it
     assert!((last.wob / wob - 1.0).abs() < 1e-3, "surface WOB {} vs {wob}", last.wob);
-    let weight: f64 = m.cfg.string.sections.iter().map(|s| s.density_kg_m3 * stickslip_core::axial::area_m2(s) * s.length_m).sum::<f64>() * m.cfg.axial.gravity_m_s2;
+    let weight: f64 = m
+        .cfg
+        .string
+        .sections
+        .iter()
+        .map(|s| s.density_kg_m3 * stickslip_core::axial::area_m2(s) * s.length_m)
+        .sum::<f64>()
+        * m.cfg.axial.gravity_m_s2;
     assert!((last.hook_load_n - (weight - wob)).abs() < 1e-3 * wob, "hook load {}", last.hook_load_n);
     assert_eq!(last.stuck_fraction, 0.0);
     assert_eq!(e.contact_losses, 0);
@@ -230,7 +242,8 @@ fn bad_rgd_configs_are_errors() {
 
 #[test]
 fn explore() {
-    for &(s, w) in &[(-1.0, 0.0), (-0.5, 0.0), (0.0, 0.0), (0.5, 0.0), (1.0, 0.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+    for &(s, w) in &[(-1.0, 0.0), (-0.5, 0.0), (0.0, 0.0), (0.5, 0.0), (1.0, 0.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+    {
         let m = rgd(|c| c.metrics_start_s = 0.0);
         let a = [s, w];
         let (mut b, _) = warm_up(&m, &spec(&m, a)).unwrap();

@@ -4,11 +4,11 @@ use nalgebra::Complex;
 use stickslip_core::axial::Hook;
 use stickslip_core::model::Tridiag;
 use stickslip_core::rgd::Rgd;
-use stickslip_core::Params;
 use stickslip_core::rgd_stability::{
     boundary_speed, rightmost_root, simulated_growth_rate, simulated_onset_speed, tip_receptance, unstable_roots,
     Linearised,
 };
+use stickslip_core::Params;
 
 fn params(v0: f64) -> Params {
     let mut p = Params::rgd();
@@ -24,10 +24,9 @@ fn params(v0: f64) -> Params {
 fn receptances_have_the_strings_poles_and_static_compliance() {
     let p = params(0.01);
     let lin = Linearised::new(&p).unwrap();
-    for (mck, modes) in [
-        (&lin.torsion, p.string.modes_clamped().unwrap()),
-        (&lin.axial, p.axial.modes_clamped(&p.string).unwrap()),
-    ] {
+    for (mck, modes) in
+        [(&lin.torsion, p.string.modes_clamped().unwrap()), (&lin.axial, p.axial.modes_clamped(&p.string).unwrap())]
+    {
         let k = &mck[2];
         let n = k.len();
         let mut e = vec![0.0; n];

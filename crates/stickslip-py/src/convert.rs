@@ -6,8 +6,8 @@
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
 
-use stickslip_core::env::{DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive};
 use stickslip_core::axial::{AxialString, Hook};
+use stickslip_core::env::{DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive};
 use stickslip_core::rgd::DragBit;
 use stickslip_core::{BitModel, BitRock, DrillString, Params, Section, StickLaw};
 
@@ -190,7 +190,19 @@ fields!(BitRock {
     noise_intensity,
     stick_law,
 });
-fields!(Params { string, bit, rock_speed_rad_s, alpha_per_s, beta_s, dt_s, duration_s, bit_model, drag_bit, axial, hook });
+fields!(Params {
+    string,
+    bit,
+    rock_speed_rad_s,
+    alpha_per_s,
+    beta_s,
+    dt_s,
+    duration_s,
+    bit_model,
+    drag_bit,
+    axial,
+    hook
+});
 fields!(DragBit {
     n_blades,
     bit_radius_m,
@@ -219,7 +231,8 @@ impl Field for Hook {
         };
         let kind_path = child(path, "kind");
         let kind = attr("kind")?;
-        let s: String = kind.extract().map_err(|_| wrong_type(&kind_path, &format!("one of {:?}", Hook::NAMES), &kind))?;
+        let s: String =
+            kind.extract().map_err(|_| wrong_type(&kind_path, &format!("one of {:?}", Hook::NAMES), &kind))?;
         let speed = f64::get(&attr("speed_m_s")?, &child(path, "speed_m_s"))?;
         let load = f64::get(&attr("load_n")?, &child(path, "load_n"))?;
         match s.as_str() {

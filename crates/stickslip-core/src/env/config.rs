@@ -4,8 +4,8 @@
 
 use crate::axial::AxialString;
 use crate::bitrock::{BitModel, BitRock, Friction, StickLaw};
-use crate::rgd::DragBit;
 use crate::model::{DrillString, Frame, StringModel};
+use crate::rgd::DragBit;
 use crate::Result;
 
 use super::drive::DriveMode;

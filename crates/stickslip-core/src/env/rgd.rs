@@ -131,13 +131,7 @@ impl EnvConfig {
             return Ok(());
         }
         check::within("bit.noise_intensity", self.bit.noise_intensity, 0.0, 1e12, "(N*m)^2*s/rad")?;
-        check::within_open_low(
-            "bit.mu_sb",
-            self.bit.mu_sb,
-            0.0,
-            crate::bitrock::MU_MAX,
-            "-",
-        )?;
+        check::within_open_low("bit.mu_sb", self.bit.mu_sb, 0.0, crate::bitrock::MU_MAX, "-")?;
         let w = axial_omega_max(&self.string, &self.axial, Hook::Load { load_n: 0.0 }, &self.drag_bit)?;
         if self.dt_s >= 2.0 / w {
             return Err(Error::UnstableTimeStep { dt_s: self.dt_s, limit_s: 2.0 / w, omega_max_rad_s: w });
@@ -262,7 +256,12 @@ impl<const L: usize> EnvBlock<L> {
         for k in 0..L {
             let c = self.formation.cut_scale[k];
             let mu = self.formation.fr[k].mu_sb() / r.mu_ref;
-            let coefs = LawCoefs { kw: c * r.coefs.kw, kt: c * r.coefs.kt, wf_max: r.coefs.wf_max, tf_max: mu * r.coefs.tf_max };
+            let coefs = LawCoefs {
+                kw: c * r.coefs.kw,
+                kt: c * r.coefs.kt,
+                wf_max: r.coefs.wf_max,
+                tf_max: mu * r.coefs.tf_max,
+            };
             let law = rgd_law(&coefs, dn[k], v_free[k], va_free[k], gt, ga, xi[k]);
             vbit[k] = law.omega_next;
             vax[k] = law.v_next;
@@ -308,8 +307,7 @@ impl<const L: usize> EnvBlock<L> {
             o.wob = r.weight_n - hook;
             o.bit_wob_n = w_bit;
             let depth = acc.depth[k];
-            o.mse_pa =
-                if depth > 0.0 { w_bit / r.area_m2 + acc.e_rot[k] / (r.area_m2 * depth) } else { f64::INFINITY };
+            o.mse_pa = if depth > 0.0 { w_bit / r.area_m2 + acc.e_rot[k] / (r.area_m2 * depth) } else { f64::INFINITY };
         }
     }
 }
