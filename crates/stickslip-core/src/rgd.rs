@@ -247,11 +247,16 @@ impl BitHistory {
             }
             let span = phi - self.last_phi;
             let m = (self.n + 2) as usize;
+            // ring slots of p and of p − n, stepped with the grid point (no division per point)
+            let mut ip = (self.jmax + 1).rem_euclid(m as i64) as usize;
+            let mut iq = (self.jmax + 1 - self.n).rem_euclid(m as i64) as usize;
             for p in self.jmax + 1..=pn {
                 let s = (p as f64 * self.dtheta - self.last_phi) / span;
                 let up = s.mul_add(u - self.last_u, self.last_u);
-                let h = up.max(self.at(p - self.n));
-                self.ring[p.rem_euclid(m as i64) as usize] = h;
+                let h = up.max(self.ring[iq]);
+                self.ring[ip] = h;
+                ip = if ip + 1 == m { 0 } else { ip + 1 };
+                iq = if iq + 1 == m { 0 } else { iq + 1 };
             }
             self.jmax = pn;
         }

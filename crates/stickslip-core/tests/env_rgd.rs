@@ -239,32 +239,3 @@ fn bad_rgd_configs_are_errors() {
     c.drag_bit.history_points = 1 << 20;
     assert!(matches!(EnvBatch::new(&c, 1_000_000), Err(stickslip_core::Error::InvalidParameter { .. })));
 }
-
-#[test]
-fn explore() {
-    for &(s, w) in &[(-1.0, 0.0), (-0.5, 0.0), (0.0, 0.0), (0.5, 0.0), (1.0, 0.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
-    {
-        let m = rgd(|c| c.metrics_start_s = 0.0);
-        let a = [s, w];
-        let (mut b, _) = warm_up(&m, &spec(&m, a)).unwrap();
-        let mut o = IntervalOut::default();
-        for _ in 0..600 {
-            o = b.interval(&m, &[a])[0];
-        }
-        let e = b.episode(&m, 0);
-        println!(
-            "a={a:?} set={:?}: sev {:.3} stick {:.3} rop {:.3e} m/s depth {:.3} mse {:.3e} losses {} | last wob {:.0} bitwob {:.0} hook {:.0} torque {:.0}",
-            m.setpoints(a),
-            e.severity_index().0,
-            e.stick_fraction,
-            e.mean_rop_m_s,
-            e.depth_m,
-            e.mse_pa,
-            e.contact_losses,
-            o.wob,
-            o.bit_wob_n,
-            o.hook_load_n,
-            o.bit_torque_mean
-        );
-    }
-}
