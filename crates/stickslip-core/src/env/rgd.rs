@@ -311,3 +311,95 @@ impl<const L: usize> EnvBlock<L> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::block::warm_up;
+    use super::super::config::ResetSpec;
+    use super::*;
+    use crate::model::{Frame, StringModel, Tridiag};
+
+    /// ½ vᵀMv + ½ q_aᵀ K q_b
+    fn stored(m: &Tridiag, k: &Tridiag, v: &[f64], qa: &[f64], qb: &[f64]) -> f64 {
+        0.5 * m.quad(v, v) + 0.5 * k.quad(qa, qb)
+    }
+
+    fn lane(x: &[[f64; 1]]) -> Vec<f64> {
+        x.iter().map(|r| r[0]).collect()
+    }
+
+    /// The work of the top drive and of the hook's load on the string equals the change of its
+    /// kinetic and strain energy, the Rayleigh damping and the bit's dissipation `T Ω + W U̇`,
+    /// step by step to round-off (the central difference's discrete identity
+    /// `E_{i+½} − E_{i−½} + Δt v_cᵀ C v_c = Δt f_i·v_c`, `E = ½vᵀMv + ½q_iᵀK q_{i+1}`), over a
+    /// run with stick phases, bounces and friction noise: the forces the law reports are the
+    /// forces that moved the string, in both chains.
+    #[test]
+    fn energy_balance_closes_in_the_env_frame() {
+        let mut cfg = EnvConfig { bit_model: BitModel::Rgd, wob_min_n: 40e3, wob_max_n: 140e3, ..EnvConfig::default() };
+        cfg.bit.noise_intensity = 2.0e5;
+        let m = EnvModel::new(&cfg).unwrap();
+        let (mut b, _) = warm_up(&m, &ResetSpec::new(3, [-1.0, 1.0], m.friction())).unwrap();
+        let sm = StringModel::new(
+            &cfg.string,
+            cfg.alpha_per_s,
+            cfg.beta_s,
+            cfg.dt_s,
+            Frame::FreeTop { inertia_kg_m2: cfg.drive.inertia_kg_m2 },
+        )
+        .unwrap();
+        let am = cfg.axial.assemble(&cfg.string, Hook::Load { load_n: 0.0 });
+        let ca = cfg.axial.damping(&am);
+        let dt = cfg.dt_s;
+        let mode = cfg.drive.mode;
+        let mut rng = crate::kernel::LaneRng::<1>::new(11, 0);
+        let (mut work_in, mut d_e, mut damping, mut bit) = (0.0, 0.0, 0.0, 0.0);
+        let (mut resid, mut scale) = (0.0f64, 0.0f64);
+        let (mut stuck, mut bounced) = (0, 0u64);
+        for i in 0..20_000 {
+            let z = if i % 2 == 0 { rng.normal_pair().0 } else { rng.normal_pair().1 };
+            let (q0, v0) = (lane(b.string.state.q()), lane(b.string.state.v()));
+            let l = b.rgd.as_ref().unwrap();
+            let (y0, u0) = (lane(l.axial.q()), lane(l.axial.v()));
+            let top_load = b.axial.wob[0];
+            let mut acc = Acc::<1>::new();
+            b.fe_step_rgd(&m, &mut acc, mode, &z);
+            let l = b.rgd.as_ref().unwrap();
+            let (q1, v1) = (lane(b.string.state.q()), lane(b.string.state.v()));
+            let (y1, u1) = (lane(l.axial.q()), lane(l.axial.v()));
+            let (tm, t, w) = (acc.tm_sum[0], acc.bt_sum[0], l.wob[0]);
+            stuck += b.string.stuck[0] as usize;
+            bounced += acc.contact_losses[0];
+            let qm: Vec<f64> = q0.iter().zip(&v0).map(|(q, v)| q - dt * v).collect();
+            let ym: Vec<f64> = y0.iter().zip(&u0).map(|(q, v)| q - dt * v).collect();
+            let et = stored(&sm.mass, &sm.stiffness, &v1, &q0, &q1) - stored(&sm.mass, &sm.stiffness, &v0, &qm, &q0);
+            let ea = stored(&am.mass, &am.stiffness, &u1, &y0, &y1) - stored(&am.mass, &am.stiffness, &u0, &ym, &y0);
+            let vc: Vec<f64> = v0.iter().zip(&v1).map(|(a, c)| 0.5 * (a + c)).collect();
+            let uc: Vec<f64> = u0.iter().zip(&u1).map(|(a, c)| 0.5 * (a + c)).collect();
+            let dt_ = dt * sm.damping.quad(&vc, &vc);
+            let da = dt * ca.quad(&uc, &uc);
+            let (nt, na) = (vc.len() - 1, uc.len() - 1);
+            let win = dt * (tm * vc[0] + top_load * uc[0]);
+            let wbit = dt * (t * vc[nt] + w * uc[na]);
+            resid = resid.max((et + ea + dt_ + da + wbit - win).abs());
+            scale = scale.max(
+                stored(&sm.mass, &sm.stiffness, &v1, &q0, &q1).abs()
+                    + stored(&am.mass, &am.stiffness, &u1, &y0, &y1).abs(),
+            );
+            work_in += win;
+            d_e += et + ea;
+            damping += dt_ + da;
+            bit += wbit;
+        }
+        let imb = work_in - (d_e + damping + bit);
+        println!(
+            "work in {work_in:.6e} J = dE {d_e:.6e} + damping {damping:.6e} + bit {bit:.6e}; imbalance {imb:.3e} J; \
+             max step residual {:.2e} of max E; stuck steps {stuck}, contact losses {bounced}",
+            resid / scale
+        );
+        assert!(resid <= 1e-9 * scale, "step residual {:e}", resid / scale);
+        assert!(imb.abs() <= 1e-9 * work_in.abs().max(scale), "imbalance {imb:e} J");
+        assert!(stuck > 0 && bounced > 0, "the run must include stick phases and bounces");
+        assert!(bit > 0.5 * work_in && damping > 0.0, "the bit dissipates most of the work");
+    }
+}
