@@ -36,3 +36,6 @@ stickslip/Randomised-v0:
   <<: *ppo
   n_timesteps: !!float 1e6
   gamma: 0.99
+stickslip/DragBit-v0:
+  <<: *ppo
+  n_timesteps: !!float 1e6

@@ -33,3 +33,6 @@ stickslip/Randomised-v0:
   <<: *sac
   n_timesteps: !!float 6e4
   gamma: 0.99
+stickslip/DragBit-v0:
+  <<: *sac
+  n_timesteps: !!float 6e4
