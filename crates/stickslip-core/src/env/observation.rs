@@ -78,7 +78,12 @@ const SURFACE: [ObsEntry; 9] = [
     entry("surface_torque", TORQUE, "torque in the top element, mean over the interval", Source::SurfaceTorqueMean),
     entry("surface_torque_min", TORQUE, "torque in the top element, min over the interval", Source::SurfaceTorqueMin),
     entry("surface_torque_max", TORQUE, "torque in the top element, max over the interval", Source::SurfaceTorqueMax),
-    entry("wob", "wob_max_n", "the actual WOB at the interval's end", Source::Wob),
+    entry(
+        "wob",
+        "wob_max_n",
+        "the actual WOB at the interval's end (bit_model = rgd: as the surface measures it, weight less hook load)",
+        Source::Wob,
+    ),
     entry("last_speed_action", "-", "the last action's speed entry", Source::SpeedAction),
     entry("last_wob_action", "-", "the last action's WOB entry", Source::WobAction),
 ];
