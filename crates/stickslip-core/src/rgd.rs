@@ -155,6 +155,8 @@ pub struct BitHistory {
     dtheta: f64,
     ring: Vec<f64>,
     jmax: i64,
+    /// the ring slot of `jmax` (`jmax mod (N + 2)`; the slot of `jmax − N` is this + 2)
+    jslot: usize,
     last_phi: f64,
     last_u: f64,
 }
@@ -169,6 +171,7 @@ impl BitHistory {
             dtheta,
             ring,
             jmax: (phi0 / dtheta).floor() as i64,
+            jslot: ((phi0 / dtheta).floor() as i64).rem_euclid(points as i64 + 2) as usize,
             last_phi: phi0,
             last_u: u0,
         })
@@ -178,6 +181,7 @@ impl BitHistory {
     pub fn reset(&mut self, phi0: f64, u0: f64) {
         self.ring.fill(u0);
         self.jmax = (phi0 / self.dtheta).floor() as i64;
+        self.jslot = self.jmax.rem_euclid(self.n + 2) as usize;
         self.last_phi = phi0;
         self.last_u = u0;
     }
@@ -185,8 +189,8 @@ impl BitHistory {
     /// Copy `src` (of the same number of points and blades) into `self`, in place.
     pub fn copy_from(&mut self, src: &BitHistory) {
         self.ring.copy_from_slice(&src.ring);
-        (self.n, self.dtheta, self.jmax, self.last_phi, self.last_u) =
-            (src.n, src.dtheta, src.jmax, src.last_phi, src.last_u);
+        (self.n, self.dtheta, self.jmax, self.jslot, self.last_phi, self.last_u) =
+            (src.n, src.dtheta, src.jmax, src.jslot, src.last_phi, src.last_u);
     }
 
     /// Whether the recorded surface and the last position are finite.
@@ -224,7 +228,12 @@ impl BitHistory {
         let j = x.floor();
         let frac = x - j;
         let j = j as i64;
-        let (h0, h1) = if j >= self.jmax {
+        let (h0, h1) = if j == self.jmax {
+            // the usual case, at the frontier: slots jmax − n and jmax + 1 − n, i.e. jslot + 2, + 3
+            let m = self.ring.len();
+            let (a, b) = (self.jslot + 2, self.jslot + 3);
+            (self.ring[if a >= m { a - m } else { a }], self.ring[if b >= m { b - m } else { b }])
+        } else if j > self.jmax {
             // at the frontier: the surface before this pass, one sector back (RGD's delay)
             (self.at(j - self.n), self.at(j + 1 - self.n))
         } else {
@@ -248,15 +257,18 @@ impl BitHistory {
             let span = phi - self.last_phi;
             let m = (self.n + 2) as usize;
             // ring slots of p and of p − n, stepped with the grid point (no division per point)
-            let mut ip = (self.jmax + 1).rem_euclid(m as i64) as usize;
-            let mut iq = (self.jmax + 1 - self.n).rem_euclid(m as i64) as usize;
+            let next = |i: usize| if i + 1 == m { 0 } else { i + 1 };
+            // slots of jmax + 1 and of jmax + 1 − n (≡ jmax + 3 mod n + 2)
+            let mut ip = next(self.jslot);
+            let mut iq = next(next(next(self.jslot)));
             for p in self.jmax + 1..=pn {
                 let s = (p as f64 * self.dtheta - self.last_phi) / span;
                 let up = s.mul_add(u - self.last_u, self.last_u);
                 let h = up.max(self.ring[iq]);
                 self.ring[ip] = h;
-                ip = if ip + 1 == m { 0 } else { ip + 1 };
-                iq = if iq + 1 == m { 0 } else { iq + 1 };
+                self.jslot = ip;
+                ip = next(ip);
+                iq = next(iq);
             }
             self.jmax = pn;
         }
