@@ -38,6 +38,7 @@ nav:
   - Training and scale-out:
       - Training with other libraries: other-libraries.md
       - Training with RLlib: rllib.md
+      - "Memory: history, recurrent agents, the downhole freeze": memory.md
       - Running on a cluster: cluster.md
       - Speed and profiling: speed.md
   - API reference:
@@ -48,6 +49,7 @@ nav:
       - stickslip.vector: api/vector.md
       - stickslip.distributed: api/distributed.md
       - stickslip.sb3: api/sb3.md
+      - stickslip.wrappers: api/wrappers.md
       - stickslip.metrics: api/metrics.md
       - stickslip.controllers: api/controllers.md
       - stickslip.evaluation: api/evaluation.md
