@@ -25,7 +25,12 @@ from numpy.typing import NDArray
 
 from . import _native
 from ._exclusive import exclusive
-from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, episode_config, make_config, reward_fn_named
+from .env import EPISODE_KEYS, INFO_KEYS, OBS_BOUND, EnvConfig, draw_reset, episode_draw, make_config, reward_fn_named
+
+#: The per-step info keys, each followed by its mask's key, in the order the info dict has them.
+_STEP_KEYS: tuple[str, ...] = tuple(x for k in (*INFO_KEYS, "action_clipped") for x in (k, "_" + k))
+#: The episode keys of the info dict (``episode_<key>``) and their masks' keys.
+_EPISODE_INFO_KEYS: tuple[tuple[str, str, str], ...] = tuple((k, "episode_" + k, "_episode_" + k) for k in EPISODE_KEYS)
 
 #: The info columns of a rendered frame's history row (after its time).
 _FRAME_COLS = [INFO_KEYS.index(k) for k in ("surface_speed_rad_s", "bit_speed_rad_s", "surface_torque_nm")]
@@ -58,8 +63,9 @@ class NativeBatch:
         self.config = cfg
         self.n = n = int(num_envs)
         self.max_steps = steps
-        # a configuration that varies per episode gets one engine per sub-env, rebuilt at its resets
-        self.per_env = cfg.varies_per_episode
+        # a pipe length drawn from the whole range gets one engine per sub-env, rebuilt at its resets
+        # (lengths from buckets and the sensor-noise factor vary per lane in the one engine)
+        self.per_env = cfg.engine_per_episode
         self.engine = _native.EnvBatch(cfg, n) if not self.per_env else None
         self.engines: list[Any] = [None] * n
         self.obs = np.zeros((n, cfg.obs_dim), np.float32)
@@ -80,11 +86,11 @@ class NativeBatch:
             s = seeds[j]
             if s is not None or self.rngs[i] is None:
                 self.rngs[i], _ = seeding.np_random(s)
-            cfg = self.config
+            cfg, string_index, noise_scale = episode_draw(self.rngs[i], self.config)
             if self.per_env:
-                cfg = episode_config(self.rngs[i], cfg)
                 self.engines[i] = _native.EnvBatch(cfg, 1)
-            r = draw_reset(self.rngs[i], cfg, options[j])
+            r = draw_reset(self.rngs[i], cfg, options[j])._replace(string_index=string_index,
+                                                                    sensor_noise_scale=noise_scale)
             warm[j] = r.warm_action
             resets.append(r)
         if self.engine is None:  # per_env: one engine per sub-env
@@ -100,7 +106,10 @@ class NativeBatch:
         self.warm[idx] = warm
 
     def step(self, actions: Any) -> None:
-        a = check_actions(actions, self.n)
+        self.step_checked(check_actions(actions, self.n))
+
+    def step_checked(self, a: NDArray[np.float64]) -> None:
+        """:meth:`step` with actions :func:`check_actions` has returned (not checked again)."""
         if self.engine is None:  # per_env
             for i, e in enumerate(self.engines):
                 e.step(a[i:i + 1], self.obs[i:i + 1], self.reward[i:i + 1], self.info[i:i + 1], self.clipped[i:i + 1])
@@ -306,7 +315,7 @@ class DrillStringVectorEnv(VectorEnv):
         restart = np.flatnonzero(self._autoreset) if mode == AutoresetMode.NEXT_STEP else np.zeros(0, np.int64)
         if restart.size:
             a[restart] = 0.0  # ignored (reset below), as SyncVectorEnv never passes it on
-        b.step(a)
+        b.step_checked(a)
         if restart.size:
             b.reset(restart, [None] * restart.size, [None] * restart.size)
             b.reward[restart] = 0.0
@@ -353,25 +362,26 @@ class DrillStringVectorEnv(VectorEnv):
 
     def _infos(self, have: NDArray[np.bool_], ended: NDArray[np.bool_] | None = None) -> dict[str, Any]:
         # one copy of the info block; every key is a row of it (0 outside ``have``), and
-        # all the per-step keys share one (fresh) mask array
+        # all the per-step keys share one (fresh) mask array; the keys are made once (_STEP_KEYS)
         b = self._b
         cols = b.info.T.copy()
-        cols[:, ~have] = 0.0
+        clipped = b.clipped.astype(np.int64)
+        if not have.all():
+            cols[:, ~have] = 0.0
+            clipped[~have] = 0
         have = have.copy()
-        infos: dict[str, Any] = {}
-        for c, k in enumerate(INFO_KEYS):
-            infos[k] = cols[c]
-            infos["_" + k] = have
-        infos["action_clipped"] = np.where(have, b.clipped, 0).astype(np.int64)
-        infos["_action_clipped"] = have
+        values: list[Any] = [have] * len(_STEP_KEYS)
+        values[0:-2:2] = cols
+        values[-2] = clipped
+        infos: dict[str, Any] = dict(zip(_STEP_KEYS, values))
         if ended is not None and ended.any():
             ep = {k: np.zeros(self.num_envs) for k in EPISODE_KEYS}
             for i in np.flatnonzero(ended).tolist():
                 for k, v in b.episode(i).items():
                     ep[k][i] = v
-            for k in EPISODE_KEYS:
-                infos["episode_" + k] = ep[k]
-                infos["_episode_" + k] = ended.copy()
+            for k, key, mask in _EPISODE_INFO_KEYS:
+                infos[key] = ep[k]
+                infos[mask] = ended.copy()
         return infos
 
     def close_extras(self, **kwargs: Any) -> None:

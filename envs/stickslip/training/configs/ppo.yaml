@@ -36,6 +36,10 @@ stickslip/Randomised-v0:
   <<: *ppo
   n_timesteps: !!float 1e6
   gamma: 0.99
+stickslip/Randomised-v1:
+  <<: *ppo
+  n_timesteps: !!float 1e6
+  gamma: 0.99
 stickslip/DragBit-v0:
   <<: *ppo
   n_timesteps: !!float 1e6

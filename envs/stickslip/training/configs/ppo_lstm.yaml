@@ -37,6 +37,10 @@ stickslip/Randomised-v0:
   <<: *ppo_lstm
   n_timesteps: !!float 1e6
   gamma: 0.99
+stickslip/Randomised-v1:
+  <<: *ppo_lstm
+  n_timesteps: !!float 1e6
+  gamma: 0.99
 stickslip/DragBit-v0:
   <<: *ppo_lstm
   n_timesteps: !!float 1e6
