@@ -37,3 +37,6 @@ stickslip/Randomised-v1:
   <<: *sac
   n_timesteps: !!float 6e4
   gamma: 0.99
+stickslip/DragBit-v0:
+  <<: *sac
+  n_timesteps: !!float 6e4
