@@ -370,7 +370,8 @@ mod tests {
             let (y0, u0) = (lane(l.axial.q()), lane(l.axial.v()));
             let top_load = b.axial.wob[0];
             let mut acc = Acc::<1>::new();
-            b.fe_step_rgd(&m, &mut acc, mode, &z);
+            let gain = b.cmd.gain;
+            b.fe_step_rgd(&m, &mut acc, mode, &gain, &z);
             let l = b.rgd.as_ref().unwrap();
             let (q1, v1) = (lane(b.string.state.q()), lane(b.string.state.v()));
             let (y1, u1) = (lane(l.axial.q()), lane(l.axial.v()));
