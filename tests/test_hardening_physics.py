@@ -156,7 +156,7 @@ def test_each_drive_yields_to_a_rise_of_the_top_torque_with_the_right_sign():
         assert speeds[mode][-1] < stiff[-1] - 1.0, (mode, speeds[mode][-1], stiff[-1])
 
 
-REWARD_TERMS = ("reward_rop", "reward_oscillation", "reward_stick", "reward_action_change")
+REWARD_TERMS = ("reward_rop", "reward_oscillation", "reward_stick", "reward_action_change", "reward_severity")
 
 
 def test_reward_recomputed_term_by_term_from_info():

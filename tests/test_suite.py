@@ -166,7 +166,7 @@ def test_baseline_tuning_is_deterministic_and_follows_the_drillers_rule():
     a = E.tune("torque_feedback", cfg, seeds, 0.25)
     b = E.tune("torque_feedback", cfg, seeds, 0.25)
     assert a == b
-    assert len(a["candidates"]) == 9 * 4
+    assert len(a["candidates"]) == 9 * len(E.DRIVE_GAIN_GRIDS["torque_feedback"]["feedback_gain"])
     ok = [c for c in a["candidates"] if c["severity_index"] <= 0.1 and c["stick_fraction"] == 0.0]
     if a["met_rule"]:
         assert a["label"] == max(ok, key=lambda c: c["mean_rop_m_s"])["label"] or any(

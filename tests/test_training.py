@@ -48,6 +48,15 @@ def test_short_training_saves_reloads_and_evaluates(tmp_path, algo):
     assert run["algo"] == algo and run["num_timesteps"] >= run["timesteps"] > 0
     assert {"torch", "stable_baselines3", "gymnasium", "stickslip"} <= set(run["versions"])
     assert (out / "config.yaml").is_file() and any((out / "tb").iterdir())
+    # the final model against the best validation checkpoint, on the same validation episodes (issue 14)
+    v = run["validation"]
+    log = np.load(out / "eval" / "evaluations.npz")
+    assert v["evaluations"] == len(log["timesteps"]) >= 1
+    assert v["best_mean_reward"] == pytest.approx(float(log["results"].mean(axis=1).max()), rel=1e-12)
+    assert v["best_at_timestep"] in log["timesteps"].tolist()
+    assert v["final_worse_than_best"] == (v["final_mean_reward"] < v["best_mean_reward"])
+    summary = tr.collapse_summary([out / "run.json"])
+    assert summary["recorded"] == 1 and summary["final_worse_than_best"] == int(v["final_worse_than_best"])
     name, model = ev.load_agent(final)
     assert name == algo
     res = E.evaluate([C.Controller(algo, model)], FAST, n_episodes=4)[0]

@@ -129,6 +129,12 @@ class RewardWeights:
     """Weight of the share of the interval with the bit stuck."""
     action_change: float = _RW['action_change']
     """Weight of |a − a_prev|²."""
+    severity: float = _RW['severity']
+    """Weight of the steady-severity term: the severity index (max − min)/(2·mean) of the bit
+    speed over the last ``severity_window_s`` (the simulator's bit speed: the reward is a
+    training signal, not an observation), capped (0: not computed, today's reward bit for bit)."""
+    severity_window_s: float = _RW['severity_window_s']
+    """The window of the steady-severity term, s (about a stick-slip period or longer)."""
 
 
 @dataclass(frozen=True)
@@ -174,7 +180,7 @@ class EnvConfig:
     downhole_period_s: float = _ENV['downhole_period_s']
     """The downhole channel is the mean bit speed over each period, available after the delay."""
     reward: RewardWeights = field(default_factory=RewardWeights)
-    """The weights of the reward's four terms."""
+    """The weights of the reward's five terms (and the severity term's window)."""
     warmup_s: float = _ENV['warmup_s']
     """Warm-up from rest at the reset setting under the stiff PI drive, s."""
     metrics_start_s: float = _ENV['metrics_start_s']
@@ -299,7 +305,7 @@ _PAIRS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(EnvConfig) if
 #: (number of clipped action entries): surface_speed_rad_s, surface_torque_nm, motor_torque_nm,
 #: bit_speed_rad_s (interval mean), bit_speed_min_rad_s, bit_speed_max_rad_s, bit_torque_nm,
 #: stuck_fraction, wob_n, rop_m_s, mse_pa, surface_torque_max_nm, and the reward's terms
-#: reward_rop, reward_oscillation, reward_stick, reward_action_change (weighted, signed, summing
+#: reward_rop, reward_oscillation, reward_stick, reward_action_change, reward_severity (weighted, signed, summing
 #: to the reward).
 INFO_KEYS: tuple[str, ...] = tuple(_native.INFO_KEYS)
 #: Column of each info key in the engine's info buffers.
@@ -319,7 +325,7 @@ RewardFn = Callable[[dict[str, Any]], float]
 
 #: Reward functions by name (as gym-electric-motor names its reward functions), so that a run can
 #: name, record and rebuild its reward in plain data (``reward_fn="default"``). ``"default"`` is
-#: the weighted sum of the four terms, computed in Rust (None: nothing runs in Python).
+#: the weighted sum of the five terms, computed in Rust (None: nothing runs in Python).
 REWARD_FNS: dict[str, RewardFn | None] = {"default": None}
 
 
@@ -582,7 +588,7 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | 9 | downhole bit speed: mean over ``downhole_period_s``, ``downhole_delay_s`` old | ``speed_max_rad_s`` |
 
     ## Rewards
-    The sum of four terms, each in ``info`` every step (weights :class:`RewardWeights`):
+    The sum of five terms, each in ``info`` every step (weights :class:`RewardWeights`):
 
     | info key | term |
     |---|---|
@@ -590,9 +596,10 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     | ``reward_oscillation`` | ``−oscillation·mean|Ω_bit − Ω_surface|/speed_max_rad_s`` (mean over the interval's FE steps) |
     | ``reward_stick`` | ``−stick·(share of the FE steps with the bit stuck)`` |
     | ``reward_action_change`` | ``−action_change·|a − a_prev|²`` |
+    | ``reward_severity`` | ``−severity·min(SSI, 2)``, SSI = (max − min)/(2·mean) of the bit speed over the last ``severity_window_s`` (default weight 0: off) |
 
     A reward of one's own: ``reward_fn(info) -> float`` (see Arguments) replaces the sum;
-    it sees the step's SI metrics and the four terms. Without it nothing is computed in
+    it sees the step's SI metrics and the five terms. Without it nothing is computed in
     Python (the default reward comes from Rust).
 
     ## Starting State

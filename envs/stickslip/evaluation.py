@@ -157,7 +157,8 @@ def evaluate(
     episodes of a controller at once in the native vector env. Each result holds the
     steady-state metrics (``episode_*`` of the env, from ``metrics_start_s`` on) and the
     whole-episode metrics (:func:`whole_episode_metrics`), and the per-step traces of
-    its first and hardest episodes (of all episodes with ``keep_traces``). A policy with
+    its first and hardest episodes (of all episodes with ``keep_traces``), and the
+    ``episode_return`` (the configuration's reward summed over the episode). A policy with
     a ``reset(n_envs)`` method is reset at the start."""
     if seeds is None:
         if isinstance(n_episodes, bool) or not isinstance(n_episodes, (int, np.integer)) or n_episodes < 1:
@@ -185,9 +186,11 @@ def evaluate(
         if hasattr(c.policy, "reset"):
             c.policy.reset(len(seeds))
         tr = {k: np.zeros((len(seeds), steps)) for k in TRACE_KEYS}
+        ret = np.zeros(len(seeds))
         for t in range(steps):
             act, _ = c.policy.predict(obs, deterministic=True)
             b.step(act)  # shape (episodes, 2), checked by the env
+            ret += b.reward
             obs = b.obs.copy()
             for k, j in col.items():
                 tr[k][:, t] = b.info[:, j]
@@ -198,6 +201,7 @@ def evaluate(
         eps = [b.episode(i) for i in range(len(seeds))]
         ep = {k: np.array([e[k] for e in eps]) for k in EPISODE_KEYS}
         ep.update(whole_episode_metrics(tr, cfg.control_interval_s))
+        ep["episode_return"] = ret  # the configuration's reward (its RewardWeights), summed over the episode
         hardest = int(np.argmax(np.nan_to_num(ep["severity_index"], posinf=1e300)))
         t_s = np.arange(1, steps + 1, dtype=np.float64) * cfg.control_interval_s
         trace = {k: v[0].copy() for k, v in tr.items()} | {"t_s": t_s}
@@ -507,10 +511,26 @@ SETPOINT_FAMILIES: tuple[str, ...] = tuple(f for f in FAMILIES if f == "fixed" o
 #: its values. Each field is a gain of that mode in ``stickslip._native.DRIVE_MODE_TABLE`` and each
 #: value lies in the gain's range there (``tests/test_controllers.py`` checks both).
 DRIVE_GAIN_GRIDS: dict[str, dict[str, tuple[float, ...]]] = {
-    "soft_speed": {"soft_kp_impedances": (0.25, 0.5, 1.0, 2.0)},
-    "z_torque": {"ztorque_kappa": (0.1, 0.25, 0.5, 1.0)},
-    "torque_feedback": {"feedback_gain": (0.1, 0.25, 0.5, 1.0)},
+    # each grid reaches one step past the gains that won held-out or in tuning (issue 14: SoftSpeed's
+    # K_p = 2 ζ, Z-Torque's κ = 0.1 and torque feedback's k = 1 were chosen at the edges of the old
+    # grids), so that a winner lies inside its grid; :func:`grid_edges` reports a choice at an edge
+    "soft_speed": {"soft_kp_impedances": (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)},
+    "z_torque": {"ztorque_kappa": (0.025, 0.05, 0.1, 0.25, 0.5, 1.0)},
+    "torque_feedback": {"feedback_gain": (0.1, 0.25, 0.5, 1.0, 2.0)},
 }
+
+
+def grid_edges(choice: dict[str, Any]) -> dict[str, float]:
+    """The gains of a tuned drive family's choice (a :func:`tune` result) that lie at an end of
+    their :data:`DRIVE_GAIN_GRIDS` grid: ``{field: value}`` (empty when every gain is inside its grid,
+    or the family has no gain grid). A gain at an edge may mean the best one is outside the grid."""
+    grid = DRIVE_GAIN_GRIDS.get(choice.get("family", ""), {})
+    out = {}
+    for f, values in grid.items():
+        v = choice.get("params", {}).get(f)
+        if v is not None and float(v) in (min(values), max(values)):
+            out[f] = float(v)
+    return out
 
 
 def _drive_grid(family: str, stick_slip_hz: float | None) -> list[dict[str, float]]:
@@ -530,8 +550,8 @@ def candidates(family: str, config: EnvConfig, stick_slip_hz: float | None = Non
     * the others: set-points {60, 80, 100} % of the speed range's top × {50, 75, 100} % of
       the WOB range (the productive corner where the drilling is), and
     * the drive families their gain's values of :data:`DRIVE_GAIN_GRIDS`: ``soft_speed``
-      K_p ∈ {0.25, 0.5, 1, 2} ζ, tuned at the measured stick-slip frequency; ``z_torque``
-      κ ∈ {0.1, 0.25, 0.5, 1}; ``torque_feedback`` k ∈ {0.1, 0.25, 0.5, 1};
+      K_p ∈ {0.25 … 8} ζ, tuned at the measured stick-slip frequency; ``z_torque``
+      κ ∈ {0.025 … 1}; ``torque_feedback`` k ∈ {0.1 … 2};
     * ``startup``: WOB ramps of 10, 30 or 60 s after 10 s at the lowest WOB;
     * ``driller``: the rule's detection threshold 0.1 or 0.2.
     """
@@ -589,19 +609,56 @@ def run_candidates(cands: Sequence[Candidate], config: EnvConfig, seeds: Sequenc
     return [results[i] for i in range(len(cands))]
 
 
+#: The driller's rule counts two ROPs as equal when they differ by less than this, m/h…
+ROP_TOLERANCE_M_H = 0.1
+#: …(the same in m/s)…
+ROP_TOLERANCE_M_S = ROP_TOLERANCE_M_H / 3600.0
+#: …or by less than this share of the larger (1 %): what a set-point sustains. ROP here is depth of cut ×
+#: bit revolutions, so a drive held at its set-point sustains that set-point's ROP; a drive that runs
+#: above its set-point while an oscillation decays (issue 14: torque feedback with k = 1 on Paper, 2 %
+#: above it) has a ROP lead that is a transient, not drilling, and within this tolerance it wins nothing.
+ROP_TOLERANCE_REL = 0.01
+
+
+def rop_tolerance_m_s(rop_m_s: float) -> float:
+    """The tolerance within which the driller's rule counts a ROP as equal to ``rop_m_s``, m/s:
+    the larger of :data:`ROP_TOLERANCE_M_S` and :data:`ROP_TOLERANCE_REL` × ``rop_m_s``."""
+    return max(ROP_TOLERANCE_M_S, ROP_TOLERANCE_REL * abs(float(rop_m_s)))
+
+
+def rop_tiers(rops: Sequence[float]) -> list[int]:
+    """Group ROPs into tiers of equal ROP within the rule's tolerance (:func:`rop_tolerance_m_s`):
+    tier 0 holds the highest ROP and every ROP within the tolerance of it, tier 1 the highest of the
+    rest and those within its tolerance, and so on. Returns each ROP's tier (deterministic; NaN last)."""
+    v = [float(x) if np.isfinite(x) else -np.inf for x in rops]
+    tier = [-1] * len(v)
+    t = 0
+    for i in sorted(range(len(v)), key=lambda j: (-v[j], j)):
+        if tier[i] >= 0:
+            continue
+        lead = v[i]
+        for j in range(len(v)):
+            if tier[j] < 0 and (lead - v[j] <= rop_tolerance_m_s(lead) or v[j] == lead):
+                tier[j] = t
+        t += 1
+    return tier
+
+
 def drillers_choice(cands: Sequence[Candidate], results: Sequence[EpisodeResults]) -> tuple[int, bool]:
     """The driller's selection rule: the highest mean ROP among the candidates whose
     steady-state severity index (IQM over the episodes) is at most 0.1 and whose bit
-    never sticks in steady state (stick fraction 0 in every episode). Returns the index
-    and whether any candidate met the rule; if none did, the lowest severity among the
-    candidates that drill (mean ROP ≥ 1 m/h) wins."""
+    never sticks in steady state (stick fraction 0 in every episode), ROPs within the rule's
+    tolerance (:func:`rop_tolerance_m_s`: what a set-point sustains) counting as equal, and
+    among equal ROPs the lowest severity. Returns the index and whether any candidate met the
+    rule; if none did, the lowest severity among the candidates that drill (mean ROP ≥ 1 m/h) wins."""
     ok = []
     for i, r in enumerate(results):
         ssi = iqm_of(r.metrics["severity_index"])
         if ssi <= SUPPRESS_THRESHOLD and np.all(r.metrics["stick_fraction"] == 0.0):
-            ok.append((float(np.mean(r.metrics["mean_rop_m_s"])), -ssi, -i, i))
+            ok.append((i, float(np.mean(r.metrics["mean_rop_m_s"])), ssi))
     if ok:
-        return max(ok)[3], True
+        tiers = rop_tiers([rop for _, rop, _ in ok])
+        return min((tiers[j], ssi, -rop, i) for j, (i, rop, ssi) in enumerate(ok))[3], True
     # none met it: the lowest severity among the candidates that drill (ROP >= 1 m/h), if any do
     drilling = [i for i, r in enumerate(results) if float(np.mean(r.metrics["mean_rop_m_s"])) >= 1.0 / 3600.0]
     pool = drilling or list(range(len(results)))
@@ -635,3 +692,49 @@ def tuned_controller(choice: dict[str, Any], config: EnvConfig, name: str | None
     c = Candidate(choice["family"], choice["speed_rad_s"], choice["wob_n"], dict(choice["params"]))
     ctrl = _controller([c], config, 1, name or c.label)
     return Controller(ctrl.name, ctrl.policy.parts[0][0], ctrl.drive_mode, drive=ctrl.drive)
+
+
+#: A controller has settled once its windowed severity (over :data:`SUPPRESS_WINDOW_S`) stays within
+#: this much of its final level (absolute)…
+SETTLE_SEVERITY_ABS = 0.02
+#: …or this share of it, whichever is larger, and its ROP over the same window within the driller's
+#: rule's tolerance (:func:`rop_tolerance_m_s`) of its final level.
+SETTLE_SEVERITY_REL = 0.25
+
+
+def settle_times(controllers: Sequence[Controller], config: EnvConfig, seeds: Sequence[int],
+                 final_s: float | None = None) -> list[NDArray[np.float64]]:
+    """How long each controller takes to settle, per episode, s from the episode's start: the end
+    of the first :data:`SUPPRESS_WINDOW_S` window after which every window's severity index stays
+    within ``max(SETTLE_SEVERITY_ABS, SETTLE_SEVERITY_REL × final)`` of its final level and the
+    window's mean ROP within :func:`rop_tolerance_m_s` of its final level (the final levels: the
+    medians over the episode's last ``final_s``, default its last third). ``inf`` where it never
+    settles before the final part. Run on long episodes (``config.episode_s`` several times the
+    settle times), so that the final part is steady."""
+    from . import metrics
+
+    steps = config.max_episode_steps
+    iv = config.control_interval_s
+    window = max(1, min(steps, round(SUPPRESS_WINDOW_S / iv)))
+    tail = max(1, round((final_s if final_s is not None else config.episode_s / 3.0) / iv))
+    out = []
+    for r in evaluate(controllers, config, seeds=seeds, keep_traces=True):
+        tr = r.traces
+        times = np.full(len(seeds), np.inf)
+        for i in range(len(seeds)):
+            w = metrics.windowed_severity(tr["bit_speed_min_rad_s"][i], tr["bit_speed_max_rad_s"][i],
+                                          tr["bit_speed_rad_s"][i], window)
+            from numpy.lib.stride_tricks import sliding_window_view
+
+            rop = sliding_window_view(tr["rop_m_s"][i], window).mean(axis=1)
+            n = w.size
+            k0 = max(0, n - tail)
+            w_end, rop_end = float(np.median(w[k0:])), float(np.median(rop[k0:]))
+            ok = (np.abs(w - w_end) <= max(SETTLE_SEVERITY_ABS, SETTLE_SEVERITY_REL * w_end)) & (
+                np.abs(rop - rop_end) <= rop_tolerance_m_s(rop_end))
+            bad = np.flatnonzero(~ok[:k0]) if k0 > 0 else np.array([], dtype=int)
+            first = 0 if bad.size == 0 else int(bad[-1]) + 1
+            if first < k0 or k0 == 0:
+                times[i] = (first + window) * iv  # the end of the first settled window
+        out.append(times)
+    return out

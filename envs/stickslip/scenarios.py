@@ -36,7 +36,7 @@ from typing import Any
 from .env import EnvConfig, make_config
 from .model import DrillString
 
-__all__ = ["Scenario", "SCENARIOS", "config", "scenario", "register"]
+__all__ = ["Scenario", "SCENARIOS", "config", "ranking_config", "scenario", "register"]
 
 
 @dataclass(frozen=True)
@@ -50,6 +50,20 @@ class Scenario:
     """One sentence: what makes it hard."""
     history: tuple[str, ...] = ("v0: first version.",)
     """The version history (a changed default is a new version)."""
+    ranking_episode_s: float | None = None
+    """The episode length of the suite's tuning and held-out evaluation, s (None: the env's
+    ``episode_s``). Longer than the env's where a drive needs longer to settle than the env's
+    steady part gives it: the ranking measures drilling, not a transient (``benchmarks/windows.py``
+    measures the settle times)."""
+    ranking_metrics_start_s: float | None = None
+    """Where the suite's steady metrics start, s into the episode (None: the env's ``metrics_start_s``)."""
+
+    def ranking_config(self, **overrides: Any) -> EnvConfig:
+        """The configuration the suite tunes and ranks on: the env's with the ranking windows
+        (:attr:`ranking_episode_s`, :attr:`ranking_metrics_start_s`) and then ``overrides``."""
+        win = {k: v for k, v in (("episode_s", self.ranking_episode_s),
+                                 ("metrics_start_s", self.ranking_metrics_start_s)) if v is not None}
+        return make_config(self.config, **{**win, **overrides})
 
     @property
     def id(self) -> str:
@@ -116,6 +130,11 @@ def scenario(name: str) -> Scenario:
         if name in (s.name, s.id):
             return s
     raise ValueError(f"unknown scenario {name!r}: must be one of {[s.name for s in SCENARIOS.values()]}")
+
+
+def ranking_config(name: str, **overrides: Any) -> EnvConfig:
+    """The configuration the suite tunes and ranks scenario ``name`` on (:meth:`Scenario.ranking_config`)."""
+    return scenario(name).ranking_config(**overrides)
 
 
 def config(name: str, **overrides: Any) -> EnvConfig:

@@ -202,7 +202,7 @@ fields!(TopDrive {
     feedback_lowpass_s,
 });
 fields!(RateOfPenetration { bit_diameter_m, depth_of_cut_ref_m, wob_ref_n, wob_threshold_n });
-fields!(RewardWeights { rop, oscillation, stick, action_change });
+fields!(RewardWeights { rop, oscillation, stick, action_change, severity, severity_window_s });
 fields!(EnvConfig {
     string,
     bit,

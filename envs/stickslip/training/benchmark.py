@@ -2,7 +2,9 @@
 
     python -m stickslip.training.benchmark [--suite all|NAME[,NAME...]] [--seeds 5] [--algos ppo,sac]
         [--ppo-steps N] [--sac-steps N] [--episodes 100] [--validation 16] [--workers 2]
-        [--address ADDR | --serial] [--out out/benchmark] [--models DIR]
+        [--address ADDR | --serial] [--out out/benchmark] [--models DIR] [--families F,...]
+        [--config-overrides JSON] [--keep-stale-cache]
+    python -m stickslip.training.benchmark --verify DIR [--verify-episodes 10] [--models models]
 
 For each scenario of :mod:`stickslip.scenarios` (``--suite``):
 
@@ -44,6 +46,19 @@ cached there (tuning, runs, evaluations): this process checks the cache before
 submitting anything, so a second call resumes where the first stopped. One progress
 bar counts the tasks and names the last one finished.
 
+**Reproducible.** Each cached document and run records the fingerprint of the sources that made it
+(:func:`stickslip.training.reproduce.fingerprint`); work cached by other sources is redone
+(``--keep-stale-cache`` keeps it), so that one leaderboard comes from one code. ``leaderboard.json``
+records the commit, the versions, the fingerprints, the command and the machine
+(:func:`~stickslip.training.reproduce.provenance`). ``--verify DIR`` reruns a sample of a saved
+suite (the best tuned baseline per scenario, and one run per agent if ``--models`` holds them) on
+``--verify-episodes`` episodes and checks every per-episode value bit for bit; it exits with 1
+naming the rows that differ.
+
+**Windows.** Tuning and evaluation run on each scenario's ranking configuration
+(:func:`stickslip.scenarios.ranking_config`: its episode length and the start of its steady
+metrics, long enough for every drive to settle), ``--config-overrides`` over it.
+
 ROP in this model depends only on the mean speed and WOB, so controllers are ranked by
 severity, then stick time, then MSE; ROP is reported.
 """
@@ -81,11 +96,13 @@ EVAL_CPUS = 2
 MODEL_FILES = ("best_model.zip", "model.zip")
 
 
-def _finished(run_dir: Path) -> bool:
+def _finished(run_dir: Path, fingerprint: dict[str, Any] | None = None) -> bool:
+    """Whether the run in ``run_dir`` finished (and, given ``fingerprint``, was trained by those sources)."""
     try:
-        return "finished" in json.loads((run_dir / "run.json").read_text())
+        doc = json.loads((run_dir / "run.json").read_text())
     except (OSError, ValueError):
         return False
+    return "finished" in doc and (fingerprint is None or doc.get("fingerprint") == fingerprint)
 
 
 def _cached(path: Path) -> Any:
@@ -133,19 +150,21 @@ def _one_torch_thread() -> None:
 # -- the work units: functions of their arguments only (no file of --out); each returns a pair --
 
 
-def tune_task(name: str, n_val: int) -> tuple[dict[str, Any], list[str]]:
-    """Tune every baseline family of scenario ``name`` on ``n_val`` validation episodes:
-    (the tuning document, JSON-safe; its log lines)."""
+def tune_task(name: str, n_val: int, overrides: dict[str, Any] | None = None,
+              families: list[str] | None = None) -> tuple[dict[str, Any], list[str]]:
+    """Tune every baseline family (or ``families``) of scenario ``name`` on ``n_val`` validation
+    episodes, on the scenario's ranking configuration (:func:`stickslip.scenarios.ranking_config`,
+    with ``overrides``): (the tuning document, JSON-safe, with that configuration; its log lines)."""
     from stickslip import evaluation as E
     from stickslip import scenarios
 
     _one_torch_thread()
-    cfg = scenarios.config(name)
+    cfg = scenarios.ranking_config(name, **(overrides or {}))
     t0 = time.perf_counter()
     f_ss = E.stick_slip_frequency_hz(cfg)
-    doc: dict[str, Any] = {"scenario": name, "stick_slip_frequency_hz": f_ss, "families": {}}
+    doc: dict[str, Any] = {"scenario": name, "stick_slip_frequency_hz": f_ss, "config": cfg.to_dict(), "families": {}}
     logs = []
-    for fam in E.FAMILIES:
+    for fam in families or E.FAMILIES:
         doc["families"][fam] = E.tune(fam, cfg, E.validation_seeds(n_val), f_ss)
         logs.append(f"{name}: tuned {fam}: {doc['families'][fam]['label']} (met the rule: {doc['families'][fam]['met_rule']})")
     doc["seconds"] = time.perf_counter() - t0
@@ -167,7 +186,9 @@ def train_task(algo: str, name: str, seed: int, steps: int | None, config_yaml: 
         train(algo, cfg, run, seed=seed, timesteps=steps, progress_bar=False, env_id=scenarios.scenario(name).id,
               torch_threads=1)
         doc = json.loads((run / "run.json").read_text())
-        doc.update(config_file=config_file, command=command)
+        from stickslip.training.reproduce import fingerprint
+
+        doc.update(config_file=config_file, command=command, fingerprint=fingerprint())
         (run / "run.json").write_text(json.dumps(doc, indent=1, default=str))
         files = {p.relative_to(run).as_posix(): p.read_bytes() for p in sorted(run.rglob("*")) if p.is_file()}
     model = next(files[f] for f in MODEL_FILES if f in files)
@@ -198,12 +219,14 @@ def evaluate_task(name: str, tuning: dict[str, Any], n_ep: int, runs: list[tuple
     from stickslip import controllers as ctl
     from stickslip import evaluation as E
     from stickslip import scenarios
+    from stickslip.env import make_config
     from stickslip.training.evaluate import load_agent
 
     if len(models) != len(runs):
         raise ValueError(f"{len(models)} model files for {len(runs)} runs: give one per run (None if it has none)")
     _one_torch_thread()
-    cfg = scenarios.config(name)
+    # the configuration the tuning ran on (older tunings: the scenario's ranking configuration)
+    cfg = make_config(tuning["config"]) if "config" in tuning else scenarios.ranking_config(name)
     gcfg = dataclasses.replace(cfg, observation=scenarios.config(GENERALIST).observation)
     results: list[E.EpisodeResults] = []
     logs = []
@@ -230,7 +253,7 @@ def evaluate_task(name: str, tuning: dict[str, Any], n_ep: int, runs: list[tuple
                           cfg.speed_max_rad_s))
         w = float(np.clip(np.mean([r.metrics["wob_n"].mean() for r in ppo]), cfg.wob_min_n, cfg.wob_max_n))
         at = []
-        for fam in E.SETPOINT_FAMILIES:
+        for fam in (f for f in E.SETPOINT_FAMILIES if f in tuning["families"]):
             ch = dict(tuning["families"][fam], speed_rad_s=s, wob_n=w)
             at.append(E.tuned_controller(ch, cfg, f"{fam} at PPO's set-point ({s:.1f} rad/s, {w / 1e3:.0f} kN)"))
         results += E.evaluate(at, cfg, n_ep)
@@ -238,6 +261,7 @@ def evaluate_task(name: str, tuning: dict[str, Any], n_ep: int, runs: list[tuple
         "scenario": name,
         "id": scenarios.scenario(name).id,
         "episodes": n_ep,
+        "config": cfg.to_dict(),
         "seconds": time.perf_counter() - t0,
         "controllers": [
             {"name": r.name, "run": r.run, "drive_mode": r.drive_mode, "seeds": r.seeds,
@@ -341,8 +365,36 @@ def _main(argv: list[str] | None) -> int:
                       help="run the tasks on this running Ray cluster (ray.init(address=...), e.g. 'auto')")
     mode.add_argument("--serial", action="store_true", help="run the tasks one after the other in this process, no Ray")
     ap.add_argument("--out", type=Path, default=Path("out/benchmark"))
-    ap.add_argument("--models", type=Path, default=None, help="also copy each run's best_model.zip and run.json here")
+    ap.add_argument("--models", type=Path, default=None, help="also copy each run's best_model.zip and run.json here "
+                    "(with --verify: where the agents' models are)")
+    ap.add_argument("--families", default=None,
+                    help="tune only these baseline families, comma-separated (default: every family; for small runs)")
+    ap.add_argument("--config-overrides", default=None,
+                    help="JSON object of EnvConfig fields applied over every scenario's ranking configuration "
+                         "(e.g. '{\"episode_s\": 6}' for a tiny suite); recorded in the results")
+    ap.add_argument("--keep-stale-cache", action="store_true",
+                    help="reuse cached work of other sources (another fingerprint); by default it is redone")
+    ap.add_argument("--verify", type=Path, default=None, metavar="DIR",
+                    help="rerun a sample of the saved suite in DIR (--out, or docs/benchmark/suite) and check it bit "
+                         "for bit against the saved per-episode values; exit 1 naming the rows that differ")
+    ap.add_argument("--verify-episodes", type=int, default=10, help="episodes per row with --verify (default 10)")
     a = ap.parse_args(argv)
+    from stickslip.training import reproduce
+
+    if a.verify is not None:
+        if a.verify_episodes < 1:
+            ap.error("--verify-episodes must be at least 1")
+        try:
+            return reproduce.verify_main(a.verify, a.verify_episodes, a.models)
+        except (FileNotFoundError, ValueError) as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+    try:
+        overrides = json.loads(a.config_overrides) if a.config_overrides else {}
+    except json.JSONDecodeError as e:
+        ap.error(f"--config-overrides: {e}")
+    if not isinstance(overrides, dict):
+        ap.error("--config-overrides must be a JSON object of EnvConfig fields")
     # for each run.json: the job and its arguments, paths relative to the repository
     command = portable_command(["", *(list(argv) if argv is not None else sys.argv[1:])], "stickslip.training.benchmark")
     from stickslip import scenarios
@@ -353,6 +405,18 @@ def _main(argv: list[str] | None) -> int:
     for x in algos:
         if x not in ALGOS:
             ap.error(f"--algos: {x!r} is not one of {ALGOS}")
+    from stickslip.evaluation import FAMILIES
+
+    families = None if a.families is None else [x for x in a.families.split(",") if x]
+    for x in families or []:
+        if x not in FAMILIES:
+            ap.error(f"--families: {x!r} is not one of {FAMILIES}")
+    try:
+        for n in names:
+            scenarios.ranking_config(n, **overrides)
+    except (TypeError, ValueError) as e:
+        ap.error(f"--config-overrides: {e}")
+    fp = reproduce.fingerprint()
     if a.seeds < 1 or a.episodes < 1 or a.validation < 1 or a.workers < 1:
         ap.error("--seeds, --episodes, --validation and --workers must be at least 1")
     serial = a.serial or (a.workers == 1 and a.address is None)
@@ -379,7 +443,8 @@ def _main(argv: list[str] | None) -> int:
     train_names = list(dict.fromkeys(names + ([GENERALIST] if "ppo" in algos and GENERALIST not in names else [])))
     jobs = [(algo, n, s) for n in train_names for algo in algos for s in range(a.seeds)
             if not (n == GENERALIST and n not in names and algo != "ppo")]
-    todo = [(algo, n, s) for algo, n, s in jobs if not _finished(a.out / "runs" / n / f"{algo}_s{s}")]
+    todo = [(algo, n, s) for algo, n, s in jobs
+            if not _finished(a.out / "runs" / n / f"{algo}_s{s}", None if a.keep_stale_cache else fp)]
     tunings: dict[str, dict[str, Any]] = {}
     evals: dict[str, dict[str, Any]] = {}
     tasks: list[Task] = []
@@ -398,6 +463,7 @@ def _main(argv: list[str] | None) -> int:
             doc, logs = out
             for m in logs:
                 log(m)
+            doc["fingerprint"] = fp
             atomic_write_text(sub_dir(a.out / n) / "tuning.json", json.dumps(doc, indent=1))
             tunings[n] = doc
         return done
@@ -420,16 +486,24 @@ def _main(argv: list[str] | None) -> int:
             doc, logs = out
             for m in logs:
                 log(m)
+            doc["fingerprint"] = fp
             atomic_write_text(sub_dir(a.out / n) / "results.json", json.dumps(doc))
             evals[n] = doc
         return done
 
+    def fresh(doc: Any, what: str) -> Any:
+        """A cached document, or None when it was made by other sources (then its work is redone)."""
+        if doc is None or a.keep_stale_cache or doc.get("fingerprint") == fp:
+            return doc
+        log(f"{what}: cached by other sources (fingerprint differs): redoing it (--keep-stale-cache keeps it)")
+        return None
+
     for n in names:
-        doc = _cached(a.out / n / "tuning.json")
+        doc = fresh(_cached(a.out / n / "tuning.json"), f"tune {n}")
         if doc is not None:
             tunings[n] = doc
         else:
-            tasks.append(Task(f"tune {n}", me.tune_task, (n, a.validation), EVAL_CPUS, tuned(n)))
+            tasks.append(Task(f"tune {n}", me.tune_task, (n, a.validation, overrides, families), EVAL_CPUS, tuned(n)))
     steps = {"ppo": a.ppo_steps, "sac": a.sac_steps}
     for algo, n, s in todo:
         cfg_file = CONFIGS / f"{algo}.yaml"
@@ -437,7 +511,9 @@ def _main(argv: list[str] | None) -> int:
                           (algo, n, s, steps[algo], cfg_file.read_text(), portable(cfg_file), command),
                           TRAIN_CPUS, trained(algo, n, s)))
     for n in names:
-        doc = _cached(a.out / n / "results.json")
+        doc = fresh(_cached(a.out / n / "results.json"), f"evaluate {n}")
+        if doc is not None and n not in tunings:
+            doc = None  # its tuning is redone: so is its evaluation
         if doc is not None:
             evals[n] = doc
             continue
@@ -490,11 +566,12 @@ def _main(argv: list[str] | None) -> int:
                     continue
                 if (run / f).exists():
                     atomic_write_bytes(dst / f, (run / f).read_bytes())
-    import subprocess
-
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False,
-                            cwd=Path(__file__).parent).stdout.strip()
-    prov = {"measured_at": commit or "unknown", "command": " ".join(command)}
+    prov = reproduce.provenance(command)
+    prov["config_overrides"] = overrides
+    # the commits the agents' runs record (one, when the suite ran at one commit)
+    prov["run_commits"] = sorted({json.loads((a.out / "runs" / n / f"{algo}_s{s}" / "run.json").read_text())
+                                  .get("versions", {}).get("git_commit", "") for algo, n, s in jobs
+                                  if (a.out / "runs" / n / f"{algo}_s{s}" / "run.json").is_file()})
     paths = write_leaderboard({n: evals[n] for n in names}, {n: tunings[n] for n in names}, a.out, provenance=prov)
     log(f"leaderboard: {paths['markdown']}")
     print(paths["markdown"].read_text())

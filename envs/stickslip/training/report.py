@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from stickslip._files import atomic_write_text, out_dir, save_figure
+from stickslip.evaluation import ROP_TOLERANCE_M_H, ROP_TOLERANCE_REL, grid_edges
 
 #: Leaderboard columns: key, label, scale, unit.
 COLUMNS: tuple[tuple[str, str, float, str], ...] = (
@@ -62,23 +63,47 @@ def rows_of(doc: dict[str, Any]) -> list[dict[str, Any]]:
         row["meets_rule"] = bool(row["severity_index"][0] <= SUPPRESS_THRESHOLD and row["stick_fraction"][0] == 0.0)
         rows.append(row)
 
-    def rank(r: dict[str, Any]) -> tuple:
-        # the driller's rule first (highest ROP among those that meet it), then severity, stick time, MSE;
-        # a controller that does not drill (steady ROP below MIN_DRILLING_ROP) ranks last
+    for r in rows:
         if r["mean_rop_m_s"][0] < MIN_DRILLING_ROP_M_S:
-            return (2, r["severity_index"][0])
-        if r["meets_rule"]:  # ROP equal to 0.1 m/h counts as equal: then the lower severity ranks first
-            return (0, -round(r["mean_rop_m_s"][0] * 3600.0, 1), r["severity_index"][0])
-        return (1, r["severity_index"][0], r["stick_time_s"][0], r["mse_pa"][0])
-
-    rows.sort(key=rank)
+            # a controller that does not drill has no specific energy: its MSE (energy over a depth
+            # near 0) would read 4e16 MPa
+            r["mse_pa"] = [None, None, None]
+            r["mse_na"] = MSE_NA_REASON
+    rows.sort(key=_ranking_key(rows))
     for i, r in enumerate(rows):
         r["rank"] = i + 1
     return rows
 
 
-def fmt_cell(v: list[float], scale: float) -> str:
-    m, lo, hi = (x * scale for x in v)
+#: Why a row's MSE is ``null`` (``mse_na`` in leaderboard.json; "n/a" in the tables).
+MSE_NA_REASON = "not applicable: the steady ROP is below 1 m/h (the controller does not drill)"
+
+
+def _ranking_key(rows: list[dict[str, Any]]) -> Callable[[dict[str, Any]], tuple]:
+    """The leaderboard's order: the driller's rule first (the highest ROP among the rows that meet
+    it, ROPs within the rule's tolerance counting as equal and then the lower severity first:
+    :func:`stickslip.evaluation.rop_tiers`), then the others by severity, stick time and MSE; a
+    controller that does not drill (steady ROP below :data:`MIN_DRILLING_ROP_M_S`) ranks last."""
+    from stickslip.evaluation import rop_tiers
+
+    meets = [r for r in rows if r["meets_rule"] and r["mean_rop_m_s"][0] >= MIN_DRILLING_ROP_M_S]
+    tier = dict(zip((id(r) for r in meets), rop_tiers([r["mean_rop_m_s"][0] for r in meets])))
+
+    def key(r: dict[str, Any]) -> tuple:
+        if r["mean_rop_m_s"][0] < MIN_DRILLING_ROP_M_S:
+            return (2, r["severity_index"][0])
+        if id(r) in tier:
+            return (0, tier[id(r)], r["severity_index"][0], -r["mean_rop_m_s"][0])
+        mse = r["mse_pa"][0]
+        return (1, r["severity_index"][0], r["stick_time_s"][0], np.inf if mse is None else mse)
+
+    return key
+
+
+def fmt_cell(v: list[float | None], scale: float) -> str:
+    if v[0] is None:
+        return "n/a"  # not applicable (e.g. the MSE of a controller that does not drill)
+    m, lo, hi = (np.inf if x is None else x * scale for x in v)
     if not np.isfinite(m):
         return "never" if m == np.inf else "–"
     d = 3 if abs(m) < 1 else 2 if abs(m) < 10 else 1
@@ -109,8 +134,7 @@ def sentence(name: str, rows: list[dict[str, Any]]) -> str:
     s = (f"**{name}**: {best['controller']} wins among the tuned baselines (severity {fmt_cell(best['severity_index'], 1)}, "
          f"ROP {best['mean_rop_m_s'][0] * 3600:.1f} m/h{'' if best['meets_rule'] else ', not meeting the rule'})")
     if agents:
-        ag = min(agents, key=lambda r: (not r["meets_rule"], -round(r["mean_rop_m_s"][0] * 3600, 1) if r["meets_rule"]
-                                        else r["severity_index"][0], r["severity_index"][0]))
+        ag = agents[0]  # the rows are in the leaderboard's order
         if _disjoint(ag["severity_index"], best["severity_index"]):
             verdict = "lower" if ag["severity_index"][0] < best["severity_index"][0] else "higher"
             cmp = f"a {verdict} severity than it, with disjoint intervals"
@@ -434,6 +458,7 @@ def write_leaderboard(evals: dict[str, dict[str, Any]], tunings: dict[str, dict[
     stick-slip share, measured before) keeps its map plot and that share: the map is not run again
     (it would run today's code, not the code that measured the results)."""
     from stickslip import scenarios
+    from stickslip.env import make_config
     from stickslip.plotting import plot_stick_slip_maps
     from stickslip.vector import stick_slip_map
 
@@ -443,9 +468,12 @@ def write_leaderboard(evals: dict[str, dict[str, Any]], tunings: dict[str, dict[
           "Every controller on the same held-out episodes of each scenario. Values: interquartile mean [95 % "
           "bootstrap interval, percentile; for agents a two-level bootstrap: training runs resampled, then episodes "
           "within each drawn run]. *Steady* metrics cover each "
-          "episode from the scenario's `metrics_start_s` on; the others the whole episode. Ranking: the driller's "
-          "rule first (the highest ROP among controllers with a steady severity ≤ 0.1 and no sticking), then the "
-          "severity, the stick time and the MSE; a controller that does not drill (ROP below 1 m/h) ranks last. ROP here is depth of cut × bit revolutions, so it ranks "
+          "episode from the start of the scenario's ranking window on (tuning and evaluation run on its ranking "
+          "configuration, `stickslip.scenarios.ranking_config`); the others the whole episode. Ranking: the driller's "
+          "rule first (the highest ROP among controllers with a steady severity ≤ 0.1 and no sticking, ROPs within "
+          f"{ROP_TOLERANCE_M_H:g} m/h or {ROP_TOLERANCE_REL:.0%} counting as equal and then the lower severity first), "
+          "then the severity, the stick time and the MSE; a controller that does not drill (ROP below 1 m/h) ranks "
+          "last, and its MSE is n/a. ROP here is depth of cut × bit revolutions, so it ranks "
           "controllers only through their mean speed and WOB; it does not fall with vibration. Agents in bold.", ""]
     if provenance:
         md += [provenance_sentence(provenance), ""]
@@ -455,30 +483,34 @@ def write_leaderboard(evals: dict[str, dict[str, Any]], tunings: dict[str, dict[
         tun = tunings[name]
         sc = scenarios.scenario(name)
         pareto, hard, smap = out / f"{name}_pareto.png", out / f"{name}_hardest.png", out / f"{name}_map.png"
+        cfg = make_config(ev["config"]) if "config" in ev else scenarios.config(name)  # what it ran on
         _pareto(name, rows, tun, pareto)
         if all("hardest" in c for c in ev["controllers"]):
             _hardest(name, ev, rows, hard)
         if map_shares is not None and name in map_shares and smap.exists():
             share = float(map_shares[name])
         else:
-            m = stick_slip_map(scenarios.config(name), 7, 7)
+            m = stick_slip_map(cfg, 7, 7)
             plot_stick_slip_maps([m], smap)
             share = m.stick_slip_share
         sent = sentence(name, rows)
         sentences.append(sent)
         doc["scenarios"][name] = {
             "id": sc.id, "summary": sc.summary, "stick_slip_frequency_hz": tun["stick_slip_frequency_hz"],
-            "episodes": ev["episodes"], "rows": rows, "sentence": sent,
-            "tuned": {f: {k: v for k, v in ch.items() if k != "candidates"} for f, ch in tun["families"].items()},
+            "episodes": ev["episodes"], "episode_s": cfg.episode_s, "metrics_start_s": cfg.metrics_start_s,
+            "rows": rows, "sentence": sent,
+            "tuned": {f: {k: v for k, v in ch.items() if k != "candidates"} | {"grid_edges": grid_edges(ch)}
+                      for f, ch in tun["families"].items()},
             "fixed_map_stick_slip_share": share,
         }
         md += [f"## {sc.id}", "", sc.summary, "",
                f"Stick-slip frequency (measured, stiff drive): {tun['stick_slip_frequency_hz']:.3f} Hz; fixed settings "
                f"that stick-slip under the stiff drive: {share:.0%} of a 7×7 grid. "
-               f"{ev['episodes']} held-out episodes per controller.", "", table(rows), "", sent, "",
+               f"{ev['episodes']} held-out episodes per controller, each {cfg.episode_s:g} s with its steady metrics "
+               f"from {cfg.metrics_start_s:g} s on.", "", table(rows), "", sent, "",
                "Tuned on the validation episodes (the driller's rule):", ""]
         md += [f"* {f}: {ch['label']}{'' if ch['met_rule'] else ' — no candidate met the rule: the lowest severity'}"
-               for f, ch in tun["families"].items()]
+               + tuned_note(ch) for f, ch in tun["families"].items()]
         pics = f"![Pareto]({pareto.name})" + (f" ![hardest]({hard.name})" if hard.exists() else "")
         md += ["", pics, "", f"![map]({smap.name})", ""]
     agg = aggregates(evals)
@@ -493,6 +525,36 @@ def write_leaderboard(evals: dict[str, dict[str, Any]], tunings: dict[str, dict[
     atomic_write_text(paths["markdown"], "\n".join(md) + "\n")
     atomic_write_text(paths["json"], json.dumps(_safe(doc), indent=1))
     return paths
+
+
+def return_rank_correlation(doc: dict[str, Any]) -> dict[str, Any]:
+    """How well the episode return orders a scenario's controllers the way the leaderboard does:
+    Spearman's ρ and Kendall's τ (scipy, with their p-values) between each row's leaderboard rank
+    and the rank of its IQM ``episode_return`` (highest return first), over the rows of ``doc`` (an
+    evaluation document whose controllers' metrics hold ``episode_return``). 1: the return orders
+    them exactly as the leaderboard; 0: unrelated; −1: reversed."""
+    from scipy.stats import kendalltau, spearmanr
+
+    from stickslip.evaluation import iqm_of
+
+    rows = rows_of(doc)
+    by = {c["name"]: [] for c in doc["controllers"]}
+    for c in doc["controllers"]:
+        by[c["name"]] += [-np.inf if v is None else v for v in c["metrics"]["episode_return"]]
+    ret = [iqm_of(by[r["controller"]]) for r in rows]
+    rank = [r["rank"] for r in rows]
+    rho, p_rho = spearmanr(rank, [-x for x in ret])
+    tau, p_tau = kendalltau(rank, [-x for x in ret])
+    return {"controllers": [r["controller"] for r in rows], "rank": rank, "episode_return": ret,
+            "spearman_rho": float(rho), "spearman_p": float(p_rho), "kendall_tau": float(tau), "kendall_p": float(p_tau)}
+
+
+def tuned_note(choice: dict[str, Any]) -> str:
+    """What the leaderboard says after a tuned family's choice: the gains at an edge of their grid, if any."""
+    edges = grid_edges(choice)
+    if not edges:
+        return ""
+    return " — at the edge of its grid (" + ", ".join(f"{k} {v:g}" for k, v in edges.items()) + ")"
 
 
 def provenance_sentence(p: dict[str, Any]) -> str:

@@ -196,16 +196,16 @@ def train(
         "started": time.strftime("%Y-%m-%d %H:%M:%S"),
     }
     atomic_write_text(out / "config.yaml", yaml.safe_dump({env_id: hp}))
+    evalcb = EvalCallback(eval_env, n_eval_episodes=n_eval_episodes, eval_freq=max(eval_freq // n_envs, 1),
+                          best_model_save_path=str(out), log_path=str(out / "eval"), deterministic=True, verbose=0)
     callbacks = CallbackList([
-        CheckpointCallback(max(checkpoint_freq // n_envs, 1), str(out / "checkpoints"), name_prefix=algo),
-        EvalCallback(eval_env, n_eval_episodes=n_eval_episodes, eval_freq=max(eval_freq // n_envs, 1),
-                     best_model_save_path=str(out), log_path=str(out / "eval"), deterministic=True, verbose=0),
-    ])
+        CheckpointCallback(max(checkpoint_freq // n_envs, 1), str(out / "checkpoints"), name_prefix=algo), evalcb])
     final = out / "model.zip"
     t0 = time.perf_counter()
     try:
         atomic_write_text(out / "run.json", json.dumps(run, indent=1, default=str))
         model.learn(total_timesteps=total, callback=callbacks, progress_bar=progress_bar, tb_log_name=algo)
+        run["validation"] = final_against_best(model, evalcb, eval_env, n_eval_episodes)
     except KeyboardInterrupt:
         model.save(final)
         print(f"\ninterrupted: saved {final} after {model.num_timesteps} steps", file=sys.stderr)
@@ -219,6 +219,41 @@ def train(
     run["num_timesteps"] = int(model.num_timesteps)
     atomic_write_text(out / "run.json", json.dumps(run, indent=1, default=str))
     return final
+
+
+def final_against_best(model: Any, evalcb: Any, eval_env: Any, n_episodes: int) -> dict[str, Any]:
+    """The final model against the best validation checkpoint (``best_model.zip``, which the
+    evaluation and the suite use), on the same validation episodes: the best mean return and its
+    step, the final model's mean return (evaluated now), and whether the final one is worse
+    (``final_worse_than_best``; it "collapsed" when it is worse by more than the best's spread over
+    the validation episodes, ``final_collapsed``). Recorded in ``run.json`` as ``validation``."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    final_mean, _ = evaluate_policy(model, eval_env, n_eval_episodes=n_episodes, deterministic=True)
+    res = [np.asarray(r, dtype=float) for r in evalcb.evaluations_results]
+    steps = [int(t) for t in evalcb.evaluations_timesteps]
+    if not res:
+        return {"evaluations": 0, "final_mean_reward": float(final_mean)}
+    means = [float(r.mean()) for r in res]
+    b = int(np.argmax(means))
+    return {"evaluations": len(res), "best_mean_reward": means[b], "best_std_reward": float(res[b].std()),
+            "best_at_timestep": steps[b], "final_mean_reward": float(final_mean),
+            "final_worse_than_best": bool(final_mean < means[b]),
+            "final_collapsed": bool(final_mean < means[b] - float(res[b].std()))}
+
+
+def collapse_summary(run_files: list[Path]) -> dict[str, Any]:
+    """How often the final model is worse than the best validation checkpoint, over the ``run.json``
+    files given: the runs that record it (``validation``, written since issue 14), how many of them
+    end worse than their best and how many collapse (:func:`final_against_best`), and the runs
+    that do not record it."""
+    rec, missing = [], []
+    for f in run_files:
+        v = json.loads(Path(f).read_text()).get("validation")
+        (rec if v and "best_mean_reward" in v else missing).append((portable(f), v))
+    return {"recorded": len(rec), "final_worse_than_best": sum(v["final_worse_than_best"] for _, v in rec),
+            "final_collapsed": sum(v["final_collapsed"] for _, v in rec), "not_recorded": [f for f, _ in missing],
+            "runs": {f: v for f, v in rec}}
 
 
 def main(argv: list[str] | None = None) -> int:

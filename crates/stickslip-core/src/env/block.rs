@@ -6,7 +6,7 @@ use std::sync::atomic::AtomicBool;
 use crate::bitrock::{bit_law, cutting_torque, Friction};
 use crate::{cancelled, Error, Result, CANCEL_CHECK_STEPS, NEVER};
 
-use super::config::ResetSpec;
+use super::config::{ResetSpec, SEVERITY_REWARD_CAP};
 use super::drive::{DriveLanes, DriveMode};
 use super::lanes::{Axial, Commands, Downhole, Episode, FormationLanes, NoiseLanes, Sensors, StringLanes};
 use super::model::EnvModel;
@@ -209,6 +209,15 @@ impl<const L: usize> EnvBlock<L> {
             self.episode.add(m, k, &acc, o);
         }
         self.downhole.record(m, &out, &mut self.sensors);
+        if m.severity_window > 0 {
+            // the steady-severity term, over the window that ends with this interval (at weight 0 it
+            // is not computed, and the reward keeps its bits)
+            for k in 0..L {
+                let o = &mut out[k];
+                o.reward_severity = -w.severity * self.downhole.window_severity(k, m.severity_window, SEVERITY_REWARD_CAP);
+                o.reward += o.reward_severity;
+            }
+        }
         self.sensors.draw(m);
         out
     }

@@ -84,11 +84,22 @@ pub struct RewardWeights {
     pub oscillation: f64,
     pub stick: f64,
     pub action_change: f64,
+    /// Weight of the steady-severity term: the severity index (max − min)/(2·mean) of the bit
+    /// speed over the last `severity_window_s`, capped at [`SEVERITY_REWARD_CAP`] (0: the term is
+    /// not computed and the reward is what it was without it).
+    pub severity: f64,
+    /// The window of the steady-severity term, s (about one stick-slip period or more; rounded to
+    /// whole control intervals, at least one).
+    pub severity_window_s: f64,
 }
+
+/// The largest severity index the steady-severity reward term counts (a bit that stops or turns
+/// backwards, or whose mean speed over the window is not positive, counts this much).
+pub const SEVERITY_REWARD_CAP: f64 = 2.0;
 
 impl Default for RewardWeights {
     fn default() -> Self {
-        RewardWeights { rop: 1.0, oscillation: 1.0, stick: 1.0, action_change: 0.1 }
+        RewardWeights { rop: 1.0, oscillation: 1.0, stick: 1.0, action_change: 0.1, severity: 0.0, severity_window_s: 10.0 }
     }
 }
 
@@ -96,7 +107,8 @@ impl Default for RewardWeights {
 ///
 /// Reward per control interval:
 /// `rop·ROP/ROP_max − oscillation·mean|Ω_bit − Ω_surface|/Ω_max − stick·(stuck share)
-/// − action_change·|a − a_prev|²`, with `ROP_max` the ROP at the largest WOB and speed.
+/// − action_change·|a − a_prev|² − severity·min(SSI over the last severity_window_s, cap)`,
+/// with `ROP_max` the ROP at the largest WOB and speed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EnvConfig {
     pub string: DrillString,
@@ -264,6 +276,8 @@ pub mod limits {
     pub const DEPTH_OF_CUT_MAX_M: f64 = 0.05;
     /// Largest magnitude of a reward weight.
     pub const REWARD_WEIGHT_MAX: f64 = 1.0e6;
+    /// Longest window of the steady-severity reward term, s.
+    pub const SEVERITY_WINDOW_MAX_S: f64 = 120.0;
     /// Most environment-lanes × DOFs one batch holds (about 2 GB of state).
     pub const BATCH_VALUES_MAX: f64 = 8.0e7;
 }

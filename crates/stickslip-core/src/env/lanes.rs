@@ -12,7 +12,7 @@ use crate::{try_vec, Result};
 
 use super::config::ResetSpec;
 use super::model::EnvModel;
-use super::report::{Acc, EpisodeOut, IntervalOut};
+use super::report::{severity_index, Acc, EpisodeOut, IntervalOut};
 
 /// A struct of per-lane arrays `[T; L]`, each with its initial value, and its
 /// `new` (every lane at the initial values), `clear(k)` (lane `k` back to them) and
@@ -329,6 +329,29 @@ impl<const L: usize> Downhole<L> {
     }
     pub fn healthy(&self, k: usize) -> bool {
         [self.value[k], self.min[k], self.max[k]].iter().all(|x| x.is_finite())
+    }
+    /// The severity index `(max − min)/(2·mean)` of lane `k`'s bit speed over its last `n`
+    /// recorded intervals (fewer if fewer were recorded since rest), capped at `cap` (also when the
+    /// mean is not positive). Read after [`Downhole::record`] of the interval it ends with.
+    pub fn window_severity(&self, k: usize, n: usize, cap: f64) -> f64 {
+        let h = self.hist.len();
+        let avail = (self.intervals[k] as usize).min(h).min(n);
+        let (mut s, mut lo, mut hi) = (0.0, f64::INFINITY, f64::NEG_INFINITY);
+        for i in 0..avail {
+            let j = (self.pos + h - 1 - i) % h;
+            s += self.hist[j][k];
+            lo = lo.min(self.hist_min[j][k]);
+            hi = hi.max(self.hist_max[j][k]);
+        }
+        if avail == 0 {
+            return 0.0;
+        }
+        let si = severity_index(lo, hi, s / avail as f64).0;
+        if si < cap {
+            si
+        } else {
+            cap
+        }
     }
     /// Record the interval `out` of every lane; deliver a new value where a period ended
     /// (with its telemetry noise drawn from the lane's sensor stream).

@@ -69,7 +69,7 @@ mod validate;
 
 pub use batch::{EnvBatch, PARALLEL_MIN_LANE_STEPS};
 pub use block::{warm_up, warm_up_with, EnvBlock};
-pub use config::{limits, EnvConfig, RateOfPenetration, ResetSpec, RewardWeights, TopDrive};
+pub use config::{limits, EnvConfig, RateOfPenetration, ResetSpec, RewardWeights, TopDrive, SEVERITY_REWARD_CAP};
 pub use drive::{DriveMode, DriveModeSpec, DriveParam, DRIVE_MODE_TABLE};
 pub use model::EnvModel;
 pub use observation::{ObsEntry, Observation, ObservationSpec, OBSERVATION_TABLE, OBS_BASE, OBS_BOUND};

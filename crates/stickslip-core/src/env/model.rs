@@ -46,6 +46,8 @@ pub struct EnvModel {
     // the downhole channel, in control intervals
     pub(super) dh_delay: usize,
     pub(super) dh_period: usize,
+    /// the steady-severity reward term's window, control intervals (0: the term is off)
+    pub(super) severity_window: usize,
     // the sensor-noise levels
     pub(super) noise_speed: f64,
     pub(super) noise_torque: f64,
@@ -115,6 +117,11 @@ impl EnvModel {
             rop_max: rop_max.max(f64::MIN_POSITIVE),
             dh_delay: (c.downhole_delay_s / iv).round() as usize,
             dh_period: (c.downhole_period_s / iv).round() as usize,
+            severity_window: if c.reward.severity != 0.0 {
+                ((c.reward.severity_window_s / iv).round() as usize).max(1)
+            } else {
+                0
+            },
             noise_speed: c.surface_speed_noise_rad_s,
             noise_torque: c.surface_torque_noise_nm,
             noise_wob: c.wob_noise_n,
@@ -138,8 +145,9 @@ impl EnvModel {
         self.cfg.bit.friction()
     }
 
-    /// Control intervals of bit-speed history the downhole channel keeps (delay + period).
+    /// Control intervals of bit-speed history kept: what the downhole channel needs (delay +
+    /// period) and the steady-severity reward term's window.
     pub fn history_len(&self) -> usize {
-        self.dh_delay + self.dh_period
+        (self.dh_delay + self.dh_period).max(self.severity_window)
     }
 }

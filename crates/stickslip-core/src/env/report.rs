@@ -30,6 +30,8 @@ pub struct IntervalOut {
     pub reward_oscillation: f64,
     pub reward_stick: f64,
     pub reward_action_change: f64,
+    /// `−severity·min(SSI of the bit speed over the last severity_window_s, cap)` (0 at weight 0).
+    pub reward_severity: f64,
 }
 
 /// An info entry: its name and how it is read.
@@ -40,7 +42,7 @@ pub type EpisodeField = (&'static str, fn(&EpisodeOut) -> f64);
 /// The per-step info of the environment: each entry's name (with its unit)
 /// and how it is read from an [`IntervalOut`]. The one definition of the info
 /// keys: the bindings and the Python package take names and order from here.
-pub const INFO: [InfoField; 16] = [
+pub const INFO: [InfoField; 17] = [
     ("surface_speed_rad_s", |o| o.surface_speed_mean),
     ("surface_torque_nm", |o| o.surface_torque_mean),
     ("motor_torque_nm", |o| o.motor_torque_mean),
@@ -57,6 +59,7 @@ pub const INFO: [InfoField; 16] = [
     ("reward_oscillation", |o| o.reward_oscillation),
     ("reward_stick", |o| o.reward_stick),
     ("reward_action_change", |o| o.reward_action_change),
+    ("reward_severity", |o| o.reward_severity),
 ];
 
 /// The episode metrics (reported with the prefix `episode_`): names and readers.

@@ -65,10 +65,11 @@ impl RewardWeights {
             ("reward.oscillation", self.oscillation),
             ("reward.stick", self.stick),
             ("reward.action_change", self.action_change),
+            ("reward.severity", self.severity),
         ] {
             check::within(name, w, -REWARD_WEIGHT_MAX, REWARD_WEIGHT_MAX, "-")?;
         }
-        Ok(())
+        check::within_open_low("reward.severity_window_s", self.severity_window_s, 0.0, SEVERITY_WINDOW_MAX_S, "s")
     }
 }
 
