@@ -5,7 +5,8 @@
         [--families fixed,soft_speed,z_torque,torque_feedback] [--windows 20:60,60:240]
 
 ``settle``: every tuned baseline of the committed suite (``docs/benchmark/suite/<S>_tuning.json``)
-and every drive family at each gain of its grid, at its tuned set-point, on long episodes:
+and every drive family at each gain of its grid, at its tuned set-point, on long episodes (without
+formation changes):
 :func:`stickslip.evaluation.settle_times` per controller (median and largest over the episodes),
 and per scenario the largest over the controllers that drill, against the scenario's ranking
 window (where its steady metrics start).
@@ -41,7 +42,9 @@ def settle(names: list[str], n_ep: int, episode_s: float) -> None:
     print("|---|---|---|---|")
     for name in names:
         tuning = json.loads((SUITE / f"{name}_tuning.json").read_text())
-        cfg = scenarios.ranking_config(name, episode_s=episode_s)
+        # the drives' own settling from each kind of start: without formation changes, which would throw a
+        # settled drive back into a transient at random times (FormationChange and Randomised)
+        cfg = scenarios.ranking_config(name, episode_s=episode_s, formation_change_rate_per_s=0.0)
         ctrls = []
         for fam, ch in tuning["families"].items():
             ctrls.append(E.tuned_controller(ch, cfg, f"{fam} (tuned: {ch['label'].split(' ', 1)[1]})"))

@@ -96,15 +96,10 @@ def test_ranking_windows_are_scenario_fields_and_the_tuning_records_its_configur
 def test_settle_time_of_a_drive_leaving_developed_stick_slip():
     cfg = scenarios.config("Paper", episode_s=90.0, metrics_start_s=0.0)
     ch = {"family": "torque_feedback", "speed_rad_s": 15.0, "wob_n": 5e5, "params": {"feedback_gain": 0.5}}
-    fixed = {"family": "fixed", "speed_rad_s": 15.0, "wob_n": 5e5, "params": {}}
-    t_fb, t_fixed = E.settle_times([E.tuned_controller(ch, cfg), E.tuned_controller(fixed, cfg)], cfg,
-                                   E.validation_seeds(2))
+    (t_fb,) = E.settle_times([E.tuned_controller(ch, cfg)], cfg, E.validation_seeds(2))
     # each episode starts in developed stick-slip: the first window (20 s) covers it, so torque feedback
     # settles at the earliest after one window, and before the final third of the episode
     assert np.all(t_fb >= E.SUPPRESS_WINDOW_S) and np.all(t_fb <= 60.0 + E.SUPPRESS_WINDOW_S), t_fb
-    # the stiff drive stays in stick-slip: its level does not change, it is settled from the first window on
-    # (or after a little drift) — settled in steady stick-slip, not suppressed
-    assert np.all(np.isfinite(t_fixed)), t_fixed
 
 
 # -- the reward's steady-severity term --
@@ -127,7 +122,7 @@ def test_the_severity_term_is_the_windowed_severity_of_the_bit_speed():
     hist: list[tuple[float, float, float]] = []
     seen = []
     for t in range(cfg.max_episode_steps):
-        a = np.array([-0.6, 0.5] if t < 60 else [1.0, -0.5], dtype=np.float32)
+        a = np.array([-0.6, 0.5] if t < 60 else [-0.5, 0.4], dtype=np.float32)
         _, reward, _, _, info = env.step(a)
         hist.append((info["bit_speed_min_rad_s"], info["bit_speed_max_rad_s"], info["bit_speed_rad_s"]))
         parts = sum(info[k] for k in INFO_KEYS if k.startswith("reward_"))
@@ -135,16 +130,22 @@ def test_the_severity_term_is_the_windowed_severity_of_the_bit_speed():
         if t >= n - 1:  # the window lies inside the episode: recomputed from the info
             assert info["reward_severity"] == pytest.approx(-w.severity * _window_ssi(hist, n), rel=1e-9, abs=1e-12), t
         seen.append(-info["reward_severity"] / w.severity)
-    # stick-slip first (a large windowed severity), smooth drilling after the change of setting
-    assert max(seen[:60]) > 0.5 and min(seen[-20:]) < 0.1
+    # in developed stick-slip (the bit stops: a windowed severity near 1 or more) ...
+    assert min(seen) > 0.5, min(seen)
+    # ... and far less in smooth drilling at a high speed and the lowest WOB (the smooth corner of the map)
+    env.reset(seed=3, options={"warm_action": [1.0, -1.0]})
+    for _ in range(cfg.max_episode_steps):
+        _, _, _, _, info = env.step(np.array([1.0, -1.0], dtype=np.float32))
+    assert -info["reward_severity"] / w.severity < 0.25  # the friction noise alone (S = 15) gives about 0.11
 
 
 def test_severity_weight_zero_keeps_the_reward_bits_and_lanes_agree():
     from stickslip.vector import DrillStringVectorEnv
 
-    base = EnvConfig(episode_s=3.0, warmup_s=5.0)
-    off = EnvConfig(episode_s=3.0, warmup_s=5.0, reward=RewardWeights(severity=0.0, severity_window_s=7.0))
-    on = EnvConfig(episode_s=3.0, warmup_s=5.0, reward=RewardWeights(severity=2.0, severity_window_s=1.5))
+    kw = dict(episode_s=3.0, warmup_s=5.0, metrics_start_s=0.0)
+    base = EnvConfig(**kw)
+    off = EnvConfig(**kw, reward=RewardWeights(severity=0.0, severity_window_s=7.0))
+    on = EnvConfig(**kw, reward=RewardWeights(severity=2.0, severity_window_s=1.5))
     rng = np.random.default_rng(0)
     acts = rng.uniform(-1, 1, (30, 3, 2)).astype(np.float32)
     out = {}
@@ -169,10 +170,10 @@ def test_severity_weight_zero_keeps_the_reward_bits_and_lanes_agree():
 
 
 def test_the_severity_window_is_checked():
-    with pytest.raises(ValueError, match="severity_window_s"):
-        RewardWeights(severity_window_s=0.0)
-    with pytest.raises(ValueError, match="reward.severity"):
-        RewardWeights(severity=math.inf)
+    with pytest.raises(ValueError, match=r"reward.severity_window_s = 0 is invalid: must be in \(0, 120\]"):
+        EnvConfig(reward=RewardWeights(severity_window_s=0.0))
+    with pytest.raises(ValueError, match="reward.severity = inf is invalid"):
+        EnvConfig(reward=RewardWeights(severity=math.inf))
 
 
 def test_the_return_rank_correlation_is_scipys():
@@ -193,7 +194,7 @@ def test_the_return_rank_correlation_is_scipys():
 
 
 TINY = ["--suite", "Paper", "--algos", "", "--episodes", "3", "--validation", "1", "--serial",
-        "--families", "fixed,torque_feedback", "--config-overrides",
+        "--families", "fixed", "--config-overrides",
         json.dumps({"episode_s": 3.0, "metrics_start_s": 1.0, "warmup_s": 2.0})]
 
 

@@ -92,6 +92,22 @@ _PIPE, _COLLAR = DrillString().sections
 DEEP_STRING = DrillString(sections=(dataclasses.replace(_PIPE, length_m=5000.0, n_elements=100), _COLLAR))
 
 
+#: The suite's ranking windows per scenario: (episode length, start of the steady metrics), s. Measured
+#: by ``python benchmarks/windows.py settle`` (docs/benchmark/ranking.md): every tuned drive of the
+#: committed suite and every gain of its grid at its set-point settles (windowed severity and ROP at
+#: their final level) by at most 115 s on the 1 km string (Z-Torque κ = 1), 129 s with FormationChange's
+#: rock, 132 s on DeepWell and 171 s on Randomised, except the drives that never settle within 320 s
+#: (SoftSpeed at K_p ≤ 0.5 ζ, the driller's rule); the steady part starts after that, and lasts 2 min or more.
+RANKING_WINDOWS: dict[str, tuple[float, float]] = {
+    "Paper": (240.0, 120.0),
+    "RealisticSensing": (300.0, 150.0),
+    "Telemetry": (300.0, 150.0),
+    "FormationChange": (360.0, 150.0),
+    "DeepWell": (330.0, 150.0),
+    "Randomised": (360.0, 180.0),
+}
+
+
 def _scenarios() -> dict[str, Scenario]:
     base = EnvConfig()
     out = [
@@ -117,7 +133,8 @@ def _scenarios() -> dict[str, Scenario]:
             formation_change_rate_per_s=1.0 / 90.0),
             "String length, friction, formation changes and sensor noise drawn per episode: for a generalist."),
     ]
-    return {s.name: s for s in out}
+    return {s.name: dataclasses.replace(s, ranking_episode_s=RANKING_WINDOWS[s.name][0],
+                                        ranking_metrics_start_s=RANKING_WINDOWS[s.name][1]) for s in out}
 
 
 #: The suite, by name.
