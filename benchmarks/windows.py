@@ -69,15 +69,30 @@ def settle(names: list[str], n_ep: int, episode_s: float) -> None:
               f"({time.perf_counter() - t0:.0f} s to measure) |")
 
 
+def _co_winners(rows: list[dict[str, Any]]) -> set[str]:
+    """The families whose tuned drive ties the winner: in the winner's ROP tier of the driller's rule
+    (within its tolerance), with a severity interval that overlaps the winner's."""
+    best = rows[0]
+    lo, hi = best["severity_index"][1], best["severity_index"][2]
+    out = set()
+    for r in rows:
+        same_rop = abs(r["mean_rop_m_s"][0] - best["mean_rop_m_s"][0]) <= E.rop_tolerance_m_s(best["mean_rop_m_s"][0])
+        if r["meets_rule"] == best["meets_rule"] and same_rop and r["severity_index"][1] <= hi and r["severity_index"][2] >= lo:
+            out.add(r["controller"].split(":", 1)[0])
+    return out
+
+
 def flip(names: list[str], n_val: int, n_ep: int, families: list[str], windows: list[tuple[float, float]]) -> None:
     from stickslip.training.report import rows_of
 
-    print("| scenario | steady window (s) | winner among the tuned drives | severity | ROP (m/h) | "
-          "tuned gains | verdict |")
-    print("|---|---|---|---|---|---|---|")
+    print("| scenario | steady window (s) | winner among the tuned drives | severity [95 %] | ROP (m/h) | "
+          "tied with it (overlapping interval, equal ROP) | tuned gains | verdict |")
+    print("|---|---|---|---|---|---|---|---|")
     for name in names:
-        first = None
+        first: set[str] | None = None
+        first_win = ""
         for start, end in windows:
+            t0 = time.perf_counter()
             cfg = scenarios.config(name, metrics_start_s=start, episode_s=end)
             f_ss = E.stick_slip_frequency_hz(cfg)
             tuned = {fam: E.tune(fam, cfg, E.validation_seeds(n_val), f_ss) for fam in families}
@@ -87,12 +102,22 @@ def flip(names: list[str], n_val: int, n_ep: int, families: list[str], windows: 
             rows = rows_of(doc)
             best = rows[0]
             fam = best["controller"].split(":", 1)[0]
+            co = _co_winners(rows)
             gains = "; ".join(f"{f} {', '.join(f'{k} {v:g}' for k, v in ch['params'].items() if k in E.DRIVE_GAIN_GRIDS.get(f, {}))}"
-                              for f, ch in tuned.items() if f in DRIVE_MODES)
-            verdict = "—" if first is None else ("same winner" if fam == first else f"FLIPS (was {first})")
-            first = fam if first is None else first
-            print(f"| {name} | {start:g}–{end:g} | {best['controller']} | {best['severity_index'][0]:.3f} | "
-                  f"{best['mean_rop_m_s'][0] * 3600:.2f} | {gains} | {verdict} |", flush=True)
+                              + (" (grid edge)" if E.grid_edges(ch) else "") for f, ch in tuned.items() if f in DRIVE_MODES)
+            if first is None:
+                verdict = "—"
+                first, first_win = co, fam
+            elif fam == first_win:
+                verdict = "same winner"
+            elif fam in first or first_win in co:
+                verdict = f"same verdict: a tie (was {first_win}, tied with {fam})"
+            else:
+                verdict = f"FLIPS (was {first_win})"
+            sev = best["severity_index"]
+            print(f"| {name} | {start:g}–{end:g} | {best['controller']} | {sev[0]:.3f} [{sev[1]:.3f}, {sev[2]:.3f}] | "
+                  f"{best['mean_rop_m_s'][0] * 3600:.2f} | {', '.join(sorted(co - {fam})) or '–'} | {gains} | {verdict} |"
+                  f" <!-- {time.perf_counter() - t0:.0f} s -->", flush=True)
 
 
 def main() -> None:

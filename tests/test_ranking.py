@@ -177,8 +177,10 @@ def test_the_severity_window_is_checked():
 
 
 def test_the_return_rank_correlation_is_scipys():
+    from stickslip.training.report import COLUMNS
+
     def ctrl(name, sev, ret):
-        m = {k: [0.0] * 3 for k in ("stick_fraction", "time_to_suppress_s", "stick_time_s", "mse_pa")}
+        m = {k: [0.0] * 3 for k, *_ in COLUMNS}
         m.update(severity_index=[sev] * 3, mean_rop_m_s=[20 * MH] * 3, episode_return=[ret] * 3)
         return {"name": name, "run": "", "metrics": m}
 

@@ -538,7 +538,7 @@ def return_rank_correlation(doc: dict[str, Any]) -> dict[str, Any]:
     from stickslip.evaluation import iqm_of
 
     rows = rows_of(doc)
-    by = {c["name"]: [] for c in doc["controllers"]}
+    by: dict[str, list[float]] = {c["name"]: [] for c in doc["controllers"]}
     for c in doc["controllers"]:
         by[c["name"]] += [-np.inf if v is None else v for v in c["metrics"]["episode_return"]]
     ret = [iqm_of(by[r["controller"]]) for r in rows]

@@ -229,7 +229,8 @@ def final_against_best(model: Any, evalcb: Any, eval_env: Any, n_episodes: int) 
     the validation episodes, ``final_collapsed``). Recorded in ``run.json`` as ``validation``."""
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    final_mean, _ = evaluate_policy(model, eval_env, n_eval_episodes=n_episodes, deterministic=True)
+    out = evaluate_policy(model, eval_env, n_eval_episodes=n_episodes, deterministic=True)
+    final_mean = float(np.mean(out[0]))
     res = [np.asarray(r, dtype=float) for r in evalcb.evaluations_results]
     steps = [int(t) for t in evalcb.evaluations_timesteps]
     if not res:
@@ -247,7 +248,8 @@ def collapse_summary(run_files: list[Path]) -> dict[str, Any]:
     files given: the runs that record it (``validation``, written since issue 14), how many of them
     end worse than their best and how many collapse (:func:`final_against_best`), and the runs
     that do not record it."""
-    rec, missing = [], []
+    rec: list[tuple[str, Any]] = []
+    missing: list[tuple[str, Any]] = []
     for f in run_files:
         v = json.loads(Path(f).read_text()).get("validation")
         (rec if v and "best_mean_reward" in v else missing).append((portable(f), v))

@@ -214,7 +214,8 @@ impl<const L: usize> EnvBlock<L> {
             // is not computed, and the reward keeps its bits)
             for k in 0..L {
                 let o = &mut out[k];
-                o.reward_severity = -w.severity * self.downhole.window_severity(k, m.severity_window, SEVERITY_REWARD_CAP);
+                o.reward_severity =
+                    -w.severity * self.downhole.window_severity(k, m.severity_window, SEVERITY_REWARD_CAP);
                 o.reward += o.reward_severity;
             }
         }

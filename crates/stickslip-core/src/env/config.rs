@@ -99,7 +99,14 @@ pub const SEVERITY_REWARD_CAP: f64 = 2.0;
 
 impl Default for RewardWeights {
     fn default() -> Self {
-        RewardWeights { rop: 1.0, oscillation: 1.0, stick: 1.0, action_change: 0.1, severity: 0.0, severity_window_s: 10.0 }
+        RewardWeights {
+            rop: 1.0,
+            oscillation: 1.0,
+            stick: 1.0,
+            action_change: 0.1,
+            severity: 0.0,
+            severity_window_s: 10.0,
+        }
     }
 }
 
