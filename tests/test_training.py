@@ -52,7 +52,7 @@ def test_short_training_saves_reloads_and_evaluates(tmp_path, algo):
     v = run["validation"]
     log = np.load(out / "eval" / "evaluations.npz")
     assert v["evaluations"] == len(log["timesteps"]) >= 1
-    assert v["best_mean_reward"] == pytest.approx(float(log["results"].mean(axis=1).max()), rel=1e-12)
+    assert v["best_mean_reward"] == pytest.approx(float(log["results"].mean(axis=1).max()), rel=1e-6)  # npz: float32
     assert v["best_at_timestep"] in log["timesteps"].tolist()
     assert v["final_worse_than_best"] == (v["final_mean_reward"] < v["best_mean_reward"])
     summary = tr.collapse_summary([out / "run.json"])

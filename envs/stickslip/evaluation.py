@@ -513,10 +513,11 @@ SETPOINT_FAMILIES: tuple[str, ...] = tuple(f for f in FAMILIES if f == "fixed" o
 DRIVE_GAIN_GRIDS: dict[str, dict[str, tuple[float, ...]]] = {
     # each grid reaches one step past the gains that won held-out or in tuning (issue 14: SoftSpeed's
     # K_p = 2 ζ, Z-Torque's κ = 0.1 and torque feedback's k = 1 were chosen at the edges of the old
-    # grids), so that a winner lies inside its grid; :func:`grid_edges` reports a choice at an edge
+    # grids; on DeepWell's long windows k = 2 and κ = 1 won at the next edges), so that a winner lies
+    # inside its grid; :func:`grid_edges` reports a choice at an edge
     "soft_speed": {"soft_kp_impedances": (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0)},
-    "z_torque": {"ztorque_kappa": (0.025, 0.05, 0.1, 0.25, 0.5, 1.0)},
-    "torque_feedback": {"feedback_gain": (0.1, 0.25, 0.5, 1.0, 2.0)},
+    "z_torque": {"ztorque_kappa": (0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.0)},
+    "torque_feedback": {"feedback_gain": (0.1, 0.25, 0.5, 1.0, 2.0, 4.0)},
 }
 
 
@@ -551,7 +552,7 @@ def candidates(family: str, config: EnvConfig, stick_slip_hz: float | None = Non
       the WOB range (the productive corner where the drilling is), and
     * the drive families their gain's values of :data:`DRIVE_GAIN_GRIDS`: ``soft_speed``
       K_p ∈ {0.25 … 16} ζ, tuned at the measured stick-slip frequency; ``z_torque``
-      κ ∈ {0.025 … 1}; ``torque_feedback`` k ∈ {0.1 … 2};
+      κ ∈ {0.025 … 2}; ``torque_feedback`` k ∈ {0.1 … 4};
     * ``startup``: WOB ramps of 10, 30 or 60 s after 10 s at the lowest WOB;
     * ``driller``: the rule's detection threshold 0.1 or 0.2.
     """

@@ -4,7 +4,7 @@
         [--ppo-steps N] [--sac-steps N] [--episodes 100] [--validation 16] [--workers 2]
         [--address ADDR | --serial] [--out out/benchmark] [--models DIR] [--families F,...]
         [--config-overrides JSON] [--keep-stale-cache]
-    python -m stickslip.training.benchmark --verify DIR [--verify-episodes 10] [--models models]
+    python -m stickslip.training.benchmark --verify DIR [--verify-episodes 10] [--models models] [--suite NAMES]
 
 For each scenario of :mod:`stickslip.scenarios` (``--suite``):
 
@@ -385,7 +385,10 @@ def _main(argv: list[str] | None) -> int:
         if a.verify_episodes < 1:
             ap.error("--verify-episodes must be at least 1")
         try:
-            return reproduce.verify_main(a.verify, a.verify_episodes, a.models)
+            from stickslip import scenarios as _sc
+
+            only = None if a.suite == "all" else [_sc.scenario(x).name for x in a.suite.split(",") if x]
+            return reproduce.verify_main(a.verify, a.verify_episodes, a.models, only)
         except (FileNotFoundError, ValueError) as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
@@ -568,6 +571,11 @@ def _main(argv: list[str] | None) -> int:
                     atomic_write_bytes(dst / f, (run / f).read_bytes())
     prov = reproduce.provenance(command)
     prov["config_overrides"] = overrides
+    from stickslip.training.train import collapse_summary
+
+    # how often a run's final model ends worse than its best validation checkpoint (which is what is evaluated)
+    col = collapse_summary([p for algo, n, s in jobs if (p := a.out / "runs" / n / f"{algo}_s{s}" / "run.json").is_file()])
+    prov["final_against_best"] = {k: (len(v) if k == "not_recorded" else v) for k, v in col.items() if k != "runs"}
     # the commits the agents' runs record (one, when the suite ran at one commit)
     prov["run_commits"] = sorted({json.loads((a.out / "runs" / n / f"{algo}_s{s}" / "run.json").read_text())
                                   .get("versions", {}).get("git_commit", "") for algo, n, s in jobs

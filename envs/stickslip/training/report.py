@@ -564,6 +564,11 @@ def provenance_sentence(p: dict[str, Any]) -> str:
         s += f" by `{p['command']}`"
     if p.get("written_at"):
         s += f"; this page was written from the saved results at commit `{p['written_at']}` (`{p.get('written_by', '')}`)"
+    fb = p.get("final_against_best")
+    if fb and fb.get("recorded"):
+        s += (f". Of its {fb['recorded']} training runs, {fb['final_worse_than_best']} ended with a final model worse than "
+              f"their best validation checkpoint ({fb['final_collapsed']} by more than its spread over the validation "
+              "episodes); every agent here is its best checkpoint")
     return s + ". Newer code may measure other numbers: run the suite again to measure it."
 
 

@@ -167,12 +167,13 @@ def sample(evals: dict[str, dict[str, Any]], with_agents: bool = True) -> list[t
 
 
 def verify(folder: Path, n_episodes: int = 10, models: Path | None = None, log: Callable[[str], None] = print,
-           rows: list[tuple[str, dict[str, Any]]] | None = None) -> list[Difference]:
+           rows: list[tuple[str, dict[str, Any]]] | None = None, names: list[str] | None = None) -> list[Difference]:
     """Rerun a sample of the saved suite in ``folder`` (the benchmark's ``--out``, or the committed
     ``docs/benchmark/suite``) and compare every per-episode metric of its first ``n_episodes``
     episodes bit for bit with the saved values. ``rows`` (scenario, saved controller) default to
     :func:`sample`; an agent is rerun from ``models/<scenario trained on>/<run>/`` (best_model.zip,
-    else model.zip) and skipped, with a message, when that is not there. Returns the differences
+    else model.zip) and skipped, with a message, when that is not there. ``names``: only these
+    scenarios. Returns the differences
     (empty: everything reproduced)."""
     from stickslip import controllers as ctl
     from stickslip import evaluation as E
@@ -182,6 +183,8 @@ def verify(folder: Path, n_episodes: int = 10, models: Path | None = None, log: 
     from stickslip.training.report import load_results
 
     evals, tunings = load_results(Path(folder))
+    if names is not None:
+        evals = {n: ev for n, ev in evals.items() if n in names}
     todo = rows if rows is not None else sample(evals, with_agents=models is not None)
     diffs: list[Difference] = []
     checked = 0
@@ -231,7 +234,7 @@ def verify(folder: Path, n_episodes: int = 10, models: Path | None = None, log: 
     return diffs
 
 
-def verify_main(folder: Path, n_episodes: int, models: Path | None) -> int:
+def verify_main(folder: Path, n_episodes: int, models: Path | None, names: list[str] | None = None) -> int:
     """``--verify``: run :func:`verify`, print the differing values (at most 50), return the exit status
     (0: every value reproduced, 1: some differ)."""
     lb = Path(folder).parent / "leaderboard.json" if not (Path(folder) / "leaderboard.json").exists() else \
@@ -242,7 +245,7 @@ def verify_main(folder: Path, n_episodes: int, models: Path | None) -> int:
         if fp is not None and fp != fingerprint():
             print(f"note: the sources' fingerprint differs from the one {lb} records (measured at "
                   f"{saved.get('measured_at', 'unknown')}): the figures may not reproduce")
-    diffs = verify(folder, n_episodes, models)
+    diffs = verify(folder, n_episodes, models, names=names)
     for d in diffs[:50]:
         print(f"  {d}")
     if len(diffs) > 50:
