@@ -285,15 +285,17 @@ def test_every_tuned_drive_gain_is_a_gain_of_its_mode_and_every_grid_value_in_it
 def test_the_grids_are_the_documented_values():
     from stickslip import evaluation
 
-    assert evaluation.DRIVE_GAIN_GRIDS == {
-        "soft_speed": {"soft_kp_impedances": (0.25, 0.5, 1.0, 2.0)},
-        "z_torque": {"ztorque_kappa": (0.1, 0.25, 0.5, 1.0)},
-        "torque_feedback": {"feedback_gain": (0.1, 0.25, 0.5, 1.0)},
+    kp = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
+    assert evaluation.DRIVE_GAIN_GRIDS == {  # as docs/suite.md gives them (issue 14: past the old edges)
+        "soft_speed": {"soft_kp_impedances": kp},
+        "z_torque": {"ztorque_kappa": (0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.0)},
+        "torque_feedback": {"feedback_gain": (0.1, 0.25, 0.5, 1.0, 2.0, 4.0)},
     }
     soft = evaluation.candidates("soft_speed", CFG, stick_slip_hz=0.3)
-    assert len(soft) == 9 * 4
-    assert [c.params for c in soft[:4]] == [{"soft_kp_impedances": k, "soft_tuning_hz": 0.3} for k in (0.25, 0.5, 1.0, 2.0)]
-    assert [c.params for c in evaluation.candidates("z_torque", CFG)[:4]] == [{"ztorque_kappa": k} for k in (0.1, 0.25, 0.5, 1.0)]
+    assert len(soft) == 9 * len(kp)
+    assert [c.params for c in soft[:len(kp)]] == [{"soft_kp_impedances": k, "soft_tuning_hz": 0.3} for k in kp]
+    kappa = evaluation.DRIVE_GAIN_GRIDS["z_torque"]["ztorque_kappa"]
+    assert [c.params for c in evaluation.candidates("z_torque", CFG)[:len(kappa)]] == [{"ztorque_kappa": k} for k in kappa]
 
 
 def test_the_command_line_gain_names_are_the_fields_of_their_mode():

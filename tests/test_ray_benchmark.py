@@ -17,7 +17,8 @@ from stickslip.training.evaluate import load_agent  # noqa: E402
 # the smallest real suite: one scenario, PPO with 2 seeds (4096 steps each, the least one PPO
 # update takes) and the generalist's 2 runs on Randomised, 2 validation and 4 held-out episodes
 SMALL = ["--suite", "Paper", "--algos", "ppo", "--seeds", "2", "--ppo-steps", "2048", "--episodes", "4",
-         "--validation", "2", "--workers", "2"]
+         "--validation", "2", "--workers", "2",
+         "--config-overrides", '{"episode_s": 60.0, "metrics_start_s": 20.0}']  # Paper's env windows, not its ranking ones
 RUNS = [f"{n}/ppo_s{s}" for n in ("Paper", "Randomised") for s in range(2)]
 #: run.json entries that say when and how the run was launched, not what it computed
 LAUNCH = ("started", "finished", "train_seconds", "command")

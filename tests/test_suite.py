@@ -182,6 +182,7 @@ def test_a_tiny_suite_runs_end_to_end(tmp_path):
     out = tmp_path / "suite"
     cmd = [sys.executable, "-m", "stickslip.training.benchmark", "--suite", "RealisticSensing,DeepWell", "--seeds", "1",
            "--ppo-steps", "2048", "--sac-steps", "300", "--episodes", "4", "--validation", "2", "--out", str(out),
+           "--config-overrides", '{"episode_s": 120.0, "metrics_start_s": 60.0}',  # shorter than the ranking windows
            "--models", str(tmp_path / "models")]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=ROOT)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]

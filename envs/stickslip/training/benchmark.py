@@ -225,8 +225,9 @@ def evaluate_task(name: str, tuning: dict[str, Any], n_ep: int, runs: list[tuple
     if len(models) != len(runs):
         raise ValueError(f"{len(models)} model files for {len(runs)} runs: give one per run (None if it has none)")
     _one_torch_thread()
-    # the configuration the tuning ran on (older tunings: the scenario's ranking configuration)
-    cfg = make_config(tuning["config"]) if "config" in tuning else scenarios.ranking_config(name)
+    # the configuration the tuning ran on (a tuning from before it was recorded: the scenario's env configuration,
+    # which the suite then tuned and ranked on)
+    cfg = make_config(tuning["config"]) if "config" in tuning else scenarios.config(name)
     gcfg = dataclasses.replace(cfg, observation=scenarios.config(GENERALIST).observation)
     results: list[E.EpisodeResults] = []
     logs = []
