@@ -95,17 +95,17 @@ DEEP_STRING = DrillString(sections=(dataclasses.replace(_PIPE, length_m=5000.0, 
 #: The suite's ranking windows per scenario: (episode length, start of the steady metrics), s. Measured
 #: by ``python benchmarks/windows.py settle`` (docs/benchmark/ranking.md): every tuned drive of the
 #: committed suite and every gain of its grid at its set-point settles (windowed severity and ROP at
-#: their final level) by 134 s on Paper, 144 s on the other 1 km scenarios, 154 s with FormationChange's
-#: rock, 174 s on DeepWell and 171 s on Randomised, except those that settle later or never (SoftSpeed at
-#: K_p = 0.25 ζ, the driller's rule; on DeepWell also the low gains); the steady part starts after that,
-#: and lasts 2 min or more.
+#: their final level) by 187 s on the 1 km scenarios, 154 s with FormationChange's rock, 198 s on
+#: DeepWell and 204 s on Randomised (the slowest: Z-Torque at κ = 2, SoftSpeed at K_p = 0.5 ζ), except
+#: those that settle later or never (SoftSpeed at K_p = 0.25 ζ, the driller's rule; on DeepWell also
+#: the lowest gains and the start-up schedule); the steady part starts after that and lasts 2 min or more.
 RANKING_WINDOWS: dict[str, tuple[float, float]] = {
-    "Paper": (270.0, 150.0),
-    "RealisticSensing": (300.0, 150.0),
-    "Telemetry": (300.0, 150.0),
+    "Paper": (310.0, 190.0),
+    "RealisticSensing": (310.0, 190.0),
+    "Telemetry": (310.0, 190.0),
     "FormationChange": (390.0, 180.0),
-    "DeepWell": (360.0, 180.0),
-    "Randomised": (360.0, 180.0),
+    "DeepWell": (380.0, 200.0),
+    "Randomised": (390.0, 210.0),
 }
 
 
