@@ -70,6 +70,19 @@ def test_the_leaderboard_ranks_equal_rops_by_severity_and_shows_a_non_driller_ms
     assert json.loads(json.dumps(_safe(rows)))[2]["mse_pa"] == [None, None, None]
 
 
+def test_the_evaluation_report_shows_a_non_driller_mse_as_na():
+    n = 3
+    r = E.EpisodeResults("fixed at 100 kN", "stiff_pi", list(range(n)), {k: np.ones(n) for k, *_ in E.METRICS})
+    r.metrics["mean_rop_m_s"] = np.zeros(n)
+    r.metrics["mse_pa"] = np.full(n, 4.3e22)
+    d = E.EpisodeResults("drills", "stiff_pi", list(range(n)), {k: np.ones(n) for k, *_ in E.METRICS})
+    d.metrics["mean_rop_m_s"] = np.full(n, 20 * MH)
+    rows = E.summarise([r, d])
+    assert math.isnan(rows[0]["mse_pa"]) and "does not drill" in rows[0]["mse_na"] and rows[1]["mse_na"] == ""
+    md = E.markdown_table(rows)
+    assert "| n/a |" in md and "43000000000000000" not in md
+
+
 def test_grid_edges_name_a_gain_at_the_end_of_its_grid():
     g = E.DRIVE_GAIN_GRIDS["torque_feedback"]["feedback_gain"]
     assert E.grid_edges({"family": "torque_feedback", "params": {"feedback_gain": max(g)}}) == {"feedback_gain": max(g)}

@@ -325,11 +325,25 @@ def summarise(results: Sequence[EpisodeResults]) -> list[dict[str, Any]]:
             row[key + "_hi"] = hi
             allv = np.concatenate([_finite_or_inf(r.metrics[key]) for r in rs])
             row[key + "_mean"] = float(np.mean(allv)) if allv.size else float("nan")
+        row["mse_na"] = ""
+        if row["mean_rop_m_s"] < MIN_DRILLING_ROP_M_S:
+            # no specific energy without drilling: the energy over a depth near 0 would read 1e16 MPa
+            for k in ("mse_pa", "mse_pa_lo", "mse_pa_hi", "mse_pa_mean"):
+                row[k] = float("nan")
+            row["mse_na"] = MSE_NA_REASON
         rows.append(row)
     return rows
 
 
+#: Below this steady ROP (1 m/h) a controller does not drill, and its MSE is not applicable.
+MIN_DRILLING_ROP_M_S = 1.0 / 3600.0
+#: Why a controller's MSE is not given (``mse_na``; "n/a" in the tables, ``null`` in JSON).
+MSE_NA_REASON = "not applicable: the steady ROP is below 1 m/h (the controller does not drill)"
+
+
 def _fmt(row: dict[str, Any], key: str, scale: float) -> str:
+    if key == "mse_pa" and row.get("mse_na"):
+        return "n/a"
     m, lo, hi = row[key] * scale, row[key + "_lo"] * scale, row[key + "_hi"] * scale
     if not np.isfinite(m):
         return "–"

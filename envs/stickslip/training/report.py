@@ -22,6 +22,8 @@ from typing import Any
 import numpy as np
 
 from stickslip._files import atomic_write_text, out_dir, save_figure
+from stickslip.evaluation import MIN_DRILLING_ROP_M_S as E_MIN_DRILLING_ROP_M_S
+from stickslip.evaluation import MSE_NA_REASON as E_MSE_NA_REASON
 from stickslip.evaluation import ROP_TOLERANCE_M_H, ROP_TOLERANCE_REL, grid_edges
 
 #: Leaderboard columns: key, label, scale, unit.
@@ -37,7 +39,7 @@ COLUMNS: tuple[tuple[str, str, float, str], ...] = (
 )
 AGENTS = ("PPO", "SAC", "generalist PPO")
 #: Below this steady ROP (1 m/h) a controller does not drill: it ranks last, whatever its severity.
-MIN_DRILLING_ROP_M_S = 1.0 / 3600.0
+MIN_DRILLING_ROP_M_S = E_MIN_DRILLING_ROP_M_S
 
 
 def _metrics(c: dict[str, Any]) -> dict[str, np.ndarray]:
@@ -76,7 +78,7 @@ def rows_of(doc: dict[str, Any]) -> list[dict[str, Any]]:
 
 
 #: Why a row's MSE is ``null`` (``mse_na`` in leaderboard.json; "n/a" in the tables).
-MSE_NA_REASON = "not applicable: the steady ROP is below 1 m/h (the controller does not drill)"
+MSE_NA_REASON = E_MSE_NA_REASON
 
 
 def _ranking_key(rows: list[dict[str, Any]]) -> Callable[[dict[str, Any]], tuple]:
