@@ -180,7 +180,7 @@ def verify(folder: Path, n_episodes: int = 10, models: Path | None = None, log: 
     from stickslip import scenarios
     from stickslip.env import make_config
     from stickslip.training.benchmark import GENERALIST, MODEL_FILES, _json_safe
-    from stickslip.training.report import load_results
+    from stickslip.training.report import AGENTS, load_results
 
     evals, tunings = load_results(Path(folder))
     if names is not None:
@@ -193,7 +193,7 @@ def verify(folder: Path, n_episodes: int = 10, models: Path | None = None, log: 
         cfg = make_config(ev["config"]) if "config" in ev else scenarios.config(name)
         seeds = [int(s) for s in c["seeds"][:n_episodes]]
         label = c["name"]
-        if label in ("PPO", "SAC", "generalist PPO"):
+        if label in AGENTS:
             from stickslip.training.evaluate import load_agent
 
             trained_on = GENERALIST if label == "generalist PPO" else name
