@@ -139,7 +139,8 @@ fn every_drive_tracks_its_mean_set_point_and_the_soft_ones_cure_stick_slip() {
 }
 
 /// A configuration with every per-lane feature on: coloured noise, sensor noise, the
-/// downhole channel with delay and period, and the given drive and observation.
+/// downhole channel with delay and period, the reward's steady-severity term (its window longer
+/// than the downhole channel's history), and the given drive and observation.
 fn every_feature(mode: DriveMode, obs: Observation) -> EnvModel {
     model(|c| {
         c.drive.mode = mode;
@@ -152,6 +153,8 @@ fn every_feature(mode: DriveMode, obs: Observation) -> EnvModel {
         c.wob_noise_n = 500.0;
         c.downhole_noise_rad_s = 0.2;
         c.metrics_start_s = 1.0;
+        c.reward.severity = 0.7;
+        c.reward.severity_window_s = 2.0;
     })
 }
 

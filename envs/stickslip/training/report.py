@@ -620,7 +620,8 @@ def main(argv: list[str] | None = None) -> int:
                   if sc.get("fixed_map_stick_slip_share") is not None}
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False,
                             cwd=Path(__file__).parent).stdout.strip()
-    prov = {"measured_at": a.measured_at or old.get("measured_at", "unknown"),
+    # what the measurement recorded (versions, fingerprints, machine, ...) is kept; the rewrite is said beside it
+    prov = {**old, "measured_at": a.measured_at or old.get("measured_at", "unknown"),
             "command": a.command if a.command is not None else old.get("command", ""),
             "written_at": commit or "unknown", "written_by": "python -m stickslip.training.report"}
     out_dir(a.out)
