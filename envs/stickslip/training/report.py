@@ -566,6 +566,17 @@ def provenance_sentence(p: dict[str, Any]) -> str:
         s += f" by `{p['command']}`"
     if p.get("written_at"):
         s += f"; this page was written from the saved results at commit `{p['written_at']}` (`{p.get('written_by', '')}`)"
+    if p.get("machine"):
+        m = p["machine"]
+        s += f" on {m.get('cpu', '?')} ({m.get('logical_cpus', '?')} logical CPUs, the {m.get('simd', '?')} SIMD path)"
+    if p.get("versions"):
+        v = p["versions"]
+        s += " with " + ", ".join(f"{k} {v[k]}" for k in ("stickslip", "numpy", "gymnasium", "stable-baselines3", "torch")
+                                  if v.get(k))
+    if p.get("fingerprint"):
+        f = p["fingerprint"]
+        s += (f" (source fingerprints: package `{(f.get('package') or '?')[:12]}`, core `{(f.get('core') or '?')[:12]}`"
+              f"{', with uncommitted changes' if p.get('dirty') else ''}; `leaderboard.json` has them whole)")
     fb = p.get("final_against_best")
     if fb and fb.get("recorded"):
         s += (f". Of its {fb['recorded']} training runs, {fb['final_worse_than_best']} ended with a final model worse than "
