@@ -195,7 +195,12 @@ def test_a_tiny_suite_runs_end_to_end(tmp_path):
         assert sc["sentence"].startswith(f"**{name}**")
         for f in ("pareto", "hardest", "map"):
             assert (out / f"{name}_{f}.png").stat().st_size > 10_000
-    assert (tmp_path / "models" / "DeepWell" / "ppo_s0" / "run.json").exists()
+    run = json.loads((tmp_path / "models" / "DeepWell" / "ppo_s0" / "run.json").read_text())
+    # one commit, the suite's, and the sources' fingerprint (issue 14); the leaderboard lists the runs' commits
+    assert run["versions"]["git_commit"] == doc["provenance"]["commit"] and run["fingerprint"] == doc["provenance"]["fingerprint"]
+    assert doc["provenance"]["run_commits"] == [doc["provenance"]["commit"]]
+    fb = doc["provenance"]["final_against_best"]  # these runs are too short for a validation evaluation
+    assert fb["recorded"] + fb["not_recorded"] == 5 and "validation" in run
     md = (out / "leaderboard.md").read_text()
     assert "In one sentence per scenario" in md and "stickslip/DeepWell-v0" in md
     # a second call resumes: nothing is trained or evaluated again

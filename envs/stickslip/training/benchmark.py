@@ -172,11 +172,12 @@ def tune_task(name: str, n_val: int, overrides: dict[str, Any] | None = None,
 
 
 def train_task(algo: str, name: str, seed: int, steps: int | None, config_yaml: str, config_file: str,
-               command: list[str]) -> tuple[dict[str, bytes], bytes]:
+               command: list[str], commit: str = "") -> tuple[dict[str, bytes], bytes]:
     """One training run of ``algo`` with ``seed`` on scenario ``name`` with the hyperparameters
     ``config_yaml`` (the text of ``config_file``), in a temporary folder: (every file of the run
     folder by relative path, as bytes; the bytes of the model to evaluate). Its ``run.json``
-    names ``config_file`` and the benchmark's ``command``."""
+    names ``config_file``, the benchmark's ``command`` and its ``commit`` (the one commit the suite's
+    records carry; the worker's own source fingerprint beside it)."""
     from stickslip import scenarios
     from stickslip.training.train import train
 
@@ -189,6 +190,8 @@ def train_task(algo: str, name: str, seed: int, steps: int | None, config_yaml: 
         from stickslip.training.reproduce import fingerprint
 
         doc.update(config_file=config_file, command=command, fingerprint=fingerprint())
+        if commit:  # the suite's commit (a worker may run an installed package, outside any checkout)
+            doc["versions"]["git_commit"] = commit
         (run / "run.json").write_text(json.dumps(doc, indent=1, default=str))
         files = {p.relative_to(run).as_posix(): p.read_bytes() for p in sorted(run.rglob("*")) if p.is_file()}
     model = next(files[f] for f in MODEL_FILES if f in files)
@@ -421,6 +424,7 @@ def _main(argv: list[str] | None) -> int:
     except (TypeError, ValueError) as e:
         ap.error(f"--config-overrides: {e}")
     fp = reproduce.fingerprint()
+    suite_commit = reproduce.commit()["commit"]
     if a.seeds < 1 or a.episodes < 1 or a.validation < 1 or a.workers < 1:
         ap.error("--seeds, --episodes, --validation and --workers must be at least 1")
     serial = a.serial or (a.workers == 1 and a.address is None)
@@ -512,7 +516,7 @@ def _main(argv: list[str] | None) -> int:
     for algo, n, s in todo:
         cfg_file = CONFIGS / f"{algo}.yaml"
         tasks.append(Task(f"train {n} {algo}_s{s}", me.train_task,
-                          (algo, n, s, steps[algo], cfg_file.read_text(), portable(cfg_file), command),
+                          (algo, n, s, steps[algo], cfg_file.read_text(), portable(cfg_file), command, suite_commit),
                           TRAIN_CPUS, trained(algo, n, s)))
     for n in names:
         doc = fresh(_cached(a.out / n / "results.json"), f"evaluate {n}")
