@@ -153,13 +153,14 @@ def _same(a: Any, b: Any) -> bool:
 def sample(evals: dict[str, dict[str, Any]], with_agents: bool = True) -> list[tuple[str, dict[str, Any]]]:
     """The rows :func:`verify` reruns by default: per scenario the best tuned baseline (the first
     classical row of the leaderboard's order) and, with ``with_agents``, the first run of every agent."""
-    from stickslip.training.report import AGENTS, rows_of
+    from stickslip.training.report import rows_of
 
     out = []
     for name, ev in evals.items():
-        rows = rows_of(ev)
-        classical = [r["controller"] for r in rows if not r["agent"] and " at PPO's set-point" not in r["controller"]]
-        picks = classical[:1] + ([a for a in AGENTS if any(r["controller"] == a for r in rows)] if with_agents else [])
+        agents = {c["name"] for c in ev["controllers"] if c.get("run")}  # an agent's row names its training run
+        rows = [r["controller"] for r in rows_of(ev)]
+        classical = [r for r in rows if r not in agents and " at PPO's set-point" not in r]
+        picks = classical[:1] + ([r for r in rows if r in agents] if with_agents else [])
         for p in picks:
             c = next(c for c in ev["controllers"] if c["name"] == p)
             out.append((name, c))
@@ -180,7 +181,7 @@ def verify(folder: Path, n_episodes: int = 10, models: Path | None = None, log: 
     from stickslip import scenarios
     from stickslip.env import make_config
     from stickslip.training.benchmark import GENERALIST, MODEL_FILES, _json_safe
-    from stickslip.training.report import AGENTS, load_results
+    from stickslip.training.report import load_results
 
     evals, tunings = load_results(Path(folder))
     if names is not None:
@@ -193,7 +194,7 @@ def verify(folder: Path, n_episodes: int = 10, models: Path | None = None, log: 
         cfg = make_config(ev["config"]) if "config" in ev else scenarios.config(name)
         seeds = [int(s) for s in c["seeds"][:n_episodes]]
         label = c["name"]
-        if label in AGENTS:
+        if c.get("run"):  # an agent: its training run's model
             from stickslip.training.evaluate import load_agent
 
             trained_on = GENERALIST if label == "generalist PPO" else name
