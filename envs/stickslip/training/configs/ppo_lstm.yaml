@@ -41,3 +41,6 @@ stickslip/Randomised-v1:
   <<: *ppo_lstm
   n_timesteps: !!float 1e6
   gamma: 0.99
+stickslip/DragBit-v0:
+  <<: *ppo_lstm
+  n_timesteps: !!float 1e6
