@@ -189,7 +189,7 @@ def test_baseline_tuning_is_deterministic_and_follows_the_drillers_rule():
     a = E.tune("torque_feedback", cfg, seeds, 0.25)
     b = E.tune("torque_feedback", cfg, seeds, 0.25)
     assert a == b
-    assert len(a["candidates"]) == 9 * 4
+    assert len(a["candidates"]) == 9 * len(E.DRIVE_GAIN_GRIDS["torque_feedback"]["feedback_gain"])
     ok = [c for c in a["candidates"] if c["severity_index"] <= 0.1 and c["stick_fraction"] == 0.0]
     if a["met_rule"]:
         assert a["label"] == max(ok, key=lambda c: c["mean_rop_m_s"])["label"] or any(
@@ -205,6 +205,7 @@ def test_a_tiny_suite_runs_end_to_end(tmp_path):
     out = tmp_path / "suite"
     cmd = [sys.executable, "-m", "stickslip.training.benchmark", "--suite", "RealisticSensing,DeepWell", "--seeds", "1",
            "--ppo-steps", "2048", "--sac-steps", "300", "--episodes", "4", "--validation", "2", "--out", str(out),
+           "--config-overrides", '{"episode_s": 120.0, "metrics_start_s": 60.0}',  # shorter than the ranking windows
            "--models", str(tmp_path / "models")]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=ROOT)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
@@ -217,7 +218,12 @@ def test_a_tiny_suite_runs_end_to_end(tmp_path):
         assert sc["sentence"].startswith(f"**{name}**")
         for f in ("pareto", "hardest", "map"):
             assert (out / f"{name}_{f}.png").stat().st_size > 10_000
-    assert (tmp_path / "models" / "DeepWell" / "ppo_s0" / "run.json").exists()
+    run = json.loads((tmp_path / "models" / "DeepWell" / "ppo_s0" / "run.json").read_text())
+    # one commit, the suite's, and the sources' fingerprint (issue 14); the leaderboard lists the runs' commits
+    assert run["versions"]["git_commit"] == doc["provenance"]["commit"] and run["fingerprint"] == doc["provenance"]["fingerprint"]
+    assert doc["provenance"]["run_commits"] == [doc["provenance"]["commit"]]
+    fb = doc["provenance"]["final_against_best"]  # these runs are too short for a validation evaluation
+    assert fb["recorded"] + fb["not_recorded"] == 5 and "validation" in run
     md = (out / "leaderboard.md").read_text()
     assert "In one sentence per scenario" in md and "stickslip/DeepWell-v0" in md
     # a second call resumes: nothing is trained or evaluated again
