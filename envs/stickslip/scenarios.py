@@ -36,7 +36,7 @@ from typing import Any
 from .env import EnvConfig, make_config
 from .model import DrillString
 
-__all__ = ["Scenario", "SCENARIOS", "config", "scenario", "register"]
+__all__ = ["Scenario", "SCENARIOS", "config", "ranking_config", "scenario", "register"]
 
 
 @dataclass(frozen=True)
@@ -53,6 +53,20 @@ class Scenario:
     previous: tuple[tuple[int, EnvConfig], ...] = ()
     """Earlier versions still registered (``stickslip/<name>-v<n>``, their configuration), so that
     agents and records made on them rebuild their env."""
+    ranking_episode_s: float | None = None
+    """The episode length of the suite's tuning and held-out evaluation, s (None: the env's
+    ``episode_s``). Longer than the env's where a drive needs longer to settle than the env's
+    steady part gives it: the ranking measures drilling, not a transient (``benchmarks/windows.py``
+    measures the settle times)."""
+    ranking_metrics_start_s: float | None = None
+    """Where the suite's steady metrics start, s into the episode (None: the env's ``metrics_start_s``)."""
+
+    def ranking_config(self, **overrides: Any) -> EnvConfig:
+        """The configuration the suite tunes and ranks on: the env's with the ranking windows
+        (:attr:`ranking_episode_s`, :attr:`ranking_metrics_start_s`) and then ``overrides``."""
+        win = {k: v for k, v in (("episode_s", self.ranking_episode_s),
+                                 ("metrics_start_s", self.ranking_metrics_start_s)) if v is not None}
+        return make_config(self.config, **{**win, **overrides})
 
     @property
     def id(self) -> str:
@@ -85,6 +99,23 @@ DEEP_STRING = DrillString(sections=(dataclasses.replace(_PIPE, length_m=5000.0, 
 #: sets the hook load; WOB 50–150 kN (the drag bit's wear flats carry 45 kN, so the low end
 #: barely cuts); the observed WOB is the surface's (weight less the measured hook load).
 DRAG_BIT: dict[str, Any] = dict(bit_model="rgd", wob_min_n=5.0e4, wob_max_n=1.5e5)
+
+#: The suite's ranking windows per scenario: (episode length, start of the steady metrics), s. Measured
+#: by ``python benchmarks/windows.py settle`` (docs/benchmark/ranking.md): every tuned drive of the
+#: committed suite and every gain of its grid at its set-point settles (windowed severity and ROP at
+#: their final level) by 187 s on the 1 km scenarios, 154 s with FormationChange's rock, 198 s on
+#: DeepWell and 204 s on Randomised (the slowest: Z-Torque at κ = 2, SoftSpeed at K_p = 0.5 ζ), except
+#: those that settle later or never (SoftSpeed at K_p = 0.25 ζ, the driller's rule; on DeepWell also
+#: the lowest gains and the start-up schedule); the steady part starts after that and lasts 2 min or more.
+#: A scenario not here (DragBit, added later and not measured) ranks on its env's own windows.
+RANKING_WINDOWS: dict[str, tuple[float, float]] = {
+    "Paper": (310.0, 190.0),
+    "RealisticSensing": (310.0, 190.0),
+    "Telemetry": (310.0, 190.0),
+    "FormationChange": (390.0, 180.0),
+    "DeepWell": (380.0, 200.0),
+    "Randomised": (390.0, 210.0),
+}
 
 
 def _scenarios() -> dict[str, Scenario]:
@@ -123,7 +154,9 @@ def _scenarios() -> dict[str, Scenario]:
             "bit-rock interaction alone, ROP the bit's own advance, WOB set through the hook load and measured "
             "at the surface."),
     ]
-    return {s.name: s for s in out}
+    return {s.name: dataclasses.replace(s, ranking_episode_s=RANKING_WINDOWS[s.name][0],
+                                        ranking_metrics_start_s=RANKING_WINDOWS[s.name][1])
+            if s.name in RANKING_WINDOWS else s for s in out}
 
 
 #: The suite, by name.
@@ -136,6 +169,11 @@ def scenario(name: str) -> Scenario:
         if name in (s.name, s.id):
             return s
     raise ValueError(f"unknown scenario {name!r}: must be one of {[s.name for s in SCENARIOS.values()]}")
+
+
+def ranking_config(name: str, **overrides: Any) -> EnvConfig:
+    """The configuration the suite tunes and ranks scenario ``name`` on (:meth:`Scenario.ranking_config`)."""
+    return scenario(name).ranking_config(**overrides)
 
 
 def config(name: str, **overrides: Any) -> EnvConfig:

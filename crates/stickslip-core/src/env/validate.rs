@@ -117,15 +117,19 @@ mod b {
     pub const WOB_THRESHOLD: F = F::new("RateOfPenetration", "wob_threshold_n", 0.0, WOB_MAX_N, "N");
     pub const WOB_REF: F =
         F::new("RateOfPenetration", "wob_ref_n", 0.0, WOB_MAX_N, "N").open_low().also("> wob_threshold_n");
-    pub const REWARD: [F; 4] = {
+    pub const REWARD: [F; 5] = {
         let w = REWARD_WEIGHT_MAX;
         [
             F::new("RewardWeights", "rop", -w, w, "-"),
             F::new("RewardWeights", "oscillation", -w, w, "-"),
             F::new("RewardWeights", "stick", -w, w, "-"),
             F::new("RewardWeights", "action_change", -w, w, "-"),
+            F::new("RewardWeights", "severity", -w, w, "-"),
         ]
     };
+    pub const SEVERITY_WINDOW: F = F::new("RewardWeights", "severity_window_s", 0.0, SEVERITY_WINDOW_MAX_S, "s")
+        .open_low()
+        .also("rounded to whole control intervals, at least one");
     pub const WOB_TIME_CONSTANT: F = F::env("wob_time_constant_s", 0.0, FILTER_S.1, "s");
     pub const WOB_MIN: F = F::env("wob_min_n", 0.0, WOB_MAX_N, "N");
     pub const WOB_MAX: F = F::env("wob_max_n", 0.0, WOB_MAX_N, "N").open_low().also("> wob_min_n");
@@ -188,7 +192,7 @@ mod b {
 /// Every range [`EnvConfig::validate`] applies from a constant, and [`crate::BitRock`]'s (the drive
 /// gains' are in [`DRIVE_MODE_TABLE`]; the string's, the sections' and the time step's are not
 /// tabled yet: their checks are in `model.rs`).
-pub const FIELD_BOUNDS: [FieldBound; 59] = [
+pub const FIELD_BOUNDS: [FieldBound; 61] = [
     b::TORQUE_LIMIT,
     b::BIT_DIAMETER,
     b::DEPTH_OF_CUT,
@@ -198,6 +202,8 @@ pub const FIELD_BOUNDS: [FieldBound; 59] = [
     b::REWARD[1],
     b::REWARD[2],
     b::REWARD[3],
+    b::REWARD[4],
+    b::SEVERITY_WINDOW,
     b::WOB_TIME_CONSTANT,
     b::WOB_MIN,
     b::WOB_MAX,
@@ -276,10 +282,12 @@ impl RateOfPenetration {
 
 impl RewardWeights {
     pub fn validate(&self) -> Result<()> {
-        for (bound, w) in b::REWARD.iter().zip([self.rop, self.oscillation, self.stick, self.action_change]) {
+        for (bound, w) in
+            b::REWARD.iter().zip([self.rop, self.oscillation, self.stick, self.action_change, self.severity])
+        {
             bound.check(w)?;
         }
-        Ok(())
+        b::SEVERITY_WINDOW.check(self.severity_window_s)
     }
 }
 
