@@ -15,6 +15,8 @@ fn set(c: &mut EnvConfig, path: &str, v: f64) {
         "reward.oscillation" => &mut c.reward.oscillation,
         "reward.stick" => &mut c.reward.stick,
         "reward.action_change" => &mut c.reward.action_change,
+        "reward.severity" => &mut c.reward.severity,
+        "reward.severity_window_s" => &mut c.reward.severity_window_s,
         "wob_time_constant_s" => &mut c.wob_time_constant_s,
         "wob_min_n" => &mut c.wob_min_n,
         "wob_max_n" => &mut c.wob_max_n,
