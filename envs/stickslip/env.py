@@ -32,6 +32,7 @@ __all__ = [
     "REWARD_FNS",
     "register_reward_fn",
     "DRIVE_MODES",
+    "ACTION_INTERFACES",
     "INFO_KEYS",
     "EPISODE_KEYS",
 ]
@@ -40,6 +41,12 @@ __all__ = [
 DriveMode = Literal["stiff_pi", "soft_speed", "z_torque", "torque_feedback"]
 #: An observation kind's name (checked against ``_native.OBSERVATIONS`` by a test).
 ObservationKind = Literal["full", "surface", "telemetry"]
+#: An action interface's name (checked against ``_native.ACTION_INTERFACES`` by a test).
+ActionInterface = Literal["set_point", "gains", "residual"]
+#: The action interfaces (names from the Rust core).
+ACTION_INTERFACES: tuple[str, ...] = tuple(_native.ACTION_INTERFACES)
+#: The length of each action interface's actions.
+ACTION_DIMS: dict[str, int] = dict(_native.ACTION_DIMS)
 #: The top-drive modes (names from the Rust core).
 DRIVE_MODES: tuple[str, ...] = tuple(_native.DRIVE_MODES)
 #: The observation kinds (names from the Rust core).
@@ -170,6 +177,23 @@ class EnvConfig:
     """WOB of action[1] = −1, N."""
     wob_max_n: float = _ENV['wob_max_n']
     """action[1] ∈ [−1, 1] maps linearly to [wob_min, wob_max] N."""
+    action_interface: ActionInterface = _ENV['action_interface']
+    """What an action commands, one of ``ACTION_INTERFACES`` (``ACTION_INTERFACE_TABLE`` lists
+    each one's entries): ``"set_point"`` (surface-speed set-point and WOB), ``"gains"`` (those and
+    the configured drive's own gain, per interval; not with ``drive.mode="stiff_pi"``) or
+    ``"residual"`` (a bounded speed and WOB correction of the configured drive at fixed set-points;
+    the zero action is the drive alone)."""
+    gain_action_range: tuple[float, float] = _ENV['gain_action_range']
+    """``gains``: the drive-gain entry (action[2]) ∈ [−1, 1] maps linearly to this range of the drive's
+    own gain (torque feedback's k, Z-Torque's κ, SoftSpeed's K_p/ζ), in the gain's unit."""
+    residual_speed_set_rad_s: float = _ENV['residual_speed_set_rad_s']
+    """``residual``: the fixed surface-speed set-point the speed correction is added to, rad/s."""
+    residual_wob_set_n: float = _ENV['residual_wob_set_n']
+    """``residual``: the fixed WOB command the WOB correction is added to, N."""
+    residual_speed_bound_rad_s: float = _ENV['residual_speed_bound_rad_s']
+    """``residual``: action[0] ∈ [−1, 1] adds ± this to the speed set-point the drive follows, rad/s."""
+    residual_wob_bound_n: float = _ENV['residual_wob_bound_n']
+    """``residual``: action[1] ∈ [−1, 1] adds ± this to the WOB command, N."""
     noise_correlation_s: float = _ENV['noise_correlation_s']
     """0: white friction noise (eq. 13); > 0: Ornstein–Uhlenbeck with this correlation time."""
     observation: ObservationKind = _ENV['observation']
@@ -300,19 +324,25 @@ class EnvConfig:
         return int(round(self.episode_s / self.control_interval_s))
 
     @property
+    def action_dim(self) -> int:
+        """Length of the action vector (the action interface's)."""
+        return ACTION_DIMS[self.action_interface]
+
+    @property
     def obs_dim(self) -> int:
         """Length of the observation vector (the kind's entries times ``observation_history``)."""
         return int(_native.OBS_DIMS[self.observation]) * self.observation_history
 
     def setpoints(self, action: NDArray[np.floating] | tuple[float, float]) -> tuple[float, float]:
-        """(surface speed rad/s, WOB N) commanded by an action in [−1, 1]²."""
+        """(surface speed rad/s, WOB N) commanded by a ``set_point`` action in [−1, 1]² (also the first
+        two entries of a ``gains`` action)."""
         a0, a1 = (float(x) for x in np.clip(np.asarray(action, dtype=float), -1.0, 1.0))
         s0, s1 = self.speed_min_rad_s, self.speed_max_rad_s
         w0, w1 = self.wob_min_n, self.wob_max_n
         return s0 + 0.5 * (a0 + 1) * (s1 - s0), w0 + 0.5 * (a1 + 1) * (w1 - w0)
 
     def action_for(self, speed_rad_s: float, wob_n: float) -> NDArray[np.float32]:
-        """The action that commands a surface speed (rad/s) and WOB (N) inside the ranges."""
+        """The ``set_point`` action that commands a surface speed (rad/s) and WOB (N) inside the ranges."""
         s0, s1 = self.speed_min_rad_s, self.speed_max_rad_s
         w0, w1 = self.wob_min_n, self.wob_max_n
         if not (s0 <= speed_rad_s <= s1):
@@ -335,7 +365,8 @@ _PAIRS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(EnvConfig) if
 #: Per-step info keys (SI units; defined once, in the Rust core), plus ``action_clipped``
 #: (number of clipped action entries): surface_speed_rad_s, surface_torque_nm, motor_torque_nm,
 #: bit_speed_rad_s (interval mean), bit_speed_min_rad_s, bit_speed_max_rad_s, bit_torque_nm,
-#: stuck_fraction, wob_n, rop_m_s, mse_pa, surface_torque_max_nm, and the reward's terms
+#: stuck_fraction, wob_n, rop_m_s, mse_pa, surface_torque_max_nm, what the action commanded
+#: (speed_set_rad_s: the set-point the drive follows, wob_set_n, drive_gain: the drive's own gain), and the reward's terms
 #: reward_rop, reward_oscillation, reward_stick, reward_action_change, reward_severity (weighted, signed, summing
 #: to the reward).
 INFO_KEYS: tuple[str, ...] = tuple(_native.INFO_KEYS)
@@ -619,12 +650,17 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     number of FE steps of ``dt_s``, central difference).
 
     ## Action Space
-    ``Box(-1, 1, (2,), float32)``:
+    ``Box(-1, 1, (2,), float32)`` with the default ``action_interface="set_point"``:
 
     | index | meaning | maps to (default) |
     |---|---|---|
     | 0 | surface speed set-point | ``[speed_min_rad_s, speed_max_rad_s]`` = 3–15 rad/s |
     | 1 | weight on bit command | ``[wob_min_n, wob_max_n]`` = 100–500 kN (1 s lag) |
+
+    ``action_interface="gains"`` adds a third entry, the configured drive's own gain over
+    ``gain_action_range`` (``Box(-1, 1, (3,))``); ``"residual"`` makes the two entries a
+    speed and a WOB correction of the configured drive at fixed set-points (the zero action is
+    the drive alone). The docs' action-interface page tables every interface's entries.
 
     Out-of-range actions are clipped (counted in ``info["action_clipped"]``); a
     non-finite action or one of the wrong shape raises ValueError.
@@ -696,7 +732,9 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ## Version History
     * v0: the paper's string with a top drive, Karnopp stick law, WOB-scaled bit torque,
       Detournay-type ROP, Teale MSE; the reward terms in ``info`` and ``reward_fn`` were added
-      without changing any default (same dynamics, observations and rewards).
+      without changing any default (same dynamics, observations and rewards); so were the
+      action interfaces ``gains`` and ``residual`` (``action_interface``, default ``"set_point"``:
+      the same bits) and the info keys ``speed_set_rad_s``, ``wob_set_n``, ``drive_gain``.
     """
 
     #: ``render_fps`` here is the default control interval's; an instance has ``1 / config.control_interval_s``.
@@ -722,7 +760,7 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / cfg.control_interval_s}
         self.render_mode = render_mode
         self.reward_fn = fn
-        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (cfg.action_dim,), np.float32)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (cfg.obs_dim,), np.float32)
         self._build()
 
@@ -782,10 +820,13 @@ class DrillStringEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (and after the episode ends)")
         a = np.asarray(action, dtype=np.float64)
-        if a.shape != (2,):
-            raise ValueError(f"action has shape {a.shape}, expected (2,): {action!r}")
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action has shape {a.shape}, expected {self.action_space.shape}: {action!r}")
         try:
-            obs, reward, clipped, info = self._batch.step_one(a[0], a[1])  # ValueError if not finite
+            if a.shape[0] == 2:
+                obs, reward, clipped, info = self._batch.step_one(a[0], a[1])  # ValueError if not finite
+            else:
+                obs, reward, clipped, info = self._batch.step_one(a[0], a[1], a[2])
         except (KeyboardInterrupt, _native.SimulationDiverged):
             self._needs_reset = True  # an interrupted or diverged interval leaves no usable state
             raise

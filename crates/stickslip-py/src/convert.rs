@@ -7,7 +7,9 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
 
 use stickslip_core::axial::{AxialString, Hook};
-use stickslip_core::env::{DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive};
+use stickslip_core::env::{
+    ActionInterface, DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive,
+};
 use stickslip_core::rgd::DragBit;
 use stickslip_core::{BitModel, BitRock, DrillString, Params, Section, StickLaw};
 
@@ -137,6 +139,7 @@ named!(StickLaw);
 named!(BitModel);
 named!(DriveMode);
 named!(Observation);
+named!(ActionInterface);
 
 fn child(path: &str, name: &str) -> String {
     if path.is_empty() {
@@ -283,6 +286,12 @@ fields!(EnvConfig {
     speed_max_rad_s,
     wob_min_n,
     wob_max_n,
+    action_interface,
+    gain_action_range,
+    residual_speed_set_rad_s,
+    residual_wob_set_n,
+    residual_speed_bound_rad_s,
+    residual_wob_bound_n,
     noise_correlation_s,
     observation,
     observation_history,

@@ -249,7 +249,11 @@ def load_policy_weights_only(path: Path) -> tuple[str, Any]:
             f"{path}: its policy_kwargs are pickled (e.g. an activation_fn), so the model cannot be loaded "
             "weights-only; use --allow-pickle (load_agent(path, allow_pickle=True)) only if you trust the file"
         )
-    act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+    from stickslip import _native
+
+    saved_act = data.get("action_space")
+    adim = (saved_act or {}).get("_shape", [None])[0] if isinstance(saved_act, dict) else None
+    act_space = spaces.Box(-1.0, 1.0, (adim if adim in set(_native.ACTION_DIMS.values()) else 2,), np.float32)
     saved_obs = data.get("observation_space")
     dim = (saved_obs or {}).get("_shape", [None])[0] if isinstance(saved_obs, dict) else None
     obs_space = spaces.Box(-OBS_BOUND, OBS_BOUND, (dim if dim in _obs_dims() else 10,), np.float32)
@@ -265,6 +269,25 @@ def load_policy_weights_only(path: Path) -> tuple[str, Any]:
         raise ValueError(f"{path}: the {algo.upper()} policy could not be rebuilt from its weights ({e})") from None
     policy.set_training_mode(False)
     return algo, RecurrentPolicy(policy) if algo == "ppo_lstm" else policy
+
+
+#: The fields of an agent's own configuration its policy depends on: what it observes and what its
+#: actions command (the action interface and its ranges).
+AGENT_FIELDS: tuple[str, ...] = ("observation", "observation_history", "action_interface", "gain_action_range", "residual_speed_set_rad_s",
+                                 "residual_wob_set_n", "residual_speed_bound_rad_s", "residual_wob_bound_n")
+
+
+def agent_config(cfg: EnvConfig, own: EnvConfig | None) -> EnvConfig:
+    """The evaluation configuration ``cfg`` as an agent trained on ``own`` (its ``run.json``) must see it:
+    its observation (e.g. the surface channels of a telemetry scenario) and observation history, its action interface
+    (:data:`AGENT_FIELDS`), and under ``gains`` or ``residual`` also its drive (the drive its actions
+    schedule or correct); everything else (string, bit, sensing, starts) is ``cfg``'s."""
+    if own is None:
+        return cfg
+    changes = {f: getattr(own, f) for f in AGENT_FIELDS if getattr(own, f) != getattr(cfg, f)}
+    if own.action_interface != "set_point" and own.drive != cfg.drive:
+        changes["drive"] = own.drive
+    return dataclasses.replace(cfg, **changes) if changes else cfg
 
 
 def load_agent(path: Path, allow_pickle: bool = False) -> tuple[str, Any]:
@@ -404,11 +427,7 @@ def run(
     cfg = config if config is not None else own if own is not None else EnvConfig()
     results: list[EpisodeResults] = []
     for algo, path, model, acfg in agents:
-        # an agent sees the observation it was trained with (e.g. the surface channels of a telemetry scenario)
-        # (and its observation history)
-        same = acfg is None or (acfg.observation, acfg.observation_history) == (cfg.observation, cfg.observation_history)
-        ecfg = cfg if same or acfg is None else dataclasses.replace(
-            cfg, observation=acfg.observation, observation_history=acfg.observation_history)
+        ecfg = agent_config(cfg, acfg)
         label = ALGO_CLASSES[algo]
         if freeze_downhole is not None:
             model = FreezeDownhole.policy(model, ecfg, freeze_downhole)  # type: ignore[arg-type]

@@ -44,6 +44,9 @@
 //! * `config`: [`EnvConfig`] and its parts ([`TopDrive`], [`RateOfPenetration`],
 //!   [`RewardWeights`]), their defaults, [`limits`] and [`ResetSpec`].
 //! * `validate`: the checks, one function per part, each part checking its own fields.
+//! * `action`: [`ActionInterface`] and its table ([`ACTION_INTERFACE_TABLE`]: every
+//!   interface's named action entries, unit and range), the one place an action becomes
+//!   the drive's set-points and gain.
 //! * `drive`: [`DriveMode`], the table of drive modes ([`DRIVE_MODE_TABLE`]: names,
 //!   gains, tuning parameters, state), the gains and the per-mode control law.
 //! * `observation`: [`Observation`] and its table ([`OBSERVATION_TABLE`]: every kind's
@@ -59,6 +62,7 @@
 //! * `rgd`: the coupled axial–torsional string with the drag bit (`bit_model = rgd`): its
 //!   constants, lane state, FE step and what it reports.
 
+mod action;
 mod batch;
 mod block;
 mod config;
@@ -70,6 +74,10 @@ mod report;
 mod rgd;
 mod validate;
 
+pub use action::{
+    scheduled_gain, Action, ActionEntry, ActionInterface, ActionInterfaceSpec, Command, ACTION_DIM_MAX,
+    ACTION_INTERFACE_TABLE,
+};
 pub use batch::{EnvBatch, PARALLEL_MIN_LANE_STEPS};
 pub use block::{warm_up, warm_up_with, EnvBlock};
 pub use config::{limits, EnvConfig, RateOfPenetration, ResetSpec, RewardWeights, TopDrive, SEVERITY_REWARD_CAP};

@@ -218,7 +218,14 @@ impl<const L: usize> RgdLanes<L> {
 impl<const L: usize> EnvBlock<L> {
     /// One FE step of all lanes with the drag bit (see the module docs); accumulates into `acc`.
     #[inline(always)]
-    pub(super) fn fe_step_rgd(&mut self, m: &EnvModel, acc: &mut Acc<L>, mode: super::drive::DriveMode, z: &[f64; L]) {
+    pub(super) fn fe_step_rgd(
+        &mut self,
+        m: &EnvModel,
+        acc: &mut Acc<L>,
+        mode: super::drive::DriveMode,
+        gain: &[f64; L],
+        z: &[f64; L],
+    ) {
         let (Some(r), Some(lanes)) = (m.rgd.as_ref(), self.rgd.as_mut()) else {
             return;
         };
@@ -230,7 +237,7 @@ impl<const L: usize> EnvBlock<L> {
         for k in 0..L {
             t_pipe[k] = self.string.top_torque(m, k);
         }
-        let tm = self.drive.torque(&m.drive, mode, &self.cmd.omega_set, &omega_td, &t_pipe, dt);
+        let tm = self.drive.torque(&m.drive, mode, gain, &self.cmd.omega_set, &omega_td, &t_pipe, dt);
         let xi = self.noise.torque(m, z);
         // the depth of cut per blade from the bit's depth and angle now
         let mut dn = [0.0; L];
@@ -363,7 +370,8 @@ mod tests {
             let (y0, u0) = (lane(l.axial.q()), lane(l.axial.v()));
             let top_load = b.axial.wob[0];
             let mut acc = Acc::<1>::new();
-            b.fe_step_rgd(&m, &mut acc, mode, &z);
+            let gain = b.cmd.gain;
+            b.fe_step_rgd(&m, &mut acc, mode, &gain, &z);
             let l = b.rgd.as_ref().unwrap();
             let (q1, v1) = (lane(b.string.state.q()), lane(b.string.state.v()));
             let (y1, u1) = (lane(l.axial.q()), lane(l.axial.v()));

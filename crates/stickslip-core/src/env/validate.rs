@@ -6,6 +6,7 @@
 use crate::model::{Frame, StringModel};
 use crate::{check, Error, Result};
 
+use super::action::{scheduled_gain, ActionInterface};
 use super::config::{limits::*, EnvConfig, RateOfPenetration, ResetSpec, RewardWeights, TopDrive};
 use super::drive::DRIVE_MODE_TABLE;
 use crate::bitrock::bounds as bit;
@@ -175,6 +176,15 @@ mod b {
     pub const TORQUE_NOISE: F = F::env("surface_torque_noise_nm", 0.0, TORQUE_LIMIT_NM.1, "N*m");
     pub const WOB_NOISE: F = F::env("wob_noise_n", 0.0, WOB_MAX_N, "N");
     pub const DOWNHOLE_NOISE: F = F::env("downhole_noise_rad_s", 0.0, SPEED_MAX_RAD_S, "rad/s");
+    pub const GAIN_ACTION_RANGE: F = F::env("gain_action_range", 0.0, GAIN_MAX, "-")
+        .pair()
+        .also("within the scheduled gain's range (DRIVE_MODE_TABLE)");
+    pub const RESIDUAL_SPEED_SET: F = F::env("residual_speed_set_rad_s", 0.0, SPEED_MAX_RAD_S, "rad/s");
+    pub const RESIDUAL_WOB_SET: F = F::env("residual_wob_set_n", 0.0, WOB_MAX_N, "N");
+    pub const RESIDUAL_SPEED_BOUND: F = F::env("residual_speed_bound_rad_s", 0.0, SPEED_MAX_RAD_S, "rad/s")
+        .also("residual_speed_set_rad_s ± it within [0, 100] rad/s");
+    pub const RESIDUAL_WOB_BOUND: F =
+        F::env("residual_wob_bound_n", 0.0, WOB_MAX_N, "N").also("residual_wob_set_n ± it within [0, 1e7] N");
     pub const OBSERVATION_HISTORY: F =
         F::env("observation_history", 1.0, OBSERVATION_HISTORY_MAX as f64, "-").also("an integer (control intervals)");
 }
@@ -182,7 +192,7 @@ mod b {
 /// Every range [`EnvConfig::validate`] applies from a constant, and [`crate::BitRock`]'s (the drive
 /// gains' are in [`DRIVE_MODE_TABLE`]; the string's, the sections' and the time step's are not
 /// tabled yet: their checks are in `model.rs`).
-pub const FIELD_BOUNDS: [FieldBound; 56] = [
+pub const FIELD_BOUNDS: [FieldBound; 61] = [
     b::TORQUE_LIMIT,
     b::BIT_DIAMETER,
     b::DEPTH_OF_CUT,
@@ -228,6 +238,11 @@ pub const FIELD_BOUNDS: [FieldBound; 56] = [
     b::WOB_NOISE,
     b::DOWNHOLE_NOISE,
     b::OBSERVATION_HISTORY,
+    b::GAIN_ACTION_RANGE,
+    b::RESIDUAL_SPEED_SET,
+    b::RESIDUAL_WOB_SET,
+    b::RESIDUAL_SPEED_BOUND,
+    b::RESIDUAL_WOB_BOUND,
     bit::CUTTING_TORQUE,
     bit::CUTTING_RIPPLE,
     bit::N_CUTTERS,
@@ -285,6 +300,7 @@ impl EnvConfig {
         self.validate_wob()?;
         self.rop.validate()?;
         self.validate_control()?;
+        self.validate_action_interface()?;
         self.validate_friction_noise()?;
         self.validate_downhole()?;
         self.validate_observation_history()?;
@@ -339,6 +355,49 @@ impl EnvConfig {
         b::SPEED_MIN.check(self.speed_min_rad_s)?;
         b::SPEED_MAX.check(self.speed_max_rad_s)?;
         above("speed_max_rad_s", self.speed_max_rad_s, "speed_min_rad_s", self.speed_min_rad_s)
+    }
+
+    /// The action interface's ranges (checked whatever the interface, so that a configuration
+    /// stays valid when only its interface changes), and that `gains` has a gain to schedule.
+    fn validate_action_interface(&self) -> Result<()> {
+        let gain = scheduled_gain(self.drive.mode);
+        if self.action_interface == ActionInterface::Gains && gain.is_none() {
+            return Err(Error::invalid(
+                "action_interface",
+                f64::NAN,
+                format!(
+                    "\"gains\" schedules the drive's own gain, and drive.mode = {:?} has none (its K_p and K_i are \
+                     the inner loop of every feedback mode): use drive.mode \"soft_speed\", \"z_torque\" or \
+                     \"torque_feedback\", or action_interface \"set_point\" or \"residual\"",
+                    self.drive.mode.name()
+                ),
+            ));
+        }
+        b::GAIN_ACTION_RANGE.check_pair(self.gain_action_range)?;
+        if let Some(p) = gain {
+            range("gain_action_range", self.gain_action_range, p.range.0, p.range.1)?;
+        }
+        b::RESIDUAL_SPEED_SET.check(self.residual_speed_set_rad_s)?;
+        b::RESIDUAL_WOB_SET.check(self.residual_wob_set_n)?;
+        b::RESIDUAL_SPEED_BOUND.check(self.residual_speed_bound_rad_s)?;
+        b::RESIDUAL_WOB_BOUND.check(self.residual_wob_bound_n)?;
+        let (w, wob) = (self.residual_speed_set_rad_s, self.residual_wob_set_n);
+        let speed_hi = w.min(SPEED_MAX_RAD_S - w);
+        check::within(
+            "residual_speed_bound_rad_s",
+            self.residual_speed_bound_rad_s,
+            0.0,
+            speed_hi,
+            &format!("rad/s: the set-point residual_speed_set_rad_s = {w} ± it must stay in [0, {SPEED_MAX_RAD_S}]"),
+        )?;
+        let wob_hi = wob.min(WOB_MAX_N - wob);
+        check::within(
+            "residual_wob_bound_n",
+            self.residual_wob_bound_n,
+            0.0,
+            wob_hi,
+            &format!("N: the command residual_wob_set_n = {wob} ± it must stay in [0, {WOB_MAX_N}]"),
+        )
     }
 
     /// White (0) or coloured friction noise (a correlation time of at least one time step).
