@@ -18,7 +18,7 @@ The physics runs in Rust (``stickslip._native``); this package is its Python API
 import gymnasium as _gym
 
 from ._native import __version__
-from .env import DrillStringEnv, EnvConfig, RateOfPenetration, RewardWeights, TopDrive, make_config
+from .env import DrillStringEnv, EnvConfig, RateOfPenetration, RewardWeights, Sensors, TopDrive, make_config
 from .model import (
     PAPER_STICK_BAND_RAD_S,
     BitRock,
@@ -67,6 +67,7 @@ __all__ = [
     "make_config",
     "RateOfPenetration",
     "RewardWeights",
+    "Sensors",
     "TopDrive",
     "PAPER_STICK_BAND_RAD_S",
     "BitRock",

@@ -26,6 +26,7 @@ __all__ = [
     "TopDrive",
     "RateOfPenetration",
     "RewardWeights",
+    "Sensors",
     "EnvConfig",
     "DrillStringEnv",
     "make_config",
@@ -49,6 +50,7 @@ OBS_BOUND: float = _native.OBS_BOUND
 
 _D = _native.DEFAULTS
 _TD, _ROP, _RW, _ENV = _D["TopDrive"], _D["RateOfPenetration"], _D["RewardWeights"], _D["EnvConfig"]
+_SEN = _D["Sensors"]
 
 
 @dataclass(frozen=True)
@@ -132,6 +134,62 @@ class RewardWeights:
 
 
 @dataclass(frozen=True)
+class Sensors:
+    """The sensors every controller measures through: the agent's observation, the drives and
+    Z-Torque's pipe-torque estimate (``docs/sensors.md``).
+
+    ``ideal=True`` (the default, and every scenario version made before the sensors existed): the
+    drives act on the true speed and torque every FE step; the agent sees the interval statistics
+    of the true values with white noise added per interval (:class:`EnvConfig`'s
+    ``surface_speed_noise_rad_s``, ``surface_torque_noise_nm``, ``wob_noise_n``,
+    ``downhole_noise_rad_s``). Every other field must then be 0.
+
+    ``ideal=False``: the surface speed, the surface torque and the WOB are each sampled every
+    ``1/*_rate_hz`` s (0: every FE step) as the true value plus white noise (``*_noise_*``, per
+    sample, from the episode's sensor stream), rounded to a multiple of ``*_quantum_*`` (0: not
+    rounded), and used ``*_latency_s`` later, held until the next sample arrives. The drives read
+    the held values every FE step; Z-Torque estimates the pipe torque from the sensed speed's
+    change per sample and its own motor torque; the agent's interval mean/min/max are taken over
+    the same held values. The downhole channel's sample is one telemetry frame
+    (``downhole_period_s``, ``downhole_delay_s``), with ``downhole_noise_rad_s`` per frame, rounded to
+    ``downhole_quantum_rad_s``. :class:`EnvConfig`'s per-interval noise levels must then be 0.
+    With no noise, every FE step sampled, no latency and no rounding, the figures are the ideal
+    sensors' bit for bit.
+    """
+
+    ideal: bool = _SEN['ideal']
+    """Ideal sensors (drives on the true values, per-interval noise on the observation only)."""
+    speed_noise_rad_s: float = _SEN['speed_noise_rad_s']
+    """Surface (top-drive) speed: white noise per sample (standard deviation), rad/s."""
+    speed_rate_hz: float = _SEN['speed_rate_hz']
+    """... samples per second (1/dt_s divided by a whole number; 0: every FE step), Hz."""
+    speed_quantum_rad_s: float = _SEN['speed_quantum_rad_s']
+    """... each sample rounded to a multiple of this (0: not rounded), rad/s."""
+    speed_latency_s: float = _SEN['speed_latency_s']
+    """... time from a sample to its use (a whole number of dt_s), s."""
+    torque_noise_nm: float = _SEN['torque_noise_nm']
+    """Surface torque (in the top element): white noise per sample, N·m."""
+    torque_rate_hz: float = _SEN['torque_rate_hz']
+    """... samples per second (0: every FE step), Hz."""
+    torque_quantum_nm: float = _SEN['torque_quantum_nm']
+    """... rounding step (0: none), N·m."""
+    torque_latency_s: float = _SEN['torque_latency_s']
+    """... latency, s."""
+    wob_noise_n: float = _SEN['wob_noise_n']
+    """WOB (hook-load based): white noise per sample, N."""
+    wob_rate_hz: float = _SEN['wob_rate_hz']
+    """... samples per second (0: every FE step), Hz."""
+    wob_quantum_n: float = _SEN['wob_quantum_n']
+    """... rounding step (0: none), N."""
+    wob_latency_s: float = _SEN['wob_latency_s']
+    """... latency, s."""
+    downhole_noise_rad_s: float = _SEN['downhole_noise_rad_s']
+    """Downhole channel: white noise on each telemetry frame's values, rad/s."""
+    downhole_quantum_rad_s: float = _SEN['downhole_quantum_rad_s']
+    """... each frame's values rounded to a multiple of this (0: not rounded), rad/s."""
+
+
+@dataclass(frozen=True)
 class EnvConfig:
     """Configuration of the drilling environment (SI units). Validated on construction."""
 
@@ -194,13 +252,16 @@ class EnvConfig:
     gamma_range: tuple[float, float] = _ENV['gamma_range']
     """γ_b (s/rad) drawn from this range."""
     surface_speed_noise_rad_s: float = _ENV['surface_speed_noise_rad_s']
-    """White measurement noise (standard deviation) on each observed surface speed, rad/s."""
+    """White measurement noise (standard deviation) on each observed surface speed, rad/s, added per
+    interval to the agent's observation only: the ideal sensors' noise (``sensors.ideal``; 0 otherwise)."""
     surface_torque_noise_nm: float = _ENV['surface_torque_noise_nm']
     """... on each observed surface torque, N·m."""
     wob_noise_n: float = _ENV['wob_noise_n']
     """... on the observed WOB (from the hook load), N."""
     downhole_noise_rad_s: float = _ENV['downhole_noise_rad_s']
     """... on each downhole value when it arrives, rad/s."""
+    sensors: Sensors = field(default_factory=Sensors)
+    """The sensors every controller measures through (:class:`Sensors`; ideal by default)."""
     start_smooth_probability: float = _ENV['start_smooth_probability']
     """Probability of a start in smooth rotation: a warm-up under torque feedback at a setting drawn
     from ``smooth_speed_action × smooth_wob_action``."""
@@ -286,7 +347,7 @@ class EnvConfig:
 
 
 _PARTS: dict[str, type] = {"string": DrillString, "bit": BitRock, "drive": TopDrive, "rop": RateOfPenetration,
-                           "reward": RewardWeights}
+                           "reward": RewardWeights, "sensors": Sensors}
 #: The default of each part (the EnvConfig field's own default).
 _PART_DEFAULTS: dict[str, Callable[[], Any]] = {
     f.name: f.default_factory for f in dataclasses.fields(EnvConfig) if f.name in _PARTS  # type: ignore[misc]
@@ -470,6 +531,9 @@ def episode_config(rng: np.random.Generator, cfg: EnvConfig) -> EnvConfig:
         k = float(rng.uniform(a, b)) if a != b else a
         for name in ("surface_speed_noise_rad_s", "surface_torque_noise_nm", "wob_noise_n", "downhole_noise_rad_s"):
             changes[name] = k * getattr(cfg, name)
+        if not cfg.sensors.ideal:  # the shared sensors' noise per sample
+            noise = ("speed_noise_rad_s", "torque_noise_nm", "wob_noise_n", "downhole_noise_rad_s")
+            changes["sensors"] = dataclasses.replace(cfg.sensors, **{n: k * getattr(cfg.sensors, n) for n in noise})
     return dataclasses.replace(cfg, **changes)
 
 

@@ -354,6 +354,7 @@ def write_report(
     """Write ``report.md`` (the table and the plots), ``results.csv``,
     ``results.json`` and the PNG plots into ``out``; return their paths."""
     from .plotting import plot_bars, plot_stick_slip_maps, plot_traces
+    from .scenarios import sensing
 
     out = out_dir(out)
     cfg = config if config is not None else EnvConfig()
@@ -378,7 +379,8 @@ def write_report(
         for r in results
     }
     safe_rows = [{k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in r.items()} for r in rows]
-    atomic_write_text(paths["json"], json.dumps({"summary": safe_rows, "episodes": per_episode}, indent=1))
+    atomic_write_text(paths["json"], json.dumps({"summary": safe_rows, "episodes": per_episode,
+                                                     "sensing": sensing(cfg)}, indent=1))
     plot_bars(rows, paths["bars"])
     firsts: dict[str, EpisodeResults] = {}
     for r in results:
@@ -404,6 +406,8 @@ def write_report(
         f"friction noise S = {cfg.bit.noise_intensity}, randomised friction coefficients: {cfg.randomize_friction}. "
         "ROP here is depth of cut × bit revolutions, so at a matched mean speed and WOB it is equal by construction; "
         "it differs between controllers only through their mean speed and WOB.",
+        "",
+        f"Sensing (every controller): {sensing(cfg)}.",
         "",
         markdown_table(rows),
         "",

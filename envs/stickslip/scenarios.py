@@ -1,17 +1,20 @@
 """The benchmark suite: scenarios that tell stick-slip controllers apart.
 
 Each scenario is one :class:`~stickslip.env.EnvConfig`, defined here and nowhere
-else, registered on import as the Gymnasium id ``stickslip/<Name>-v0`` (the
-single env :class:`~stickslip.env.DrillStringEnv` and the native vector env):
+else, registered on import as the Gymnasium id ``stickslip/<Name>-v<version>`` (the
+single env :class:`~stickslip.env.DrillStringEnv` and the native vector env); the older versions
+(:data:`SUPERSEDED`) stay registered. "Noisy" sensing is :data:`SHARED_SENSORS`: every
+controller, the agent and the classical drives alike, measures through the same sensors
+(v0: :data:`SURFACE_SENSORS`, noise on the agent's observation only):
 
 | id | string | sensing | friction and rock | what makes it hard | a fixed setting under the stiff drive |
 |---|---|---|---|---|---|
 | ``stickslip/Paper-v0`` | the paper's 1000 m of 5" pipe + 200 m of collars (f₁ = 0.28 Hz) | surface + the bit speed downhole, live | the paper's law, white noise, fixed | the start: developed stick-slip (= ``DrillString-v0``) | stick-slips in 69 % of the action box |
-| ``stickslip/RealisticSensing-v0`` | the paper's | surface speed, torque and WOB only, with measurement noise | the paper's | no downhole data; three kinds of start (stick-slip, smooth, rest) | 69 % |
-| ``stickslip/Telemetry-v0`` | the paper's | noisy surface + a mud-pulse summary (mean, min, max bit speed of 4 s, 6 s late, noisy) | the paper's | the downhole data are slow, late and noisy | 69 % |
-| ``stickslip/FormationChange-v0`` | the paper's | noisy surface only | unannounced formation changes (friction, velocity weakening, cutting torque) about once a minute | a smooth string is thrown back into stick-slip: the controller must recover, not just start well | 69 % (before any change) |
-| ``stickslip/DeepWell-v0`` | 5000 m of 5" pipe + 200 m of collars (f₁ = 0.10 Hz), WOB 200–500 kN | noisy surface only | the paper's | every fixed setting stick-slips under the stiff drive | 100 % |
-| ``stickslip/Randomised-v0`` | pipe 1–5 km drawn per episode | noisy surface, noise level ×0.5–2 per episode | friction drawn per episode, formation changes | everything varies: for training a generalist | 86 % |
+| ``stickslip/RealisticSensing-v1`` | the paper's | surface speed, torque and WOB only, with measurement noise | the paper's | no downhole data; three kinds of start (stick-slip, smooth, rest) | 69 % |
+| ``stickslip/Telemetry-v1`` | the paper's | noisy surface + a mud-pulse summary (mean, min, max bit speed of 4 s, 6 s late, noisy) | the paper's | the downhole data are slow, late and noisy | 69 % |
+| ``stickslip/FormationChange-v1`` | the paper's | noisy surface only | unannounced formation changes (friction, velocity weakening, cutting torque) about once a minute | a smooth string is thrown back into stick-slip: the controller must recover, not just start well | 69 % (before any change) |
+| ``stickslip/DeepWell-v1`` | 5000 m of 5" pipe + 200 m of collars (f₁ = 0.10 Hz), WOB 200–500 kN | noisy surface only | the paper's | every fixed setting stick-slips under the stiff drive | 100 % |
+| ``stickslip/Randomised-v1`` | pipe 1–5 km drawn per episode | noisy surface, noise level ×0.5–2 per episode | friction drawn per episode, formation changes | everything varies: for training a generalist | 86 % |
 
 (The last column: the share of a 7×7 grid of fixed settings that stick-slips over an episode
 after a warm-up at that setting, from ``docs/benchmark/<Name>_map.png``.)
@@ -22,21 +25,22 @@ stick-slip (60 %), smooth rotation (20 %) or rest (20 %). What a fixed setting d
 in each scenario is measured by ``python -m stickslip.training.benchmark`` and shown on its
 stick-slip maps (``docs/benchmark/``).
 
-``gymnasium.make("stickslip/DeepWell-v0", episode_s=60.0)`` overrides any field;
+``gymnasium.make("stickslip/DeepWell-v1", episode_s=60.0)`` overrides any field;
 :func:`config` gives a scenario's configuration, :data:`SCENARIOS` all of them.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .env import EnvConfig, make_config
+from .env import EnvConfig, Sensors, make_config
 from .model import DrillString
 
-__all__ = ["Scenario", "SCENARIOS", "config", "scenario", "register"]
+__all__ = ["Scenario", "SCENARIOS", "SUPERSEDED", "config", "scenario", "register", "sensing"]
 
 
 @dataclass(frozen=True)
@@ -57,12 +61,42 @@ class Scenario:
         return f"stickslip/{self.name}-v{self.version}"
 
 
-#: Realistic rig sensors: white noise on each observed interval statistic.
+#: Realistic rig sensors of the v0 scenarios (ideal sensors: the drives act on the true values):
+#: white noise on each observed interval statistic, on the agent's observation only.
 SURFACE_SENSORS: dict[str, Any] = dict(
     observation="surface",
     surface_speed_noise_rad_s=0.05,  # ~0.5 rpm
     surface_torque_noise_nm=300.0,  # ~2 % of the drilling torque
     wob_noise_n=5.0e3,  # hook-load based WOB
+)
+#: The shared sensors' sample rate (Hz) and the samples of one 0.1 s control interval.
+SENSOR_RATE_HZ = 100.0
+_SAMPLES = 10
+#: Realistic rig sensors of the v1 scenarios, shared by every controller (:class:`~stickslip.env.Sensors`):
+#: speed, torque and WOB sampled at 100 Hz, 10 ms late, rounded to an encoder's / a 16-bit converter's
+#: step, with the v0 noise levels per sample. The interval mean of 10 independent samples has
+#: 1/√10 of a sample's noise, so a sample carries √10 × the v0 level of speed and torque: the
+#: agent's interval means are exactly as noisy as in v0. The WOB the agent sees is one sample (the
+#: one held at the interval's end): its level is v0's. (The interval min and max are now the extremes
+#: of 10 noisy samples: their noise is 0.59 of a sample's, about 1.9 × v0's, and they are biased
+#: outwards by 1.54 sample standard deviations.)
+SHARED_SENSORS: dict[str, Any] = dict(
+    observation="surface",
+    sensors=Sensors(
+        ideal=False,
+        speed_noise_rad_s=SURFACE_SENSORS["surface_speed_noise_rad_s"] * math.sqrt(_SAMPLES),
+        speed_rate_hz=SENSOR_RATE_HZ,
+        speed_quantum_rad_s=1.0e-3,  # an encoder's resolution, ~0.01 rpm
+        speed_latency_s=0.01,
+        torque_noise_nm=SURFACE_SENSORS["surface_torque_noise_nm"] * math.sqrt(_SAMPLES),
+        torque_rate_hz=SENSOR_RATE_HZ,
+        torque_quantum_nm=1.0,  # 16 bits over the 60 kN·m range
+        torque_latency_s=0.01,
+        wob_noise_n=SURFACE_SENSORS["wob_noise_n"],
+        wob_rate_hz=SENSOR_RATE_HZ,
+        wob_quantum_n=10.0,  # 16 bits over 650 kN
+        wob_latency_s=0.01,
+    ),
 )
 #: Three kinds of start, minutes-long episodes, metrics after the first minute.
 SUITE_EPISODES: dict[str, Any] = dict(
@@ -78,9 +112,9 @@ _PIPE, _COLLAR = DrillString().sections
 DEEP_STRING = DrillString(sections=(dataclasses.replace(_PIPE, length_m=5000.0, n_elements=100), _COLLAR))
 
 
-def _scenarios() -> dict[str, Scenario]:
+def _v0() -> list[Scenario]:
     base = EnvConfig()
-    out = [
+    return [
         Scenario("Paper", 0, base, "The paper's string and friction with a live downhole bit speed; starts in "
                  "developed stick-slip. The same configuration as stickslip/DrillString-v0, kept for continuity."),
         Scenario("RealisticSensing", 0, dataclasses.replace(base, **SURFACE_SENSORS, **SUITE_EPISODES),
@@ -103,19 +137,74 @@ def _scenarios() -> dict[str, Scenario]:
             formation_change_rate_per_s=1.0 / 90.0),
             "String length, friction, formation changes and sensor noise drawn per episode: for a generalist."),
     ]
+
+
+#: The v1 history line of the scenarios that moved to the shared sensors.
+_V1 = ("v1: every controller (the agent, the classical drives and Z-Torque's torque estimate) measures "
+       "through the same sensors (`SHARED_SENSORS`: 100 Hz, 10 ms late, rounded, the v0 noise per sample "
+       "scaled so that the agent's interval means are as noisy as in v0); v0 had ideal sensors for the drives "
+       "and noise on the agent's interval statistics only.")
+
+
+def _shared(s: Scenario) -> Scenario:
+    """Scenario ``s`` (v0, with ``SURFACE_SENSORS``) as v1, on the shared sensors with the same noise."""
+    c = s.config
+    sensors = dataclasses.replace(SHARED_SENSORS["sensors"], downhole_noise_rad_s=c.downhole_noise_rad_s,
+                                  downhole_quantum_rad_s=0.05 if c.downhole_noise_rad_s > 0 else 0.0)
+    v1 = dataclasses.replace(c, surface_speed_noise_rad_s=0.0, surface_torque_noise_nm=0.0, wob_noise_n=0.0,
+                             downhole_noise_rad_s=0.0, sensors=sensors)
+    return dataclasses.replace(s, version=1, config=v1, history=(*s.history, _V1))
+
+
+def _scenarios() -> dict[str, Scenario]:
+    out = [s if s.config.sensors == Sensors() and s.config.surface_speed_noise_rad_s == 0.0 else _shared(s)
+           for s in _v0()]
     return {s.name: s for s in out}
 
 
-#: The suite, by name.
+#: The suite, by name (each scenario's newest version).
 SCENARIOS: dict[str, Scenario] = _scenarios()
+#: Older versions, still registered (their figures can still be produced): RealisticSensing, Telemetry,
+#: FormationChange, DeepWell and Randomised v0, on ideal sensors.
+SUPERSEDED: tuple[Scenario, ...] = tuple(s for s in _v0() if SCENARIOS[s.name].version != s.version)
 
 
 def scenario(name: str) -> Scenario:
-    """The scenario ``name`` (e.g. ``"DeepWell"``) or its id (``"stickslip/DeepWell-v0"``)."""
-    for s in SCENARIOS.values():
+    """The scenario ``name`` (e.g. ``"DeepWell"``: its newest version) or an id, also of an older
+    version (``"stickslip/DeepWell-v0"``)."""
+    for s in (*SCENARIOS.values(), *SUPERSEDED):
         if name in (s.name, s.id):
             return s
-    raise ValueError(f"unknown scenario {name!r}: must be one of {[s.name for s in SCENARIOS.values()]}")
+    raise ValueError(f"unknown scenario {name!r}: must be one of {[s.name for s in SCENARIOS.values()]} "
+                     f"or an id of {[s.id for s in (*SCENARIOS.values(), *SUPERSEDED)]}")
+
+
+def sensing(cfg: EnvConfig) -> str:
+    """What every controller of configuration ``cfg`` senses, in one line (the leaderboard's
+    'sensing'): the ideal sensors with the agent's per-interval noise, or the shared sensors' figures."""
+    per_episode = cfg.sensor_noise_scale_range
+    scale = f"; noise ×{per_episode[0]:g}–{per_episode[1]:g} per episode" if per_episode[0] != per_episode[1] else ""
+    if cfg.sensors.ideal:
+        noise = [(n, v, u) for n, v, u in (("speed", cfg.surface_speed_noise_rad_s, "rad/s"),
+                                           ("torque", cfg.surface_torque_noise_nm, "N·m"),
+                                           ("WOB", cfg.wob_noise_n, "N"),
+                                           ("downhole", cfg.downhole_noise_rad_s, "rad/s")) if v > 0]
+        if not noise:
+            return "ideal sensors: drives and agent on the true values, no noise"
+        figures = ", ".join(f"{n} {v:g} {u}" for n, v, u in noise)
+        return f"ideal sensors: drives on the true values; agent's interval statistics + white noise ({figures}){scale}"
+    s = cfg.sensors
+
+    def channel(name: str, noise: float, unit: str, rate: float, quantum: float, latency: float) -> str:
+        hz = f"{rate:g} Hz" if rate > 0 else "every FE step"
+        return f"{name} {noise:.3g} {unit}/sample, {hz}, step {quantum:g} {unit}, {latency * 1e3:g} ms"
+
+    parts = [channel("speed", s.speed_noise_rad_s, "rad/s", s.speed_rate_hz, s.speed_quantum_rad_s, s.speed_latency_s),
+             channel("torque", s.torque_noise_nm, "N·m", s.torque_rate_hz, s.torque_quantum_nm, s.torque_latency_s),
+             channel("WOB", s.wob_noise_n, "N", s.wob_rate_hz, s.wob_quantum_n, s.wob_latency_s)]
+    if cfg.observation != "surface":
+        parts.append(f"downhole {s.downhole_noise_rad_s:g} rad/s/frame, step {s.downhole_quantum_rad_s:g} rad/s")
+    return "shared sensors (drives, Z-Torque's estimate and agent): " + "; ".join(parts) + scale
 
 
 def config(name: str, **overrides: Any) -> EnvConfig:
@@ -130,7 +219,7 @@ def register() -> None:
     ``EnvSpec.from_json`` rebuild the env (as Minari's ``recover_environment`` does)."""
     import gymnasium as gym
 
-    for s in SCENARIOS.values():
+    for s in (*SCENARIOS.values(), *SUPERSEDED):
         if s.id not in gym.registry:
             gym.register(
                 id=s.id,

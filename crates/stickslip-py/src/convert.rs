@@ -6,7 +6,7 @@
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
 
-use stickslip_core::env::{DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive};
+use stickslip_core::env::{DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, Sensors, TopDrive};
 use stickslip_core::{BitRock, DrillString, Params, Section, StickLaw};
 
 use crate::errors::{invalid, wrong_type};
@@ -203,6 +203,23 @@ fields!(TopDrive {
 });
 fields!(RateOfPenetration { bit_diameter_m, depth_of_cut_ref_m, wob_ref_n, wob_threshold_n });
 fields!(RewardWeights { rop, oscillation, stick, action_change });
+fields!(Sensors {
+    ideal,
+    speed_noise_rad_s,
+    speed_rate_hz,
+    speed_quantum_rad_s,
+    speed_latency_s,
+    torque_noise_nm,
+    torque_rate_hz,
+    torque_quantum_nm,
+    torque_latency_s,
+    wob_noise_n,
+    wob_rate_hz,
+    wob_quantum_n,
+    wob_latency_s,
+    downhole_noise_rad_s,
+    downhole_quantum_rad_s,
+});
 fields!(EnvConfig {
     string,
     bit,
@@ -235,6 +252,7 @@ fields!(EnvConfig {
     surface_torque_noise_nm,
     wob_noise_n,
     downhole_noise_rad_s,
+    sensors,
     start_smooth_probability,
     start_rest_probability,
     smooth_speed_action,

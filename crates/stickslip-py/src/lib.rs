@@ -22,7 +22,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use stickslip_core as core;
-use stickslip_core::env::{DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive};
+use stickslip_core::env::{DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, Sensors, TopDrive};
 use stickslip_core::{BitRock, DrillString, Params, StickLaw};
 
 use convert::Field;
@@ -49,6 +49,7 @@ fn defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("TopDrive", TopDrive::default().put(py)?)?;
     d.set_item("RateOfPenetration", RateOfPenetration::default().put(py)?)?;
     d.set_item("RewardWeights", RewardWeights::default().put(py)?)?;
+    d.set_item("Sensors", Sensors::default().put(py)?)?;
     d.set_item("EnvConfig", EnvConfig::default().put(py)?)?;
     let so = core::SimOptions::default();
     let sim = PyDict::new(py);

@@ -467,12 +467,13 @@ def write_leaderboard(evals: dict[str, dict[str, Any]], tunings: dict[str, dict[
         sent = sentence(name, rows)
         sentences.append(sent)
         doc["scenarios"][name] = {
-            "id": sc.id, "summary": sc.summary, "stick_slip_frequency_hz": tun["stick_slip_frequency_hz"],
+            "id": sc.id, "summary": sc.summary, "sensing": scenarios.sensing(sc.config),
+            "stick_slip_frequency_hz": tun["stick_slip_frequency_hz"],
             "episodes": ev["episodes"], "rows": rows, "sentence": sent,
             "tuned": {f: {k: v for k, v in ch.items() if k != "candidates"} for f, ch in tun["families"].items()},
             "fixed_map_stick_slip_share": share,
         }
-        md += [f"## {sc.id}", "", sc.summary, "",
+        md += [f"## {sc.id}", "", sc.summary, "", f"Sensing (every controller): {scenarios.sensing(sc.config)}.", "",
                f"Stick-slip frequency (measured, stiff drive): {tun['stick_slip_frequency_hz']:.3f} Hz; fixed settings "
                f"that stick-slip under the stiff drive: {share:.0%} of a 7×7 grid. "
                f"{ev['episodes']} held-out episodes per controller.", "", table(rows), "", sent, "",

@@ -73,7 +73,7 @@ impl EnvBatch {
             return Err(Error::invalid("num_envs", n as f64, "must be an integer in [1, 1000000]"));
         }
         let m = EnvModel::new(cfg)?;
-        let values = n.next_multiple_of(16) as f64 * (3 * m.n + m.history_len()) as f64;
+        let values = n.next_multiple_of(16) as f64 * (3 * m.n + m.history_len() + m.sensors.values()) as f64;
         if values > BATCH_VALUES_MAX {
             return Err(Error::invalid(
                 "num_envs",

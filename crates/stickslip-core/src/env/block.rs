@@ -12,6 +12,7 @@ use super::lanes::{Axial, Commands, Downhole, Episode, FormationLanes, NoiseLane
 use super::model::EnvModel;
 use super::observation::Measured;
 use super::report::{Acc, EpisodeOut, IntervalOut};
+use super::sensors::SensedLanes;
 
 /// `L` environments stepped together in SIMD lanes (see [`crate::kernel`]). The state
 /// is one struct per concern (see `lanes`), each with its own reset, lane copy and
@@ -25,6 +26,8 @@ pub struct EnvBlock<const L: usize> {
     drive: DriveLanes<L>,
     axial: Axial<L>,
     sensors: Sensors<L>,
+    /// the shared sensors (unused with ideal sensors)
+    sensed: SensedLanes<L>,
     downhole: Downhole<L>,
     episode: Episode<L>,
 }
@@ -44,6 +47,7 @@ impl<const L: usize> EnvBlock<L> {
             drive: DriveLanes::new(),
             axial: Axial::new(),
             sensors: Sensors::new(),
+            sensed: SensedLanes::try_new(m)?,
             downhole: Downhole::try_new(m)?,
             episode: Episode::new(),
         })
@@ -58,6 +62,7 @@ impl<const L: usize> EnvBlock<L> {
         self.drive.clear(k);
         self.axial.rest(k, &self.cmd);
         self.sensors.rest(k, r);
+        self.sensed.rest(k, self.axial.wob[k]);
         self.downhole.rest(k);
         self.episode.clear(k);
     }
@@ -71,6 +76,7 @@ impl<const L: usize> EnvBlock<L> {
         self.drive.copy_lane_from(k, &src.drive, sk);
         self.axial.copy_lane_from(k, &src.axial, sk);
         self.sensors.copy_lane_from(k, &src.sensors, sk);
+        self.sensed.copy_lane_from(k, &src.sensed, sk);
         self.downhole.copy_lane_from(k, &src.downhole, sk);
         self.episode.copy_lane_from(k, &src.episode, sk);
     }
@@ -84,6 +90,7 @@ impl<const L: usize> EnvBlock<L> {
             && self.drive.healthy(k)
             && self.axial.healthy(k)
             && self.sensors.healthy(k)
+            && self.sensed.healthy(k)
             && self.downhole.healthy(k)
             && self.episode.healthy(k)
     }
@@ -110,10 +117,17 @@ impl<const L: usize> EnvBlock<L> {
 
     /// Hand lane `k` over from the warm-up's drive to the configured one without a bump.
     fn switch_on(&mut self, m: &EnvModel, k: usize, from: DriveMode) {
-        let omega_td = self.string.top_speed()[k];
-        let t_pipe = self.string.top_torque(m, k);
+        let (omega_td, t_pipe) = if m.sensors.shared {
+            (self.sensed.held_speed(k), self.sensed.held_torque(k))
+        } else {
+            (self.string.top_speed()[k], self.string.top_torque(m, k))
+        };
         let err = self.cmd.omega_set[k] - omega_td;
         self.drive.switch_on(&m.drive, k, from, m.cfg.drive.mode, err, omega_td, t_pipe, m.sweep.dt);
+        if m.sensors.shared && from != m.cfg.drive.mode && m.cfg.drive.mode == DriveMode::ZTorque {
+            // Z-Torque's high-pass starts from the sensors' estimate (zero output)
+            self.drive.hp_in_prev[k] = self.sensed.est[k];
+        }
     }
 
     /// One FE step of all lanes; accumulates into `acc`.
@@ -127,8 +141,13 @@ impl<const L: usize> EnvBlock<L> {
         for k in 0..L {
             t_pipe[k] = self.string.top_torque(m, k);
         }
-        // the drive's controller
-        let tm = self.drive.torque(&m.drive, mode, &self.cmd.omega_set, &omega_td, &t_pipe, dt);
+        // the drive's controller, on what its sensors read
+        let tm = if m.sensors.shared {
+            let (w, t) = self.sensed.read();
+            self.drive.torque(&m.drive, mode, &self.cmd.omega_set, &w, &t, Some(&self.sensed.est), dt)
+        } else {
+            self.drive.torque(&m.drive, mode, &self.cmd.omega_set, &omega_td, &t_pipe, None, dt)
+        };
         // the bit torque besides friction, scaled by W/W_0
         let xi = self.noise.torque(m, z);
         let mut other = [0.0; L];
@@ -159,6 +178,9 @@ impl<const L: usize> EnvBlock<L> {
         }
         acc.add(&omega_td, &t_pipe, &tm, &vbit, &torque, &self.string.stuck, &self.axial.wob, dt, m);
         self.axial.lag(m, &self.cmd);
+        if m.sensors.shared {
+            self.sensed.sample(m, &self.string, &tm, &self.axial.wob, &mut self.sensors.rng);
+        }
     }
 
     /// One control interval of all lanes; `actions` are clipped to [−1, 1].
@@ -178,6 +200,9 @@ impl<const L: usize> EnvBlock<L> {
             self.cmd.set(m, k, actions[k]);
         }
         let mut acc = Acc::<L>::new();
+        if m.sensors.shared {
+            self.sensed.begin_interval();
+        }
         // the noise: one Box–Muller pair per lane every second step of the interval
         // (pairs start afresh with each interval, so a lane's draws never depend on the batch)
         let noisy = m.white_amp > 0.0 || m.ou_innov > 0.0;
@@ -195,6 +220,9 @@ impl<const L: usize> EnvBlock<L> {
             self.fe_step(m, &mut acc, mode, &z);
         }
         let mut out = acc.finish(m);
+        if m.sensors.shared {
+            self.sensed.end_interval();
+        }
         let w = &m.cfg.reward;
         for k in 0..L {
             let o = &mut out[k];
@@ -217,9 +245,22 @@ impl<const L: usize> EnvBlock<L> {
     /// [`super::OBSERVATION_TABLE`]).
     pub fn observe(&self, m: &EnvModel, k: usize, o: &IntervalOut, obs: &mut [f32]) {
         let d = &self.downhole;
+        // with the shared sensors, the interval statistics of what they read (and no noise on top)
+        let s = &self.sensed.stats[k];
+        let sensed = IntervalOut {
+            surface_speed_mean: s[0],
+            surface_speed_min: s[1],
+            surface_speed_max: s[2],
+            surface_torque_mean: s[3],
+            surface_torque_min: s[4],
+            surface_torque_max: s[5],
+            wob: s[6],
+            ..*o
+        };
+        let (o, noise) = if m.sensors.shared { (&sensed, &[0.0; 7]) } else { (o, &self.sensors.noise[k]) };
         let x = Measured {
             out: o,
-            noise: &self.sensors.noise[k],
+            noise,
             action: self.cmd.action[k],
             downhole: [d.value[k], d.min[k], d.max[k]],
         };

@@ -8,6 +8,7 @@ use crate::Result;
 
 use super::drive::DriveMode;
 use super::observation::Observation;
+use super::sensors::Sensors;
 
 /// The top drive and its controller.
 #[derive(Clone, Debug, PartialEq)]
@@ -153,6 +154,8 @@ pub struct EnvConfig {
     pub wob_noise_n: f64,
     /// ... on each downhole (telemetry) value when it arrives, rad/s.
     pub downhole_noise_rad_s: f64,
+    /// The sensors every controller measures through (ideal by default: see [`Sensors`]).
+    pub sensors: Sensors,
     /// Probability that an episode starts in smooth rotation (a warm-up under torque feedback
     /// at a setting drawn from `smooth_speed_action × smooth_wob_action`).
     pub start_smooth_probability: f64,
@@ -215,6 +218,7 @@ impl Default for EnvConfig {
             surface_torque_noise_nm: 0.0,
             wob_noise_n: 0.0,
             downhole_noise_rad_s: 0.0,
+            sensors: Sensors::default(),
             start_smooth_probability: 0.0,
             start_rest_probability: 0.0,
             smooth_speed_action: (0.5, 1.0),

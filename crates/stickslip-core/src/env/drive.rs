@@ -246,8 +246,11 @@ impl<const L: usize> DriveLanes<L> {
     }
 
     /// The motor torque of every lane for one FE step of `mode`, from the set speed, the
-    /// drive's speed `omega_td` and the top element's torque `t_pipe` at the step's start.
+    /// drive's speed `omega_td` and the top element's torque `t_pipe` at the step's start
+    /// (as its sensors read them: see `sensors`). `est`: Z-Torque's pipe-torque estimate formed
+    /// by the sensors, or `None` to form it from the last step's motor torque and speed (ideal sensors).
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     pub fn torque(
         &mut self,
         g: &DriveGains,
@@ -255,6 +258,7 @@ impl<const L: usize> DriveLanes<L> {
         omega_set: &[f64; L],
         omega_td: &[f64; L],
         t_pipe: &[f64; L],
+        est: Option<&[f64; L]>,
         dt: f64,
     ) -> [f64; L] {
         let mut tm = [0.0; L];
@@ -273,7 +277,10 @@ impl<const L: usize> DriveLanes<L> {
             }
             DriveMode::ZTorque => {
                 for k in 0..L {
-                    let est = self.tm_prev[k] - g.j_td * (omega_td[k] - self.vtop_prev[k]) / dt;
+                    let est = match est {
+                        Some(e) => e[k],
+                        None => self.tm_prev[k] - g.j_td * (omega_td[k] - self.vtop_prev[k]) / dt,
+                    };
                     self.hp_out[k] = g.hp_a * (self.hp_out[k] + est - self.hp_in_prev[k]);
                     self.hp_in_prev[k] = est;
                     let e = omega_set[k] - omega_td[k] - g.kappa * self.hp_out[k] / g.zeta;

@@ -363,6 +363,9 @@ impl<const L: usize> Downhole<L> {
                             *x = m.noise_dh.mul_add(z, *x);
                         }
                     }
+                    if m.sensors.dh_quantum > 0.0 {
+                        v = v.map(|x| super::sensors::quantise(x, m.sensors.dh_quantum));
+                    }
                     (self.value[k], self.min[k], self.max[k]) = (v[0], v[1], v[2]);
                 }
             }

@@ -54,6 +54,8 @@
 //! * `lanes`: the lane state, one struct per concern (string, friction noise, formation,
 //!   commands, drive, WOB, sensors, downhole channel, episode), each with its own reset,
 //!   lane copy and health check.
+//! * `sensors`: [`Sensors`], the one sensor model every controller measures through (ideal, or
+//!   shared: noise, sample rate, quantisation and latency per channel), and the sensed lanes.
 //! * `block`: [`EnvBlock`], `L` environments in SIMD lanes, and [`warm_up`].
 //! * `batch`: [`EnvBatch`], any number of environments over blocks and threads.
 
@@ -65,6 +67,7 @@ mod lanes;
 mod model;
 mod observation;
 mod report;
+mod sensors;
 mod validate;
 
 pub use batch::{EnvBatch, PARALLEL_MIN_LANE_STEPS};
@@ -73,4 +76,5 @@ pub use config::{limits, EnvConfig, RateOfPenetration, ResetSpec, RewardWeights,
 pub use drive::{DriveMode, DriveModeSpec, DriveParam, DRIVE_MODE_TABLE};
 pub use model::EnvModel;
 pub use observation::{ObsEntry, Observation, ObservationSpec, OBSERVATION_TABLE, OBS_BASE, OBS_BOUND};
+pub use sensors::{Sensors, SENSOR_LATENCY_MAX_S};
 pub use report::{severity_index, EpisodeField, EpisodeOut, InfoField, IntervalOut, EPISODE, INFO};

@@ -8,6 +8,7 @@ use crate::Result;
 
 use super::config::EnvConfig;
 use super::drive::DriveGains;
+use super::sensors::SensorModel;
 
 /// Precomputed constants shared by all environments of a configuration.
 #[derive(Clone, Debug)]
@@ -52,6 +53,8 @@ pub struct EnvModel {
     pub(super) noise_wob: f64,
     pub(super) noise_dh: f64,
     pub(super) sensor_noise: bool,
+    /// the sensors every controller measures through
+    pub(super) sensors: SensorModel,
 }
 
 fn map(a: f64, lo: f64, hi: f64) -> f64 {
@@ -118,11 +121,12 @@ impl EnvModel {
             noise_speed: c.surface_speed_noise_rad_s,
             noise_torque: c.surface_torque_noise_nm,
             noise_wob: c.wob_noise_n,
-            noise_dh: c.downhole_noise_rad_s,
+            noise_dh: if c.sensors.ideal { c.downhole_noise_rad_s } else { c.sensors.downhole_noise_rad_s },
             sensor_noise: c.surface_speed_noise_rad_s > 0.0
                 || c.surface_torque_noise_nm > 0.0
                 || c.wob_noise_n > 0.0
                 || c.downhole_noise_rad_s > 0.0,
+            sensors: SensorModel::new(&c),
             cfg: c,
         })
     }

@@ -89,7 +89,8 @@ impl EnvConfig {
         self.validate_friction_draw()?;
         self.validate_formations()?;
         self.validate_pipe_length()?;
-        self.validate_sensor_noise()
+        self.validate_sensor_noise()?;
+        self.sensors.validate_with(self)
     }
 
     /// The bit-rock law, and the string with its damping and time step in the earth frame.
