@@ -30,6 +30,7 @@ nav:
       - envs/index.md
       - stickslip/DrillString-v0: envs/drillstring-v0.md
       - The scenario suite: envs/scenarios.md
+      - The sensor model: sensors.md
   - Benchmark:
       - The benchmark suite: suite.md
       # docs/hooks.py drops this entry while the generated file does not exist

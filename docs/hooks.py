@@ -15,7 +15,7 @@ This file is not published (``exclude_docs`` in ``mkdocs.yml``); ``tests/test_do
     (``observation-entries telemetry downhole``: the surface entries in one row), ``drive-modes``, ``info-keys``,
     ``episode-keys``, ``options simulate``);
   - ``{{ EnvConfig.warmup_s }}`` (a dotted path into ``DEFAULTS``),
-    ``{{ scenario DeepWell.wob_min_n }}`` (a scenario's field), ``{{ derived stability_limit_ms }}``
+    ``{{ scenario DeepWell.wob_min_n }}`` (a scenario's field, by name or id), ``{{ derived stability_limit_ms }}``
     (a number computed from the defaults) or ``{{ const evaluation.SUPPRESS_WINDOW_S }}`` (a module
     constant) inside text is replaced by the value.
 
@@ -66,7 +66,7 @@ _RST_ROLE = re.compile(r":(?:py:)?(?:class|func|meth|mod|attr|data|exc|obj|const
 _LINK = re.compile(r"\[([^\]]+)\]\((?:\.\./)?" + re.escape(LEADERBOARD) + r"\)")
 _GEN = re.compile(r"^<!-- gen: *([\w-]+)((?: +[^ >]+)*) *-->$", re.M)
 _README_BLOCK = re.compile(r"^(<!-- gen: *([\w-]+)((?: +[^ >]+)*) *-->)\n.*?^<!-- /gen -->$", re.M | re.S)
-_VALUE = re.compile(r"\{\{ *(?:(scenario|derived|const) +)?([\w.\[\]]+) *\}\}")
+_VALUE = re.compile(r"\{\{ *(?:(scenario|derived|const) +)?([\w.\[\]/-]+) *\}\}")
 
 
 # ----------------------------------------------------------------------------- the code's facts

@@ -64,7 +64,7 @@ def test_field_tables_have_every_field_with_its_default(name):
 
 def test_every_config_dataclass_is_tabled():
     assert set(hooks._config_classes()) == {
-        "Section", "DrillString", "BitRock", "Params", "TopDrive", "RateOfPenetration", "RewardWeights", "EnvConfig",
+        "Section", "DrillString", "BitRock", "Params", "TopDrive", "RateOfPenetration", "RewardWeights", "Sensors", "EnvConfig",
     }
     for name in hooks._config_classes():
         assert getattr(stickslip, name) is hooks._config_classes()[name]

@@ -55,7 +55,8 @@ def test_every_scenario_is_registered_passes_both_checkers_and_is_deterministic(
 def test_paper_is_the_original_env_and_the_others_differ_as_documented():
     assert scenarios.config("Paper") == stickslip.EnvConfig()
     rs = scenarios.config("RealisticSensing")
-    assert rs.observation == "surface" and rs.surface_torque_noise_nm > 0 and rs.start_rest_probability > 0
+    assert rs.observation == "surface" and rs.sensors.torque_noise_nm > 0 and rs.start_rest_probability > 0
+    assert not rs.sensors.ideal and scenarios.config("stickslip/RealisticSensing-v0").surface_torque_noise_nm > 0
     tel = scenarios.config("Telemetry")
     assert tel.observation == "telemetry" and tel.downhole_delay_s >= 5.0 and tel.downhole_period_s >= 2.0
     assert gym.make("stickslip/Telemetry-v0").observation_space.shape == (12,)
