@@ -197,7 +197,8 @@ def sensing(cfg: EnvConfig) -> str:
 
     def channel(name: str, noise: float, unit: str, rate: float, quantum: float, latency: float) -> str:
         hz = f"{rate:g} Hz" if rate > 0 else "every FE step"
-        return f"{name} {noise:.3g} {unit}/sample, {hz}, step {quantum:g} {unit}, {latency * 1e3:g} ms"
+        level = f"{noise:.0f}" if noise >= 100 else f"{noise:.3g}"
+        return f"{name} {level} {unit}/sample, {hz}, step {quantum:g} {unit}, {latency * 1e3:g} ms"
 
     parts = [channel("speed", s.speed_noise_rad_s, "rad/s", s.speed_rate_hz, s.speed_quantum_rad_s, s.speed_latency_s),
              channel("torque", s.torque_noise_nm, "N·m", s.torque_rate_hz, s.torque_quantum_nm, s.torque_latency_s),

@@ -64,12 +64,8 @@ fn the_ideal_sensors_give_the_saved_trace_of_the_code_before_the_sensors() {
     // Printed by this same function (`trace_config`, `trace_hash`) built as an example against
     // the core of commit 097799e, the code before the sensors: any change of the ideal path
     // (drives, observation, noise streams, hand-over) changes a hash.
-    let saved = [
-        ("stiff_pi", SAVED[0]),
-        ("soft_speed", SAVED[1]),
-        ("z_torque", SAVED[2]),
-        ("torque_feedback", SAVED[3]),
-    ];
+    let saved =
+        [("stiff_pi", SAVED[0]), ("soft_speed", SAVED[1]), ("z_torque", SAVED[2]), ("torque_feedback", SAVED[3])];
     for (i, d) in DRIVE_MODE_TABLE.iter().enumerate() {
         let c = trace_config(d.mode);
         assert!(c.sensors.ideal, "ideal sensors are the default");
@@ -133,7 +129,10 @@ fn shared_sensors_with_perfect_figures_equal_the_ideal_ones_bit_for_bit() {
             (s.downhole_noise_rad_s, s.sensors.downhole_noise_rad_s) = (0.0, c.downhole_noise_rad_s);
             let (mi, ms) = (EnvModel::new(&c).unwrap(), EnvModel::new(&s).unwrap());
             for spec in specs(4) {
-                let tag = format!("{} / {} / warm-up {:?} under {:?}", d.name, obs.name, spec.warmup_intervals, spec.warmup_drive);
+                let tag = format!(
+                    "{} / {} / warm-up {:?} under {:?}",
+                    d.name, obs.name, spec.warmup_intervals, spec.warmup_drive
+                );
                 let (a, b) = (record(&mi, &spec, 120), record(&ms, &spec, 120));
                 assert_eq!(a.0, b.0, "{tag}: reports");
                 assert_eq!(a.1, b.1, "{tag}: observations");

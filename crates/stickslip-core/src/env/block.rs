@@ -258,12 +258,7 @@ impl<const L: usize> EnvBlock<L> {
             ..*o
         };
         let (o, noise) = if m.sensors.shared { (&sensed, &[0.0; 7]) } else { (o, &self.sensors.noise[k]) };
-        let x = Measured {
-            out: o,
-            noise,
-            action: self.cmd.action[k],
-            downhole: [d.value[k], d.min[k], d.max[k]],
-        };
+        let x = Measured { out: o, noise, action: self.cmd.action[k], downhole: [d.value[k], d.min[k], d.max[k]] };
         m.cfg.observation.spec().write(&m.cfg, &x, obs);
     }
 

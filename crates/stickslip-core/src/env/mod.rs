@@ -76,5 +76,5 @@ pub use config::{limits, EnvConfig, RateOfPenetration, ResetSpec, RewardWeights,
 pub use drive::{DriveMode, DriveModeSpec, DriveParam, DRIVE_MODE_TABLE};
 pub use model::EnvModel;
 pub use observation::{ObsEntry, Observation, ObservationSpec, OBSERVATION_TABLE, OBS_BASE, OBS_BOUND};
-pub use sensors::{Sensors, SENSOR_LATENCY_MAX_S};
 pub use report::{severity_index, EpisodeField, EpisodeOut, InfoField, IntervalOut, EPISODE, INFO};
+pub use sensors::{Sensors, SENSOR_LATENCY_MAX_S};

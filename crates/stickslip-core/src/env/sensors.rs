@@ -161,7 +161,10 @@ impl Sensors {
                 return Err(Error::invalid(
                     "sensor_noise_scale_range[1]",
                     n1,
-                    format!("an episode's sensors {name} noise = {level} * factor must be <= {max}: the factor at most {}", max / level),
+                    format!(
+                        "an episode's sensors {name} noise = {level} * factor must be <= {max}: the factor at most {}",
+                        max / level
+                    ),
                 ));
             }
         }
@@ -243,13 +246,7 @@ impl SensorModel {
         let fig = s.surface();
         let channels = std::array::from_fn(|i| {
             let (period, latency) = steps[i];
-            ChannelModel {
-                period,
-                latency,
-                cap: (latency / period) as usize + 2,
-                sd: fig[i][0],
-                quantum: fig[i][2],
-            }
+            ChannelModel { period, latency, cap: (latency / period) as usize + 2, sd: fig[i][0], quantum: fig[i][2] }
         });
         SensorModel { shared: !s.ideal, channels, dh_quantum: s.downhole_quantum_rad_s }
     }
@@ -310,7 +307,15 @@ impl<const L: usize> Channel<L> {
     /// Lane `k` after FE step `n` (the state's index now): take a sample of `x` (with companion `y`)
     /// if one is due, then let arrive what is due; returns the previous held value if a sample arrived.
     #[inline(always)]
-    fn step(&mut self, c: &ChannelModel, k: usize, n: u64, x: f64, y: f64, rng: &mut Xoshiro256PlusPlus) -> Option<f64> {
+    fn step(
+        &mut self,
+        c: &ChannelModel,
+        k: usize,
+        n: u64,
+        x: f64,
+        y: f64,
+        rng: &mut Xoshiro256PlusPlus,
+    ) -> Option<f64> {
         if n.is_multiple_of(c.period) {
             let v = if c.sd > 0.0 { c.sd.mul_add(standard_normal(rng), x) } else { x };
             let slot = (self.head[k] + self.len[k]) % c.cap;
