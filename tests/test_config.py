@@ -26,7 +26,7 @@ SHORT = {"episode_s": 4.0, "metrics_start_s": 0.0, "warmup_s": 1.0}
 
 
 def test_every_id_is_registered_with_plain_data():
-    assert ss.ENV_ID in IDS and len(IDS) == 1 + len(ss.SCENARIOS)
+    assert ss.ENV_ID in IDS and len(IDS) == 1 + len(ss.SCENARIOS) + len(scenarios.SUPERSEDED)
     for i in IDS:
         kw = gym.spec(i).kwargs
         assert json.loads(json.dumps(kw)) == kw  # JSON-serialisable, unchanged by a round trip
@@ -80,7 +80,7 @@ def test_gym_make_env_kwargs_and_the_vector_envs_share_one_path():
     assert gym.make_vec("stickslip/RealisticSensing-v0", 2, **kw).unwrapped.config == want
     assert DrillStringVecEnv("stickslip/RealisticSensing-v0", num_envs=3, **kw).config == want
     v = DrillStringVecEnv("stickslip/RealisticSensing-v0", num_envs=8)
-    assert v.num_envs == 8 and v.config == scenarios.config("RealisticSensing")
+    assert v.num_envs == 8 and v.config == scenarios.config("stickslip/RealisticSensing-v0")
     # the existing call forms
     assert DrillStringVecEnv(2, scenarios.config("Telemetry")).config == scenarios.config("Telemetry")
     assert DrillStringVecEnv(num_envs=2, episode_s=60.0).config == ss.EnvConfig(episode_s=60.0)

@@ -42,7 +42,7 @@ def test_readme_tables_match_the_code():
 def test_a_stale_readme_block_is_caught():
     text = "<!-- gen: scenarios -->\n\n| id |\n|---|\n| `stickslip/Paper-v0` |\n\n<!-- /gen -->\n"
     [(old, new)] = hooks.readme_blocks(text)
-    assert old != new and "stickslip/DeepWell-v0" in new
+    assert old != new and "stickslip/DeepWell-v1" in new
 
 
 @pytest.mark.parametrize("name", sorted(_native.DEFAULTS))

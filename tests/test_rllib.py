@@ -66,7 +66,8 @@ def test_registered_with_tune_whatever_the_import_order():
 
 
 def test_env_ids_and_bad_id():
-    assert env_ids() == [stickslip.ENV_ID] + [s.id for s in stickslip.SCENARIOS.values()]
+    older = [s.id for s in stickslip.scenarios.SUPERSEDED]
+    assert env_ids() == [stickslip.ENV_ID] + [s.id for s in stickslip.SCENARIOS.values()] + older
     with pytest.raises(ValueError, match="stickslip/Nope-v0"):
         make_env("stickslip/Nope-v0", {})
     with pytest.raises(TypeError, match="config must be a stickslip.EnvConfig, a mapping"):

@@ -197,7 +197,10 @@ def test_a_tiny_suite_runs_end_to_end(tmp_path):
             assert (out / f"{name}_{f}.png").stat().st_size > 10_000
     assert (tmp_path / "models" / "DeepWell" / "ppo_s0" / "run.json").exists()
     md = (out / "leaderboard.md").read_text()
-    assert "In one sentence per scenario" in md and "stickslip/DeepWell-v0" in md
+    assert "In one sentence per scenario" in md and "stickslip/DeepWell-v1" in md
+    # the leaderboard states what every controller sensed
+    assert doc["scenarios"]["DeepWell"]["sensing"] == scenarios.sensing(scenarios.config("DeepWell"))
+    assert "Sensing (every controller): shared sensors (drives, Z-Torque's estimate and agent)" in md
     # a second call resumes: nothing is trained or evaluated again
     r2 = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r2.returncode == 0 and "0 of 5 training runs to do" in r2.stdout + r2.stderr

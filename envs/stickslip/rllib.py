@@ -63,10 +63,12 @@ _post_init_hook_installed = False
 
 
 def env_ids() -> list[str]:
-    """Every Gymnasium id stickslip registers: ``stickslip/DrillString-v0`` and the scenarios' ids."""
+    """Every Gymnasium id stickslip registers: ``stickslip/DrillString-v0`` and the scenarios' ids
+    (their older versions too)."""
     from . import ENV_ID, SCENARIOS
+    from .scenarios import SUPERSEDED
 
-    return [ENV_ID] + [s.id for s in SCENARIOS.values()]
+    return [ENV_ID] + [s.id for s in SCENARIOS.values()] + [s.id for s in SUPERSEDED]
 
 
 def make_env(env_id: str, env_context: Mapping[str, Any] | None = None) -> Any:

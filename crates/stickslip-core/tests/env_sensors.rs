@@ -4,6 +4,9 @@
 //! samples on the grid, bad figures are errors naming the field, and lanes, blocks, threads
 //! and SIMD paths give the same bits with the shared sensors on.
 
+// the configurations are the defaults with a few fields changed, one per line
+#![allow(clippy::field_reassign_with_default)]
+
 use stickslip_core::env::*;
 use stickslip_core::kernel::{force_simd_on_this_thread, Simd};
 use stickslip_core::Friction;
@@ -254,7 +257,8 @@ fn quantised_samples_stay_on_the_grid() {
 
 #[test]
 fn bad_sensor_figures_are_errors_naming_the_field_and_the_range() {
-    let cases: [(fn(&mut EnvConfig), &str, &str); 8] = [
+    type Case = (fn(&mut EnvConfig), &'static str, &'static str);
+    let cases: [Case; 8] = [
         (|c| c.sensors.speed_noise_rad_s = -1.0, "sensors.speed_noise_rad_s", "[0, "),
         (|c| c.sensors.torque_rate_hz = 1.0e4, "sensors.torque_rate_hz", "at most 1/dt_s"),
         (|c| c.sensors.torque_rate_hz = 300.0, "sensors.torque_rate_hz", "whole number"),

@@ -33,3 +33,22 @@ stickslip/Randomised-v0:
   <<: *sac
   n_timesteps: !!float 6e4
   gamma: 0.99
+
+# v1 of the scenarios (every controller on the shared sensors): the same hyperparameters as v0
+stickslip/RealisticSensing-v1:
+  <<: *sac
+  n_timesteps: !!float 6e4
+stickslip/Telemetry-v1:
+  <<: *sac
+  n_timesteps: !!float 6e4
+stickslip/FormationChange-v1:
+  <<: *sac
+  n_timesteps: !!float 6e4
+stickslip/DeepWell-v1:
+  <<: *sac
+  n_timesteps: !!float 6e4
+  gamma: 0.99
+stickslip/Randomised-v1:
+  <<: *sac
+  n_timesteps: !!float 6e4
+  gamma: 0.99
