@@ -387,3 +387,30 @@ fn with_shared_sensors_lanes_blocks_threads_and_simd_paths_give_the_same_bits() 
         }
     }
 }
+
+#[test]
+fn a_sample_is_held_until_the_next_one_arrives() {
+    // speed at 10 Hz: one sample per 0.1 s interval, held through it (the interval's min = max);
+    // torque every FE step: 50 different noisy samples per interval
+    let mut c = EnvConfig::default();
+    c.sensors = Sensors {
+        ideal: false,
+        speed_noise_rad_s: 0.1,
+        speed_rate_hz: 10.0,
+        torque_noise_nm: 300.0,
+        ..Sensors::default()
+    };
+    let m = EnvModel::new(&c).unwrap();
+    let (mut b, mut o) = warm_up(&m, &ResetSpec::new(2, [-0.6, 0.8], m.friction())).unwrap();
+    let mut speeds = Vec::new();
+    for step in 0..100 {
+        let mut x = [0f32; 10];
+        b.observe(&m, 0, &o, &mut x);
+        assert_eq!(x[1], x[2], "step {step}: the speed changed within an interval");
+        assert!(x[4] < x[5], "step {step}: the torque did not change within an interval");
+        speeds.push(x[1]);
+        o = b.interval(&m, &[action(step, 0)])[0];
+    }
+    speeds.dedup();
+    assert!(speeds.len() > 90, "a new speed sample every interval");
+}
