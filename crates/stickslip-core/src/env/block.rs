@@ -246,18 +246,23 @@ impl<const L: usize> EnvBlock<L> {
     pub fn observe(&self, m: &EnvModel, k: usize, o: &IntervalOut, obs: &mut [f32]) {
         let d = &self.downhole;
         // with the shared sensors, the interval statistics of what they read (and no noise on top)
-        let s = &self.sensed.stats[k];
-        let sensed = IntervalOut {
-            surface_speed_mean: s[0],
-            surface_speed_min: s[1],
-            surface_speed_max: s[2],
-            surface_torque_mean: s[3],
-            surface_torque_min: s[4],
-            surface_torque_max: s[5],
-            wob: s[6],
-            ..*o
+        let sensed;
+        let (o, noise) = if m.sensors.shared {
+            let s = &self.sensed.stats[k];
+            sensed = IntervalOut {
+                surface_speed_mean: s[0],
+                surface_speed_min: s[1],
+                surface_speed_max: s[2],
+                surface_torque_mean: s[3],
+                surface_torque_min: s[4],
+                surface_torque_max: s[5],
+                wob: s[6],
+                ..*o
+            };
+            (&sensed, &[0.0; 7])
+        } else {
+            (o, &self.sensors.noise[k])
         };
-        let (o, noise) = if m.sensors.shared { (&sensed, &[0.0; 7]) } else { (o, &self.sensors.noise[k]) };
         let x = Measured { out: o, noise, action: self.cmd.action[k], downhole: [d.value[k], d.min[k], d.max[k]] };
         m.cfg.observation.spec().write(&m.cfg, &x, obs);
     }
