@@ -62,7 +62,7 @@ impl<const L: usize> EnvBlock<L> {
         self.drive.clear(k);
         self.axial.rest(k, &self.cmd);
         self.sensors.rest(k, r);
-        self.sensed.rest(k, self.axial.wob[k]);
+        self.sensed.rest(m, k, self.axial.wob[k]);
         self.downhole.rest(k);
         self.episode.clear(k);
     }

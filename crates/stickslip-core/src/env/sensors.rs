@@ -271,13 +271,18 @@ pub(super) fn quantise(x: f64, q: f64) -> f64 {
     }
 }
 
-/// One surface channel of `L` lanes: the samples on their way (a ring per lane) and the value held.
+/// One surface channel of `L` lanes: the samples on their way (a ring per lane, each with the
+/// FE step it arrives at) and the value held. No divisions per step: a countdown to the next sample.
 #[derive(Clone)]
 struct Channel<const L: usize> {
     /// slot `i` of lane `k` at `buf[i][k]`: (sample, companion: the speed channel's mean motor torque)
     buf: Vec<[[f64; 2]; L]>,
+    /// ... and the FE step it arrives at
+    due: Vec<[u64; L]>,
     head: [usize; L],
     len: [usize; L],
+    /// FE steps to the next sample
+    until: [u64; L],
     /// the held (last arrived) sample and its companion
     out: [[f64; 2]; L],
 }
@@ -286,23 +291,35 @@ impl<const L: usize> Channel<L> {
     fn try_new(c: &ChannelModel) -> Result<Self> {
         Ok(Channel {
             buf: try_vec(c.cap, [[0.0; 2]; L], "the sensors' samples")?,
+            due: try_vec(c.cap, [0; L], "the sensors' samples")?,
             head: [0; L],
             len: [0; L],
+            until: [c.period; L],
             out: [[0.0; 2]; L],
         })
     }
-    fn rest(&mut self, k: usize, x: f64) {
+    fn rest(&mut self, c: &ChannelModel, k: usize, x: f64) {
         self.head[k] = 0;
         self.len[k] = 0;
+        self.until[k] = c.period;
         self.out[k] = [x, 0.0];
     }
     fn copy_lane_from<const M: usize>(&mut self, k: usize, src: &Channel<M>, sk: usize) {
         for (d, s) in self.buf.iter_mut().zip(&src.buf) {
             d[k] = s[sk];
         }
+        for (d, s) in self.due.iter_mut().zip(&src.due) {
+            d[k] = s[sk];
+        }
         self.head[k] = src.head[sk];
         self.len[k] = src.len[sk];
+        self.until[k] = src.until[sk];
         self.out[k] = src.out[sk];
+    }
+    /// Whether lane `k` takes a sample at this step.
+    #[inline(always)]
+    fn sampling(&self, k: usize) -> bool {
+        self.until[k] == 1
     }
     /// Lane `k` after FE step `n` (the state's index now): take a sample of `x` (with companion `y`)
     /// if one is due, then let arrive what is due; returns the previous held value if a sample arrived.
@@ -316,24 +333,26 @@ impl<const L: usize> Channel<L> {
         y: f64,
         rng: &mut Xoshiro256PlusPlus,
     ) -> Option<f64> {
-        if n.is_multiple_of(c.period) {
+        self.until[k] -= 1;
+        if self.until[k] == 0 {
+            self.until[k] = c.period;
             let v = if c.sd > 0.0 { c.sd.mul_add(standard_normal(rng), x) } else { x };
-            let slot = (self.head[k] + self.len[k]) % c.cap;
+            let mut slot = self.head[k] + self.len[k];
+            if slot >= c.cap {
+                slot -= c.cap;
+            }
             self.buf[slot][k] = [quantise(v, c.quantum), y];
+            self.due[slot][k] = n + c.latency;
             self.len[k] += 1;
         }
-        let mut prev = None;
-        if self.len[k] > 0 {
-            // the oldest sample on its way was taken at this step
-            let oldest = n - n % c.period - (self.len[k] as u64 - 1) * c.period;
-            if oldest + c.latency <= n {
-                prev = Some(self.out[k][0]);
-                self.out[k] = self.buf[self.head[k]][k];
-                self.head[k] = (self.head[k] + 1) % c.cap;
-                self.len[k] -= 1;
-            }
+        if self.len[k] > 0 && self.due[self.head[k]][k] <= n {
+            let prev = self.out[k][0];
+            self.out[k] = self.buf[self.head[k]][k];
+            self.head[k] = if self.head[k] + 1 == c.cap { 0 } else { self.head[k] + 1 };
+            self.len[k] -= 1;
+            return Some(prev);
         }
-        prev
+        None
     }
 }
 
@@ -391,10 +410,11 @@ impl<const L: usize> SensedLanes<L> {
     }
 
     /// Lane `k` at rest with the WOB `wob` (the sensors read the state at rest until their first sample arrives).
-    pub fn rest(&mut self, k: usize, wob: f64) {
-        self.speed.rest(k, 0.0);
-        self.torque.rest(k, 0.0);
-        self.wob.rest(k, wob);
+    pub fn rest(&mut self, m: &EnvModel, k: usize, wob: f64) {
+        let [cs, ct, cw] = &m.sensors.channels;
+        self.speed.rest(cs, k, 0.0);
+        self.torque.rest(ct, k, 0.0);
+        self.wob.rest(cw, k, wob);
         self.step[k] = 0;
         self.tm_sum[k] = 0.0;
         self.tm_n[k] = 0.0;
@@ -497,7 +517,7 @@ impl<const L: usize> SensedLanes<L> {
             self.tm_sum[k] += tm[k];
             self.tm_n[k] += 1.0;
             // the motor torque's mean over the sample period goes with the speed sample
-            let due = n.is_multiple_of(cs.period);
+            let due = self.speed.sampling(k);
             let y = if due { self.tm_sum[k] / self.tm_n[k] } else { 0.0 };
             if due {
                 self.tm_sum[k] = 0.0;
