@@ -52,7 +52,7 @@
 //! * `report`: [`IntervalOut`], [`INFO`], [`EpisodeOut`], [`EPISODE`], [`severity_index`]
 //!   and the per-interval accumulator.
 //! * `lanes`: the lane state, one struct per concern (string, friction noise, formation,
-//!   commands, drive, WOB, sensors, downhole channel, episode), each with its own reset,
+//!   commands, drive, WOB, sensors, downhole channel, episode, observation history), each with its own reset,
 //!   lane copy and health check.
 //! * `sensors`: [`Sensors`], the one sensor model every controller measures through (ideal, or
 //!   shared: noise, sample rate, quantisation and latency per channel), and the sensed lanes.
