@@ -11,7 +11,7 @@ The physics runs in Rust (``stickslip._native``); this package is its Python API
   figures of Qiu, Yang & Butt (2016).
 * :mod:`stickslip.env`: the Gymnasium environment ``stickslip/DrillString-v0``
   (registered on import) and its :class:`EnvConfig`; :mod:`stickslip.scenarios`:
-  the benchmark suite's scenarios, registered as ``stickslip/<Name>-v0``; :mod:`stickslip.vector`:
+  the benchmark suite's scenarios, registered as ``stickslip/<Name>-v<version>``; :mod:`stickslip.vector`:
   the native vector env; :mod:`stickslip.sb3`: its stable-baselines3 adapter.
 """
 

@@ -37,3 +37,22 @@ stickslip/Randomised-v0:
   <<: *ppo_lstm
   n_timesteps: !!float 1e6
   gamma: 0.99
+
+# v1 of the scenarios (every controller on the shared sensors): the same hyperparameters as v0
+stickslip/RealisticSensing-v1:
+  <<: *ppo_lstm
+  n_timesteps: !!float 1e6
+stickslip/Telemetry-v1:
+  <<: *ppo_lstm
+  n_timesteps: !!float 1e6
+stickslip/FormationChange-v1:
+  <<: *ppo_lstm
+  n_timesteps: !!float 1e6
+stickslip/DeepWell-v1:
+  <<: *ppo_lstm
+  n_timesteps: !!float 1e6
+  gamma: 0.99
+stickslip/Randomised-v1:
+  <<: *ppo_lstm
+  n_timesteps: !!float 1e6
+  gamma: 0.99
