@@ -51,11 +51,12 @@ def test_bad_figures_raise_naming_the_field_the_value_and_the_range(sensors, top
 
 def test_the_realistic_scenarios_moved_to_the_shared_sensors_and_v0_stays_registered():
     moved = ["RealisticSensing", "Telemetry", "FormationChange", "DeepWell", "Randomised"]
-    assert [s.name for s in scenarios.SUPERSEDED] == moved
-    for old in scenarios.SUPERSEDED:
-        new = scenarios.SCENARIOS[old.name]
-        assert (old.version, new.version) == (0, 1) and new.history[:-1] == old.history
-        assert new.history[-1].startswith("v1: every controller")
+    assert sorted({s.name for s in scenarios.SUPERSEDED}) == sorted(moved)
+    for name in moved:
+        new = scenarios.SCENARIOS[name]
+        [old] = [s for s in scenarios.SUPERSEDED if s.name == name and s.version == new.version - 1]
+        assert new.history[:-1] == old.history and new.version == (2 if name == "Randomised" else 1)
+        assert new.history[-1].startswith(f"v{new.version}: every controller")
         # v0 is what it was: ideal sensors, the per-interval noise of SURFACE_SENSORS
         assert old.config.sensors.ideal and old.config.surface_torque_noise_nm == 300.0
         assert gym.spec(old.id).kwargs["config"] == old.config.to_dict()

@@ -37,7 +37,7 @@ stickslip/Randomised-v0:
   n_timesteps: !!float 1e6
   gamma: 0.99
 
-# v1 of the scenarios (every controller on the shared sensors): the same hyperparameters as v0
+# the scenarios on the shared sensors (v1; Randomised v2): the same hyperparameters as before
 stickslip/RealisticSensing-v1:
   <<: *ppo
   n_timesteps: !!float 1e6
@@ -52,6 +52,10 @@ stickslip/DeepWell-v1:
   n_timesteps: !!float 1e6
   gamma: 0.99  # a stick-slip period here is 10 s = 100 steps
 stickslip/Randomised-v1:
+  <<: *ppo
+  n_timesteps: !!float 1e6
+  gamma: 0.99
+stickslip/Randomised-v2:
   <<: *ppo
   n_timesteps: !!float 1e6
   gamma: 0.99

@@ -34,7 +34,7 @@ stickslip/Randomised-v0:
   n_timesteps: !!float 6e4
   gamma: 0.99
 
-# v1 of the scenarios (every controller on the shared sensors): the same hyperparameters as v0
+# the scenarios on the shared sensors (v1; Randomised v2): the same hyperparameters as before
 stickslip/RealisticSensing-v1:
   <<: *sac
   n_timesteps: !!float 6e4
@@ -49,6 +49,10 @@ stickslip/DeepWell-v1:
   n_timesteps: !!float 6e4
   gamma: 0.99
 stickslip/Randomised-v1:
+  <<: *sac
+  n_timesteps: !!float 6e4
+  gamma: 0.99
+stickslip/Randomised-v2:
   <<: *sac
   n_timesteps: !!float 6e4
   gamma: 0.99
