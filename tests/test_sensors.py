@@ -87,7 +87,7 @@ def test_sensing_states_what_every_controller_senses():
 
 
 def test_a_per_episode_noise_factor_scales_the_shared_sensors_noise():
-    cfg = scenarios.config("Randomised")
+    cfg = scenarios.config("Randomised", pipe_length_buckets=0)  # an engine per episode: the factor in its config
     one = episode_config(np.random.default_rng(3), cfg)
     k = one.sensors.torque_noise_nm / cfg.sensors.torque_noise_nm
     assert 0.5 <= k <= 2.0 and k != 1.0

@@ -414,3 +414,28 @@ fn a_sample_is_held_until_the_next_one_arrives() {
     speeds.dedup();
     assert!(speeds.len() > 90, "a new speed sample every interval");
 }
+
+#[test]
+fn the_episodes_noise_factor_scales_the_shared_sensors_noise() {
+    // a lane's factor (ResetSpec::sensor_noise_scale, as the batch applies per lane) is the same
+    // as the levels multiplied by it
+    let run = |factor: f64, level: f64| {
+        let mut c = EnvConfig::default();
+        c.sensor_noise_scale_range = (0.5, 2.0);
+        c.sensors = Sensors {
+            ideal: false,
+            speed_noise_rad_s: 0.05 * level,
+            speed_rate_hz: 100.0,
+            torque_noise_nm: 300.0 * level,
+            wob_noise_n: 5e3 * level,
+            ..Sensors::default()
+        };
+        let m = EnvModel::new(&c).unwrap();
+        let spec = ResetSpec { sensor_noise_scale: factor, ..ResetSpec::new(4, [-0.6, 0.8], m.friction()) };
+        record(&m, &spec, 50)
+    };
+    // factors that are powers of two: the products are exact
+    assert_eq!(run(2.0, 1.0), run(1.0, 2.0));
+    assert_eq!(run(0.5, 2.0), run(1.0, 1.0));
+    assert_ne!(run(2.0, 1.0), run(1.0, 1.0));
+}

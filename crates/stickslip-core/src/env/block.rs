@@ -184,7 +184,7 @@ impl<const L: usize> EnvBlock<L> {
         acc.add(&omega_td, &t_pipe, &tm, &vbit, &torque, &self.string.stuck, &self.axial.wob, dt, m);
         self.axial.lag(m, &self.cmd);
         if m.sensors.shared {
-            self.sensed.sample(m, &self.string, &tm, &self.axial.wob, &mut self.sensors.rng);
+            self.sensed.sample(m, &self.string, &tm, &self.axial.wob, &mut self.sensors.rng, &self.sensors.scale);
         }
     }
 

@@ -324,6 +324,7 @@ impl<const L: usize> Channel<L> {
     /// Lane `k` after FE step `n` (the state's index now): take a sample of `x` (with companion `y`)
     /// if one is due, then let arrive what is due; returns the previous held value if a sample arrived.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn step(
         &mut self,
         c: &ChannelModel,
@@ -331,12 +332,15 @@ impl<const L: usize> Channel<L> {
         n: u64,
         x: f64,
         y: f64,
+        scale: f64,
         rng: &mut Xoshiro256PlusPlus,
     ) -> Option<f64> {
         self.until[k] -= 1;
         if self.until[k] == 0 {
             self.until[k] = c.period;
-            let v = if c.sd > 0.0 { c.sd.mul_add(standard_normal(rng), x) } else { x };
+            // the episode's noise: its factor × the configured level
+            let sd = scale * c.sd;
+            let v = if sd > 0.0 { sd.mul_add(standard_normal(rng), x) } else { x };
             let mut slot = self.head[k] + self.len[k];
             if slot >= c.cap {
                 slot -= c.cap;
@@ -495,7 +499,8 @@ impl<const L: usize> SensedLanes<L> {
     }
 
     /// After an FE step that applied the motor torque `tm`: sample the new state (`string`, the
-    /// WOB `wob`) where due, with the noise from each lane's sensor stream `rng`, and let arrive
+    /// WOB `wob`) where due, with the noise from each lane's sensor stream `rng` (the episode's
+    /// factor `scale` on the configured levels), and let arrive
     /// what is due; a speed sample that arrives updates Z-Torque's estimate.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
@@ -506,6 +511,7 @@ impl<const L: usize> SensedLanes<L> {
         tm: &[f64; L],
         wob: &[f64; L],
         rng: &mut [Xoshiro256PlusPlus],
+        scale: &[f64; L],
     ) {
         let [cs, ct, cw] = &m.sensors.channels;
         let w = string.top_speed();
@@ -523,12 +529,12 @@ impl<const L: usize> SensedLanes<L> {
                 self.tm_sum[k] = 0.0;
                 self.tm_n[k] = 0.0;
             }
-            if let Some(prev) = self.speed.step(cs, k, n, w[k], y, &mut rng[k]) {
+            if let Some(prev) = self.speed.step(cs, k, n, w[k], y, scale[k], &mut rng[k]) {
                 let [v, tm_mean] = self.speed.out[k];
                 self.est[k] = tm_mean - j * (v - prev) / ts;
             }
-            self.torque.step(ct, k, n, string.top_torque(m, k), 0.0, &mut rng[k]);
-            self.wob.step(cw, k, n, wob[k], 0.0, &mut rng[k]);
+            self.torque.step(ct, k, n, string.top_torque(m, k), 0.0, scale[k], &mut rng[k]);
+            self.wob.step(cw, k, n, wob[k], 0.0, scale[k], &mut rng[k]);
         }
     }
 }
