@@ -28,12 +28,18 @@ __all__ = [
     "MC_CHUNK_SAMPLES",
     "MC_LIMITS",
     "STICK_LAWS",
+    "BIT_MODELS",
+    "HOOK_KINDS",
+    "RGD_LIMITS",
     "SimulationDiverged",
     "StickslipError",
     "UnstableTimeStepError",
     "__version__",
     "_panic_for_tests",
     "check_bit",
+    "check_drag_bit",
+    "check_axial",
+    "check_hook",
     "check_env_config",
     "episode_pipe_lengths",
     "check_params",
@@ -89,6 +95,9 @@ OBS_BASE_DIM: int
 OBSERVATION_HISTORY_MAX: int
 DRIVE_MODES: list[str]
 STICK_LAWS: list[str]
+BIT_MODELS: list[str]
+HOOK_KINDS: list[str]
+RGD_LIMITS: dict[str, float]
 OBSERVATIONS: list[str]
 OBS_DIMS: dict[str, int]
 #: Per drive mode: name, doc, gains and tuning (lists of dicts with field, unit, min, max,
@@ -106,6 +115,9 @@ def _panic_for_tests() -> None:
 def check_section(section: Any) -> None: ...
 def check_string(string: Any) -> None: ...
 def check_bit(bit: Any) -> None: ...
+def check_drag_bit(drag_bit: Any) -> None: ...
+def check_axial(axial: Any) -> None: ...
+def check_hook(hook: Any) -> None: ...
 def check_params(params: Any) -> None: ...
 def check_env_config(config: Any) -> None: ...
 def episode_pipe_lengths(config: Any) -> list[float]: ...

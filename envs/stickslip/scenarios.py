@@ -11,8 +11,10 @@ The scenarios are ``Paper`` (the paper's string and friction with a live downhol
 = ``DrillString-v0``), ``RealisticSensing`` (noisy surface data only), ``Telemetry`` (noisy surface
 data and a slow, late mud-pulse summary of the bit speed), ``FormationChange`` (unannounced new
 rock), ``DeepWell`` (a long soft string on which every fixed setting stick-slips under the stiff
-drive) and ``Randomised`` (string length, friction, formation changes and sensor noise drawn per
-episode: for a generalist). Their numbers (strings, sensing, episode lengths, start
+drive), ``Randomised`` (string length, friction, formation changes and sensor noise drawn per
+episode: for a generalist) and ``DragBit`` (the coupled axial–torsional string with the
+Richard–Germay–Detournay drag bit, ``bit_model="rgd"``: stick-slip from the bit–rock interaction
+alone, ROP the bit's own advance, the WOB set through the hook load and measured at the surface). Their numbers (strings, sensing, episode lengths, start
 probabilities, versions) are the configurations below and nothing else: the docs' scenario page
 and README tabulate them from :data:`SCENARIOS` at build time, and the share of fixed settings
 that stick-slip in each is measured by ``python -m stickslip.training.benchmark`` (its stick-slip
@@ -112,6 +114,12 @@ _PIPE, _COLLAR = DrillString().sections
 DEEP_STRING = DrillString(sections=(dataclasses.replace(_PIPE, length_m=5000.0, n_elements=100), _COLLAR))
 
 
+#: The coupled axial–torsional string with the drag bit (``bit_model="rgd"``): the WOB command
+#: sets the hook load; WOB 50–150 kN (the drag bit's wear flats carry 45 kN, so the low end
+#: barely cuts); the observed WOB is the surface's (weight less the measured hook load).
+DRAG_BIT: dict[str, Any] = dict(bit_model="rgd", wob_min_n=5.0e4, wob_max_n=1.5e5)
+
+
 def _before_sensors() -> list[Scenario]:
     base = EnvConfig()
     randomised_v0 = dataclasses.replace(
@@ -142,6 +150,11 @@ def _before_sensors() -> list[Scenario]:
                           "(pipe_length_buckets = 9), so that the native vector env steps every length in SIMD "
                           "lanes; the episodes' numbers differ from v0's."),
                  previous=((0, randomised_v0),)),
+        Scenario("DragBit", 0, dataclasses.replace(
+            base, **SURFACE_SENSORS, **SUITE_EPISODES, **DRAG_BIT),
+            "The coupled axial-torsional string with the Richard-Germay-Detournay drag bit: stick-slip from the "
+            "bit-rock interaction alone, ROP the bit's own advance, WOB set through the hook load and measured "
+            "at the surface."),
     ]
 
 
@@ -164,9 +177,13 @@ def _shared(s: Scenario) -> Scenario:
                                previous=(*s.previous, (s.version, s.config)))
 
 
+#: The scenarios that moved to the shared sensors.
+_MOVED = ("RealisticSensing", "Telemetry", "FormationChange", "DeepWell", "Randomised")
+
+
 def _scenarios() -> dict[str, Scenario]:
-    out = [s if s.config.sensors == Sensors() and s.config.surface_speed_noise_rad_s == 0.0 else _shared(s)
-           for s in _before_sensors()]
+    # DragBit (the coupled string, its own FE step) is not on the shared sensors yet
+    out = [_shared(s) if s.name in _MOVED else s for s in _before_sensors()]
     return {s.name: s for s in out}
 
 

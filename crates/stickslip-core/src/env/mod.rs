@@ -58,6 +58,8 @@
 //!   shared: noise, sample rate, quantisation and latency per channel), and the sensed lanes.
 //! * `block`: [`EnvBlock`], `L` environments in SIMD lanes, and [`warm_up`].
 //! * `batch`: [`EnvBatch`], any number of environments over blocks and threads.
+//! * `rgd`: the coupled axial–torsional string with the drag bit (`bit_model = rgd`): its
+//!   constants, lane state, FE step and what it reports.
 
 mod batch;
 mod block;
@@ -67,6 +69,7 @@ mod lanes;
 mod model;
 mod observation;
 mod report;
+mod rgd;
 mod sensors;
 mod validate;
 

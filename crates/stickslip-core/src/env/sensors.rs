@@ -196,6 +196,14 @@ impl Sensors {
                 }
             }
         } else {
+            if c.bit_model == crate::bitrock::BitModel::Rgd {
+                return Err(Error::invalid(
+                    "sensors.ideal",
+                    0.0,
+                    "must be true with bit_model = rgd (the coupled string's FE step reads the true values: the \
+                     shared sensors are not wired into it yet)",
+                ));
+            }
             for (f, v) in [
                 ("surface_speed_noise_rad_s", c.surface_speed_noise_rad_s),
                 ("surface_torque_noise_nm", c.surface_torque_noise_nm),

@@ -287,6 +287,7 @@ impl EnvConfig {
         self.validate_formations()?;
         self.validate_pipe_length()?;
         self.validate_sensor_noise()?;
+        self.validate_bit_model()?;
         self.sensors.validate_with(self)
     }
 

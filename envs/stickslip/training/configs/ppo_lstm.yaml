@@ -60,3 +60,6 @@ stickslip/Randomised-v2:
   <<: *ppo_lstm
   n_timesteps: !!float 1e6
   gamma: 0.99
+stickslip/DragBit-v0:
+  <<: *ppo_lstm
+  n_timesteps: !!float 1e6
