@@ -45,7 +45,8 @@ fn trace_hash(i: usize, c: &EnvConfig) -> u64 {
     let (mut b, mut o) = warm_up(&m, &spec).unwrap();
     let mut obs = [0f32; 12];
     for step in 0..200 {
-        for (_, f) in INFO.iter() {
+        // the 16 info entries and 10 episode metrics of 097799e (later ones are appended)
+        for (_, f) in INFO.iter().take(16) {
             fnv(&mut h, f(&o).to_bits());
         }
         b.observe(&m, 0, &o, &mut obs);
@@ -56,7 +57,7 @@ fn trace_hash(i: usize, c: &EnvConfig) -> u64 {
         o = b.interval(&m, &[a])[0];
     }
     let e = b.episode(&m, 0);
-    for (_, f) in EPISODE.iter() {
+    for (_, f) in EPISODE.iter().take(10) {
         fnv(&mut h, f(&e).to_bits());
     }
     h
