@@ -39,7 +39,7 @@ from typing import Any
 from .env import EnvConfig, Sensors, make_config
 from .model import DrillString
 
-__all__ = ["Scenario", "SCENARIOS", "SUPERSEDED", "config", "scenario", "register", "sensing"]
+__all__ = ["Scenario", "SCENARIOS", "SUPERSEDED", "config", "ranking_config", "scenario", "register", "sensing"]
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,20 @@ class Scenario:
     previous: tuple[tuple[int, EnvConfig], ...] = ()
     """Earlier versions still registered (``stickslip/<name>-v<n>``, their configuration), so that
     agents and records made on them rebuild their env."""
+    ranking_episode_s: float | None = None
+    """The episode length of the suite's tuning and held-out evaluation, s (None: the env's
+    ``episode_s``). Longer than the env's where a drive needs longer to settle than the env's
+    steady part gives it: the ranking measures drilling, not a transient (``benchmarks/windows.py``
+    measures the settle times)."""
+    ranking_metrics_start_s: float | None = None
+    """Where the suite's steady metrics start, s into the episode (None: the env's ``metrics_start_s``)."""
+
+    def ranking_config(self, **overrides: Any) -> EnvConfig:
+        """The configuration the suite tunes and ranks on: the env's with the ranking windows
+        (:attr:`ranking_episode_s`, :attr:`ranking_metrics_start_s`) and then ``overrides``."""
+        win = {k: v for k, v in (("episode_s", self.ranking_episode_s),
+                                 ("metrics_start_s", self.ranking_metrics_start_s)) if v is not None}
+        return make_config(self.config, **{**win, **overrides})
 
     @property
     def id(self) -> str:
@@ -118,6 +132,23 @@ DEEP_STRING = DrillString(sections=(dataclasses.replace(_PIPE, length_m=5000.0, 
 #: sets the hook load; WOB 50–150 kN (the drag bit's wear flats carry 45 kN, so the low end
 #: barely cuts); the observed WOB is the surface's (weight less the measured hook load).
 DRAG_BIT: dict[str, Any] = dict(bit_model="rgd", wob_min_n=5.0e4, wob_max_n=1.5e5)
+
+#: The suite's ranking windows per scenario: (episode length, start of the steady metrics), s. Measured
+#: by ``python benchmarks/windows.py settle`` (docs/benchmark/ranking.md): every tuned drive of the
+#: committed suite and every gain of its grid at its set-point settles (windowed severity and ROP at
+#: their final level) by 187 s on the 1 km scenarios, 154 s with FormationChange's rock, 198 s on
+#: DeepWell and 204 s on Randomised (the slowest: Z-Torque at κ = 2, SoftSpeed at K_p = 0.5 ζ), except
+#: those that settle later or never (SoftSpeed at K_p = 0.25 ζ, the driller's rule; on DeepWell also
+#: the lowest gains and the start-up schedule); the steady part starts after that and lasts 2 min or more.
+#: A scenario not here (DragBit, added later and not measured) ranks on its env's own windows.
+RANKING_WINDOWS: dict[str, tuple[float, float]] = {
+    "Paper": (310.0, 190.0),
+    "RealisticSensing": (310.0, 190.0),
+    "Telemetry": (310.0, 190.0),
+    "FormationChange": (390.0, 180.0),
+    "DeepWell": (380.0, 200.0),
+    "Randomised": (390.0, 210.0),
+}
 
 
 def _before_sensors() -> list[Scenario]:
@@ -184,7 +215,9 @@ _MOVED = ("RealisticSensing", "Telemetry", "FormationChange", "DeepWell", "Rando
 def _scenarios() -> dict[str, Scenario]:
     # DragBit (the coupled string, its own FE step) is not on the shared sensors yet
     out = [_shared(s) if s.name in _MOVED else s for s in _before_sensors()]
-    return {s.name: s for s in out}
+    return {s.name: dataclasses.replace(s, ranking_episode_s=RANKING_WINDOWS[s.name][0],
+                                        ranking_metrics_start_s=RANKING_WINDOWS[s.name][1])
+            if s.name in RANKING_WINDOWS else s for s in out}
 
 
 #: The suite, by name (each scenario's newest version).
@@ -234,6 +267,11 @@ def sensing(cfg: EnvConfig) -> str:
     if cfg.observation != "surface":
         parts.append(f"downhole {s.downhole_noise_rad_s:g} rad/s/frame, step {s.downhole_quantum_rad_s:g} rad/s")
     return "shared sensors (drives, Z-Torque's estimate and agent): " + "; ".join(parts) + scale
+
+
+def ranking_config(name: str, **overrides: Any) -> EnvConfig:
+    """The configuration the suite tunes and ranks scenario ``name`` on (:meth:`Scenario.ranking_config`)."""
+    return scenario(name).ranking_config(**overrides)
 
 
 def config(name: str, **overrides: Any) -> EnvConfig:
