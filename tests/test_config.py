@@ -80,7 +80,7 @@ def test_gym_make_env_kwargs_and_the_vector_envs_share_one_path():
     assert gym.make_vec("stickslip/RealisticSensing-v0", 2, **kw).unwrapped.config == want
     assert DrillStringVecEnv("stickslip/RealisticSensing-v0", num_envs=3, **kw).config == want
     v = DrillStringVecEnv("stickslip/RealisticSensing-v0", num_envs=8)
-    assert v.num_envs == 8 and v.config == scenarios.config("RealisticSensing")
+    assert v.num_envs == 8 and v.config == scenarios.config("stickslip/RealisticSensing-v0")
     # the existing call forms
     assert DrillStringVecEnv(2, scenarios.config("Telemetry")).config == scenarios.config("Telemetry")
     assert DrillStringVecEnv(num_envs=2, episode_s=60.0).config == ss.EnvConfig(episode_s=60.0)

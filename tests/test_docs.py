@@ -42,7 +42,7 @@ def test_readme_tables_match_the_code():
 def test_a_stale_readme_block_is_caught():
     text = "<!-- gen: scenarios -->\n\n| id |\n|---|\n| `stickslip/Paper-v0` |\n\n<!-- /gen -->\n"
     [(old, new)] = hooks.readme_blocks(text)
-    assert old != new and "stickslip/DeepWell-v0" in new
+    assert old != new and "stickslip/DeepWell-v1" in new
 
 
 @pytest.mark.parametrize("name", sorted(_native.DEFAULTS))
@@ -64,7 +64,7 @@ def test_field_tables_have_every_field_with_its_default(name):
 
 def test_every_config_dataclass_is_tabled():
     assert set(hooks._config_classes()) == {
-        "Section", "DrillString", "BitRock", "Params", "TopDrive", "RateOfPenetration", "RewardWeights", "EnvConfig",
+        "Section", "DrillString", "BitRock", "Params", "TopDrive", "RateOfPenetration", "RewardWeights", "Sensors", "EnvConfig",
         "DragBit", "AxialString", "Hook",
     }
     for name in hooks._config_classes():

@@ -55,7 +55,8 @@ def test_every_scenario_is_registered_passes_both_checkers_and_is_deterministic(
 def test_paper_is_the_original_env_and_the_others_differ_as_documented():
     assert scenarios.config("Paper") == stickslip.EnvConfig()
     rs = scenarios.config("RealisticSensing")
-    assert rs.observation == "surface" and rs.surface_torque_noise_nm > 0 and rs.start_rest_probability > 0
+    assert rs.observation == "surface" and rs.sensors.torque_noise_nm > 0 and rs.start_rest_probability > 0
+    assert not rs.sensors.ideal and scenarios.config("stickslip/RealisticSensing-v0").surface_torque_noise_nm > 0
     tel = scenarios.config("Telemetry")
     assert tel.observation == "telemetry" and tel.downhole_delay_s >= 5.0 and tel.downhole_period_s >= 2.0
     assert gym.make("stickslip/Telemetry-v0").observation_space.shape == (12,)
@@ -225,7 +226,10 @@ def test_a_tiny_suite_runs_end_to_end(tmp_path):
     fb = doc["provenance"]["final_against_best"]  # these runs are too short for a validation evaluation
     assert fb["recorded"] + fb["not_recorded"] == 5 and "validation" in run
     md = (out / "leaderboard.md").read_text()
-    assert "In one sentence per scenario" in md and "stickslip/DeepWell-v0" in md
+    assert "In one sentence per scenario" in md and "stickslip/DeepWell-v1" in md
+    # the leaderboard states what every controller sensed
+    assert doc["scenarios"]["DeepWell"]["sensing"] == scenarios.sensing(scenarios.config("DeepWell"))
+    assert "Sensing (every controller): shared sensors (drives, Z-Torque's estimate and agent)" in md
     # a second call resumes: nothing is trained or evaluated again
     r2 = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r2.returncode == 0 and "0 of 5 training runs to do" in r2.stdout + r2.stderr

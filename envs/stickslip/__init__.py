@@ -11,14 +11,14 @@ The physics runs in Rust (``stickslip._native``); this package is its Python API
   figures of Qiu, Yang & Butt (2016).
 * :mod:`stickslip.env`: the Gymnasium environment ``stickslip/DrillString-v0``
   (registered on import) and its :class:`EnvConfig`; :mod:`stickslip.scenarios`:
-  the benchmark suite's scenarios, registered as ``stickslip/<Name>-v0``; :mod:`stickslip.vector`:
+  the benchmark suite's scenarios, registered as ``stickslip/<Name>-v<version>``; :mod:`stickslip.vector`:
   the native vector env; :mod:`stickslip.sb3`: its stable-baselines3 adapter.
 """
 
 import gymnasium as _gym
 
 from ._native import __version__
-from .env import DrillStringEnv, EnvConfig, RateOfPenetration, RewardWeights, TopDrive, make_config
+from .env import DrillStringEnv, EnvConfig, RateOfPenetration, RewardWeights, Sensors, TopDrive, make_config
 from .model import (
     PAPER_STICK_BAND_RAD_S,
     AxialString,
@@ -71,6 +71,7 @@ __all__ = [
     "make_config",
     "RateOfPenetration",
     "RewardWeights",
+    "Sensors",
     "TopDrive",
     "PAPER_STICK_BAND_RAD_S",
     "BitRock",

@@ -8,7 +8,7 @@ use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
 
 use stickslip_core::axial::{AxialString, Hook};
 use stickslip_core::env::{
-    ActionInterface, DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, TopDrive,
+    ActionInterface, DriveMode, EnvConfig, Observation, RateOfPenetration, RewardWeights, Sensors, TopDrive,
 };
 use stickslip_core::rgd::DragBit;
 use stickslip_core::{BitModel, BitRock, DrillString, Params, Section, StickLaw};
@@ -271,6 +271,23 @@ fields!(TopDrive {
 });
 fields!(RateOfPenetration { bit_diameter_m, depth_of_cut_ref_m, wob_ref_n, wob_threshold_n });
 fields!(RewardWeights { rop, oscillation, stick, action_change, severity, severity_window_s });
+fields!(Sensors {
+    ideal,
+    speed_noise_rad_s,
+    speed_rate_hz,
+    speed_quantum_rad_s,
+    speed_latency_s,
+    torque_noise_nm,
+    torque_rate_hz,
+    torque_quantum_nm,
+    torque_latency_s,
+    wob_noise_n,
+    wob_rate_hz,
+    wob_quantum_n,
+    wob_latency_s,
+    downhole_noise_rad_s,
+    downhole_quantum_rad_s,
+});
 fields!(EnvConfig {
     string,
     bit,
@@ -310,6 +327,7 @@ fields!(EnvConfig {
     surface_torque_noise_nm,
     wob_noise_n,
     downhole_noise_rad_s,
+    sensors,
     start_smooth_probability,
     start_rest_probability,
     smooth_speed_action,

@@ -277,7 +277,7 @@ impl Strings {
 /// observation history (its f32 slots count as half a value each).
 fn lane_values(m: &EnvModel) -> usize {
     let obs_history = if m.cfg.observation_history > 1 { m.cfg.obs_dim() / 2 } else { 0 };
-    3 * m.n + m.history_len() + obs_history + m.extra_values_per_lane()
+    3 * m.n + m.history_len() + obs_history + m.sensors.values() + m.extra_values_per_lane()
 }
 
 /// Refuse a batch of `lanes` lanes of `dofs` values each beyond [`BATCH_VALUES_MAX`].

@@ -14,6 +14,7 @@ use super::model::EnvModel;
 use super::observation::{Measured, OBS_ENTRIES_MAX};
 use super::report::{Acc, EpisodeOut, IntervalOut};
 use super::rgd::RgdLanes;
+use super::sensors::SensedLanes;
 
 /// `L` environments stepped together in SIMD lanes (see [`crate::kernel`]). The state
 /// is one struct per concern (see `lanes`), each with its own reset, lane copy and
@@ -27,6 +28,8 @@ pub struct EnvBlock<const L: usize> {
     pub(super) drive: DriveLanes<L>,
     pub(super) axial: Axial<L>,
     sensors: Sensors<L>,
+    /// the shared sensors (unused with ideal sensors)
+    sensed: SensedLanes<L>,
     downhole: Downhole<L>,
     episode: Episode<L>,
     /// the coupled string's state with `bit_model = rgd` (`super::rgd`)
@@ -49,6 +52,7 @@ impl<const L: usize> EnvBlock<L> {
             drive: DriveLanes::new(),
             axial: Axial::new(),
             sensors: Sensors::new(),
+            sensed: SensedLanes::try_new(m)?,
             downhole: Downhole::try_new(m)?,
             episode: Episode::new(),
             rgd: m.rgd.as_ref().map(RgdLanes::try_new).transpose()?,
@@ -68,6 +72,7 @@ impl<const L: usize> EnvBlock<L> {
             l.rest(r, k, self.cmd.wob_cmd[k]);
         }
         self.sensors.rest(k, r);
+        self.sensed.rest(m, k, self.axial.wob[k]);
         self.downhole.rest(k);
         self.episode.clear(k);
         self.history.rest(k);
@@ -82,6 +87,7 @@ impl<const L: usize> EnvBlock<L> {
         self.drive.copy_lane_from(k, &src.drive, sk);
         self.axial.copy_lane_from(k, &src.axial, sk);
         self.sensors.copy_lane_from(k, &src.sensors, sk);
+        self.sensed.copy_lane_from(k, &src.sensed, sk);
         self.downhole.copy_lane_from(k, &src.downhole, sk);
         self.episode.copy_lane_from(k, &src.episode, sk);
         if let (Some(l), Some(s)) = (self.rgd.as_mut(), src.rgd.as_ref()) {
@@ -99,6 +105,7 @@ impl<const L: usize> EnvBlock<L> {
             && self.drive.healthy(k)
             && self.axial.healthy(k)
             && self.sensors.healthy(k)
+            && self.sensed.healthy(k)
             && self.downhole.healthy(k)
             && self.episode.healthy(k)
             && self.rgd.as_ref().is_none_or(|l| l.healthy(k))
@@ -127,10 +134,17 @@ impl<const L: usize> EnvBlock<L> {
 
     /// Hand lane `k` over from the warm-up's drive to the configured one without a bump.
     fn switch_on(&mut self, m: &EnvModel, k: usize, from: DriveMode) {
-        let omega_td = self.string.top_speed()[k];
-        let t_pipe = self.string.top_torque(m, k);
+        let (omega_td, t_pipe) = if m.sensors.shared {
+            (self.sensed.held_speed(k), self.sensed.held_torque(k))
+        } else {
+            (self.string.top_speed()[k], self.string.top_torque(m, k))
+        };
         let err = self.cmd.omega_set[k] - omega_td;
         self.drive.switch_on(&m.drive, k, from, m.cfg.drive.mode, err, omega_td, t_pipe, m.sweep.dt);
+        if m.sensors.shared && from != m.cfg.drive.mode && m.cfg.drive.mode == DriveMode::ZTorque {
+            // Z-Torque's high-pass starts from the sensors' estimate (zero output)
+            self.drive.hp_in_prev[k] = self.sensed.est[k];
+        }
     }
 
     /// One FE step of all lanes; accumulates into `acc`.
@@ -144,8 +158,13 @@ impl<const L: usize> EnvBlock<L> {
         for k in 0..L {
             t_pipe[k] = self.string.top_torque(m, k);
         }
-        // the drive's controller
-        let tm = self.drive.torque(&m.drive, mode, gain, &self.cmd.omega_set, &omega_td, &t_pipe, dt);
+        // the drive's controller, on what its sensors read
+        let tm = if m.sensors.shared {
+            let (w, t) = self.sensed.read();
+            self.drive.torque(&m.drive, mode, gain, &self.cmd.omega_set, &w, &t, Some(&self.sensed.est), dt)
+        } else {
+            self.drive.torque(&m.drive, mode, gain, &self.cmd.omega_set, &omega_td, &t_pipe, None, dt)
+        };
         // the bit torque besides friction, scaled by W/W_0
         let xi = self.noise.torque(m, z);
         let mut other = [0.0; L];
@@ -176,6 +195,9 @@ impl<const L: usize> EnvBlock<L> {
         }
         acc.add(&omega_td, &t_pipe, &tm, &vbit, &torque, &self.string.stuck, &self.axial.wob, dt, m);
         self.axial.lag(m, &self.cmd);
+        if m.sensors.shared {
+            self.sensed.sample(m, &self.string, &tm, &self.axial.wob, &mut self.sensors.rng, &self.sensors.scale);
+        }
     }
 
     /// One control interval of all lanes under the configured action interface; `actions`
@@ -217,6 +239,9 @@ impl<const L: usize> EnvBlock<L> {
         // the lanes' own gains run the configured drive; another drive (a warm-up's) runs on its configured gain
         let gain = if mode == m.cfg.drive.mode { self.cmd.gain } else { [m.drive.own_gain(mode); L] };
         let mut acc = Acc::<L>::new();
+        if m.sensors.shared {
+            self.sensed.begin_interval();
+        }
         // the noise: one Box–Muller pair per lane every second step of the interval
         // (pairs start afresh with each interval, so a lane's draws never depend on the batch)
         let noisy = m.white_amp > 0.0 || m.ou_innov > 0.0;
@@ -238,6 +263,9 @@ impl<const L: usize> EnvBlock<L> {
             }
         }
         let mut out = acc.finish(m);
+        if m.sensors.shared {
+            self.sensed.end_interval();
+        }
         self.finish_rgd(m, &acc, &mut out);
         let w = &m.cfg.reward;
         for k in 0..L {
@@ -287,9 +315,27 @@ impl<const L: usize> EnvBlock<L> {
     #[inline(always)]
     fn observe_newest(&self, m: &EnvModel, k: usize, o: &IntervalOut, obs: &mut [f32]) {
         let d = &self.downhole;
+        // with the shared sensors, the interval statistics of what they read (and no noise on top)
+        let sensed;
+        let (o, noise) = if m.sensors.shared {
+            let s = &self.sensed.stats[k];
+            sensed = IntervalOut {
+                surface_speed_mean: s[0],
+                surface_speed_min: s[1],
+                surface_speed_max: s[2],
+                surface_torque_mean: s[3],
+                surface_torque_min: s[4],
+                surface_torque_max: s[5],
+                wob: s[6],
+                ..*o
+            };
+            (&sensed, &[0.0; 7])
+        } else {
+            (o, &self.sensors.noise[k])
+        };
         let x = Measured {
             out: o,
-            noise: &self.sensors.noise[k],
+            noise,
             action: [self.cmd.action[k][0], self.cmd.action[k][1]],
             downhole: [d.value[k], d.min[k], d.max[k]],
         };

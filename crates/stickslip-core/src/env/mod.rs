@@ -57,6 +57,8 @@
 //! * `lanes`: the lane state, one struct per concern (string, friction noise, formation,
 //!   commands, drive, WOB, sensors, downhole channel, episode, observation history), each with its own reset,
 //!   lane copy and health check.
+//! * `sensors`: [`Sensors`], the one sensor model every controller measures through (ideal, or
+//!   shared: noise, sample rate, quantisation and latency per channel), and the sensed lanes.
 //! * `block`: [`EnvBlock`], `L` environments in SIMD lanes, and [`warm_up`].
 //! * `batch`: [`EnvBatch`], any number of environments over blocks and threads.
 //! * `rgd`: the coupled axial–torsional string with the drag bit (`bit_model = rgd`): its
@@ -72,6 +74,7 @@ mod model;
 mod observation;
 mod report;
 mod rgd;
+mod sensors;
 mod validate;
 
 pub use action::{
@@ -85,4 +88,5 @@ pub use drive::{DriveMode, DriveModeSpec, DriveParam, DRIVE_MODE_TABLE};
 pub use model::EnvModel;
 pub use observation::{ObsEntry, Observation, ObservationSpec, OBSERVATION_TABLE, OBS_BASE, OBS_BOUND};
 pub use report::{severity_index, EpisodeField, EpisodeOut, InfoField, IntervalOut, EPISODE, INFO};
+pub use sensors::{Sensors, SENSOR_LATENCY_MAX_S};
 pub use validate::{FieldBound, FIELD_BOUNDS};

@@ -237,7 +237,7 @@ impl<const L: usize> EnvBlock<L> {
         for k in 0..L {
             t_pipe[k] = self.string.top_torque(m, k);
         }
-        let tm = self.drive.torque(&m.drive, mode, gain, &self.cmd.omega_set, &omega_td, &t_pipe, dt);
+        let tm = self.drive.torque(&m.drive, mode, gain, &self.cmd.omega_set, &omega_td, &t_pipe, None, dt);
         let xi = self.noise.torque(m, z);
         // the depth of cut per blade from the bit's depth and angle now
         let mut dn = [0.0; L];

@@ -311,7 +311,8 @@ impl EnvConfig {
         self.validate_formations()?;
         self.validate_pipe_length()?;
         self.validate_sensor_noise()?;
-        self.validate_bit_model()
+        self.validate_bit_model()?;
+        self.sensors.validate_with(self)
     }
 
     /// The bit-rock law, and the string with its damping and time step in the earth frame.

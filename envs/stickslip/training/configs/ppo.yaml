@@ -36,7 +36,26 @@ stickslip/Randomised-v0:
   <<: *ppo
   n_timesteps: !!float 1e6
   gamma: 0.99
+
+# the scenarios on the shared sensors (v1; Randomised v2): the same hyperparameters as before
+stickslip/RealisticSensing-v1:
+  <<: *ppo
+  n_timesteps: !!float 1e6
+stickslip/Telemetry-v1:
+  <<: *ppo
+  n_timesteps: !!float 1e6
+stickslip/FormationChange-v1:
+  <<: *ppo
+  n_timesteps: !!float 1e6
+stickslip/DeepWell-v1:
+  <<: *ppo
+  n_timesteps: !!float 1e6
+  gamma: 0.99  # a stick-slip period here is 10 s = 100 steps
 stickslip/Randomised-v1:
+  <<: *ppo
+  n_timesteps: !!float 1e6
+  gamma: 0.99
+stickslip/Randomised-v2:
   <<: *ppo
   n_timesteps: !!float 1e6
   gamma: 0.99

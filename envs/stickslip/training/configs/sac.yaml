@@ -33,7 +33,26 @@ stickslip/Randomised-v0:
   <<: *sac
   n_timesteps: !!float 6e4
   gamma: 0.99
+
+# the scenarios on the shared sensors (v1; Randomised v2): the same hyperparameters as before
+stickslip/RealisticSensing-v1:
+  <<: *sac
+  n_timesteps: !!float 6e4
+stickslip/Telemetry-v1:
+  <<: *sac
+  n_timesteps: !!float 6e4
+stickslip/FormationChange-v1:
+  <<: *sac
+  n_timesteps: !!float 6e4
+stickslip/DeepWell-v1:
+  <<: *sac
+  n_timesteps: !!float 6e4
+  gamma: 0.99
 stickslip/Randomised-v1:
+  <<: *sac
+  n_timesteps: !!float 6e4
+  gamma: 0.99
+stickslip/Randomised-v2:
   <<: *sac
   n_timesteps: !!float 6e4
   gamma: 0.99
