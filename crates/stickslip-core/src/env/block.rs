@@ -237,7 +237,7 @@ impl<const L: usize> EnvBlock<L> {
             self.cmd.set(m, k, interface, &actions[k]);
         }
         // the lanes' own gains run the configured drive; another drive (a warm-up's) runs on its configured gain
-        let gain = if mode == m.cfg.drive.mode { self.cmd.gain } else { [m.drive.own_gain(mode); L] };
+        let gain = if mode == m.cfg.drive.mode { self.cmd.gain } else { [m.drive.warmup_gain(mode); L] };
         let mut acc = Acc::<L>::new();
         if m.sensors.shared {
             self.sensed.begin_interval();

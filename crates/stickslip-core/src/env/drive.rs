@@ -189,6 +189,8 @@ pub(super) struct DriveGains {
     pub feedback_gain: f64,
     /// SoftSpeed's K_p in impedances (`kp` = this · ζ)
     pub soft_kp_impedances: f64,
+    /// the stiff PI's K_p in impedances (`kp_inner` = this · ζ)
+    pub stiff_kp_impedances: f64,
     /// torque limit, N·m
     pub t_lim: f64,
 }
@@ -221,8 +223,20 @@ impl DriveGains {
             kappa: d.ztorque_kappa,
             feedback_gain: d.feedback_gain,
             soft_kp_impedances: d.soft_kp_impedances,
+            stiff_kp_impedances: d.stiff_kp_impedances,
             t_lim: d.torque_limit_nm,
         })
+    }
+
+    /// The gain `mode` runs on when it is not the configured mode (a warm-up drive): its
+    /// configured gain, except SoftSpeed, whose PI then runs on the stiff PI's gains (`kp`/`ki`
+    /// are the configured mode's, the stiff PI's unless it is SoftSpeed), as it always has
+    /// (the saved traces of `tests/env_sensors.rs` hold those bits).
+    pub fn warmup_gain(&self, mode: DriveMode) -> f64 {
+        match mode {
+            DriveMode::SoftSpeed => self.stiff_kp_impedances,
+            _ => self.own_gain(mode),
+        }
     }
 
     /// `mode`'s own gain as the configuration gives it (the value the `gains` action

@@ -68,9 +68,6 @@ pub const INFO: [InfoField; 23] = [
     ("rop_m_s", |o| o.rop_m_s),
     ("mse_pa", |o| o.mse_pa),
     ("surface_torque_max_nm", |o| o.surface_torque_max),
-    ("speed_set_rad_s", |o| o.speed_set_rad_s),
-    ("wob_set_n", |o| o.wob_set_n),
-    ("drive_gain", |o| o.drive_gain),
     ("reward_rop", |o| o.reward_rop),
     ("reward_oscillation", |o| o.reward_oscillation),
     ("reward_stick", |o| o.reward_stick),
@@ -79,6 +76,9 @@ pub const INFO: [InfoField; 23] = [
     ("bit_wob_n", |o| o.bit_wob_n),
     ("hook_load_n", |o| o.hook_load_n),
     ("contact_losses", |o| o.contact_losses),
+    ("speed_set_rad_s", |o| o.speed_set_rad_s),
+    ("wob_set_n", |o| o.wob_set_n),
+    ("drive_gain", |o| o.drive_gain),
 ];
 
 /// The episode metrics (reported with the prefix `episode_`): names and readers.
