@@ -58,8 +58,56 @@ from stickslip import scenarios
 from stickslip.controllers import Controller
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The headline scenario: the whole grid of :data:`CELLS` runs on it.
+HEADLINE = "RealisticSensing"
 #: The headline scenario on the shared sensors, and the same on ideal sensors.
 SENSING_IDS = {"shared": "stickslip/RealisticSensing-v1", "ideal": "stickslip/RealisticSensing-v0"}
+#: The cells the other scenarios (``--scenario``) run by default: the base cell (the residual on the
+#: scenario's own best tuned drive) and the set-point interface of the same drive.
+SCENARIO_CELLS = ("base", "set_point")
+
+
+def env_ids(scn: str) -> dict[str, str]:
+    """The env ids of scenario ``scn`` per sensing: its newest version (shared sensors) and, for the
+    headline only, its ideal-sensing v0."""
+    if scn == HEADLINE:
+        return dict(SENSING_IDS)
+    return {"shared": scenarios.scenario(scn).id}
+
+
+def shared_scenarios() -> list[str]:
+    """The suite's scenarios whose newest version measures through the shared sensors."""
+    return [n for n, sc in scenarios.SCENARIOS.items() if not sc.config.sensors.ideal]
+
+
+def scenario_dir(work: Path, scn: str) -> Path:
+    """Where scenario ``scn``'s tunings and runs are cached: ``--work`` itself for the headline (as
+    before), ``--work/<scenario>`` for the others."""
+    return work if scn == HEADLINE else work / scn
+
+
+_FINGERPRINT: dict[str, Any] = {}
+
+
+def sources_fingerprint() -> dict[str, Any]:
+    """The fingerprint of the sources that produce the figures (:func:`stickslip.training.reproduce.fingerprint`:
+    the package, the core and the built extension), computed once. A cached tuning or run records it; one
+    made under other sources is not reused silently (:func:`tune_and_evaluate`, :func:`train_and_evaluate`)."""
+    if not _FINGERPRINT:
+        from stickslip.training.reproduce import fingerprint
+
+        _FINGERPRINT.update(fingerprint())
+    return dict(_FINGERPRINT)
+
+
+def _set_aside(path: Path, work: Path, why: str, log: Any) -> None:
+    """Move a stale cache entry out of the way (into ``--work/stale/``), keeping it for inspection."""
+    dest = work / "stale" / f"{path.parent.name}-{path.name}-{int(time.time())}"
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    path.rename(dest)
+    log(f"{path} is stale ({why}): moved to {dest}; measuring it again")
+
+
 #: The observation history of the memory cell (0.8 s of 0.1 s intervals).
 HISTORY = 8
 #: The weight of the reward's steady-severity term in the reward cell (the largest of docs/benchmark/ranking.md).
@@ -121,11 +169,11 @@ class Settings:
     n_eval_episodes: int
     quick: bool = False
 
-    def ranking(self, sensing: str, **kw: Any) -> Any:
-        """The configuration the cell's sensing is ranked on (shortened in ``--quick``)."""
+    def ranking(self, sensing: str, scn: str = HEADLINE, **kw: Any) -> Any:
+        """The configuration scenario ``scn`` is ranked on under ``sensing`` (shortened in ``--quick``)."""
         if self.quick:
             kw = {**QUICK_ENV, **kw}
-        return scenarios.ranking_config(SENSING_IDS[sensing], **kw)
+        return scenarios.ranking_config(env_ids(scn)[sensing], **kw)
 
 
 #: ``--quick``: tiny episodes and warm-ups (the bookkeeping in seconds, not a measurement).
@@ -163,12 +211,47 @@ def _metrics(r: E.EpisodeResults) -> dict[str, list[float]]:
 # -- 1. the baselines --------------------------------------------------------------------------
 
 
-def tune_and_evaluate(sensing: str, s: Settings, work: Path, log: Any) -> dict[str, Any]:
-    """Every family tuned under ``sensing`` and its choice evaluated on the held-out episodes (cached)."""
-    path = work / f"baselines_{sensing}.json"
+def _baseline_controllers(doc: dict[str, Any], cfg: Any) -> list[Controller]:
+    return [E.tuned_controller(ch, cfg, fam) for fam, ch in doc["families"].items()]
+
+
+def tune_and_evaluate(
+    sensing: str, s: Settings, work: Path, log: Any, scn: str = HEADLINE, report_only: bool = False
+) -> dict[str, Any]:
+    """Every family tuned under ``sensing`` on scenario ``scn`` and its choice evaluated on the held-out
+    episodes (cached in ``baselines_<sensing>.json``). A cached tuning made under other sources (another
+    :func:`sources_fingerprint`, or none recorded) is kept only if today's code gives every family's
+    held-out figures bit for bit (the choices evaluated again: the record's ``revalidated``); else it is
+    set aside and tuned again. ``report_only``: the cache as it is."""
+    wd = scenario_dir(work, scn)
+    path = wd / f"baselines_{sensing}.json"
+    cfg = s.ranking(sensing, scn)
+    fp = sources_fingerprint()
     if path.is_file():
-        return json.loads(path.read_text())
-    cfg = s.ranking(sensing)
+        doc = json.loads(path.read_text())
+        if len(doc["eval_seeds"]) != s.episodes or len(doc["validation_seeds"]) != s.validation:
+            raise SystemExit(
+                f"{path}: tuned on {len(doc['validation_seeds'])} validation and {len(doc['eval_seeds'])} held-out "
+                f"episodes, not --validation {s.validation} and --episodes {s.episodes}: use another --work"
+            )
+        if report_only or doc.get("fingerprint") == fp:
+            return doc
+        t1 = time.perf_counter()
+        res = E.evaluate(_baseline_controllers(doc, cfg), cfg, seeds=doc["eval_seeds"])
+        same = [_json(_metrics(r)) == ch["held_out"] for ch, r in zip(doc["families"].values(), res)]
+        if all(same):
+            doc.setdefault("revalidated", []).append(
+                {"from_fingerprint": doc.get("fingerprint"), "fingerprint": fp, "seconds": time.perf_counter() - t1}
+            )
+            doc["fingerprint"] = fp
+            _write(path, doc)
+            log(
+                f"[{scn} {sensing}] the cached tuning's held-out figures reproduce bit for bit under today's sources: kept"
+            )
+            return json.loads(path.read_text())
+        differ = [f for f, ok in zip(doc["families"], same) if not ok]
+        _set_aside(path, work, f"held-out figures of {differ} differ under today's sources", log)
+    t0 = time.perf_counter()
     t0 = time.perf_counter()
     f_ss = E.stick_slip_frequency_hz(cfg)
     families: dict[str, Any] = {}
@@ -180,7 +263,8 @@ def tune_and_evaluate(sensing: str, s: Settings, work: Path, log: Any) -> dict[s
         ch["candidates_tried"] = len(table)
         families[fam] = ch
         log(
-            f"[{sensing}] tuned {fam}: {ch['label']} (met the rule: {ch['met_rule']}; {time.perf_counter() - t1:.0f} s)"
+            f"[{scn} {sensing}] tuned {fam}: {ch['label']} (met the rule: {ch['met_rule']}; "
+            f"{time.perf_counter() - t1:.0f} s)"
         )
     tune_s = time.perf_counter() - t0
     seeds = E.eval_seeds(s.episodes)
@@ -190,8 +274,10 @@ def tune_and_evaluate(sensing: str, s: Settings, work: Path, log: Any) -> dict[s
     for fam, r in zip(families, res):
         families[fam]["held_out"] = _metrics(r)
     doc = {
+        "scenario": scn,
         "sensing": sensing,
-        "env_id": SENSING_IDS[sensing],
+        "env_id": env_ids(scn)[sensing],
+        "fingerprint": fp,
         "sensing_line": scenarios.sensing(cfg),
         "ranking_window_s": [cfg.metrics_start_s, cfg.episode_s],
         "stick_slip_frequency_hz": f_ss,
@@ -242,11 +328,11 @@ def bar(base: dict[str, Any]) -> str:
 # -- 2. the cells ------------------------------------------------------------------------------
 
 
-def cell_env_kwargs(cell: Cell, drive: dict[str, Any]) -> dict[str, Any]:
+def cell_env_kwargs(cell: Cell, drive: dict[str, Any], scn: str = HEADLINE) -> dict[str, Any]:
     """The env options of a cell (over its scenario's): the drive, the interface, the memory, the reward."""
     kw: dict[str, Any] = {"drive": {"mode": drive["family"], **drive["params"]}, "action_interface": cell.interface}
     if cell.interface == "residual" and cell.boxed:
-        box = scenarios.config(SENSING_IDS[cell.sensing])
+        box = scenarios.config(env_ids(scn)[cell.sensing])
         (bs, bw), hi_s, hi_w = BOXED_BOUNDS, box.speed_max_rad_s, box.wob_max_n
         kw.update(
             residual_speed_set_rad_s=min(drive["speed_rad_s"], hi_s - bs),
@@ -279,18 +365,31 @@ def _hyperparams(algo: str, env_id: str, s: Settings, work: Path) -> Path:
 
 
 def train_and_evaluate(
-    cell: Cell, seed: int, drive: dict[str, Any], base: dict[str, Any], s: Settings, work: Path, log: Any
+    cell: Cell,
+    seed: int,
+    drive: dict[str, Any],
+    base: dict[str, Any],
+    s: Settings,
+    work: Path,
+    log: Any,
+    scn: str = HEADLINE,
 ) -> dict[str, Any]:
-    """One run of a cell: trained, its best checkpoint evaluated on the held-out episodes (cached)."""
+    """One run of a cell on scenario ``scn``: trained, its best checkpoint evaluated on the held-out
+    episodes (cached). A cached run made under other sources (another :func:`sources_fingerprint`, or
+    none recorded: e.g. before the residual's clip to the action box) is set aside and run again."""
     from stickslip.training.evaluate import AGENT_FIELDS, load_agent, run_config
     from stickslip.training.train import train
 
-    run_dir = work / "runs" / f"{cell.name}_s{seed}"
+    run_dir = scenario_dir(work, scn) / "runs" / f"{cell.name}_s{seed}"
     rec_path = run_dir / "ablation.json"
+    fp = sources_fingerprint()
     if rec_path.is_file():
-        return json.loads(rec_path.read_text())
-    env_id = SENSING_IDS[cell.sensing]
-    kw = cell_env_kwargs(cell, drive)
+        old = json.loads(rec_path.read_text())
+        if old.get("fingerprint") == fp:
+            return old
+        _set_aside(run_dir, work, "measured under other sources" if old.get("fingerprint") else "no fingerprint", log)
+    env_id = env_ids(scn)[cell.sensing]
+    kw = cell_env_kwargs(cell, drive, scn)
     if s.quick:
         kw = {**kw, **QUICK_ENV}
     steps = s.budget * cell.budget
@@ -317,7 +416,7 @@ def train_and_evaluate(
     algo, policy = load_agent(model)
     # the ranking configuration with the cell's own options (drive, interface, memory): the agent's env,
     # ranked on the long episodes; checked against the fields its policy depends on
-    ecfg = s.ranking(cell.sensing, **{k: v for k, v in kw.items() if k not in ("reward", *QUICK_ENV)})
+    ecfg = s.ranking(cell.sensing, scn, **{k: v for k, v in kw.items() if k not in ("reward", *QUICK_ENV)})
     own = run_config(model)
     assert own is not None
     for f in (*AGENT_FIELDS, "drive", "sensors"):
@@ -328,6 +427,7 @@ def train_and_evaluate(
     eval_s = time.perf_counter() - t1
     rec = {
         "cell": cell.name,
+        "scenario": scn,
         "seed": seed,
         "algo": algo,
         "env_id": env_id,
@@ -339,6 +439,7 @@ def train_and_evaluate(
         "steps_per_s": (run.get("num_timesteps") or 0) / max(run.get("train_seconds") or 1e-9, 1e-9),
         "torch_threads": run.get("torch_threads"),
         "commit": run["versions"].get("git_commit"),
+        "fingerprint": fp,
         "validation": run.get("validation"),
         "eval_seconds": eval_s,
         "wall_seconds": train_wall + eval_s,
@@ -346,7 +447,7 @@ def train_and_evaluate(
     }
     _write(rec_path, rec)
     log(
-        f"{cell.name} s{seed}: {steps} steps in {run.get('train_seconds', 0):.0f} s "
+        f"[{scn}] {cell.name} s{seed}: {steps} steps in {run.get('train_seconds', 0):.0f} s "
         f"({rec['steps_per_s']:.0f} steps/s), evaluated in {eval_s:.0f} s; "
         f"severity IQM {E.iqm_of(rec['held_out']['severity_index']):.4f}"
     )
@@ -367,39 +468,57 @@ def own_setpoint(rec: dict[str, Any]) -> tuple[float, float]:
     return float(np.mean(h["surface_speed_rad_s"])), float(np.mean(h["wob_n"]))
 
 
-def matched(cell: Cell, rec: dict[str, Any], s: Settings, work: Path, log: Any) -> dict[str, Any]:
+def matched(cell: Cell, rec: dict[str, Any], s: Settings, work: Path, log: Any, scn: str = HEADLINE) -> dict[str, Any]:
     """The run's own drive alone (no agent) held at the run's own mean surface speed and WOB, on the same
     held-out episodes (cached): what the agent adds beyond choosing a set-point. Run through the
     ``residual`` interface with the zero action, so that a set-point outside the action box (a residual's
     reach) is run as it is."""
-    path = work / "runs" / f"{cell.name}_s{rec['seed']}" / "matched.json"
+    wd = scenario_dir(work, scn)
+    path = wd / "runs" / f"{cell.name}_s{rec['seed']}" / "matched.json"
     if path.is_file():
         return json.loads(path.read_text())
     speed, wob = own_setpoint(rec)
     cfg = s.ranking(
         cell.sensing,
+        scn,
         drive=rec["env_kwargs"]["drive"],
         action_interface="residual",
         residual_speed_set_rad_s=speed,
         residual_wob_set_n=wob,
     )
-    seeds = json.loads((work / f"baselines_{cell.sensing}.json").read_text())["eval_seeds"]
+    seeds = json.loads((wd / f"baselines_{cell.sensing}.json").read_text())["eval_seeds"]
     r = E.evaluate([Controller("matched", _Zero(), cfg.drive.mode)], cfg, seeds=seeds)[0]
     doc = {"speed_rad_s": speed, "wob_n": wob, "drive": rec["env_kwargs"]["drive"], "held_out": _metrics(r)}
     _write(path, doc)
     log(
-        f"{cell.name} s{rec['seed']}: its drive alone at {speed:.2f} rad/s, {wob / 1e3:.0f} kN: severity IQM "
+        f"[{scn}] {cell.name} s{rec['seed']}: its drive alone at {speed:.2f} rad/s, {wob / 1e3:.0f} kN: severity IQM "
         f"{E.iqm_of(doc['held_out']['severity_index']):.4f}"
     )
     return json.loads(path.read_text())
 
 
-def ensure_matched(cells: Sequence[Cell], s: Settings, work: Path, log: Any) -> None:
+def load_records(cells: Sequence[Cell], work: Path, scn: str = HEADLINE) -> dict[str, list[dict[str, Any]]]:
+    """Every cached run of ``cells`` on scenario ``scn`` (whatever ``--seeds`` was), by cell, in seed order."""
+    out: dict[str, list[dict[str, Any]]] = {}
     for c in cells:
-        for seed in range(s.seeds):
-            p = work / "runs" / f"{c.name}_s{seed}" / "ablation.json"
-            if p.is_file():
-                matched(c, json.loads(p.read_text()), s, work, log)
+        found = []
+        for p in (scenario_dir(work, scn) / "runs").glob(f"{c.name}_s*/ablation.json"):
+            m = re.fullmatch(rf"{re.escape(c.name)}_s(\d+)", p.parent.name)
+            if m:
+                found.append((int(m.group(1)), p))
+        for _, p in sorted(found):
+            rec = json.loads(p.read_text())
+            mp = p.parent / "matched.json"
+            rec["matched"] = json.loads(mp.read_text()) if mp.is_file() else None
+            out.setdefault(c.name, []).append(rec)
+    return out
+
+
+def ensure_matched(cells: Sequence[Cell], s: Settings, work: Path, log: Any, scn: str = HEADLINE) -> None:
+    for c in cells:
+        for rec in load_records([c], work, scn).get(c.name, []):
+            rec.pop("matched", None)
+            matched(c, rec, s, work, log, scn)
 
 
 # -- 3. the summary ----------------------------------------------------------------------------
@@ -415,10 +534,14 @@ def _iqm(runs: list[Sequence[Any]], scale: float = 1.0) -> list[float]:
 
 
 def summarise(
-    cells: Sequence[Cell], records: dict[str, list[dict[str, Any]]], bases: dict[str, dict[str, Any]], s: Settings
+    cells: Sequence[Cell],
+    records: dict[str, list[dict[str, Any]]],
+    bases: dict[str, dict[str, Any]],
+    s: Settings,
+    scn: str = HEADLINE,
 ) -> dict[str, Any]:
-    """Every figure of the ablation from the cached baselines and runs."""
-    out: dict[str, Any] = {"baselines": {}, "cells": []}
+    """Every figure of the ablation on scenario ``scn`` from the cached baselines and runs."""
+    out: dict[str, Any] = {"scenario": scn, "env_ids": env_ids(scn), "baselines": {}, "cells": []}
     for sensing, b in bases.items():
         rows = {}
         for fam, ch in b["families"].items():
@@ -452,6 +575,7 @@ def summarise(
             "budget_steps": s.budget * cell.budget,
             "runs": len(recs),
             "seeds": [r["seed"] for r in recs],
+            "runs_carried": sum(bool(r.get("carried_from")) for r in recs),
         }
         if recs:
             b = bases[cell.sensing]
@@ -484,7 +608,7 @@ def summarise(
             row["final_collapsed"] = sum(bool((r.get("validation") or {}).get("final_collapsed")) for r in recs)
             row["surface_speed_rad_s"] = _iqm([r["held_out"]["surface_speed_rad_s"] for r in recs])
             row["wob_kn"] = _iqm([r["held_out"]["wob_n"] for r in recs], 1e-3)
-            box = scenarios.config(SENSING_IDS[cell.sensing])
+            box = scenarios.config(env_ids(scn)[cell.sensing])
             row["inside_box"] = bool(
                 max(own_setpoint(r)[0] for r in recs) <= box.speed_max_rad_s + 1e-6
                 and max(own_setpoint(r)[1] for r in recs) <= box.wob_max_n + 1e-3
@@ -506,12 +630,18 @@ def _fmt(v: Any, digits: int = 3) -> str:
     return f"{v[0]:.{digits}f} [{v[1]:.{digits}f}, {v[2]:.{digits}f}]"
 
 
+def _runs(c: dict[str, Any]) -> str:
+    """A cell's run count, marking runs carried over from an earlier measurement (``carried_from``)."""
+    n, k = c["runs"], c.get("runs_carried", 0)
+    return f"{n} ({k} carried, before the clip)" if k else str(n)
+
+
 def tables(summary: dict[str, Any], s: Settings) -> str:
     """The markdown tables: the baselines per sensing, then the cells."""
     lines = []
     for sensing, b in summary["baselines"].items():
         lines += [
-            f"**Tuned baselines, {sensing} sensors** ({SENSING_IDS[sensing]}, ranking window "
+            f"**Tuned baselines, {sensing} sensors** ({summary['env_ids'][sensing]}, ranking window "
             f"{b['ranking_window_s'][0]:g}–{b['ranking_window_s'][1]:g} s; {s.episodes} held-out episodes; "
             f"the bar: **{b['bar']}**)",
             "",
@@ -540,7 +670,7 @@ def tables(summary: dict[str, Any], s: Settings) -> str:
             lines.append(f"| {c['cell']} | {c['axis']} | {c['change']} | 0 (not run) | – | – | – | – | – | – | – |")
             continue
         lines.append(
-            f"| {c['cell']} | {c['axis']} | {c['change']} | {c['runs']} | {_fmt(c['severity_index'], 4)} | "
+            f"| {c['cell']} | {c['axis']} | {c['change']} | {_runs(c)} | {_fmt(c['severity_index'], 4)} | "
             f"{_fmt(c['rop_m_h'], 2)} | {_fmt(c['stick_fraction'])} | {_fmt(c['paired_vs_bar'], 4)} | "
             f"{yes[c['beats_bar']]} | {_fmt(c['paired_vs_startup'], 4)} | {yes[c['beats_startup']]} |"
         )
@@ -632,47 +762,188 @@ def plot(summary: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
-def update_page(page: Path, text: str) -> None:
-    """Replace the part of ``page`` between ``<!-- ablation:begin -->`` and ``<!-- ablation:end -->``."""
+def scenario_rows(
+    summaries: dict[str, dict[str, Any]], cell_names: Sequence[str] = SCENARIO_CELLS
+) -> list[dict[str, Any]]:
+    """One row per scenario and cell of ``cell_names`` (the shared-sensing ones): the scenario's bar and
+    start-up schedule and the cell's figures against them."""
+    rows = []
+    for scn, sm in summaries.items():
+        b = sm["baselines"]["shared"]
+        bar_row, st = b["rows"][b["bar"]], b["rows"]["startup"]
+        for c in sm["cells"]:
+            if c["cell"] not in cell_names or c["sensing"] != "shared":
+                continue
+            rows.append(
+                {
+                    "scenario": scn,
+                    "env_id": sm["env_ids"]["shared"],
+                    "bar": b["bar"],
+                    "bar_label": bar_row["label"],
+                    "bar_severity_index": bar_row["severity_index"],
+                    "bar_rop_m_h": bar_row["rop_m_h"],
+                    "startup_severity_index": st["severity_index"],
+                    "startup_rop_m_h": st["rop_m_h"],
+                    **{
+                        k: c.get(k)
+                        for k in (
+                            "cell",
+                            "runs",
+                            "runs_carried",
+                            "severity_index",
+                            "rop_m_h",
+                            "stick_fraction",
+                            "paired_vs_bar",
+                            "beats_bar",
+                            "rop_equal_or_better",
+                            "paired_vs_startup",
+                            "beats_startup",
+                            "surface_speed_rad_s",
+                            "wob_kn",
+                            "paired_vs_matched",
+                        )
+                    },
+                }
+            )
+    return rows
+
+
+def scenario_table(rows: Sequence[dict[str, Any]], s: Settings) -> str:
+    """The markdown table of :func:`scenario_rows`, and how many scenarios each cell beats the bar in."""
+    yes = {True: "yes", False: "no", None: "–"}
+    lines = [
+        f"**Per scenario** (shared sensors; B = {s.budget} steps; {s.episodes} held-out episodes per run; the bar: "
+        "the scenario's best tuned drive on its held-out episodes; severity and ROP: IQM [95 %]; Δ: paired per "
+        "episode, agent − bar; beats: intervals disjoint, and for the bar the ROP within the driller's tolerance)",
+        "",
+        "| scenario | the bar | bar severity | bar ROP (m/h) | start-up severity | cell | runs | severity [95 %] | "
+        "ROP (m/h) | Δ severity vs the bar | beats the bar | beats start-up |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        if not r["runs"]:
+            lines.append(
+                f"| {r['scenario']} | {r['bar']} | {_fmt(r['bar_severity_index'], 4)} | {_fmt(r['bar_rop_m_h'], 2)} | "
+                f"{_fmt(r['startup_severity_index'], 4)} | {r['cell']} | 0 (not run) | – | – | – | – | – |"
+            )
+            continue
+        lines.append(
+            f"| {r['scenario']} | {r['bar']} | {_fmt(r['bar_severity_index'], 4)} | {_fmt(r['bar_rop_m_h'], 2)} | "
+            f"{_fmt(r['startup_severity_index'], 4)} | {r['cell']} | {_runs(r)} | {_fmt(r['severity_index'], 4)} | "
+            f"{_fmt(r['rop_m_h'], 2)} | {_fmt(r['paired_vs_bar'], 4)} | {yes[r['beats_bar']]} | "
+            f"{yes[r['beats_startup']]} |"
+        )
+    lines.append("")
+    for cell in dict.fromkeys(r["cell"] for r in rows):
+        mine = [r for r in rows if r["cell"] == cell and r["runs"]]
+        won = [r["scenario"] for r in mine if r["beats_bar"]]
+        st = [r["scenario"] for r in mine if r["beats_startup"]]
+        lines.append(
+            f"- `{cell}` beats the bar in {len(won)} of {len(mine)} scenarios run"
+            f"{' (' + ', '.join(won) + ')' if won else ''}; the start-up schedule in {len(st)} of {len(mine)}"
+            f"{' (' + ', '.join(st) + ')' if st else ''}."
+        )
+    return "\n".join(lines) + "\n"
+
+
+def plot_scenarios(
+    summaries: dict[str, dict[str, Any]], path: Path, cell_names: Sequence[str] = SCENARIO_CELLS
+) -> None:
+    """Per scenario: the cells' severities with their intervals against the bar's and the start-up
+    schedule's bands (shared sensors)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(summaries)
+    fig, axes = plt.subplots(1, n, figsize=(2.6 * n + 1.5, 3.8), squeeze=False)
+    for ax, (scn, sm) in zip(axes[0], summaries.items()):
+        b = sm["baselines"]["shared"]
+        cells = [c for c in sm["cells"] if c["cell"] in cell_names and c["sensing"] == "shared"]
+        for fam, colour in ((b["bar"], "tab:green"), ("startup", "tab:red")):
+            m, lo, hi = b["rows"][fam]["severity_index"]
+            if not all(v is not None and np.isfinite(v) and v > 0 for v in (m, lo, hi)):
+                continue  # a bit at rest (infinite severity): the table gives it
+            ax.axhspan(lo, hi, color=colour, alpha=0.25, label=f"{fam}: {m:.3f}")
+            ax.axhline(m, color=colour, lw=1)
+        for i, c in enumerate(cells):
+            if not c["runs"] or not all(v is not None and np.isfinite(v) for v in c["severity_index"]):
+                continue
+            m, lo, hi = c["severity_index"]
+            ax.errorbar([i], [m], yerr=[[m - lo], [hi - m]], fmt="o", color="black", capsize=4)
+        ax.set_xticks(range(len(cells)), [f"{c['cell']}\n({c['runs']} runs)" for c in cells], fontsize=8)
+        ax.set_xlim(-0.6, len(cells) - 0.4)
+        ax.set_yscale("log")
+        ax.set_title(scn, fontsize=9)
+        ax.legend(fontsize=6, loc="best")
+    axes[0][0].set_ylabel("steady severity index, IQM [95 %]")
+    fig.suptitle(
+        "Agents (black: IQM, 95 %) against each scenario's bar and start-up schedule, shared sensors", fontsize=9
+    )
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def update_page(page: Path, text: str, marker: str = "ablation") -> None:
+    """Replace the part of ``page`` between ``<!-- <marker>:begin -->`` and ``<!-- <marker>:end -->``."""
     doc = page.read_text()
-    pat = re.compile(r"(<!-- ablation:begin -->\n).*?(<!-- ablation:end -->)", re.S)
+    pat = re.compile(rf"(<!-- {marker}:begin -->\n).*?(<!-- {marker}:end -->)", re.S)
     if not pat.search(doc):
-        raise ValueError(f"{page} has no <!-- ablation:begin --> ... <!-- ablation:end --> markers")
+        raise ValueError(f"{page} has no <!-- {marker}:begin --> ... <!-- {marker}:end --> markers")
     page.write_text(pat.sub(lambda m: m.group(1) + text + m.group(2), doc))
 
 
 def report(
-    cells: Sequence[Cell], bases: dict[str, Any], work: Path, out: Path, s: Settings, page: Path | None, started: float
+    plan: dict[str, list[Cell]],
+    bases: dict[str, dict[str, Any]],
+    work: Path,
+    out: Path,
+    s: Settings,
+    page: Path | None,
+    started: float,
 ) -> dict[str, Any]:
+    """Summarise what ``work`` holds for the scenarios and cells of ``plan`` (scenario → cells; ``bases``:
+    scenario → sensing → its tuned baselines). The headline scenario's figures are the top level of
+    ``ablation.json`` (and ``severity.png``, the page's ``ablation`` markers); the other scenarios' are
+    under ``scenarios`` (and in ``scenarios.png``); every scenario's base and set-point cells are in
+    ``scenario_rows`` and the table between the page's ``ablation-scenarios`` markers."""
     from stickslip.training.reproduce import provenance
 
-    records: dict[str, list[dict[str, Any]]] = {}
-    for c in cells:
-        for seed in range(s.seeds):
-            p = work / "runs" / f"{c.name}_s{seed}" / "ablation.json"
-            if p.is_file():
-                rec = json.loads(p.read_text())
-                m = p.parent / "matched.json"
-                rec["matched"] = json.loads(m.read_text()) if m.is_file() else None
-                records.setdefault(c.name, []).append(rec)
-    summary = summarise(cells, records, bases, s)
-    doc = {
+    doc: dict[str, Any] = {
         "provenance": provenance(["python", "benchmarks/race_ablation.py", *sys.argv[1:]]),
         "settings": dataclasses.asdict(s),
         "history": HISTORY,
         "severity_weight": SEVERITY,
         "budget_factor": BUDGET_FACTOR,
         "wall_seconds_so_far": time.perf_counter() - started,
-        "summary": summary,
-        "baselines": bases,
-        "runs": records,
     }
+    summaries: dict[str, dict[str, Any]] = {}
+    for scn, cells in plan.items():
+        records = load_records(cells, work, scn)
+        summaries[scn] = summarise(cells, records, bases[scn], s, scn)
+        part = {"summary": summaries[scn], "baselines": bases[scn], "runs": records}
+        if scn == HEADLINE:
+            doc.update(part)
+        else:
+            doc.setdefault("scenarios", {})[scn] = part
+    rows = scenario_rows(summaries)
+    doc["scenario_rows"] = rows
     _write(out / "ablation.json", doc)
-    text = tables(summary, s)
-    (out / "tables.md.txt").write_text(text)
-    plot(summary, out / "severity.png")
+    text = tables(summaries[HEADLINE], s) if HEADLINE in summaries else ""
+    across = scenario_table(rows, s) if len(summaries) > 1 or HEADLINE not in summaries else ""
+    (out / "tables.md.txt").write_text(text + ("\n" if text and across else "") + across)
+    if HEADLINE in summaries:
+        plot(summaries[HEADLINE], out / "severity.png")
+    if across:
+        plot_scenarios(summaries, out / "scenarios.png")
     if page is not None:
-        update_page(page, text)
+        if text:
+            update_page(page, text)
+        if across:
+            update_page(page, across, "ablation-scenarios")
     return doc
 
 
@@ -684,10 +955,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--validation", type=int, default=8, help="validation episodes per tuning candidate")
     ap.add_argument("--eval-freq", type=int, default=None, help="steps between validation checkpoints (default B/4)")
     ap.add_argument("--eval-episodes", type=int, default=8, help="validation episodes of the best-checkpoint callback")
+    ap.add_argument(
+        "--scenario",
+        default=HEADLINE,
+        help=f"comma-separated scenarios on the shared sensors, of {', '.join(shared_scenarios())}: the headline "
+        f"({HEADLINE}) runs --cells, the others --scenario-cells",
+    )
     ap.add_argument("--cells", default="all", help=f"comma-separated, of {', '.join(c.name for c in CELLS)}")
+    ap.add_argument(
+        "--scenario-cells",
+        default=",".join(SCENARIO_CELLS),
+        help="the cells of the scenarios other than the headline (shared-sensing cells only)",
+    )
     ap.add_argument("--work", type=Path, default=ROOT / "out" / "ablation", help="cache of the tunings and runs")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "benchmark" / "ablation")
-    ap.add_argument("--page", type=Path, default=None, help="a docs page whose marked part gets the tables")
+    ap.add_argument("--page", type=Path, default=None, help="a docs page whose marked parts get the tables")
     ap.add_argument("--quick", action="store_true", help="tiny episodes and rollouts: the bookkeeping in seconds")
     ap.add_argument("--report-only", action="store_true", help="only summarise what --work holds (no new runs)")
     a = ap.parse_args(argv)
@@ -695,11 +977,24 @@ def main(argv: list[str] | None = None) -> int:
         s = Settings(budget=64, seeds=1, episodes=3, validation=1, eval_freq=32, n_eval_episodes=1, quick=True)
     else:
         s = Settings(a.budget, a.seeds, a.episodes, a.validation, a.eval_freq or max(a.budget // 4, 1), a.eval_episodes)
-    names = [c.name for c in CELLS] if a.cells == "all" else a.cells.split(",")
-    unknown = sorted(set(names) - {c.name for c in CELLS})
-    if unknown:
-        ap.error(f"unknown cell(s) {unknown}: the cells are {[c.name for c in CELLS]}")
-    cells = [c for c in CELLS if c.name in names]
+
+    def pick(spec: str, allowed: Sequence[Cell], what: str) -> list[Cell]:
+        names = [c.name for c in allowed] if spec == "all" else spec.split(",")
+        unknown = sorted(set(names) - {c.name for c in allowed})
+        if unknown:
+            ap.error(f"unknown {what} {unknown}: they are {[c.name for c in allowed]}")
+        return [c for c in allowed if c.name in names]
+
+    scns = list(dict.fromkeys(a.scenario.split(",")))
+    bad = sorted(set(scns) - set(shared_scenarios()))
+    if bad:
+        ap.error(f"--scenario: {bad} not among the suite's scenarios on the shared sensors {shared_scenarios()}")
+    plan = {
+        scn: pick(a.cells, CELLS, "cell(s)")
+        if scn == HEADLINE
+        else pick(a.scenario_cells, [c for c in CELLS if c.sensing == "shared"], "--scenario-cells cell(s)")
+        for scn in scns
+    }
     work = a.work
     work.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
@@ -710,27 +1005,37 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)
-    if a.report_only and not (work / "baselines_shared.json").is_file():
-        ap.error(f"--report-only: {work} holds no tuned baselines")
-    bases = {
-        sensing: tune_and_evaluate(sensing, s, work, log)
-        for sensing in dict.fromkeys(c.sensing for c in [CELLS[0], *cells])
-    }
-    drives = {sensing: residual_drive(b) for sensing, b in bases.items()}
-    for sensing, d in drives.items():
-        log(f"[{sensing}] the agents' drive: {d['label']}; the bar (held-out): {bar(bases[sensing])}")
     if a.report_only:
-        ensure_matched(cells, s, work, log)
-        report(cells, bases, work, a.out, s, a.page, started)
+        missing = [scn for scn in plan if not (scenario_dir(work, scn) / "baselines_shared.json").is_file()]
+        if missing:
+            ap.error(f"--report-only: {work} holds no tuned baselines of {missing}")
+    # every scenario's tunings first, then the runs
+    bases = {
+        scn: {
+            sensing: tune_and_evaluate(sensing, s, work, log, scn, a.report_only)
+            for sensing in dict.fromkeys(c.sensing for c in [CELLS[0], *cells])
+        }
+        for scn, cells in plan.items()
+    }
+    drives = {scn: {sensing: residual_drive(b) for sensing, b in bs.items()} for scn, bs in bases.items()}
+    for scn, ds in drives.items():
+        for sensing, d in ds.items():
+            log(f"[{scn} {sensing}] the agents' drive: {d['label']}; the bar (held-out): {bar(bases[scn][sensing])}")
+    if a.report_only:
+        for scn, cells in plan.items():
+            ensure_matched(cells, s, work, log, scn)
+        report(plan, bases, work, a.out, s, a.page, started)
         return 0
-    report(cells, bases, work, a.out, s, a.page, started)
+    report(plan, bases, work, a.out, s, a.page, started)
+    # seed-major (every scenario's and cell's seed 0 first), so that a grid cut short still has every axis
     for seed in range(s.seeds):
-        for c in cells:
-            rec = train_and_evaluate(c, seed, drives[c.sensing], bases[c.sensing], s, work, log)
-            matched(c, rec, s, work, log)
-            if not s.quick:  # a grid cut short is reported as far as it got
-                report(cells, bases, work, a.out, s, a.page, started)
-    report(cells, bases, work, a.out, s, a.page, started)
+        for scn, cells in plan.items():
+            for c in cells:
+                rec = train_and_evaluate(c, seed, drives[scn][c.sensing], bases[scn][c.sensing], s, work, log, scn)
+                matched(c, rec, s, work, log, scn)
+                if not s.quick:  # a grid cut short is reported as far as it got
+                    report(plan, bases, work, a.out, s, a.page, started)
+    report(plan, bases, work, a.out, s, a.page, started)
     log("done")
     return 0
 
