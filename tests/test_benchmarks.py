@@ -152,3 +152,39 @@ def test_race_ablation_quick(tmp_path):
     assert (work / "runs" / "base_s0" / "ablation.json").stat().st_mtime_ns == stamp
     with pytest.raises(ValueError, match="markers"):
         ra.update_page(tmp_path / "out" / "tables.md.txt", "x")
+    # a cached run or tuning made under other sources is not reused silently: the run (here: no
+    # fingerprint, as before the residual's clip) is set aside and run again; the tuning is kept because
+    # its held-out figures reproduce bit for bit under today's sources
+    rec_path = work / "runs" / "base_s0" / "ablation.json"
+    old = json.loads(rec_path.read_text())
+    assert old["fingerprint"] == ra.sources_fingerprint()
+    old.pop("fingerprint")
+    rec_path.write_text(json.dumps(old))
+    bpath = work / "baselines_shared.json"
+    bdoc = json.loads(bpath.read_text())
+    bdoc["fingerprint"] = {"core": "an earlier commit's"}
+    bpath.write_text(json.dumps(bdoc))
+    assert ra.main(["--quick", "--cells", "base", "--work", str(work), "--out", str(out)]) == 0
+    assert [p.name.split("-")[0] for p in (work / "stale").iterdir()] == ["runs"]
+    assert json.loads(rec_path.read_text())["fingerprint"] == ra.sources_fingerprint()
+    kept = json.loads(bpath.read_text())
+    assert kept["fingerprint"] == ra.sources_fingerprint() and kept["revalidated"][-1]["from_fingerprint"]
+    assert kept["families"] == bdoc["families"]
+    # another scenario on the shared sensors: its own tunings and runs under --work/<scenario>, and the
+    # per-scenario table in the page's second marked part
+    page.write_text(text + "\n<!-- ablation-scenarios:begin -->\n<!-- ablation-scenarios:end -->\n")
+    args2 = ["--quick", "--cells", "base", "--scenario", "RealisticSensing,Telemetry", "--scenario-cells", "base"]
+    assert ra.main([*args2, "--work", str(work), "--out", str(out), "--page", str(page)]) == 0
+    doc = json.loads((out / "ablation.json").read_text())
+    assert (work / "Telemetry" / "runs" / "base_s0" / "ablation.json").is_file()
+    (tel,) = doc["scenarios"]["Telemetry"]["runs"]["base"]
+    assert tel["env_id"] == "stickslip/Telemetry-v1" and tel["scenario"] == "Telemetry"
+    rows = {(r["scenario"], r["cell"]): r for r in doc["scenario_rows"]}
+    assert set(rows) == {("RealisticSensing", "base"), ("Telemetry", "base")}
+    tb = doc["scenarios"]["Telemetry"]["baselines"]["shared"]
+    sev = np.array(tel["held_out"]["severity_index"], dtype=float)
+    bar_t = np.array(tb["families"][rows["Telemetry", "base"]["bar"]]["held_out"]["severity_index"], dtype=float)
+    assert rows["Telemetry", "base"]["paired_vs_bar"] == pytest.approx(list(E.iqm([sev - bar_t])), nan_ok=True)
+    assert "| Telemetry | " in page.read_text() and (out / "scenarios.png").stat().st_size > 0
+    with pytest.raises(SystemExit):
+        ra.main(["--quick", "--scenario", "Paper", "--work", str(work), "--out", str(out)])  # ideal sensors only
