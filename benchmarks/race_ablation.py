@@ -24,7 +24,8 @@ work, in order, each step cached in ``--work`` (a second call resumes):
    one run at a time, the project's hyperparameters of ``configs/ppo.yaml`` / ``ppo_lstm.yaml``),
    then evaluates each run's best validation checkpoint on the same held-out episodes as the
    baselines of its sensing.
-3. **The summary** (rewritten after every run, so a partial grid is reported as what it is):
+3. **The summary** (written after the last run; a grid cut short is reported
+   as far as it got by ``--report-only``, which reads whatever runs ``--work`` holds):
    IQM of the steady severity, ROP and stick fraction with 95 % intervals
    (:func:`stickslip.evaluation.iqm`: training runs, then episodes resampled), the paired
    per-episode difference to the bar and to the start-up schedule (same seeds), and whether the
@@ -1026,15 +1027,14 @@ def main(argv: list[str] | None = None) -> int:
             ensure_matched(cells, s, work, log, scn)
         report(plan, bases, work, a.out, s, a.page, started)
         return 0
-    report(plan, bases, work, a.out, s, a.page, started)
     # seed-major (every scenario's and cell's seed 0 first), so that a grid cut short still has every axis
     for seed in range(s.seeds):
         for scn, cells in plan.items():
             for c in cells:
                 rec = train_and_evaluate(c, seed, drives[scn][c.sensing], bases[scn][c.sensing], s, work, log, scn)
                 matched(c, rec, s, work, log, scn)
-                if not s.quick:  # a grid cut short is reported as far as it got
-                    report(plan, bases, work, a.out, s, a.page, started)
+                # no report between runs (its bootstrap intervals and figures took 1-2 min a run on the loaded
+                # machine): a grid cut short is reported as far as it got by --report-only
     report(plan, bases, work, a.out, s, a.page, started)
     log("done")
     return 0
