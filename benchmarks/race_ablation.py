@@ -815,24 +815,25 @@ def scenario_table(rows: Sequence[dict[str, Any]], s: Settings) -> str:
     lines = [
         f"**Per scenario** (shared sensors; B = {s.budget} steps; {s.episodes} held-out episodes per run; the bar: "
         "the scenario's best tuned drive on its held-out episodes; severity and ROP: IQM [95 %]; Δ: paired per "
-        "episode, agent − bar; beats: intervals disjoint, and for the bar the ROP within the driller's tolerance)",
+        "episode, agent − bar, and agent − its own drive alone held at the agent's mean set-point; beats: intervals "
+        "disjoint, and for the bar the ROP within the driller's tolerance)",
         "",
         "| scenario | the bar | bar severity | bar ROP (m/h) | start-up severity | cell | runs | severity [95 %] | "
-        "ROP (m/h) | Δ severity vs the bar | beats the bar | beats start-up |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "ROP (m/h) | Δ severity vs the bar | beats the bar | beats start-up | Δ severity vs its drive alone at its set-point |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         if not r["runs"]:
             lines.append(
                 f"| {r['scenario']} | {r['bar']} | {_fmt(r['bar_severity_index'], 4)} | {_fmt(r['bar_rop_m_h'], 2)} | "
-                f"{_fmt(r['startup_severity_index'], 4)} | {r['cell']} | 0 (not run) | – | – | – | – | – |"
+                f"{_fmt(r['startup_severity_index'], 4)} | {r['cell']} | 0 (not run) | – | – | – | – | – | – |"
             )
             continue
         lines.append(
             f"| {r['scenario']} | {r['bar']} | {_fmt(r['bar_severity_index'], 4)} | {_fmt(r['bar_rop_m_h'], 2)} | "
             f"{_fmt(r['startup_severity_index'], 4)} | {r['cell']} | {_runs(r)} | {_fmt(r['severity_index'], 4)} | "
             f"{_fmt(r['rop_m_h'], 2)} | {_fmt(r['paired_vs_bar'], 4)} | {yes[r['beats_bar']]} | "
-            f"{yes[r['beats_startup']]} |"
+            f"{yes[r['beats_startup']]} | {_fmt(r.get('paired_vs_matched'), 4)} |"
         )
     lines.append("")
     for cell in dict.fromkeys(r["cell"] for r in rows):
