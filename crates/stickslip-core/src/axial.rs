@@ -332,6 +332,111 @@ impl Chain {
         }
     }
 
+    /// [`Chain::forward`] of `L` samples side by side (`[f64; L]` per DOF, the same load `f` on
+    /// every lane): each lane does exactly the floating-point operations of a one-sample call,
+    /// in the same order, so a lane's bits never depend on `L` (the SIMD loops run over lanes).
+    #[inline(always)]
+    pub fn forward_lanes<const L: usize>(
+        &self,
+        q: &[[f64; L]],
+        v: &[[f64; L]],
+        f: &[f64],
+        y: &mut [[f64; L]],
+    ) -> [f64; L] {
+        let n = self.n;
+        let (q, v, f, y) = (&q[..n], &v[..n], &f[..n], &mut y[..n]);
+        let (bd, kd, l) = (&self.bm.diag[..n], &self.bk.diag[..n], &self.l[..n]);
+        let dt = self.dt;
+        let mut ym = [0.0; L];
+        for j in 0..n {
+            let mut r = [0.0; L];
+            let (b, k, fj, lj) = (bd[j], kd[j], f[j], -l[j]);
+            // the scalar's branches on j, hoisted out of the lane loops (the same operations)
+            match (j > 0, j + 1 < n) {
+                (true, true) => {
+                    let (bp, kp, bn, kn) = (self.bm.off[j - 1], self.bk.off[j - 1], self.bm.off[j], self.bk.off[j]);
+                    let (qp, vp, qn, vn) = (&q[j - 1], &v[j - 1], &q[j + 1], &v[j + 1]);
+                    for i in 0..L {
+                        let mut s = b * v[j][i];
+                        s = k.mul_add(q[j][i], s);
+                        s = bp.mul_add(vp[i], s);
+                        s = kp.mul_add(qp[i], s);
+                        s = bn.mul_add(vn[i], s);
+                        s = kn.mul_add(qn[i], s);
+                        s = dt.mul_add(fj, s);
+                        r[i] = lj.mul_add(ym[i], s);
+                    }
+                }
+                (false, true) => {
+                    let (bn, kn) = (self.bm.off[j], self.bk.off[j]);
+                    let (qn, vn) = (&q[j + 1], &v[j + 1]);
+                    for i in 0..L {
+                        let mut s = b * v[j][i];
+                        s = k.mul_add(q[j][i], s);
+                        s = bn.mul_add(vn[i], s);
+                        s = kn.mul_add(qn[i], s);
+                        s = dt.mul_add(fj, s);
+                        r[i] = lj.mul_add(ym[i], s);
+                    }
+                }
+                (true, false) => {
+                    let (bp, kp) = (self.bm.off[j - 1], self.bk.off[j - 1]);
+                    let (qp, vp) = (&q[j - 1], &v[j - 1]);
+                    for i in 0..L {
+                        let mut s = b * v[j][i];
+                        s = k.mul_add(q[j][i], s);
+                        s = bp.mul_add(vp[i], s);
+                        s = kp.mul_add(qp[i], s);
+                        s = dt.mul_add(fj, s);
+                        r[i] = lj.mul_add(ym[i], s);
+                    }
+                }
+                (false, false) => {
+                    for i in 0..L {
+                        let mut s = b * v[j][i];
+                        s = k.mul_add(q[j][i], s);
+                        s = dt.mul_add(fj, s);
+                        r[i] = lj.mul_add(ym[i], s);
+                    }
+                }
+            }
+            y[j] = r;
+            ym = r;
+        }
+        let d = self.dinv[n - 1];
+        let mut out = [0.0; L];
+        for i in 0..L {
+            out[i] = y[n - 1][i] * d;
+        }
+        out
+    }
+
+    /// [`Chain::back`] of `L` samples side by side (the same operations per lane).
+    #[inline(always)]
+    pub fn back_lanes<const L: usize>(&self, q: &mut [[f64; L]], v: &mut [[f64; L]], y: &[[f64; L]], vbit: [f64; L]) {
+        let n = self.n;
+        let dt = self.dt;
+        let (q, v, y) = (&mut q[..n], &mut v[..n], &y[..n]);
+        let (od, di) = (&self.off_dinv[..n], &self.dinv[..n]);
+        v[n - 1] = vbit;
+        for i in 0..L {
+            q[n - 1][i] = dt.mul_add(vbit[i], q[n - 1][i]);
+        }
+        let mut xp = vbit;
+        for j in (0..n - 1).rev() {
+            let (o, d) = (-od[j], di[j]);
+            let mut x = [0.0; L];
+            for i in 0..L {
+                x[i] = o.mul_add(xp[i], y[j][i] * d);
+            }
+            for i in 0..L {
+                q[j][i] = dt.mul_add(x[i], q[j][i]);
+            }
+            v[j] = x;
+            xp = x;
+        }
+    }
+
     /// `v_{−½}` of the start `q_{−1} = q_0 − Δt q̇_0 + Δt²/2 q̈_0`:
     /// `q̈_0 = M⁻¹(f_0 − C q̇_0 − K q_0)`, `f_0` the full load of step 0.
     pub fn start_velocity(&self, q0: &[f64], v0: &[f64], f0: &[f64]) -> Vec<f64> {

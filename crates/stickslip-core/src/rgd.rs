@@ -35,6 +35,8 @@
 
 use std::sync::atomic::AtomicBool;
 
+pub mod lanes;
+
 use crate::axial::{area_m2, AxialString, Chain, Hook};
 use crate::kernel::LaneRng;
 use crate::model::{max_eigenvalue, white_noise_amplitude, Frame, StringModel};
@@ -204,6 +206,14 @@ impl BitHistory {
         self.ring.copy_from_slice(&src.ring);
         (self.n, self.dtheta, self.jmax, self.jslot, self.last_phi, self.last_u) =
             (src.n, src.dtheta, src.jmax, src.jslot, src.last_phi, src.last_u);
+    }
+
+    /// A copy of `self`, allocated fallibly (an out-of-memory error naming the buffer, not an abort).
+    pub fn try_clone(&self) -> Result<Self> {
+        let ring = try_vec(self.ring.len(), 0.0, "the bit's delay buffer (drag_bit.history_points)")?;
+        let mut h = BitHistory { ring, ..*self };
+        h.copy_from(self);
+        Ok(h)
     }
 
     /// Whether the recorded surface and the last position are finite.

@@ -21,9 +21,10 @@
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use crate::kernel::Simd;
-use crate::montecarlo::{ChunkOut, McOptions, Plan, CHUNK};
+use crate::montecarlo::{lanes, ChunkOut, McOptions, Plan, CHUNK};
+use crate::rgd::lanes::RgdBlock;
 use crate::rgd::Rgd;
-use crate::sim::{too_many_events, Params, Tracker};
+use crate::sim::{too_many_events, Events, Params, Tracker};
 use crate::{cancelled, Result, CANCEL_CHECK_STEPS};
 
 /// A run's validated template path (at rest, the string hanging in static equilibrium).
@@ -41,7 +42,7 @@ impl RgdSampler {
         self.template.dt
     }
 
-    /// Chunk `c` (samples `c·CHUNK ..`), sample by sample.
+    /// Chunk `c` (samples `c·CHUNK ..`), in blocks of [`lanes`] samples stepped side by side.
     pub(crate) fn run_chunk(
         &self,
         simd: Simd,
@@ -51,14 +52,20 @@ impl RgdSampler {
         progress: &AtomicUsize,
         cancel: &AtomicBool,
     ) -> Result<ChunkOut> {
-        simd.run(
-            #[inline(always)]
-            || self.chunk(o, pl, c, progress, cancel),
-        )
+        match lanes(simd) {
+            8 => simd.run(
+                #[inline(always)]
+                || self.chunk::<8>(o, pl, c, progress, cancel),
+            ),
+            _ => simd.run(
+                #[inline(always)]
+                || self.chunk::<16>(o, pl, c, progress, cancel),
+            ),
+        }
     }
 
     #[inline(always)]
-    fn chunk(
+    fn chunk<const L: usize>(
         &self,
         o: &McOptions,
         pl: &Plan,
@@ -69,41 +76,53 @@ impl RgdSampler {
         let s0 = c * CHUNK;
         let s1 = (s0 + CHUNK).min(pl.n);
         let mut out = ChunkOut::try_new(pl, s1 - s0)?;
-        let nt = self.template.torsion.n;
         let ns = pl.snap_steps.len();
-        for s in s0..s1 {
-            let j = s - s0;
-            let mut m = self.template.clone();
-            m.set_stream(o.seed, s as u64);
-            let mut tracker = Tracker::<1>::exact(pl.min_steps);
+        let t = &self.template;
+        for b0 in (s0..s1).step_by(L) {
+            let active = (s1 - b0).min(L);
+            let mut blk = RgdBlock::<L>::try_new(t, o.seed, b0 as u64, active)?;
+            let mut tracker = Tracker::<L>::exact(pl.min_steps);
             let mut next_snap = 0usize;
+            let mut block_events: Vec<Events> = vec![Events::default(); active];
             for i in 0..=pl.n_steps {
                 if i % CANCEL_CHECK_STEPS == 0 {
                     cancelled(cancel)?;
-                    if out.events_mut().len() > pl.events_per_chunk {
+                    if block_events.iter().map(Events::len).sum::<usize>() + out.events_mut().len()
+                        > pl.events_per_chunk
+                    {
                         return Err(too_many_events(o.min_phase_s));
                     }
                 }
-                let q = m.q()[nt - 1];
                 // a non-finite state is an error of `advance` (Error::Diverged)
-                let st = m.advance()?;
-                let events = out.events_mut();
-                let stuck = tracker.update(&[q], &[st.law.stuck], i as u64, 1, |_, ent, step, qe| {
-                    events.push(s as u32, ent, step as f64 * pl.dt, qe)
-                })[0];
+                let st = blk.advance(t)?;
+                let q = st.bit_twist_rad;
+                let mut law_stuck = [false; L];
+                for k in 0..L {
+                    law_stuck[k] = st.law[k].stuck;
+                }
+                let stuck = tracker.update(&q, &law_stuck, i as u64, active, |l, ent, step, qe| {
+                    block_events[l].push((b0 + l) as u32, ent, step as f64 * pl.dt, qe)
+                });
                 let u = st.bit_speed_rad_s;
                 if i % pl.k == 0 {
-                    out.record(pl, i / pl.k, j, q, u, stuck);
+                    for l in 0..active {
+                        out.record(pl, i / pl.k, b0 - s0 + l, q[l], u[l], stuck[l]);
+                    }
                 }
                 if next_snap < ns && pl.snap_steps[next_snap] == i as u64 {
-                    out.snapshot(next_snap, q, u, stuck);
+                    for l in 0..active {
+                        out.snapshot(next_snap, q[l], u[l], stuck[l]);
+                    }
                     next_snap += 1;
                 }
+            }
+            for e in block_events {
+                out.events_mut().extend(e);
             }
             if out.events_mut().len() > pl.events_per_chunk {
                 return Err(too_many_events(o.min_phase_s));
             }
-            progress.fetch_add(1, Ordering::Relaxed);
+            progress.fetch_add(active, Ordering::Relaxed);
         }
         Ok(out)
     }

@@ -5,6 +5,7 @@
 
 use std::sync::atomic::{AtomicBool, AtomicUsize};
 
+use stickslip_core::kernel::{force_simd_on_this_thread, Simd};
 use stickslip_core::montecarlo::{monte_carlo_chunks, monte_carlo_merge, n_chunks, Partial, CHUNK};
 use stickslip_core::rgd::{simulate_rgd, Rgd};
 use stickslip_core::*;
@@ -35,10 +36,19 @@ fn same(a: &McResult, b: &McResult, what: &str) {
     assert_eq!(bits(&a.pdf_slip), bits(&b.pdf_slip), "{what}: pdf");
 }
 
+/// Every SIMD path this CPU runs (the lane kernel runs 16 lanes on the scalar and AVX-512 paths,
+/// 8 on AVX2).
+fn paths() -> Vec<Simd> {
+    [Simd::Scalar, Simd::Avx2, Simd::Avx512].into_iter().filter(|s| s.supported()).collect()
+}
+
+/// The samples are stepped in lane blocks (`rgd::lanes::RgdBlock`), yet each sample is the scalar
+/// coupled path `Rgd::advance` steps on its own stream, bit for bit: 20 samples span two blocks on
+/// every path (8 or 16 lanes, the last block part full), on every SIMD path.
 #[test]
 fn each_sample_is_the_coupled_path_on_its_own_stream() {
     let p = Params { rock_speed_rad_s: 3.0, ..params(3.0) };
-    let n = 5;
+    let n = 20;
     let o = McOptions {
         n_samples: n,
         seed: 9,
@@ -47,7 +57,17 @@ fn each_sample_is_the_coupled_path_on_its_own_stream() {
         min_phase_s: p.dt_s, // every stick decision is an event, as in simulate
         ..McOptions::default()
     };
-    let r = run(&p, &o).unwrap();
+    let mut results = vec![];
+    for path in paths() {
+        force_simd_on_this_thread(Some(path));
+        results.push((path, run(&p, &o).unwrap()));
+        force_simd_on_this_thread(None);
+    }
+    let r = results[0].1.clone();
+    for (path, other) in &results[1..] {
+        same(&r, other, &format!("scalar against {path:?}"));
+    }
+    println!("the same bits on the paths {:?}", results.iter().map(|x| x.0).collect::<Vec<_>>());
     let np = r.path_t_s.len();
     // sample 0 is simulate_rgd(p, seed): its twist, its bit speed and its stick phases
     let tr = simulate_rgd(&p, o.seed, o.record_every).unwrap();
@@ -60,7 +80,7 @@ fn each_sample_is_the_coupled_path_on_its_own_stream() {
         .collect();
     assert!(!starts.is_empty(), "the bit sticks at 3 rad/s");
     assert_eq!(starts, tr.stick_start_time_s, "sample 0's stick phases");
-    // sample s draws from stream (seed, s): a path set to that stream by hand
+    // sample s draws from stream (seed, s): a scalar path set to that stream by hand
     for s in 1..n {
         let mut m = Rgd::new(&p, 0).unwrap();
         m.set_stream(o.seed, s as u64);
@@ -88,7 +108,7 @@ fn each_sample_is_the_coupled_path_on_its_own_stream() {
         assert!((r.std_relative_velocity_rad_s[rec] - sd).abs() <= 1e-9 * (1.0 + sd), "std at {rec}");
     }
     let stuck_share = r.stuck_fraction.iter().sum::<f64>() / r.stuck_fraction.len() as f64;
-    println!("5 samples at 3 rad/s, 3 s: mean stuck share {stuck_share:.3}, {} stick events", r.events.len());
+    println!("{n} samples at 3 rad/s, 3 s: mean stuck share {stuck_share:.3}, {} stick events", r.events.len());
     assert!(stuck_share > 0.0);
 }
 
@@ -160,6 +180,18 @@ fn bad_input_and_cancel() {
     let mut bad = p.clone();
     bad.drag_bit.history_points = 1;
     assert_eq!(err(&bad, &McOptions { n_samples: 2, ..McOptions::default() }), "drag_bit.history_points");
+    // the delay buffer's bound: 8 (N + 2) bytes per lane, N at most 2^20 (8 MiB), named in the error
+    bad.drag_bit.history_points = stickslip_core::rgd::MAX_HISTORY_POINTS + 1;
+    match run(&bad, &McOptions { n_samples: 2, ..McOptions::default() }) {
+        Err(e @ Error::InvalidParameter { .. }) => {
+            let text = e.to_string();
+            println!("{text}");
+            assert!(text.contains("drag_bit.history_points") && text.contains("1048576"), "{text}");
+        }
+        other => panic!("expected an invalid parameter, got {other:?}"),
+    }
+    bad.drag_bit.history_points = stickslip_core::rgd::MAX_HISTORY_POINTS;
+    assert_eq!(bad.drag_bit.history_bytes(), 8 * (1 << 20) + 16);
     let mut bad = p.clone();
     bad.axial.beta_s = -1.0;
     assert_eq!(err(&bad, &McOptions { n_samples: 2, ..McOptions::default() }), "axial.beta_s");
