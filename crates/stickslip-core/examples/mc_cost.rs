@@ -1,6 +1,7 @@
 //! The paper Monte Carlo's cost per sample-step, for callgrind and for timing:
-//! `cargo run --release --example mc_cost -- [samples] [duration_s] [threads] [paper|karnopp] [noise] [record_every]`
-//! (defaults 64, 2 s, 1 thread, the paper's stick law, the paper's noise intensity, records every 5 steps).
+//! `cargo run --release --example mc_cost -- [samples] [duration_s] [threads] [paper|karnopp|rgd] [noise] [record_every]`
+//! (defaults 64, 2 s, 1 thread, the paper's stick law, the paper's noise intensity, records every 5 steps;
+//! `rgd`: the same `Params` with `bit_model = rgd`, the coupled string with the drag bit, `docs/rgd.md`).
 //! `STICKSLIP_SIMD` picks the path. Prints the wall and CPU time per sample-step and a
 //! digest of the result (every statistic's bits), so two builds can be compared bit for bit;
 //! under `valgrind --tool=callgrind` divide the instruction count by the printed sample-steps.
@@ -84,8 +85,10 @@ fn main() {
     let (samples, duration, threads) = (arg(1, 64.0) as usize, arg(2, 2.0), arg(3, 1.0) as usize);
     rayon::ThreadPoolBuilder::new().num_threads(threads).build_global().expect("the pool");
     let mut p = Params { duration_s: duration, ..Params::paper() };
-    if std::env::args().nth(4).as_deref() == Some("karnopp") {
-        p.bit.stick_law = stickslip_core::StickLaw::Karnopp;
+    match std::env::args().nth(4).as_deref() {
+        Some("karnopp") => p.bit.stick_law = stickslip_core::StickLaw::Karnopp,
+        Some("rgd") => p.bit_model = stickslip_core::BitModel::Rgd,
+        _ => {}
     }
     if let Some(s) = std::env::args().nth(5) {
         p.bit.noise_intensity = s.parse().expect("the noise intensity");
@@ -118,9 +121,10 @@ fn main() {
     r.events.sample.iter().for_each(|&s| eat(s as u64));
     r.events.entering.iter().for_each(|&e| eat(e as u64));
     println!(
-        "path {} samples {samples} duration {duration} s threads {threads}: {sample_steps:.0} sample-steps, \
+        "path {} model {:?} samples {samples} duration {duration} s threads {threads}: {sample_steps:.0} sample-steps, \
          wall {:.2} ns, cpu {:.2} ns per sample-step, digest {h:016x}",
         stickslip_core::kernel::simd().map(|s| s.name()).unwrap_or("?"),
+        p.bit_model,
         wall / sample_steps * 1e9,
         cpu / sample_steps * 1e9,
     );

@@ -252,6 +252,41 @@ impl AxialString {
     }
 }
 
+/// One row of [`Chain::forward_lanes`]: `c` = (Bm diag, Bk diag, Bm prev, Bk prev, Bm next, Bk
+/// next), `nl` = −l, the load `fj`, the neighbours `nb` = (q prev, v prev, q next, v next): the
+/// operations of [`Chain::forward`]'s row, with its branches on `P` (a previous row) and `N` (a
+/// next row).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn lane_row<const L: usize, const P: bool, const N: bool>(
+    c: [f64; 6],
+    nl: f64,
+    fj: f64,
+    dt: f64,
+    nb: [[f64; L]; 4],
+    q: [f64; L],
+    v: [f64; L],
+    ym: [f64; L],
+) -> [f64; L] {
+    let [qp, vp, qn, vn] = nb;
+    let mut r = [0.0; L];
+    for i in 0..L {
+        let mut s = c[0] * v[i];
+        s = c[1].mul_add(q[i], s);
+        if P {
+            s = c[2].mul_add(vp[i], s);
+            s = c[3].mul_add(qp[i], s);
+        }
+        if N {
+            s = c[4].mul_add(vn[i], s);
+            s = c[5].mul_add(qn[i], s);
+        }
+        s = dt.mul_add(fj, s);
+        r[i] = nl.mul_add(ym[i], s);
+    }
+    r
+}
+
 fn drop_first(t: &Tridiag) -> Tridiag {
     Tridiag { diag: t.diag[1..].to_vec(), off: t.off[1..].to_vec() }
 }
@@ -335,6 +370,8 @@ impl Chain {
     /// [`Chain::forward`] of `L` samples side by side (`[f64; L]` per DOF, the same load `f` on
     /// every lane): each lane does exactly the floating-point operations of a one-sample call,
     /// in the same order, so a lane's bits never depend on `L` (the SIMD loops run over lanes).
+    /// The first and the last row are peeled off, so that the middle rows run one branch-free
+    /// body (the scalar's branches on the row, resolved at compile time).
     #[inline(always)]
     pub fn forward_lanes<const L: usize>(
         &self,
@@ -345,63 +382,59 @@ impl Chain {
     ) -> [f64; L] {
         let n = self.n;
         let (q, v, f, y) = (&q[..n], &v[..n], &f[..n], &mut y[..n]);
-        let (bd, kd, l) = (&self.bm.diag[..n], &self.bk.diag[..n], &self.l[..n]);
+        let (bd, kd, bo, ko, l) = (&self.bm.diag[..n], &self.bk.diag[..n], &self.bm.off, &self.bk.off, &self.l[..n]);
         let dt = self.dt;
-        let mut ym = [0.0; L];
-        for j in 0..n {
-            let mut r = [0.0; L];
-            let (b, k, fj, lj) = (bd[j], kd[j], f[j], -l[j]);
-            // the scalar's branches on j, hoisted out of the lane loops (the same operations)
-            match (j > 0, j + 1 < n) {
-                (true, true) => {
-                    let (bp, kp, bn, kn) = (self.bm.off[j - 1], self.bk.off[j - 1], self.bm.off[j], self.bk.off[j]);
-                    let (qp, vp, qn, vn) = (&q[j - 1], &v[j - 1], &q[j + 1], &v[j + 1]);
-                    for i in 0..L {
-                        let mut s = b * v[j][i];
-                        s = k.mul_add(q[j][i], s);
-                        s = bp.mul_add(vp[i], s);
-                        s = kp.mul_add(qp[i], s);
-                        s = bn.mul_add(vn[i], s);
-                        s = kn.mul_add(qn[i], s);
-                        s = dt.mul_add(fj, s);
-                        r[i] = lj.mul_add(ym[i], s);
-                    }
-                }
-                (false, true) => {
-                    let (bn, kn) = (self.bm.off[j], self.bk.off[j]);
-                    let (qn, vn) = (&q[j + 1], &v[j + 1]);
-                    for i in 0..L {
-                        let mut s = b * v[j][i];
-                        s = k.mul_add(q[j][i], s);
-                        s = bn.mul_add(vn[i], s);
-                        s = kn.mul_add(qn[i], s);
-                        s = dt.mul_add(fj, s);
-                        r[i] = lj.mul_add(ym[i], s);
-                    }
-                }
-                (true, false) => {
-                    let (bp, kp) = (self.bm.off[j - 1], self.bk.off[j - 1]);
-                    let (qp, vp) = (&q[j - 1], &v[j - 1]);
-                    for i in 0..L {
-                        let mut s = b * v[j][i];
-                        s = k.mul_add(q[j][i], s);
-                        s = bp.mul_add(vp[i], s);
-                        s = kp.mul_add(qp[i], s);
-                        s = dt.mul_add(fj, s);
-                        r[i] = lj.mul_add(ym[i], s);
-                    }
-                }
-                (false, false) => {
-                    for i in 0..L {
-                        let mut s = b * v[j][i];
-                        s = k.mul_add(q[j][i], s);
-                        s = dt.mul_add(fj, s);
-                        r[i] = lj.mul_add(ym[i], s);
-                    }
-                }
+        let zero = [0.0; L];
+        if n == 1 {
+            let r = lane_row::<L, false, false>(
+                [bd[0], kd[0], 0.0, 0.0, 0.0, 0.0],
+                -l[0],
+                f[0],
+                dt,
+                [zero; 4],
+                q[0],
+                v[0],
+                zero,
+            );
+            y[0] = r;
+        } else {
+            let mut ym = lane_row::<L, false, true>(
+                [bd[0], kd[0], 0.0, 0.0, bo[0], ko[0]],
+                -l[0],
+                f[0],
+                dt,
+                [zero, zero, q[1], v[1]],
+                q[0],
+                v[0],
+                zero,
+            );
+            y[0] = ym;
+            let (bo, ko) = (&bo[..n - 1], &ko[..n - 1]);
+            for j in 1..n - 1 {
+                let r = lane_row::<L, true, true>(
+                    [bd[j], kd[j], bo[j - 1], ko[j - 1], bo[j], ko[j]],
+                    -l[j],
+                    f[j],
+                    dt,
+                    [q[j - 1], v[j - 1], q[j + 1], v[j + 1]],
+                    q[j],
+                    v[j],
+                    ym,
+                );
+                y[j] = r;
+                ym = r;
             }
-            y[j] = r;
-            ym = r;
+            let j = n - 1;
+            y[j] = lane_row::<L, true, false>(
+                [bd[j], kd[j], bo[j - 1], ko[j - 1], 0.0, 0.0],
+                -l[j],
+                f[j],
+                dt,
+                [q[j - 1], v[j - 1], zero, zero],
+                q[j],
+                v[j],
+                ym,
+            );
         }
         let d = self.dinv[n - 1];
         let mut out = [0.0; L];
