@@ -96,11 +96,7 @@ impl RgdSampler {
                 // a non-finite state is an error of `advance` (Error::Diverged)
                 let st = blk.advance(t)?;
                 let q = st.bit_twist_rad;
-                let mut law_stuck = [false; L];
-                for k in 0..L {
-                    law_stuck[k] = st.law[k].stuck;
-                }
-                let stuck = tracker.update(&q, &law_stuck, i as u64, active, |l, ent, step, qe| {
+                let stuck = tracker.update(&q, &st.law.stuck, i as u64, active, |l, ent, step, qe| {
                     block_events[l].push((b0 + l) as u32, ent, step as f64 * pl.dt, qe)
                 });
                 let u = st.bit_speed_rad_s;

@@ -2,10 +2,11 @@
 //! [`crate::rgd_mc`]).
 //!
 //! Both chains (torsion and axial) are swept for all lanes at once ([`Chain::forward_lanes`],
-//! [`Chain::back_lanes`]: `[f64; L]` per DOF, so the loops over lanes are SIMD loops); the bit
-//! law ([`rgd_law`]) and the delay buffer ([`BitHistory`], one per lane) run lane by lane. Every
-//! lane does exactly the floating-point operations of [`Rgd::advance`], in the same order (the
-//! same stream, the same sweeps, the same law and history), so lane `k` of a block started at
+//! [`Chain::back_lanes`]: `[f64; L]` per DOF, so the loops over lanes are SIMD loops), and so is
+//! the bit law ([`rgd_law_lanes`]: every branch of [`super::rgd_law`] computed in every lane and
+//! the lane's own selected, with no branch); the delay buffer ([`BitHistory`], one per lane) runs
+//! lane by lane. Every lane does exactly the floating-point operations of [`Rgd::advance`], in the
+//! same order (the same stream, the same sweeps, the same law and history), so lane `k` of a block started at
 //! sample `s0` is the scalar path of sample `s0 + k` bit for bit, whatever `L` and the SIMD path
 //! (tested: `tests/rgd_mc.rs`).
 //!
@@ -14,7 +15,7 @@
 //! 8 MiB by [`super::MAX_HISTORY_POINTS`]), all allocated fallibly.
 #![allow(clippy::needless_range_loop)] // lane loops index several arrays at once
 
-use super::{rgd_law, BitHistory, LawOut, Rgd};
+use super::{BitHistory, LawCoefs, Rgd, CONTACT_TOL_M};
 use crate::axial::Chain;
 use crate::kernel::{LaneRng, LaneState};
 use crate::{try_with_capacity, Error, Result};
@@ -36,7 +37,7 @@ pub struct RgdBlock<const L: usize> {
 /// what [`Rgd::advance`]'s [`super::RgdStep`] holds, and the twist at the bit before the step.
 #[derive(Clone, Copy, Debug)]
 pub struct LaneStep<const L: usize> {
-    pub law: [LawOut; L],
+    pub law: LawLanes<L>,
     /// the string's twist at the bit q_bit,i, rad
     pub bit_twist_rad: [f64; L],
     /// Ω_{i−½}, rad/s
@@ -132,7 +133,7 @@ impl<const L: usize> RgdBlock<L> {
             }
         }
         let mut out = LaneStep {
-            law: [LawOut::default(); L],
+            law: LawLanes::default(),
             bit_twist_rad: self.torsion.q()[nbt],
             bit_speed_rad_s: [0.0; L],
             bit_axial_speed_m_s: [0.0; L],
@@ -149,14 +150,18 @@ impl<const L: usize> RgdBlock<L> {
         }
         let vq_free = sweep_forward(&t.torsion, &mut self.torsion, &t.zero_t);
         let vy_free = sweep_forward(&t.axial, &mut self.axial, &t.axial_load_n);
-        let (gt, ga) = (t.torsion.g, t.axial.g);
+        let mut om_free = [0.0; L];
+        let mut v_free = [0.0; L];
+        for k in 0..L {
+            om_free[k] = omega - vq_free[k];
+            v_free[k] = hook + vy_free[k];
+        }
+        out.law = rgd_law_lanes(&t.coefs, &dn, &om_free, &v_free, t.torsion.g, t.axial.g, &xi);
         let mut wt = [0.0; L];
         let mut wa = [0.0; L];
         for k in 0..L {
-            let law = rgd_law(&t.coefs, dn[k], omega - vq_free[k], hook + vy_free[k], gt, ga, xi[k]);
-            wt[k] = omega - law.omega_next;
-            wa[k] = law.v_next - hook;
-            out.law[k] = law;
+            wt[k] = omega - out.law.omega_next[k];
+            wa[k] = out.law.v_next[k] - hook;
         }
         sweep_back(&t.torsion, &mut self.torsion, wt);
         sweep_back(&t.axial, &mut self.axial, wa);
@@ -188,4 +193,174 @@ fn sweep_forward<const L: usize>(c: &Chain, s: &mut LaneState<L>, f: &[f64]) -> 
 fn sweep_back<const L: usize>(c: &Chain, s: &mut LaneState<L>, vbit: [f64; L]) {
     let (q, v, y) = s.parts_mut();
     c.back_lanes(q, v, y, vbit)
+}
+
+/// What the bit law decides for one step of `L` lanes: [`super::LawOut`]'s fields, lane by lane.
+#[derive(Clone, Copy, Debug)]
+pub struct LawLanes<const L: usize> {
+    /// bit torque T (resisting), N·m
+    pub torque_nm: [f64; L],
+    /// weight on bit W, N
+    pub wob_n: [f64; L],
+    /// the bit's new rotary speed Ω_{i+½}, rad/s, and axial speed U̇_{i+½} (down), m/s
+    pub omega_next: [f64; L],
+    pub v_next: [f64; L],
+    pub contact: [bool; L],
+    pub stuck: [bool; L],
+}
+
+impl<const L: usize> Default for LawLanes<L> {
+    fn default() -> Self {
+        LawLanes {
+            torque_nm: [0.0; L],
+            wob_n: [0.0; L],
+            omega_next: [0.0; L],
+            v_next: [0.0; L],
+            contact: [false; L],
+            stuck: [false; L],
+        }
+    }
+}
+
+/// [`super::rgd_law`] of `L` lanes without branches: each lane computes every case of the law
+/// (off bottom; cutting with the flats in full contact, holding, or lifted; slipping or stuck) by
+/// the scalar law's own operations, then selects its case, so every lane's result has the
+/// scalar law's bits (selects and comparisons are exact) and the loop is a SIMD loop.
+#[inline(always)]
+pub fn rgd_law_lanes<const L: usize>(
+    c: &LawCoefs,
+    dn: &[f64; L],
+    om_free: &[f64; L],
+    v_free: &[f64; L],
+    gt: f64,
+    ga: f64,
+    xi: &[f64; L],
+) -> LawLanes<L> {
+    let mut o = LawLanes::default();
+    let flats = c.wf_max > 0.0;
+    for k in 0..L {
+        let off = dn[k] < -CONTACT_TOL_M;
+        let d = dn[k].max(0.0);
+        let wc = c.kw * d;
+        let tc = c.kt * d;
+        let vg = v_free[k] / ga;
+        let hold = vg - wc;
+        let (full, rest) = (hold > c.wf_max, hold >= 0.0);
+        let wf = if full {
+            c.wf_max
+        } else if rest {
+            hold
+        } else {
+            0.0
+        };
+        let v_full = (-ga).mul_add(wc + c.wf_max, v_free[k]);
+        let v_lift = (-ga).mul_add(wc, v_free[k]);
+        let v_cut = if full {
+            v_full
+        } else if rest {
+            0.0
+        } else {
+            v_lift
+        };
+        let tf = if flats { (wf / c.wf_max) * (c.tf_max + xi[k]) } else { 0.0 };
+        let t_slip = tc + tf;
+        let om_slip = (-gt).mul_add(t_slip, om_free[k]);
+        let slip = om_slip > 0.0;
+        // stuck: held at Ω = 0, no cutting, axially at rest on the rock or lifting off
+        let w_stuck = vg.max(0.0);
+        let t_stuck = om_free[k] / gt;
+        let v_stuck = if w_stuck > 0.0 { 0.0 } else { v_free[k] };
+        o.torque_nm[k] = if off {
+            0.0
+        } else if slip {
+            t_slip
+        } else {
+            t_stuck
+        };
+        o.wob_n[k] = if off {
+            0.0
+        } else if slip {
+            wc + wf
+        } else {
+            w_stuck
+        };
+        o.omega_next[k] = if off {
+            om_free[k]
+        } else if slip {
+            om_slip
+        } else {
+            0.0
+        };
+        o.v_next[k] = if off {
+            v_free[k]
+        } else if slip {
+            v_cut
+        } else {
+            v_stuck
+        };
+        o.contact[k] = !off;
+        o.stuck[k] = !off & !slip;
+    }
+    o
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rgd::{rgd_law, DragBit};
+
+    /// The lane law gives the scalar law's bits in every lane, over inputs that reach every case
+    /// (off bottom, the flats in full contact, holding, lifted; slipping and stuck), with and
+    /// without wear flats.
+    #[test]
+    fn the_lane_law_is_the_scalar_law_in_every_lane() {
+        let d = DragBit::default();
+        let mut rng = crate::kernel::LaneRng::<8>::new(5, 0);
+        let mut cases = [0usize; 4];
+        for flats in [true, false] {
+            let c = LawCoefs {
+                kw: d.wob_per_depth_n_m(),
+                kt: d.torque_per_depth_n(),
+                wf_max: if flats { d.flat_force_n() } else { 0.0 },
+                tf_max: if flats { d.flat_torque_nm() } else { 0.0 },
+            };
+            let (gt, ga) = (2.0e-6, 1.5e-9);
+            for _ in 0..20_000 {
+                let (z0, z1) = rng.normal_pair();
+                let (z2, z3) = rng.normal_pair();
+                let mut dn = [0.0; 8];
+                let mut om = [0.0; 8];
+                let mut v = [0.0; 8];
+                let mut xi = [0.0; 8];
+                for k in 0..8 {
+                    dn[k] = 2e-4 * z0[k];
+                    om[k] = 0.05 + 0.2 * z1[k];
+                    v[k] = 1e-4 * z2[k];
+                    xi[k] = 3e3 * z3[k];
+                }
+                let o = rgd_law_lanes(&c, &dn, &om, &v, gt, ga, &xi);
+                for k in 0..8 {
+                    let s = rgd_law(&c, dn[k], om[k], v[k], gt, ga, xi[k]);
+                    let bits = |x: f64| x.to_bits();
+                    assert_eq!(
+                        (bits(o.torque_nm[k]), bits(o.wob_n[k]), bits(o.omega_next[k]), bits(o.v_next[k])),
+                        (bits(s.torque_nm), bits(s.wob_n), bits(s.omega_next), bits(s.v_next)),
+                        "lane {k}: {dn:?} {om:?} {v:?}"
+                    );
+                    assert_eq!((o.contact[k], o.stuck[k]), (s.contact, s.stuck));
+                    cases[if !s.contact {
+                        0
+                    } else if s.stuck {
+                        1
+                    } else if s.v_next == 0.0 {
+                        2
+                    } else {
+                        3
+                    }] += 1;
+                }
+            }
+        }
+        println!("off bottom, stuck, slipping at rest axially, slipping and moving: {cases:?}");
+        assert!(cases.iter().all(|&n| n > 1000), "every case is reached: {cases:?}");
+    }
 }
