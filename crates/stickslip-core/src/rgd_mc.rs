@@ -1,13 +1,14 @@
 //! The Monte Carlo of the coupled axial–torsional string with the drag bit
 //! (`Params.bit_model = rgd`): the sampler [`crate::montecarlo`] dispatches to.
 //!
-//! Each sample is one scalar coupled path ([`crate::rgd::Rgd`], the path `simulate` runs),
-//! started at rest from a copy of one validated template and drawing its friction noise from
-//! stream `(seed, s)`, so sample 0 is `simulate_rgd(p, seed)` bit for bit. The samples of a
-//! chunk run one after the other on the chunk's thread (inside [`Simd::run`], so the step is
-//! compiled for the process's SIMD path; it has no lanes, so every path gives the same bits);
-//! the chunks run in parallel under rayon and are reduced by the Monte Carlo's fixed tree.
-//! The result is therefore bit-identical whatever the thread count and the shards.
+//! Each sample is one coupled path ([`crate::rgd::Rgd`], the path `simulate` runs), started at
+//! rest from one validated template and drawing its friction noise from stream `(seed, s)`. The
+//! samples of a chunk are stepped in blocks of [`lanes`] side by side ([`RgdBlock`], inside
+//! [`Simd::run`]: the sweeps and the bit law run in SIMD over the lanes, the delay buffers lane by
+//! lane); each lane does the scalar step's floating-point operations in the same order, so sample
+//! `s` is the scalar path on stream `(seed, s)` bit for bit and sample 0 is `simulate_rgd(p, seed)`,
+//! on every SIMD path. The chunks run in parallel under rayon and are reduced by the Monte Carlo's
+//! fixed tree, so the result is bit-identical whatever the thread count and the shards.
 //!
 //! What a sample contributes is what a paper-law sample does, in the same frame: `q` the
 //! string's twist at the bit (rad), `u = ω − q̇_bit` the bit's rotary speed Ω (rad/s), the
@@ -15,8 +16,9 @@
 //! `min_phase_s` as with the Karnopp law. The axial side (ROP, WOB, contact losses) is not in
 //! the Monte Carlo's statistics: `simulate` reports it per path.
 //!
-//! Cost: one coupled step per sample-step, about 5× the paper law's scalar step (see
-//! `docs/rgd.md`); no lane-parallel form.
+//! Cost and memory (`docs/rgd.md`, "The Monte Carlo's cost per SIMD path"): 2.4–5.3× the paper
+//! law's CPU time per sample-step (scalar, AVX2, AVX-512), most of the excess in the delay
+//! buffers' writes; one delay buffer of `8·(history_points + 2)` bytes per sample of a block.
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
