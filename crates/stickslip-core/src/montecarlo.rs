@@ -104,6 +104,45 @@ pub struct McResult {
     /// `[n_samples][n_path_times]`, row-major
     pub path_displacement_rad: Vec<f64>,
     pub path_relative_velocity_rad_s: Vec<f64>,
+    /// The axial side of every sample with `bit_model = rgd` (`[n_samples]`; empty with the
+    /// paper's law, which has no axial motion).
+    pub axial: AxialStats,
+}
+
+/// What each sample of a drag-bit Monte Carlo did axially over the whole run (steps
+/// `0..=n_steps`), the sample's own figures (`[n_samples]` each, samples in order).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct AxialStats {
+    /// ROP: the bit's mean axial advance rate, `(U(t_end) − U(0))/t_end`, m/s
+    pub rop_m_s: Vec<f64>,
+    /// the mean weight on bit over every step, N
+    pub mean_wob_n: Vec<f64>,
+    /// the number of contact losses (bit bounce: the bit leaving the rock), -
+    pub contact_loss_count: Vec<u64>,
+    /// the share of the steps off bottom (no contact), -
+    pub off_bottom_fraction: Vec<f64>,
+}
+
+impl AxialStats {
+    fn try_with_capacity(m: usize) -> Result<Self> {
+        let what = "the Monte Carlo's axial statistics";
+        Ok(AxialStats {
+            rop_m_s: try_with_capacity(m, what)?,
+            mean_wob_n: try_with_capacity(m, what)?,
+            contact_loss_count: try_with_capacity(m, what)?,
+            off_bottom_fraction: try_with_capacity(m, what)?,
+        })
+    }
+    fn len(&self) -> usize {
+        self.rop_m_s.len()
+    }
+    fn extend(&mut self, o: AxialStats) -> Result<()> {
+        let what = "the Monte Carlo's axial statistics";
+        try_extend(&mut self.rop_m_s, o.rop_m_s, what)?;
+        try_extend(&mut self.mean_wob_n, o.mean_wob_n, what)?;
+        try_extend(&mut self.contact_loss_count, o.contact_loss_count, what)?;
+        try_extend(&mut self.off_bottom_fraction, o.off_bottom_fraction, what)
+    }
 }
 
 /// Running mean and sum of squared deviations (Welford; Chan et al. to combine):
@@ -157,6 +196,8 @@ pub(crate) struct ChunkOut {
     events: Events,
     path_q: Vec<f64>, // [sample in chunk][path time]
     path_u: Vec<f64>,
+    /// [sample in chunk]; empty with the paper's law
+    axial: AxialStats,
 }
 
 /// Most samples one Monte Carlo takes.
@@ -190,6 +231,8 @@ pub(crate) struct Plan {
     pub(crate) min_steps: u32,
     n_chunks: usize,
     pub(crate) events_per_chunk: usize,
+    /// whether the samples have an axial side (`bit_model = rgd`)
+    axial: bool,
 }
 
 impl Plan {
@@ -249,6 +292,7 @@ impl Plan {
             min_steps: min_steps(o.min_phase_s, dt),
             n_chunks,
             events_per_chunk: (MAX_EVENTS / n_chunks).max(1),
+            axial: p.bit_model == BitModel::Rgd,
         })
     }
 }
@@ -362,6 +406,7 @@ fn run_chunk<const LANES: usize>(
         events: Events::default(),
         path_q: try_vec(m * np, 0.0, "the kept paths")?,
         path_u: try_vec(m * np, 0.0, "the kept paths")?,
+        axial: AxialStats::default(),
     };
     for b0 in (s0..s1).step_by(LANES) {
         let active = (s1 - b0).min(LANES);
@@ -451,6 +496,7 @@ impl ChunkOut {
         try_extend(&mut self.events.displacement_rad, right.events.displacement_rad, "the events")?;
         try_extend(&mut self.path_q, right.path_q, "the kept paths")?;
         try_extend(&mut self.path_u, right.path_u, "the kept paths")?;
+        self.axial.extend(right.axial)?;
         Ok(self)
     }
 }
@@ -531,10 +577,11 @@ const FNV_PRIME: u64 = 0x0000_0100_0000_01B3;
 const PARTIAL_MAGIC: &[u8; 8] = b"SSMCPART";
 /// The magic of the first format (no version, no checksum).
 const PARTIAL_MAGIC_V1: &[u8; 8] = b"SSMCPRT1";
-/// The format of [`Partial::to_bytes`]: the header is the magic, this version,
+/// The format of [`Partial::to_bytes`] (3: the axial statistics added at the end; 2 had none):
+/// the header is the magic, this version,
 /// the payload's length (bytes) and its checksum ([`partial_checksum`]), each
 /// a little-endian u64 after the magic; the payload follows.
-pub const PARTIAL_FORMAT_VERSION: u64 = 2;
+pub const PARTIAL_FORMAT_VERSION: u64 = 3;
 /// Bytes of the header.
 const HEADER_BYTES: usize = 32;
 /// Bytes of the payload's fixed start (fingerprint, level, index, samples).
@@ -648,7 +695,13 @@ impl Partial {
         }
         let e = &c.events;
         len += f(e.sample.len()) + b(e.entering.len()) + f(e.time_s.len()) + f(e.displacement_rad.len());
-        len + f(c.path_q.len()) + f(c.path_u.len())
+        let a = &c.axial;
+        len + f(c.path_q.len())
+            + f(c.path_u.len())
+            + f(a.rop_m_s.len())
+            + f(a.mean_wob_n.len())
+            + f(a.contact_loss_count.len())
+            + f(a.off_bottom_fraction.len())
     }
 
     /// Write the node's portable bytes (little-endian; [`PARTIAL_FORMAT_VERSION`])
@@ -682,6 +735,11 @@ impl Partial {
         w.f64s(&e.displacement_rad);
         w.f64s(&c.path_q);
         w.f64s(&c.path_u);
+        let a = &c.axial;
+        w.f64s(&a.rop_m_s);
+        w.f64s(&a.mean_wob_n);
+        w.u64s(a.contact_loss_count.iter().copied(), a.contact_loss_count.len());
+        w.f64s(&a.off_bottom_fraction);
         debug_assert_eq!(w.pos, w.b.len());
         let sum = partial_checksum(&w.b[HEADER_BYTES..], &crate::NEVER).expect("never cancelled");
         w.b[24..32].copy_from_slice(&sum.to_le_bytes());
@@ -734,6 +792,12 @@ impl Partial {
         let displacement_rad = r.f64s()?;
         let path_q = r.f64s()?;
         let path_u = r.f64s()?;
+        let axial = AxialStats {
+            rop_m_s: r.f64s()?,
+            mean_wob_n: r.f64s()?,
+            contact_loss_count: r.u64s()?,
+            off_bottom_fraction: r.f64s()?,
+        };
         if r.failed {
             return Err(bad("truncated or corrupt lengths"));
         }
@@ -747,6 +811,9 @@ impl Partial {
         if [q2.len(), um.len(), u2.len(), n_stuck.len()].iter().any(|&l| l != nr)
             || [entering.len(), time_s.len(), displacement_rad.len()].iter().any(|&l| l != sample.len())
             || snap_q.iter().zip(&snap_u).zip(&snap_stuck).any(|((q, u), s)| u.len() != q.len() || s.len() != q.len())
+            || [axial.mean_wob_n.len(), axial.contact_loss_count.len(), axial.off_bottom_fraction.len()]
+                .iter()
+                .any(|&l| l != axial.rop_m_s.len())
         {
             return Err(bad("inconsistent lengths"));
         }
@@ -768,6 +835,7 @@ impl Partial {
                 events: Events { sample, entering, time_s, displacement_rad },
                 path_q,
                 path_u,
+                axial,
             },
         })
     }
@@ -817,6 +885,17 @@ impl Partial {
         }
         if !c.path_q.iter().chain(&c.path_u).all(|x| x.is_finite()) {
             return Err(bad("a kept path holds a non-finite value".into()));
+        }
+        let a = &c.axial;
+        let na = if pl.axial { n } else { 0 };
+        if a.len() != na {
+            return Err(bad(format!("{} samples' axial statistics where the node has {na}", a.len())));
+        }
+        if !a.rop_m_s.iter().chain(&a.mean_wob_n).all(|x| x.is_finite())
+            || !a.off_bottom_fraction.iter().all(|x| (0.0..=1.0).contains(x))
+            || a.contact_loss_count.iter().any(|&x| x > pl.n_steps as u64 + 1)
+        {
+            return Err(bad("its axial statistics hold a non-finite ROP or WOB, a share outside [0, 1] or more contact losses than steps".into()));
         }
         let e = &c.events;
         let chunks = n.div_ceil(CHUNK);
@@ -967,6 +1046,7 @@ fn finish(root: ChunkOut, pl: &Plan, o: &McOptions) -> Result<McResult> {
     res.events = root.events;
     res.path_displacement_rad = root.path_q;
     res.path_relative_velocity_rad_s = root.path_u;
+    res.axial = root.axial;
     if let Some(g) = &o.pdf_grid {
         let (pdf_slip, pdf_stick) = densities(&res, g)?;
         res.pdf_slip = pdf_slip;
@@ -1031,6 +1111,7 @@ impl ChunkOut {
             events: Events::default(),
             path_q: try_vec(m * np, 0.0, "the kept paths")?,
             path_u: try_vec(m * np, 0.0, "the kept paths")?,
+            axial: AxialStats::try_with_capacity(if pl.axial { m } else { 0 })?,
         })
     }
     /// The node's `j`-th sample (0-based; for every record, samples in order) at record `r`.
@@ -1056,6 +1137,15 @@ impl ChunkOut {
     }
     pub(crate) fn events_mut(&mut self) -> &mut Events {
         &mut self.events
+    }
+    /// The next sample's axial figures (samples in order): its ROP (m/s), mean WOB (N), contact
+    /// losses and share of steps off bottom.
+    pub(crate) fn axial(&mut self, rop_m_s: f64, mean_wob_n: f64, losses: u64, off_bottom: f64) {
+        let a = &mut self.axial;
+        a.rop_m_s.push(rop_m_s);
+        a.mean_wob_n.push(mean_wob_n);
+        a.contact_loss_count.push(losses);
+        a.off_bottom_fraction.push(off_bottom);
     }
 }
 

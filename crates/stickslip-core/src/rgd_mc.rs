@@ -13,8 +13,10 @@
 //! What a sample contributes is what a paper-law sample does, in the same frame: `q` the
 //! string's twist at the bit (rad), `u = ω − q̇_bit` the bit's rotary speed Ω (rad/s), the
 //! stick indicator the law's exact decision (Ω = 0), debounced into stick phases by
-//! `min_phase_s` as with the Karnopp law. The axial side (ROP, WOB, contact losses) is not in
-//! the Monte Carlo's statistics: `simulate` reports it per path.
+//! `min_phase_s` as with the Karnopp law. The axial side, per sample over the whole run
+//! ([`crate::montecarlo::AxialStats`]): the ROP `(U(t_end) − U(0))/t_end`, the mean WOB over every
+//! step, the contact losses and the share of steps off bottom (sample 0's are those of
+//! `simulate_rgd(p, seed, 1).summary(0.0, a)`).
 //!
 //! Cost and memory (`docs/rgd.md`, "The Monte Carlo's cost per SIMD path"): 2.4–5.3× the paper
 //! law's CPU time per sample-step (scalar, AVX2, AVX-512), most of the excess in the delay
@@ -86,6 +88,14 @@ impl RgdSampler {
             let mut tracker = Tracker::<L>::exact(pl.min_steps);
             let mut next_snap = 0usize;
             let mut block_events: Vec<Events> = vec![Events::default(); active];
+            // the axial side: the depth at the start, the WOB's sum over the steps (in step
+            // order, as `RgdTrajectory::summary` sums), the contact losses and the steps off bottom
+            let mut u_start = [0.0; L];
+            let mut u_end = [0.0; L];
+            let mut wob_sum = [0.0; L];
+            let mut contact = [true; L];
+            let mut losses = [0u64; L];
+            let mut off = [0u64; L];
             for i in 0..=pl.n_steps {
                 if i % CANCEL_CHECK_STEPS == 0 {
                     cancelled(cancel)?;
@@ -101,6 +111,18 @@ impl RgdSampler {
                 let stuck = tracker.update(&q, &st.law.stuck, i as u64, active, |l, ent, step, qe| {
                     block_events[l].push((b0 + l) as u32, ent, step as f64 * pl.dt, qe)
                 });
+                for k in 0..L {
+                    wob_sum[k] += st.law.wob_n[k];
+                    losses[k] += (contact[k] & !st.law.contact[k]) as u64;
+                    off[k] += !st.law.contact[k] as u64;
+                    contact[k] = st.law.contact[k];
+                }
+                if i == 0 {
+                    u_start = st.bit_depth_m;
+                }
+                if i == pl.n_steps {
+                    u_end = st.bit_depth_m;
+                }
                 let u = st.bit_speed_rad_s;
                 if i % pl.k == 0 {
                     for l in 0..active {
@@ -116,6 +138,15 @@ impl RgdSampler {
             }
             for e in block_events {
                 out.events_mut().extend(e);
+            }
+            let (steps, t_end) = ((pl.n_steps + 1) as f64, pl.n_steps as f64 * pl.dt);
+            for l in 0..active {
+                out.axial(
+                    (u_end[l] - u_start[l]) / (t_end - 0.0),
+                    wob_sum[l] / steps,
+                    losses[l],
+                    off[l] as f64 / steps,
+                );
             }
             if out.events_mut().len() > pl.events_per_chunk {
                 return Err(too_many_events(o.min_phase_s));

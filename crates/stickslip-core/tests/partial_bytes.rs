@@ -68,8 +68,9 @@ fn sections(b: &[u8]) -> Vec<Vec<u8>> {
         take(8, &mut pos);
         take(1, &mut pos);
     }
-    for size in [8, 1, 8, 8, 8, 8] {
-        take(size, &mut pos); // event samples, flags, times, displacements, paths q, u
+    for size in [8, 1, 8, 8, 8, 8, 8, 8, 8, 8] {
+        // event samples, flags, times, displacements, paths q, u; the axial ROP, WOB, losses, share
+        take(size, &mut pos);
     }
     assert_eq!(pos, b.len());
     out
@@ -77,7 +78,7 @@ fn sections(b: &[u8]) -> Vec<Vec<u8>> {
 
 /// Bytes from sections (flags are the arrays at the given positions), with a correct checksum.
 fn encode(s: &[Vec<u8>]) -> Vec<u8> {
-    let ns = (s.len() - 1 - 5 - 6) / 3;
+    let ns = (s.len() - 1 - 5 - 10) / 3;
     let flag = |k: usize| (k >= 6 && k < 6 + 3 * ns && (k - 6) % 3 == 2) || k == 6 + 3 * ns + 1;
     let mut payload = s[0].clone();
     for (k, sec) in s.iter().enumerate().skip(1) {
@@ -140,7 +141,12 @@ fn truncated_padded_and_foreign_bytes_are_refused() {
     assert!(assert_refused(merge(&p, &o, &old), 0, "version 1").contains("format version 1"));
     let mut future = parts.clone();
     future[2][8..16].copy_from_slice(&(PARTIAL_FORMAT_VERSION + 1).to_le_bytes());
-    assert!(assert_refused(merge(&p, &o, &future), 2, "version 3").contains("format version 3"));
+    let next = format!("format version {}", PARTIAL_FORMAT_VERSION + 1);
+    assert!(assert_refused(merge(&p, &o, &future), 2, "the next version").contains(&next));
+    // version 2 (before the axial statistics were added) is refused by its number
+    let mut v2 = parts.clone();
+    v2[2][8..16].copy_from_slice(&2u64.to_le_bytes());
+    assert!(assert_refused(merge(&p, &o, &v2), 2, "version 2").contains("format version 2"));
 }
 
 /// An edit of a node's sections.

@@ -34,6 +34,8 @@ fn same(a: &McResult, b: &McResult, what: &str) {
     assert_eq!(a.events, b.events, "{what}: events");
     assert_eq!(bits(&a.path_displacement_rad), bits(&b.path_displacement_rad), "{what}: paths");
     assert_eq!(bits(&a.pdf_slip), bits(&b.pdf_slip), "{what}: pdf");
+    assert_eq!(a.axial, b.axial, "{what}: the axial statistics");
+    assert_eq!(bits(&a.axial.rop_m_s), bits(&b.axial.rop_m_s), "{what}: ROP");
 }
 
 /// Every SIMD path this CPU runs (the lane kernel runs 16 lanes on the scalar and AVX-512 paths,
@@ -80,19 +82,37 @@ fn each_sample_is_the_coupled_path_on_its_own_stream() {
         .collect();
     assert!(!starts.is_empty(), "the bit sticks at 3 rad/s");
     assert_eq!(starts, tr.stick_start_time_s, "sample 0's stick phases");
+    // its axial side is simulate's summary of the whole run (every step recorded)
+    let sm = simulate_rgd(&p, o.seed, 1).unwrap().summary(0.0, p.drag_bit.bit_radius_m);
+    assert_eq!(r.axial.rop_m_s.len(), n);
+    assert_eq!(r.axial.rop_m_s[0].to_bits(), sm.rop_m_s.to_bits(), "sample 0's ROP");
+    assert_eq!(r.axial.mean_wob_n[0].to_bits(), sm.mean_wob_n.to_bits(), "sample 0's mean WOB");
+    assert_eq!(r.axial.contact_loss_count[0], sm.contact_loss_count as u64, "sample 0's contact losses");
     // sample s draws from stream (seed, s): a scalar path set to that stream by hand
     for s in 1..n {
         let mut m = Rgd::new(&p, 0).unwrap();
         m.set_stream(o.seed, s as u64);
         let mut q = vec![];
+        let (mut u0, mut u1, mut wob, mut contact, mut losses, mut off) = (0.0, 0.0, 0.0, true, 0u64, 0u64);
         for i in 0..=p.n_steps() {
             let qi = m.q()[m.torsion.n - 1];
-            m.advance().unwrap();
+            let st = m.advance().unwrap();
             if i % o.record_every == 0 {
                 q.push(qi);
             }
+            (u0, u1) = (if i == 0 { st.bit_depth_m } else { u0 }, st.bit_depth_m);
+            wob += st.law.wob_n;
+            losses += (contact && !st.law.contact) as u64;
+            off += !st.law.contact as u64;
+            contact = st.law.contact;
         }
         assert_eq!(&r.path_displacement_rad[s * np..(s + 1) * np], &q[..], "sample {s}");
+        let steps = (p.n_steps() + 1) as f64;
+        let rop = (u1 - u0) / (p.n_steps() as f64 * p.dt_s);
+        assert_eq!(r.axial.rop_m_s[s].to_bits(), rop.to_bits(), "sample {s}'s ROP");
+        assert_eq!(r.axial.mean_wob_n[s].to_bits(), (wob / steps).to_bits(), "sample {s}'s WOB");
+        assert_eq!(r.axial.contact_loss_count[s], losses, "sample {s}'s contact losses");
+        assert_eq!(r.axial.off_bottom_fraction[s], off as f64 / steps, "sample {s}'s share off bottom");
         assert_ne!(
             &r.path_displacement_rad[s * np..(s + 1) * np],
             &tr.bit_twist_rad[..],
@@ -108,7 +128,16 @@ fn each_sample_is_the_coupled_path_on_its_own_stream() {
         assert!((r.std_relative_velocity_rad_s[rec] - sd).abs() <= 1e-9 * (1.0 + sd), "std at {rec}");
     }
     let stuck_share = r.stuck_fraction.iter().sum::<f64>() / r.stuck_fraction.len() as f64;
-    println!("{n} samples at 3 rad/s, 3 s: mean stuck share {stuck_share:.3}, {} stick events", r.events.len());
+    let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+    println!(
+        "{n} samples at 3 rad/s, 3 s: mean stuck share {stuck_share:.3}, {} stick events; mean ROP {:.3e} m/s, \
+         mean WOB {:.1} kN, contact losses {}",
+        r.events.len(),
+        mean(&r.axial.rop_m_s),
+        mean(&r.axial.mean_wob_n) / 1e3,
+        r.axial.contact_loss_count.iter().sum::<u64>()
+    );
+    assert!(r.axial.rop_m_s.iter().all(|&v| v > 0.0 && v < 0.1), "the bit drills: {:?}", r.axial.rop_m_s);
     assert!(stuck_share > 0.0);
 }
 
@@ -153,6 +182,8 @@ fn threads_and_shards_give_the_same_bits() {
     }
     // a paper-law partial does not merge into a drag-bit run (the fingerprint differs)
     let paper = Params { bit_model: BitModel::Paper, ..p.clone() };
+    let pr = run(&paper, &McOptions { n_samples: 3, ..o.clone() }).unwrap();
+    assert!(pr.axial.rop_m_s.is_empty() && pr.axial.contact_loss_count.is_empty(), "the paper law has no axial side");
     let mut parts = monte_carlo_chunks(&p, &o, (0, 2), &done, &never).unwrap();
     parts.extend(monte_carlo_chunks(&paper, &o, (2, 3), &done, &never).unwrap());
     assert!(monte_carlo_merge(&p, &o, parts).is_err());
