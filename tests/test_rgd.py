@@ -67,6 +67,14 @@ def test_monte_carlo_with_the_drag_bit():
     assert not np.array_equal(mc.path_relative_velocity_rad_s[1], tr.bit_relative_velocity_rad_s)
     np.testing.assert_allclose(mc.mean_relative_velocity_rad_s, mc.path_relative_velocity_rad_s.mean(axis=0), rtol=1e-12)
     assert mc.stuck_fraction.max() > 0.0
+    # the axial side per sample: sample 0's ROP and contact losses are simulate's
+    assert mc.rop_m_s.shape == mc.mean_wob_n.shape == mc.contact_loss_count.shape == (4,)
+    assert mc.rop_m_s[0] == tr.axial.rop_m_s(tr.t_s)
+    assert mc.contact_loss_count[0] == len(tr.axial.contact_loss_time_s)
+    assert np.all((mc.off_bottom_fraction >= 0.0) & (mc.off_bottom_fraction <= 1.0))
+    assert np.all(mc.mean_wob_n > 0.0)
+    paper = ss.monte_carlo(ss.Params(duration_s=0.5), n_samples=2)
+    assert paper.rop_m_s.size == 0 and paper.contact_loss_count.size == 0  # no axial motion
 
 
 @pytest.mark.parametrize(

@@ -157,7 +157,9 @@ def monte_carlo(
 ) -> dict[str, Any]:
     """Keys: n_samples, t_s, mean/std_displacement_rad, mean/std_relative_velocity_rad_s,
     stuck_fraction, snapshot_* [snapshot, sample], pdf_slip [snapshot, q, u] and
-    pdf_stick [snapshot, q] (with a grid), event_*, path_t_s, path_* [sample, time]."""
+    pdf_stick [snapshot, q] (with a grid), event_*, path_t_s, path_* [sample, time];
+    with bit_model="rgd" the axial side per sample: rop_m_s, mean_wob_n,
+    contact_loss_count, off_bottom_fraction [sample] (empty with the paper's law)."""
 
 def monte_carlo_chunks(
     params: Any,

@@ -470,6 +470,15 @@ class MonteCarloResult:
     path_displacement_rad: NDArray[np.float64]
     """[sample, path time] (empty unless ``path_window_s`` was given)."""
     path_relative_velocity_rad_s: NDArray[np.float64]
+    rop_m_s: NDArray[np.float64]
+    """[sample] with ``bit_model="rgd"``: the ROP, the bit's mean axial advance rate over the run
+    ``(U(t_end) − U(0))/t_end``, m/s (empty with the paper's law, which has no axial motion)."""
+    mean_wob_n: NDArray[np.float64]
+    """[sample] with ``bit_model="rgd"``: the weight on bit averaged over every step, N."""
+    contact_loss_count: NDArray[np.uint64]
+    """[sample] with ``bit_model="rgd"``: how often the bit lost contact with the rock (bounce)."""
+    off_bottom_fraction: NDArray[np.float64]
+    """[sample] with ``bit_model="rgd"``: the share of the steps the bit spent off bottom."""
     params: Params
     seed: int
 
@@ -688,6 +697,10 @@ def _mc_result(d: dict[str, Any], p: Params, seed: int, pdf_grid: PdfGrid | None
         path_t_s=d["path_t_s"],
         path_displacement_rad=d["path_displacement_rad"],
         path_relative_velocity_rad_s=d["path_relative_velocity_rad_s"],
+        rop_m_s=d["rop_m_s"],
+        mean_wob_n=d["mean_wob_n"],
+        contact_loss_count=d["contact_loss_count"],
+        off_bottom_fraction=d["off_bottom_fraction"],
         params=p,
         seed=seed,
     )

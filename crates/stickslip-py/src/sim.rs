@@ -337,6 +337,12 @@ fn mc_dict<'py>(py: Python<'py>, res: core::McResult, opts: &core::McOptions) ->
     d.set_item("path_t_s", res.path_t_s.into_pyarray(py))?;
     d.set_item("path_displacement_rad", res.path_displacement_rad.into_pyarray(py).reshape([n, npt])?)?;
     d.set_item("path_relative_velocity_rad_s", res.path_relative_velocity_rad_s.into_pyarray(py).reshape([n, npt])?)?;
+    // the axial side of each sample (bit_model = "rgd"; empty with the paper's law)
+    let a = res.axial;
+    d.set_item("rop_m_s", a.rop_m_s.into_pyarray(py))?;
+    d.set_item("mean_wob_n", a.mean_wob_n.into_pyarray(py))?;
+    d.set_item("contact_loss_count", a.contact_loss_count.into_pyarray(py))?;
+    d.set_item("off_bottom_fraction", a.off_bottom_fraction.into_pyarray(py))?;
     Ok(d)
 }
 
