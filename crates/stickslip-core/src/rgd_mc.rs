@@ -115,8 +115,8 @@ impl RgdSampler {
                     wob_sum[k] += st.law.wob_n[k];
                     losses[k] += (contact[k] & !st.law.contact[k]) as u64;
                     off[k] += !st.law.contact[k] as u64;
-                    contact[k] = st.law.contact[k];
                 }
+                contact = st.law.contact;
                 if i == 0 {
                     u_start = st.bit_depth_m;
                 }
