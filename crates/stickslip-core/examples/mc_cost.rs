@@ -9,6 +9,10 @@ use std::sync::atomic::{AtomicBool, AtomicUsize};
 use std::time::Instant;
 use stickslip_core::{monte_carlo, Block, Integrator, McOptions, Params};
 
+// the tests' helpers: the digest `tests/mc_digest.rs` keeps
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 /// CPU time of every thread of the process, s (Linux: `/proc/self/task/*/schedstat`, ns; NaN elsewhere).
 fn cpu_seconds() -> f64 {
     let Ok(dir) = std::fs::read_dir("/proc/self/task") else { return f64::NAN };
@@ -97,26 +101,7 @@ fn main() {
     let r = monte_carlo(&p, &o, &done, &cancel).expect("the Monte Carlo");
     let (wall, cpu) = (t.elapsed().as_secs_f64(), cpu_seconds() - c);
     let sample_steps = samples as f64 * (p.n_steps() + 1) as f64;
-    // FNV-1a over the bits of every statistic and event
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |x: u64| {
-        for b in x.to_le_bytes() {
-            h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
-        }
-    };
-    for v in [
-        &r.mean_displacement_rad,
-        &r.std_displacement_rad,
-        &r.mean_relative_velocity_rad_s,
-        &r.std_relative_velocity_rad_s,
-        &r.stuck_fraction,
-        &r.events.time_s,
-        &r.events.displacement_rad,
-    ] {
-        v.iter().for_each(|x| eat(x.to_bits()));
-    }
-    r.events.sample.iter().for_each(|&s| eat(s as u64));
-    r.events.entering.iter().for_each(|&e| eat(e as u64));
+    let h = common::mc_digest(&r);
     println!(
         "path {} samples {samples} duration {duration} s threads {threads}: {sample_steps:.0} sample-steps, \
          wall {:.2} ns, cpu {:.2} ns per sample-step, digest {h:016x}",

@@ -6,32 +6,10 @@
 
 use std::sync::atomic::{AtomicBool, AtomicUsize};
 
+mod common;
+use common::mc_digest;
 use stickslip_core::kernel::{force_simd_on_this_thread, Simd};
 use stickslip_core::*;
-
-/// FNV-1a over the bits of the moments, the stuck fractions and the events (as `mc_cost` hashes them).
-fn digest(r: &McResult) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |x: u64| {
-        for b in x.to_le_bytes() {
-            h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
-        }
-    };
-    for v in [
-        &r.mean_displacement_rad,
-        &r.std_displacement_rad,
-        &r.mean_relative_velocity_rad_s,
-        &r.std_relative_velocity_rad_s,
-        &r.stuck_fraction,
-        &r.events.time_s,
-        &r.events.displacement_rad,
-    ] {
-        v.iter().for_each(|x| eat(x.to_bits()));
-    }
-    r.events.sample.iter().for_each(|&s| eat(s as u64));
-    r.events.entering.iter().for_each(|&e| eat(e as u64));
-    h
-}
 
 #[test]
 fn the_monte_carlo_keeps_its_saved_bits_on_every_simd_path() {
@@ -45,7 +23,7 @@ fn the_monte_carlo_keeps_its_saved_bits_on_every_simd_path() {
             let r = monte_carlo(&p, &o, &AtomicUsize::new(0), &AtomicBool::new(false)).unwrap();
             force_simd_on_this_thread(None);
             assert!(!r.events.is_empty(), "the run has stick-slip events to hash");
-            assert_eq!(digest(&r), saved, "{law:?} law on the {} path: the Monte Carlo's bits changed", path.name());
+            assert_eq!(mc_digest(&r), saved, "{law:?} law on the {} path: the Monte Carlo's bits changed", path.name());
         }
     }
 }

@@ -1,11 +1,13 @@
-//! Helpers shared by the env test files (each says `mod common;`): the FNV-1a hash of the
-//! recorded fingerprints, what an interval reports of the physics, and the lane-copy harness
-//! (one-lane against wide blocks bit for bit, lanes copied mid-episode).
+//! Helpers shared by the test files (each says `mod common;`): the FNV-1a hash of the
+//! recorded fingerprints (and the Monte Carlo's digest, which `examples/mc_cost.rs` prints: it
+//! takes this file in by `#[path]`), what an interval reports of the physics, and the lane-copy
+//! harness (one-lane against wide blocks bit for bit, lanes copied mid-episode).
 
 // each test file is its own crate and uses some of these
 #![allow(dead_code)]
 
 use stickslip_core::env::{warm_up, EnvBatch, EnvBlock, EnvModel, IntervalOut, ResetSpec};
+use stickslip_core::McResult;
 
 /// FNV-1a's offset basis: the hash of nothing.
 pub const FNV_START: u64 = 0xcbf29ce484222325;
@@ -23,6 +25,26 @@ pub fn fnv(h: &mut u64, xs: &[f64]) {
     for x in xs {
         fnv_bits(h, x.to_bits());
     }
+}
+
+/// FNV-1a over the bits of a Monte Carlo's moments, stuck fractions and events: the digest
+/// `tests/mc_digest.rs` keeps and `mc_cost` prints.
+pub fn mc_digest(r: &McResult) -> u64 {
+    let mut h = FNV_START;
+    for v in [
+        &r.mean_displacement_rad,
+        &r.std_displacement_rad,
+        &r.mean_relative_velocity_rad_s,
+        &r.std_relative_velocity_rad_s,
+        &r.stuck_fraction,
+        &r.events.time_s,
+        &r.events.displacement_rad,
+    ] {
+        fnv(&mut h, v);
+    }
+    r.events.sample.iter().for_each(|&s| fnv_bits(&mut h, s as u64));
+    r.events.entering.iter().for_each(|&e| fnv_bits(&mut h, e as u64));
+    h
 }
 
 /// The interval's physics (everything but the reward and the commanded values), in the order
