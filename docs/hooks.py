@@ -34,7 +34,8 @@ This file is not published (``exclude_docs`` in ``mkdocs.yml``); ``tests/test_do
   or is empty. The keyword defaults of ``simulate`` and
   ``monte_carlo`` (``DEFAULTS["simulate"]``, ...) are tabled under those functions with their
   ranges (``FIELD_BOUNDS["simulate"]``, ...), and the ranges of an episode's start (``Reset``,
-  ``FormationChange``: ``FIELD_BOUNDS`` rows without defaults) under those classes. A part's
+  ``FormationChange``) and of ``monte_carlo``'s density grid (``PdfGrid``'s bin counts), the
+  ``FIELD_BOUNDS`` rows without defaults, under those classes. A part's
   field the earth frame bounds more narrowly (``EnvConfig``'s row ``bit.wob_n``) shows both.
 * **Equations offline.** ``pymdownx.arithmatex`` (generic mode) marks ``\\(...\\)`` and
   ``\\[...\\]``; they are converted to MathML here (``latex2mathml``), which browsers render
@@ -739,15 +740,15 @@ try:
                     member = cls.members.get(f.name)
                     if member is not None and not member.is_alias and member.is_attribute:
                         del cls.members[f.name]
-            # the classes with ranges and no defaults (Reset, FormationChange)
+            # the classes with ranges and no defaults (Reset, FormationChange, PdfGrid)
             for name in _native().FIELD_BOUNDS:
                 if name in _config_classes() or name in _native().DEFAULTS:
                     continue
                 cls = _find_class(pkg, name)
                 if cls is None:
                     continue
-                table = "**Ranges** (`stickslip._native.FIELD_BOUNDS`, what the engine checks at reset):\n\n" + \
-                    bounds_table(name)
+                when = "monte_carlo checks" if name == "PdfGrid" else "the engine checks at reset"
+                table = f"**Ranges** (`stickslip._native.FIELD_BOUNDS`, what {when}):\n\n" + bounds_table(name)
                 if cls.docstring is None:
                     cls.docstring = _griffe.Docstring(table, parent=cls)
                 else:

@@ -95,6 +95,10 @@ def test_every_exported_range_is_a_field_of_its_dataclass_and_shown_in_its_table
         elif cls_name in ("Reset", "FormationChange"):  # an episode's start: its ranges tabled under it
             table = hooks.bounds_table(cls_name).splitlines()
             assert set(rows) <= set(getattr(stickslip.env, cls_name)._fields), cls_name
+        elif cls_name == "PdfGrid":  # monte_carlo's density grid (its bin counts): tabled under it
+            table = hooks.bounds_table(cls_name).splitlines()
+            assert set(rows) == {"n_q", "n_u"}
+            assert set(rows) <= {f.name for f in dataclasses.fields(stickslip.PdfGrid)}
         else:
             names = [f.name for f in dataclasses.fields(classes[cls_name])]
             table = hooks.fields_table(cls_name).splitlines()

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import typing
 
 import numpy as np
@@ -79,6 +80,26 @@ def test_monte_carlo_limits_come_from_rust():
     grid = ss.PdfGrid(-1.0, 1.0, int(MC_LIMITS["pdf_bins"]) + 1, -1.0, 1.0, 10)
     with pytest.raises(ss.InvalidParameterError, match="pdf_grid.n_q"):
         ss.monte_carlo(ss.Params(duration_s=0.1), n_samples=2, snapshot_times_s=[0.05], pdf_grid=grid)
+
+
+def test_the_density_grid_is_checked_by_its_rows_and_its_errors_name_its_fields():
+    # the bin counts are rows of FIELD_BOUNDS (the core checks them with those rows); every
+    # error names a field of PdfGrid, also where only the core checks (an edge against the other)
+    rows = _native.FIELD_BOUNDS["PdfGrid"]
+    assert set(rows) == {"n_q", "n_u"} and rows["n_q"]["max"] == rows["n_u"]["max"] == MC_LIMITS["pdf_bins"]
+    p = ss.Params(duration_s=0.1)
+    fields = {f"pdf_grid.{f.name}" for f in dataclasses.fields(ss.PdfGrid)}
+    for grid, field in [(ss.PdfGrid(1.0, 0.0, 5, 0.0, 1.0, 5), "pdf_grid.q_max_rad"),
+                        (ss.PdfGrid(0.0, 1.0, 5, 1.0, 1.0, 5), "pdf_grid.u_max_rad_s"),
+                        (ss.PdfGrid(0.0, 1.0, 5, 0.0, 1.0, int(rows["n_u"]["max"]) + 1), "pdf_grid.n_u")]:
+        with pytest.raises(ss.InvalidParameterError) as e:
+            ss.monte_carlo(p, n_samples=2, snapshot_times_s=[0.05], pdf_grid=grid)
+        assert e.value.field == field and field in fields
+    # the core's own check of a count, past the Python one: the same name and range
+    args = (2, 0, 1, [0.05], (0.0, 1.0, 0, 0.0, 1.0, 5), None, 0.05, 1.5)
+    with pytest.raises(ss.InvalidParameterError, match=rf"\[1, {int(rows['n_q']['max'])}\]") as e:
+        _native.monte_carlo(p, args)
+    assert (e.value.field, e.value.value) == ("pdf_grid.n_q", 0)
 
 
 def test_the_paper_string_is_the_rust_default():

@@ -28,7 +28,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -515,6 +515,8 @@ def _check_float(name: str, v: object, lo: float = 0.0) -> float:
 
 
 _SEED_MAX = 2**64 - 1
+#: The ranges of a density grid's fields that have a row (its bin counts), as the core checks them.
+_GRID_BOUNDS: dict[str, dict[str, Any]] = _native.FIELD_BOUNDS["PdfGrid"]
 
 
 def simulate(
@@ -646,14 +648,15 @@ def _mc_args(
     if pdf_grid is not None:
         if not isinstance(pdf_grid, PdfGrid):
             raise TypeError(f"pdf_grid must be a stickslip.PdfGrid, got {pdf_grid!r}")
-        grid = (
-            _check_float("pdf_grid.q_min_rad", pdf_grid.q_min_rad, -math.inf),
-            _check_float("pdf_grid.q_max_rad", pdf_grid.q_max_rad, -math.inf),
-            _check_int("pdf_grid.n_q", pdf_grid.n_q, 1, int(MC_LIMITS["pdf_bins"])),
-            _check_float("pdf_grid.u_min_rad_s", pdf_grid.u_min_rad_s, -math.inf),
-            _check_float("pdf_grid.u_max_rad_s", pdf_grid.u_max_rad_s, -math.inf),
-            _check_int("pdf_grid.n_u", pdf_grid.n_u, 1, int(MC_LIMITS["pdf_bins"])),
-        )
+        # in the order of the fields: the bin counts in the ranges of their rows, the edges any finite value
+        checked: list[float] = []
+        for f in dataclasses.fields(PdfGrid):
+            name, v, b = f"pdf_grid.{f.name}", getattr(pdf_grid, f.name), _GRID_BOUNDS.get(f.name)
+            if b is None:
+                checked.append(_check_float(name, v, -math.inf))
+            else:
+                checked.append(_check_int(name, v, int(b["min"]), int(b["max"])))
+        grid = cast("tuple[float, float, int, float, float, int]", tuple(checked))
     window = None
     if path_window_s is not None:
         try:

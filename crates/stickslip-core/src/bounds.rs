@@ -56,6 +56,7 @@ impl FieldBound {
             "AxialString" => "axial.",
             "Hook" => "hook.",
             "Sensors" => "sensors.",
+            "PdfGrid" => "pdf_grid.",
             _ => "",
         };
         format!("{part}{}", self.field)

@@ -168,6 +168,12 @@ pub const N_SAMPLES: crate::bounds::FieldBound =
     crate::bounds::FieldBound::new("monte_carlo", "n_samples", 1.0, MAX_SAMPLES as f64, "-").also("an integer");
 /// Most bins along one axis of the density grid.
 pub const MAX_PDF_BINS: usize = 100_000;
+/// The density grid's bin counts, `PdfGrid.n_q` and `PdfGrid.n_u` (rows of [`crate::env::FIELD_BOUNDS`]).
+pub const PDF_BINS: [crate::bounds::FieldBound; 2] = {
+    let q = crate::bounds::FieldBound::new("PdfGrid", "n_q", 1.0, MAX_PDF_BINS as f64, "-")
+        .also("an integer; snapshots x n_q x n_u at most 50000000 cells");
+    [q, crate::bounds::FieldBound { field: "n_u", ..q }]
+};
 /// Most cells of all density grids (snapshots × n_q × n_u).
 pub const MAX_PDF_CELLS: f64 = 5.0e7;
 /// Most kept values of snapshots or of paths (each).
@@ -274,25 +280,20 @@ fn snapshot_steps(times: &[f64], dt: f64, n_steps: usize, duration_s: f64) -> Re
 }
 
 fn check_grid(g: &PdfGrid) -> Result<()> {
-    for (name, lo, hi, n) in
-        [("pdf_grid.q", g.q_min_rad, g.q_max_rad, g.n_q), ("pdf_grid.u", g.u_min_rad_s, g.u_max_rad_s, g.n_u)]
-    {
-        check::finite(&format!("{name}_min"), lo)?;
-        check::finite(&format!("{name}_max"), hi)?;
+    for ((min, lo), (max, hi), n, bins) in [
+        (("pdf_grid.q_min_rad", g.q_min_rad), ("pdf_grid.q_max_rad", g.q_max_rad), g.n_q, &PDF_BINS[0]),
+        (("pdf_grid.u_min_rad_s", g.u_min_rad_s), ("pdf_grid.u_max_rad_s", g.u_max_rad_s), g.n_u, &PDF_BINS[1]),
+    ] {
+        check::finite(min, lo)?;
+        check::finite(max, hi)?;
         if hi <= lo {
-            return Err(Error::invalid(&format!("{name}_max"), hi, format!("must be > {name}_min = {lo}")));
+            return Err(Error::invalid(max, hi, format!("must be > {min} = {lo}")));
         }
         let width = (hi - lo) / n.max(1) as f64;
         if width.is_nan() || width <= 0.0 {
-            return Err(Error::invalid(&format!("{name}_max"), hi, "the bins must have a representable width"));
+            return Err(Error::invalid(max, hi, "the bins must have a representable width"));
         }
-        if n == 0 || n > MAX_PDF_BINS {
-            return Err(Error::invalid(
-                &format!("{name} bins"),
-                n as f64,
-                format!("must be an integer in [1, {MAX_PDF_BINS}]"),
-            ));
-        }
+        bins.check_count(&bins.path(), n)?;
     }
     Ok(())
 }

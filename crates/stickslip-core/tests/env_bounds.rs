@@ -9,8 +9,9 @@ use stickslip_core::{Error, Params, Result};
 /// The classes `EnvConfig::validate` checks (the earth frame), and the paper frame's.
 const ENV_CLASSES: [&str; 5] = ["EnvConfig", "TopDrive", "RateOfPenetration", "RewardWeights", "BitRock"];
 const PAPER_CLASSES: [&str; 6] = ["Params", "Section", "DrillString", "DragBit", "AxialString", "Hook"];
-/// The classes probed by their own tests below: the sensors, an episode's start, the options.
-const OTHER_CLASSES: [&str; 5] = ["Sensors", "Reset", "FormationChange", "simulate", "monte_carlo"];
+/// The classes probed by their own tests below: the sensors, an episode's start, the options
+/// (`monte_carlo`'s density grid's included).
+const OTHER_CLASSES: [&str; 6] = ["Sensors", "Reset", "FormationChange", "simulate", "monte_carlo", "PdfGrid"];
 
 fn set(c: &mut EnvConfig, path: &str, v: f64) {
     let f: &mut f64 = match path {
@@ -460,13 +461,23 @@ fn every_reset_range_is_what_the_reset_check_applies() {
 #[test]
 fn every_option_range_of_simulate_and_monte_carlo_is_what_they_check() {
     use std::sync::atomic::{AtomicBool, AtomicUsize};
-    use stickslip_core::montecarlo::{monte_carlo, McOptions};
+    use stickslip_core::montecarlo::{monte_carlo, McOptions, PdfGrid};
     use stickslip_core::sim::{simulate_with, SimOptions};
     // a short run, stopped at once: the checks come first
     let p = Params { duration_s: 10.0, ..Params::paper() };
     let stop = AtomicBool::new(true);
+    let grid = PdfGrid { q_min_rad: -1.0, q_max_rad: 1.0, n_q: 4, u_min_rad_s: -1.0, u_max_rad_s: 1.0, n_u: 4 };
+    let mc = |o: &McOptions| monte_carlo(&p, o, &AtomicUsize::new(0), &stop).map(|_| ());
     let run = |class: &str, field: &str, v: f64| -> Option<String> {
-        let r = if class == "simulate" {
+        let r = if class == "PdfGrid" {
+            let mut g = grid.clone();
+            match field {
+                "n_q" => g.n_q = v as usize,
+                "n_u" => g.n_u = v as usize,
+                f => panic!("no setter for PdfGrid's {f}: add it here"),
+            }
+            mc(&McOptions { n_samples: 1, snapshot_times_s: vec![1.0], pdf_grid: Some(g), ..McOptions::default() })
+        } else if class == "simulate" {
             let mut o = SimOptions::default();
             match field {
                 "record_every" => o.record_every = v as usize,
@@ -484,7 +495,7 @@ fn every_option_range_of_simulate_and_monte_carlo_is_what_they_check() {
                 "paper_stick_band_rad_s" => o.paper_stick_band_rad_s = v,
                 f => panic!("no setter for monte_carlo's {f}: add it here"),
             }
-            monte_carlo(&p, &o, &AtomicUsize::new(0), &stop).map(|_| ())
+            mc(&o)
         };
         match r {
             Err(Error::Cancelled) | Ok(()) => None,
@@ -492,17 +503,18 @@ fn every_option_range_of_simulate_and_monte_carlo_is_what_they_check() {
         }
     };
     let mut probed = 0;
-    for b in FIELD_BOUNDS.iter().filter(|b| b.class == "simulate" || b.class == "monte_carlo") {
-        let integer = matches!(b.field, "record_every" | "n_samples");
+    for b in FIELD_BOUNDS.iter().filter(|b| matches!(b.class, "simulate" | "monte_carlo" | "PdfGrid")) {
+        let integer = matches!(b.field, "record_every" | "n_samples" | "n_q" | "n_u");
         let refused = |v: f64| {
-            assert_eq!(run(b.class, b.field, v).as_deref(), Some(b.field), "{}'s {} = {v}: refused", b.class, b.field)
+            let path = b.path();
+            assert_eq!(run(b.class, b.field, v), Some(path), "{}'s {} = {v}: refused", b.class, b.field)
         };
         let accepted = |v: f64| assert_eq!(run(b.class, b.field, v), None, "{}'s {} = {v}: accepted", b.class, b.field);
         if integer {
             refused(b.lo - 1.0);
             refused(b.hi + 1.0);
             accepted(b.lo);
-            if b.field == "record_every" {
+            if b.field != "n_samples" {
                 accepted(b.hi);
             }
         } else {
@@ -514,7 +526,15 @@ fn every_option_range_of_simulate_and_monte_carlo_is_what_they_check() {
         }
         probed += 1;
     }
-    assert_eq!(probed, 7);
+    assert_eq!(probed, 9, "simulate 3, monte_carlo 4, PdfGrid 2");
+    // what else bounds the bin counts: the cells of all densities
+    let o = McOptions {
+        n_samples: 1,
+        snapshot_times_s: vec![1.0, 2.0],
+        pdf_grid: Some(PdfGrid { n_q: 100_000, n_u: 300, ..grid }),
+        ..McOptions::default()
+    };
+    assert_eq!(name_of(mc(&o)).as_deref(), Some("pdf_grid"));
     // what else bounds min_phase_s: the run's duration
     let short = Params { duration_s: 1.0, ..Params::paper() };
     let o = SimOptions { min_phase_s: 2.0, ..SimOptions::default() };

@@ -969,13 +969,13 @@ fn bad_input_is_an_error_not_a_panic() {
         (McOptions { snapshot_times_s: vec![2.0], ..Default::default() }, "snapshot_times_s[0]"),
         (
             McOptions { pdf_grid: Some(PdfGrid { q_max_rad: f64::NAN, ..grid.clone() }), ..Default::default() },
-            "pdf_grid.q_max",
+            "pdf_grid.q_max_rad",
         ),
         (
             McOptions { pdf_grid: Some(PdfGrid { u_max_rad_s: -1.0, ..grid.clone() }), ..Default::default() },
-            "pdf_grid.u_max",
+            "pdf_grid.u_max_rad_s",
         ),
-        (McOptions { pdf_grid: Some(PdfGrid { n_q: 0, ..grid.clone() }), ..Default::default() }, "pdf_grid.q bins"),
+        (McOptions { pdf_grid: Some(PdfGrid { n_q: 0, ..grid.clone() }), ..Default::default() }, "pdf_grid.n_q"),
         (McOptions { path_window_s: Some((0.5, 0.2)), ..Default::default() }, "path_window_s[1]"),
         (McOptions { path_window_s: Some((f64::NAN, 0.2)), ..Default::default() }, "path_window_s[0]"),
     ];

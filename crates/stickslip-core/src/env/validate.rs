@@ -149,8 +149,9 @@ pub mod reset_bounds {
 /// [`crate::rgd::DragBit`], [`crate::axial::AxialString`], [`crate::axial::Hook`]); the drive
 /// gains' are in [`DRIVE_MODE_TABLE`]; [`super::Sensors`]', an episode's start's
 /// ([`reset_bounds`]) and the keyword options of `simulate` and `monte_carlo`
-/// ([`crate::sim::bounds`]). One row per class and field.
-pub const FIELD_BOUNDS: [FieldBound; 122] = [
+/// ([`crate::sim::bounds`], [`crate::montecarlo::N_SAMPLES`]), the density grid's bin counts
+/// included ([`crate::montecarlo::PDF_BINS`], class `PdfGrid`). One row per class and field.
+pub const FIELD_BOUNDS: [FieldBound; 124] = [
     model::ALPHA[1],
     model::BETA[1],
     model::DT[1],
@@ -273,6 +274,8 @@ pub const FIELD_BOUNDS: [FieldBound; 122] = [
     crate::sim::bounds::RECORD_EVERY[1],
     crate::sim::bounds::MIN_PHASE[1],
     crate::sim::bounds::PAPER_STICK_BAND[1],
+    crate::montecarlo::PDF_BINS[0],
+    crate::montecarlo::PDF_BINS[1],
 ];
 
 /// The row of the field an error names `path` (`observation_history`, `drive.torque_limit_nm`, a
