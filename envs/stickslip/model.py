@@ -28,12 +28,15 @@ import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal, cast
+from typing import TYPE_CHECKING, Any, Literal, TypeVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import _native
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 __all__ = [
     "Section",
@@ -389,8 +392,17 @@ class Events:
         return Events(self.sample[m], self.entering[m], self.time_s[m], self.displacement_rad[m])
 
 
-def _events(d: dict) -> Events:
-    return Events(d["event_sample"], d["event_entering"], d["event_time_s"], d["event_displacement_rad"])
+_R = TypeVar("_R", bound="DataclassInstance")
+
+
+def _from_native(cls: type[_R], d: dict[str, Any], prefix: str = "", **given: Any) -> _R:
+    """A result dataclass from a native result dictionary: each field not ``given`` is the
+    entry of its own name (after ``prefix``), as the Rust core names it."""
+    return cls(**given, **{f.name: d[prefix + f.name] for f in dataclasses.fields(cls) if f.name not in given})
+
+
+def _events(d: dict[str, Any]) -> Events:
+    return _from_native(Events, d, "event_")
 
 
 @dataclass(frozen=True)
@@ -540,28 +552,8 @@ def simulate(
     min_phase_s = _check_float("min_phase_s", min_phase_s)
     band = _check_float("paper_stick_band_rad_s", paper_stick_band_rad_s)
     d = _native.simulate(p, seed, record_every, min_phase_s, band)
-    return Trajectory(
-        t_s=d["t_s"],
-        bit_displacement_rad=d["bit_displacement_rad"],
-        bit_relative_velocity_rad_s=d["bit_relative_velocity_rad_s"],
-        stuck=d["stuck"],
-        bit_torque_nm=d["bit_torque_nm"],
-        surface_torque_nm=d["surface_torque_nm"],
-        events=_events(d),
-        params=p,
-        seed=seed,
-        axial=AxialTrack(
-            bit_depth_m=d["bit_depth_m"],
-            bit_axial_speed_m_s=d["bit_axial_speed_m_s"],
-            depth_of_cut_m=d["depth_of_cut_m"],
-            wob_n=d["wob_n"],
-            hook_load_n=d["hook_load_n"],
-            contact=d["contact"],
-            contact_loss_time_s=d["contact_loss_time_s"],
-        )
-        if p.bit_model == "rgd"
-        else None,
-    )
+    axial = _from_native(AxialTrack, d) if p.bit_model == "rgd" else None
+    return _from_native(Trajectory, d, events=_events(d), params=p, seed=seed, axial=axial)
 
 
 def monte_carlo(
@@ -672,28 +664,9 @@ def _mc_args(
 
 def _mc_result(d: dict[str, Any], p: Params, seed: int, pdf_grid: PdfGrid | None) -> MonteCarloResult:
     """The native result dictionary as a :class:`MonteCarloResult`."""
-    return MonteCarloResult(
-        n_samples=int(d["n_samples"]),
-        t_s=d["t_s"],
-        mean_displacement_rad=d["mean_displacement_rad"],
-        std_displacement_rad=d["std_displacement_rad"],
-        mean_relative_velocity_rad_s=d["mean_relative_velocity_rad_s"],
-        std_relative_velocity_rad_s=d["std_relative_velocity_rad_s"],
-        stuck_fraction=d["stuck_fraction"],
-        snapshot_t_s=d["snapshot_t_s"],
-        snapshot_displacement_rad=d["snapshot_displacement_rad"],
-        snapshot_relative_velocity_rad_s=d["snapshot_relative_velocity_rad_s"],
-        snapshot_stuck=d["snapshot_stuck"],
-        pdf_grid=pdf_grid,
-        pdf_slip=d.get("pdf_slip"),
-        pdf_stick=d.get("pdf_stick"),
-        events=_events(d),
-        path_t_s=d["path_t_s"],
-        path_displacement_rad=d["path_displacement_rad"],
-        path_relative_velocity_rad_s=d["path_relative_velocity_rad_s"],
-        params=p,
-        seed=seed,
-    )
+    # the densities only with a grid
+    return _from_native(MonteCarloResult, d, pdf_grid=pdf_grid, pdf_slip=d.get("pdf_slip"),
+                        pdf_stick=d.get("pdf_stick"), events=_events(d), params=p, seed=seed)
 
 
 def natural_frequencies(string: DrillString | None = None) -> Modes:

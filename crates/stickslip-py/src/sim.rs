@@ -89,11 +89,22 @@ pub fn modes<'py>(py: Python<'py>, string: &Bound<'py, PyAny>) -> PyResult<Bound
     Ok(d)
 }
 
+/// `d[key] = src.field` as a NumPy array for each field listed, the key the field's own name
+/// unless `as "key"` gives another (reshaped where `[dims]` follow): the names are the core's.
+macro_rules! set_arrays {
+    ($py:ident, $d:ident, $src:ident: $($field:ident $(as $key:literal)? $([$($dim:expr),+])?),+ $(,)?) => {
+        $(
+            let a = $src.$field.into_pyarray($py);
+            $d.set_item(set_arrays!(@key $field $($key)?), a$(.reshape([$($dim),+])?)?)?;
+        )+
+    };
+    (@key $field:ident) => { stringify!($field) };
+    (@key $field:ident $key:literal) => { $key };
+}
+
 fn events_into<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, e: core::Events) -> PyResult<()> {
-    d.set_item("event_sample", e.sample.into_pyarray(py))?;
-    d.set_item("event_entering", e.entering.into_pyarray(py))?;
-    d.set_item("event_time_s", e.time_s.into_pyarray(py))?;
-    d.set_item("event_displacement_rad", e.displacement_rad.into_pyarray(py))?;
+    set_arrays!(py, d, e: sample as "event_sample", entering as "event_entering", time_s as "event_time_s",
+        displacement_rad as "event_displacement_rad");
     Ok(())
 }
 
@@ -115,12 +126,8 @@ pub fn simulate<'py>(
     let opts = core::SimOptions { record_every, min_phase_s, paper_stick_band_rad_s };
     let tr = run_interruptible(py, |cancel| core::simulate_with(&p, seed, &opts, cancel), |_| Ok(()))?;
     let d = PyDict::new(py);
-    d.set_item("t_s", tr.t_s.into_pyarray(py))?;
-    d.set_item("bit_displacement_rad", tr.bit_displacement_rad.into_pyarray(py))?;
-    d.set_item("bit_relative_velocity_rad_s", tr.bit_relative_velocity_rad_s.into_pyarray(py))?;
-    d.set_item("stuck", tr.stuck.into_pyarray(py))?;
-    d.set_item("bit_torque_nm", tr.bit_torque_nm.into_pyarray(py))?;
-    d.set_item("surface_torque_nm", tr.surface_torque_nm.into_pyarray(py))?;
+    set_arrays!(py, d, tr: t_s, bit_displacement_rad, bit_relative_velocity_rad_s, stuck, bit_torque_nm,
+        surface_torque_nm);
     events_into(py, &d, tr.events)?;
     Ok(d)
 }
@@ -131,12 +138,9 @@ pub fn simulate<'py>(
 fn simulate_rgd(py: Python<'_>, p: Params, seed: u64, record_every: usize) -> PyResult<Bound<'_, PyDict>> {
     let tr = run_interruptible(py, |cancel| core::rgd::simulate_rgd_with(&p, seed, record_every, cancel), |_| Ok(()))?;
     let d = PyDict::new(py);
-    d.set_item("t_s", tr.t_s.into_pyarray(py))?;
-    d.set_item("bit_displacement_rad", tr.bit_twist_rad.into_pyarray(py))?;
-    d.set_item("bit_relative_velocity_rad_s", tr.bit_speed_rad_s.into_pyarray(py))?;
-    d.set_item("stuck", tr.stuck.into_pyarray(py))?;
-    d.set_item("bit_torque_nm", tr.bit_torque_nm.into_pyarray(py))?;
-    d.set_item("surface_torque_nm", tr.surface_torque_nm.into_pyarray(py))?;
+    // under the keys of `simulate`'s paper-bit path
+    set_arrays!(py, d, tr: t_s, bit_twist_rad as "bit_displacement_rad",
+        bit_speed_rad_s as "bit_relative_velocity_rad_s", stuck, bit_torque_nm, surface_torque_nm);
     // the stick events (every stick decision's change, at its step), in time order
     let mut ev: Vec<(f64, bool, f64)> =
         tr.stick_start_time_s.iter().zip(&tr.stick_start_twist_rad).map(|(&t, &q)| (t, true, q)).collect();
@@ -146,13 +150,8 @@ fn simulate_rgd(py: Python<'_>, p: Params, seed: u64, record_every: usize) -> Py
     d.set_item("event_entering", ev.iter().map(|x| x.1).collect::<Vec<_>>().into_pyarray(py))?;
     d.set_item("event_time_s", ev.iter().map(|x| x.0).collect::<Vec<_>>().into_pyarray(py))?;
     d.set_item("event_displacement_rad", ev.iter().map(|x| x.2).collect::<Vec<_>>().into_pyarray(py))?;
-    d.set_item("bit_depth_m", tr.bit_depth_m.into_pyarray(py))?;
-    d.set_item("bit_axial_speed_m_s", tr.bit_axial_speed_m_s.into_pyarray(py))?;
-    d.set_item("depth_of_cut_m", tr.depth_of_cut_m.into_pyarray(py))?;
-    d.set_item("wob_n", tr.wob_n.into_pyarray(py))?;
-    d.set_item("hook_load_n", tr.hook_load_n.into_pyarray(py))?;
-    d.set_item("contact", tr.contact.into_pyarray(py))?;
-    d.set_item("contact_loss_time_s", tr.contact_loss_time_s.into_pyarray(py))?;
+    set_arrays!(py, d, tr: bit_depth_m, bit_axial_speed_m_s, depth_of_cut_m, wob_n, hook_load_n, contact,
+        contact_loss_time_s);
     Ok(d)
 }
 
@@ -316,27 +315,14 @@ fn mc_dict<'py>(py: Python<'py>, res: core::McResult, opts: &core::McOptions) ->
     let npt = res.path_t_s.len();
     let d = PyDict::new(py);
     d.set_item("n_samples", n)?;
-    d.set_item("t_s", res.t_s.into_pyarray(py))?;
-    d.set_item("mean_displacement_rad", res.mean_displacement_rad.into_pyarray(py))?;
-    d.set_item("std_displacement_rad", res.std_displacement_rad.into_pyarray(py))?;
-    d.set_item("mean_relative_velocity_rad_s", res.mean_relative_velocity_rad_s.into_pyarray(py))?;
-    d.set_item("std_relative_velocity_rad_s", res.std_relative_velocity_rad_s.into_pyarray(py))?;
-    d.set_item("stuck_fraction", res.stuck_fraction.into_pyarray(py))?;
-    d.set_item("snapshot_t_s", res.snapshot_t_s.into_pyarray(py))?;
-    d.set_item("snapshot_displacement_rad", res.snapshot_displacement_rad.into_pyarray(py).reshape([ns, n])?)?;
-    d.set_item(
-        "snapshot_relative_velocity_rad_s",
-        res.snapshot_relative_velocity_rad_s.into_pyarray(py).reshape([ns, n])?,
-    )?;
-    d.set_item("snapshot_stuck", res.snapshot_stuck.into_pyarray(py).reshape([ns, n])?)?;
+    set_arrays!(py, d, res: t_s, mean_displacement_rad, std_displacement_rad, mean_relative_velocity_rad_s,
+        std_relative_velocity_rad_s, stuck_fraction, snapshot_t_s, snapshot_displacement_rad [ns, n],
+        snapshot_relative_velocity_rad_s [ns, n], snapshot_stuck [ns, n]);
     if let Some(g) = &opts.pdf_grid {
-        d.set_item("pdf_slip", res.pdf_slip.into_pyarray(py).reshape([ns, g.n_q, g.n_u])?)?;
-        d.set_item("pdf_stick", res.pdf_stick.into_pyarray(py).reshape([ns, g.n_q])?)?;
+        set_arrays!(py, d, res: pdf_slip [ns, g.n_q, g.n_u], pdf_stick [ns, g.n_q]);
     }
     events_into(py, &d, res.events)?;
-    d.set_item("path_t_s", res.path_t_s.into_pyarray(py))?;
-    d.set_item("path_displacement_rad", res.path_displacement_rad.into_pyarray(py).reshape([n, npt])?)?;
-    d.set_item("path_relative_velocity_rad_s", res.path_relative_velocity_rad_s.into_pyarray(py).reshape([n, npt])?)?;
+    set_arrays!(py, d, res: path_t_s, path_displacement_rad [n, npt], path_relative_velocity_rad_s [n, npt]);
     Ok(d)
 }
 
