@@ -529,6 +529,8 @@ def _check_float(name: str, v: object, lo: float = 0.0) -> float:
 _SEED_MAX = 2**64 - 1
 #: The ranges of a density grid's fields that have a row (its bin counts), as the core checks them.
 _GRID_BOUNDS: dict[str, dict[str, Any]] = _native.FIELD_BOUNDS["PdfGrid"]
+#: ``record_every``'s range (the same row for ``simulate`` and ``monte_carlo``).
+_RECORD_EVERY = tuple(int(_native.FIELD_BOUNDS["simulate"]["record_every"][k]) for k in ("min", "max"))
 
 
 def simulate(
@@ -548,7 +550,7 @@ def simulate(
     """
     p = params if params is not None else Params()
     seed = _check_int("seed", seed, 0, _SEED_MAX)
-    record_every = _check_int("record_every", record_every, 1, 10**9)
+    record_every = _check_int("record_every", record_every, *_RECORD_EVERY)
     min_phase_s = _check_float("min_phase_s", min_phase_s)
     band = _check_float("paper_stick_band_rad_s", paper_stick_band_rad_s)
     d = _native.simulate(p, seed, record_every, min_phase_s, band)
@@ -632,7 +634,7 @@ def _mc_args(
     """The checked positional arguments of the native Monte Carlo functions (after ``params``)."""
     n_samples = _check_int("n_samples", n_samples, 1, int(MC_LIMITS["n_samples"]))
     seed = _check_int("seed", seed, 0, _SEED_MAX)
-    record_every = _check_int("record_every", record_every, 1, 10**9)
+    record_every = _check_int("record_every", record_every, *_RECORD_EVERY)
     if isinstance(snapshot_times_s, (str, bytes)) or not hasattr(snapshot_times_s, "__iter__"):
         raise TypeError(f"snapshot_times_s must be a sequence of times in s, got {snapshot_times_s!r}")
     snaps = [_check_float(f"snapshot_times_s[{i}]", t) for i, t in enumerate(snapshot_times_s)]
