@@ -8,6 +8,9 @@
 //! rad/s the number of right-half-plane roots and the simulated growth rate (1/s) of a
 //! 1e-6·Ω₀ kick from steady drilling (300 s, 3 s windows); then the linear boundary (the speed
 //! above which every root is stable) and the simulated onset, each by bisection to 0.1 %.
+//! A second argument sets the axial mass's `mass_lumping` λ (default 0, the consistent mass;
+//! `stickslip/DragBit-v1` drills with 0.5): both the linearisation and the simulation use it.
+//! The JSON names it and the commit of the work tree (`git describe --always --dirty`).
 use stickslip_core::axial::Hook;
 use stickslip_core::rgd_stability::{boundary_speed, simulated_growth_rate, simulated_onset_speed, unstable_roots};
 use stickslip_core::Params;
@@ -23,11 +26,19 @@ fn main() {
         "zeta" => vec![0.4, 0.5, 0.6, 0.7, 0.8],
         _ => panic!("PARAM must be hook, eps or zeta"),
     };
+    let commit = std::process::Command::new("git")
+        .args(["describe", "--always", "--dirty", "--abbrev=7"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map_or_else(|| "unknown".to_string(), |o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    let lumping: f64 = std::env::args().nth(2).map_or(0.0, |a| a.parse().expect("MASS_LUMPING must be a number"));
     let mut rows = Vec::new();
     for &x in &values {
         let mut p = Params::rgd();
         p.duration_s = 300.0;
         p.bit.noise_intensity = 0.0;
+        p.axial.mass_lumping = lumping;
         p.hook = Hook::Speed { speed_m_s: 0.01 };
         match which.as_str() {
             "hook" => p.hook = Hook::Speed { speed_m_s: x },
@@ -63,7 +74,10 @@ fn main() {
             f(sim),
             grid.join(", ")
         ));
-        eprintln!("{which} {x}: boundary {} onset {}", f(lin), f(sim));
+        eprintln!("{which} {x} (mass_lumping {lumping}): boundary {} onset {}", f(lin), f(sim));
     }
-    println!("{{\"param\": \"{which}\", \"rows\": [{}]}}", rows.join(",\n"));
+    println!(
+        "{{\"param\": \"{which}\", \"mass_lumping\": {lumping}, \"commit\": \"{commit}\", \"rows\": [{}]}}",
+        rows.join(",\n")
+    );
 }

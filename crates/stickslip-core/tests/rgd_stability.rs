@@ -1,7 +1,7 @@
 //! The linear stability boundary of steady drilling of the coupled (RGD) string against
 //! simulation (docs/rgd.md, "The linear stability boundary").
 use nalgebra::Complex;
-use stickslip_core::axial::Hook;
+use stickslip_core::axial::{AxialString, Hook};
 use stickslip_core::model::Tridiag;
 use stickslip_core::rgd::Rgd;
 use stickslip_core::rgd_stability::{
@@ -99,4 +99,41 @@ fn simulated_growth_rate_is_the_rightmost_roots_real_part() {
         eprintln!("ω {w}: rightmost root {root}, simulated growth {g:.5} /s");
         assert!(root.re > 0.0 && (g / root.re - 1.0).abs() < 0.05, "ω {w}: root {root} vs simulated {g}");
     }
+}
+
+/// `stickslip/DragBit-v1`'s mixed axial mass (`axial.mass_lumping` = ½): the linearisation
+/// assembles the simulator's mass, so the axial receptance has the mixed mass's poles (and not
+/// the consistent mass's, 6e-5 to 1.1e-3 away), and the simulated onset falls on the mixed
+/// mass's linear boundary within 5 %.
+#[test]
+fn with_the_mixed_mass_the_simulated_onset_falls_on_its_linear_boundary() {
+    let mut p = params(0.01);
+    p.axial.mass_lumping = 0.5;
+    let lin = Linearised::new(&p).unwrap();
+    let k = &lin.axial[2];
+    let zero = Tridiag::zeros(k.len());
+    let inv_h = |x: f64| 1.0 / tip_receptance(&lin.axial[0], &zero, k, Complex::new(0.0, x)).norm();
+    let mixed = p.axial.modes_clamped(&p.string).unwrap();
+    let consistent = AxialString { mass_lumping: 0.0, ..p.axial }.modes_clamped(&p.string).unwrap();
+    for j in 0..3 {
+        let (wm, wc) = (mixed.omega_rad_s[j], consistent.omega_rad_s[j]);
+        let (rm, rc) = (inv_h(wm) / inv_h(1.01 * wm), inv_h(wc) / inv_h(1.01 * wc));
+        assert!(
+            rm < 1e-6 && rc > 1e-3,
+            "mode {}: |1/H| ratio {rm:e} at the mixed mass's pole, {rc:e} at the consistent's",
+            j + 1
+        );
+    }
+    let (lo, hi) = (11.0, 12.0);
+    let lin_b = boundary_speed(&p, lo, hi, 4e-3).unwrap();
+    let sim = simulated_onset_speed(&p, lo, hi, 4e-3, 1e-6, 3.0).unwrap();
+    let rel = (sim / lin_b - 1.0).abs();
+    let mut c = p.clone();
+    c.axial.mass_lumping = 0.0;
+    let lin_c = boundary_speed(&c, lo, hi, 4e-3).unwrap();
+    eprintln!(
+        "mixed mass: linear boundary {lin_b:.4} rad/s, simulated onset {sim:.4} rad/s, relative {rel:.2e}; \
+         consistent mass's boundary {lin_c:.4} rad/s"
+    );
+    assert!(rel < 0.05, "linear {lin_b} vs simulated {sim}");
 }
