@@ -128,12 +128,15 @@ fn with_the_mixed_mass_the_simulated_onset_falls_on_its_linear_boundary() {
     let lin_b = boundary_speed(&p, lo, hi, 4e-3).unwrap();
     let sim = simulated_onset_speed(&p, lo, hi, 4e-3, 1e-6, 3.0).unwrap();
     let rel = (sim / lin_b - 1.0).abs();
+    // the boundary hardly moves with the lumping (docs/rgd.md quotes this number): to 1e-5
     let mut c = p.clone();
     c.axial.mass_lumping = 0.0;
-    let lin_c = boundary_speed(&c, lo, hi, 4e-3).unwrap();
+    let (fine_m, fine_c) = (boundary_speed(&p, lo, hi, 1e-5).unwrap(), boundary_speed(&c, lo, hi, 1e-5).unwrap());
+    let shift = fine_m / fine_c - 1.0;
     eprintln!(
         "mixed mass: linear boundary {lin_b:.4} rad/s, simulated onset {sim:.4} rad/s, relative {rel:.2e}; \
-         consistent mass's boundary {lin_c:.4} rad/s"
+         to 1e-5: mixed {fine_m:.5}, consistent {fine_c:.5} rad/s, shift {shift:.2e}"
     );
     assert!(rel < 0.05, "linear {lin_b} vs simulated {sim}");
+    assert!(shift.abs() < 1e-2, "the lumping moves the boundary by {shift:e}");
 }
