@@ -140,3 +140,32 @@ fn with_the_mixed_mass_the_simulated_onset_falls_on_its_linear_boundary() {
     assert!(rel < 0.05, "linear {lin_b} vs simulated {sim}");
     assert!(shift.abs() < 1e-2, "the lumping moves the boundary by {shift:e}");
 }
+
+/// A hard rock (ε = 90 MPa) has an isolated unstable lobe at high speed (27–31 rad/s with the
+/// mixed mass at the default mesh, 27.75–30.25 rad/s at four times the elements with either mass):
+/// at 29 rad/s the mixed mass's D has unstable roots and the kicked simulation grows, and so does
+/// the refined mesh's linearisation, while the consistent mass at the default mesh misses the lobe
+/// (its high axial modes are too stiff). The boundary "above which all is stable" is then the lobe's
+/// upper edge, so the map's ε = 90 MPa point is 31.0 rad/s for DragBit-v1's mass and 14.3 for v0's.
+#[test]
+fn a_hard_rock_has_a_high_speed_lobe_that_the_mixed_mass_resolves() {
+    let mut p = params(0.01);
+    p.drag_bit.intrinsic_specific_energy_pa = 90e6;
+    p.rock_speed_rad_s = 29.0;
+    p.axial.mass_lumping = 0.5;
+    assert_eq!(unstable_roots(&p).unwrap().rhp_zeros, 2);
+    let g = simulated_growth_rate(&p, 1e-6 * 29.0, 3.0).unwrap();
+    assert!(g > 0.0, "mixed mass at 29 rad/s: simulated growth {g}");
+    let mut fine = p.clone();
+    fine.axial.mass_lumping = 0.0;
+    for s in fine.string.sections.iter_mut() {
+        s.n_elements *= 4;
+    }
+    fine.dt_s = 0.5e-3;
+    assert_eq!(unstable_roots(&fine).unwrap().rhp_zeros, 2, "the refined mesh has the lobe");
+    let mut coarse = p.clone();
+    coarse.axial.mass_lumping = 0.0;
+    assert_eq!(unstable_roots(&coarse).unwrap().rhp_zeros, 0, "the consistent mass at the default mesh misses it");
+    p.rock_speed_rad_s = 32.0;
+    assert_eq!(unstable_roots(&p).unwrap().rhp_zeros, 0, "stable above the lobe");
+}
