@@ -53,6 +53,13 @@ def panel(ax: plt.Axes, data: dict[str, Any], scale: float, label: str, ref: dic
     if ref is not None:
         ax.plot([r["x"] * scale for r in ref["rows"]], [r["boundary_rad_s"] for r in ref["rows"]], ":",
                 color="tab:purple", lw=1.2, label=f"linear boundary, {mass_label(ref)} (commit {ref.get('commit', '?')})")
+    for r, x in zip(rows, xs, strict=True):
+        # an isolated unstable lobe: stable grid points below the boundary (the speed above which all is stable)
+        gap = [g["omega"] for g in r["grid"] if g["rhp_zeros"] == 0 and g["omega"] < r["boundary_rad_s"]]
+        if gap:
+            lobe = [g["omega"] for g in r["grid"] if g["rhp_zeros"] > 0 and g["omega"] > min(gap)]
+            ax.annotate(f"unstable lobe {min(lobe):g}–{max(lobe):g} rad/s\n(stable {min(gap):g}–{max(gap):g})",
+                        (x, r["boundary_rad_s"]), xytext=(-8, 6), textcoords="offset points", ha="right", fontsize=7)
     ax.scatter([], [], marker="x", color="tab:red", label="simulation: oscillation grows")
     ax.scatter([], [], marker="o", facecolors="none", color="tab:blue", label="simulation: decays")
     ax.set_xlabel(label)
