@@ -142,3 +142,25 @@ def test_the_env_reports_the_axial_quantities_and_contact_losses():
     weight = sum(s.density_kg_m3 * np.pi / 4 * (s.outer_diameter_m**2 - s.inner_diameter_m**2) * s.length_m
                  for s in env.unwrapped.config.string.sections) * env.unwrapped.config.axial.gravity_m_s2
     assert info["wob_n"] + info["hook_load_n"] == pytest.approx(weight, rel=1e-9)
+
+
+def test_the_committed_drag_bit_figures_are_of_the_current_scenario():
+    # docs/rgd.md's ROP map and stability map name the scenario, window and axial mass they were
+    # made for: DragBit's current version (a new version needs the figures made again)
+    import json
+    from pathlib import Path
+
+    from stickslip import scenarios
+
+    figs = Path(__file__).resolve().parents[1] / "docs" / "figures"
+    s = scenarios.scenario("DragBit")
+    meta = json.loads((figs / "rgd_rop_vs_severity.json").read_text())["meta"]
+    assert meta["env_id"] == s.id and meta["window"] == "ranking"
+    assert (meta["episode_s"], meta["metrics_start_s"]) == (s.ranking_episode_s, s.ranking_metrics_start_s)
+    assert meta["mass_lumping"] == s.config.axial.mass_lumping
+    assert json.loads((figs / "rgd_rop_vs_severity_v0.json").read_text())["meta"]["env_id"] == "stickslip/DragBit-v0"
+    for p in ("hook", "eps", "zeta"):
+        d = json.loads((figs / f"rgd_stability_mixed_{p}.json").read_text())
+        assert d["mass_lumping"] == s.config.axial.mass_lumping and len(d["commit"]) >= 7
+        for r in d["rows"]:  # the requirement: the simulated onset within 5 % of the boundary
+            assert abs(r["onset_rad_s"] / r["boundary_rad_s"] - 1) < 0.05, (p, r["x"])
