@@ -61,6 +61,8 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 LEADERBOARD = "benchmark/leaderboard.md"
+#: The committed leaderboard's data, which the README's ``suite-results`` block is generated from.
+LEADERBOARD_JSON = "benchmark/leaderboard.json"
 #: Generated benchmark reports whose tables get the page's whole width and a small font.
 WIDE_PAGES = (LEADERBOARD, "benchmark/report.md", "benchmark/generalisation/generalise.md")
 _ROLE = re.compile(r":(?:py:)?(?:class|func|meth|mod|attr|data|exc|obj|const):(<code>)")
@@ -584,6 +586,17 @@ def modules_table() -> str:
     return "\n".join(rows)
 
 
+def suite_results() -> str:
+    """The README's summary of the committed leaderboard (``docs/benchmark/leaderboard.json``):
+    :func:`stickslip.training.report.readme_results`, so that the README quotes only its figures."""
+    import json
+
+    _package()
+    from stickslip.training.report import readme_results
+
+    return readme_results(json.loads((ROOT / "docs" / LEADERBOARD_JSON).read_text()))
+
+
 GENERATORS: dict[str, Callable[..., str]] = {
     "modules": modules_table,
     "fields": fields_table,
@@ -599,6 +612,7 @@ GENERATORS: dict[str, Callable[..., str]] = {
     "action-interfaces": action_interfaces_table,
     "info-keys": info_keys,
     "episode-keys": episode_keys,
+    "suite-results": suite_results,
 }
 
 

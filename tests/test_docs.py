@@ -34,9 +34,54 @@ def test_readme_tables_match_the_code():
     text = (ROOT / "README.md").read_text()
     blocks = hooks.readme_blocks(text)
     names = {re.match(r"<!-- gen: *([\w-]+)", old).group(1) for old, _ in blocks}
-    assert {"env-card", "scenarios"} <= names
+    assert {"env-card", "scenarios", "suite-results"} <= names
     for old, new in blocks:
         assert old == new, f"README.md's generated block is stale (run: python docs/hooks.py --readme):\n{new}"
+
+
+def test_the_readme_quotes_the_committed_leaderboard():
+    # the README's suite results are what docs/hooks.py makes of docs/benchmark/leaderboard.json
+    import json
+
+    from stickslip.training.report import best_of, fmt_cell
+
+    text = (ROOT / "README.md").read_text()
+    [(old, new)] = [b for b in hooks.readme_blocks(text) if b[0].startswith("<!-- gen: suite-results")]
+    assert old == new, f"README.md's suite results are stale (run: python docs/hooks.py --readme):\n{new}"
+    doc = json.loads((ROOT / "docs" / hooks.LEADERBOARD_JSON).read_text())
+    lines = old.splitlines()
+    assert lines[2].startswith(f"These figures were measured at commit `{doc['provenance']['measured_at']}`")
+    assert doc["provenance"]["command"] in lines[2]
+    for name, sc in doc["scenarios"].items():
+        best, agent = best_of(sorted(sc["rows"], key=lambda r: r["rank"]))
+        row = next(x for x in lines if x.startswith(f"| {name} |"))
+        assert f"| {best['controller']} | {fmt_cell(best['severity_index'], 1)} |" in row, row
+        assert agent is None or f"| {agent['controller']} | {fmt_cell(agent['severity_index'], 1)} |" in row, row
+        assert f"* {sc['sentence']}" in lines
+    # the section quotes no figure by hand beside the block: its prose (outside the block) has no IQM
+    a = text.index("### The benchmark suite's results")
+    section = text[a:text.index("\n## ", a)].replace(old, "")
+    assert not re.search(r"\d\.\d{3} \[", section), "the suite section quotes a severity outside the generated block"
+
+
+def test_a_stale_suite_block_is_caught(tmp_path, monkeypatch):
+    # a leaderboard.json with another figure: the README's block no longer matches it
+    import json
+
+    doc = json.loads((ROOT / "docs" / hooks.LEADERBOARD_JSON).read_text())
+    name = next(iter(doc["scenarios"]))
+    for r in doc["scenarios"][name]["rows"]:
+        r["severity_index"] = [x * 2 for x in r["severity_index"]]
+    doc["provenance"] = {"measured_at": "abc1234", "command": "python -m stickslip.training.benchmark --suite all",
+                         "versions": {"stickslip": "9.9"}, "wall": {"seconds": 5400.0, "calls": [{}, {}]}}
+    (tmp_path / "docs" / "benchmark").mkdir(parents=True)
+    (tmp_path / "docs" / hooks.LEADERBOARD_JSON).write_text(json.dumps(doc))
+    text = (ROOT / "README.md").read_text()
+    monkeypatch.setattr(hooks, "ROOT", tmp_path)
+    [(old, new)] = [b for b in hooks.readme_blocks(text) if b[0].startswith("<!-- gen: suite-results")]
+    assert old != new
+    assert "commit `abc1234`" in new and "stickslip 9.9" in new and "wall time 1.50 h over 2 calls" in new
+    assert "It records no versions" not in new  # said only of a leaderboard without its provenance
 
 
 def test_a_stale_readme_block_is_caught():

@@ -54,7 +54,8 @@ bar counts the tasks and names the last one finished.
 (:func:`stickslip.training.reproduce.fingerprint`); work cached by other sources is redone
 (``--keep-stale-cache`` keeps it), so that one leaderboard comes from one code. ``leaderboard.json``
 records the commit, the versions, the fingerprints, the command and the machine
-(:func:`~stickslip.training.reproduce.provenance`). ``--verify DIR`` reruns a sample of a saved
+(:func:`~stickslip.training.reproduce.provenance`), and what the suite cost as measured (:func:`timing`:
+the wall time of its calls, summed over a resumed suite, and each task's time, each run's steps/s). ``--verify DIR`` reruns a sample of a saved
 suite (the best tuned baseline per scenario, and one run per agent if ``--models`` holds them) on
 ``--verify-episodes`` episodes and checks every per-episode value bit for bit; it exits with 1
 naming the rows that differ.
@@ -403,6 +404,40 @@ def run_ray(tasks: list[Task], bar: Any, log: Callable[[str], None], max_cpus: i
                            "cached in --out and a second call resumes")
 
 
+def timing(out: Path, fp: dict[str, Any], runs: list[tuple[str, str, int]], tunings: dict[str, dict[str, Any]],
+           evals: dict[str, dict[str, Any]], keep_stale: bool = False) -> dict[str, Any]:
+    """What the suite in ``out`` cost, as measured (the provenance's ``wall`` and ``task_seconds``):
+
+    * ``wall``: the wall time of every call of the benchmark on ``out`` with the sources ``fp`` (all
+      calls with ``keep_stale``), each from its start to its last finished task (``--out/calls/``), summed;
+      a resumed suite is the sum of its calls;
+    * ``task_seconds``: each tuning's and evaluation's own time (``seconds`` of its document) and each
+      training run's (``train_seconds`` of its ``run.json``), with its steps (``num_timesteps``) and steps/s.
+    """
+    calls = []
+    for f in sorted((out / "calls").glob("*.json")) if (out / "calls").is_dir() else []:
+        try:
+            c = json.loads(f.read_text())
+        except (OSError, ValueError):
+            continue
+        if isinstance(c, dict) and (keep_stale or c.get("fingerprint") == fp):
+            calls.append({k: c.get(k) for k in ("started_utc", "wall_s", "tasks", "tasks_done", "finished")})
+    train = []
+    for n, algo, s in runs:
+        f = out / "runs" / n / f"{algo}_s{s}" / "run.json"
+        if not f.is_file():
+            continue
+        r = json.loads(f.read_text())
+        sec, steps = r.get("train_seconds"), r.get("num_timesteps")
+        train.append({"scenario": n, "run": f"{algo}_s{s}", "num_timesteps": steps, "train_seconds": sec,
+                      "steps_per_s": steps / sec if sec and steps else None})
+    return {
+        "wall": {"seconds": sum(float(c["wall_s"] or 0.0) for c in calls), "calls": calls},
+        "task_seconds": {"tune": {n: d.get("seconds") for n, d in tunings.items()},
+                         "evaluate": {n: d.get("seconds") for n, d in evals.items()}, "train": train},
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         return _main(argv)
@@ -489,6 +524,8 @@ def _main(argv: list[str] | None) -> int:
         ap.error(f"--config-overrides: {e}")
     fp = reproduce.fingerprint()
     suite_commit = reproduce.commit()["commit"]
+    t_call = time.perf_counter()
+    call_stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
     if a.seeds < 1 or a.episodes < 1 or a.validation < 1 or a.workers < 1:
         ap.error("--seeds, --episodes, --validation and --workers must be at least 1")
     serial = a.serial or (a.workers == 1 and a.address is None)
@@ -611,6 +648,25 @@ def _main(argv: list[str] | None) -> int:
         tasks.append(Task(f"evaluate {n}", me.evaluate_task, (n, tuning, a.episodes, runs, *models), EVAL_CPUS,
                           evaluated(n)))
 
+    # this call's wall time, measured and rewritten after every finished task (so that a call that is
+    # killed keeps the time up to its last finished task): --out/calls/<start>.json, summed in the provenance
+    call_doc: dict[str, Any] = {"started_utc": call_stamp, "fingerprint": fp, "command": " ".join(command), "tasks": len(tasks),
+                "tasks_done": 0, "wall_s": 0.0, "finished": False}
+
+    def mark_call(finished: bool = False) -> None:
+        call_doc.update(wall_s=time.perf_counter() - t_call, finished=finished)
+        atomic_write_text(sub_dir(a.out / "calls") / f"{call_stamp}.json", json.dumps(call_doc, indent=1))
+
+    def marked(done: Callable[[tuple[Any, Any]], None]) -> Callable[[tuple[Any, Any]], None]:
+        def f(out: tuple[Any, Any]) -> None:
+            done(out)
+            call_doc["tasks_done"] = int(call_doc["tasks_done"]) + 1
+            mark_call()
+        return f
+
+    for t in tasks:
+        t.done = marked(t.done)
+    mark_call()
     where = ("serially in this process" if serial else
              f"on the Ray cluster at {a.address}" if a.address is not None else
              "on the Ray already running in this process" if ray.is_initialized() else
@@ -658,6 +714,8 @@ def _main(argv: list[str] | None) -> int:
     prov["run_commits"] = sorted({json.loads((a.out / "runs" / n / f"{algo}_s{s}" / "run.json").read_text())
                                   .get("versions", {}).get("git_commit", "") for algo, n, s in jobs
                                   if (a.out / "runs" / n / f"{algo}_s{s}" / "run.json").is_file()})
+    mark_call(finished=True)
+    prov.update(timing(a.out, fp, [(n, algo, s) for algo, n, s in jobs], tunings, evals, a.keep_stale_cache))
     paths = write_leaderboard({n: evals[n] for n in names}, {n: tunings[n] for n in names}, a.out, provenance=prov)
     log(f"leaderboard: {paths['markdown']}")
     print(paths["markdown"].read_text())

@@ -25,6 +25,7 @@ from stickslip._files import atomic_write_text, out_dir, save_figure
 from stickslip.evaluation import MIN_DRILLING_ROP_M_S as E_MIN_DRILLING_ROP_M_S
 from stickslip.evaluation import MSE_NA_REASON as E_MSE_NA_REASON
 from stickslip.evaluation import ROP_TOLERANCE_M_H, ROP_TOLERANCE_REL, grid_edges
+from stickslip.training.train import ALGO_CLASSES
 
 #: Leaderboard columns: key, label, scale, unit.
 COLUMNS: tuple[tuple[str, str, float, str], ...] = (
@@ -37,7 +38,8 @@ COLUMNS: tuple[tuple[str, str, float, str], ...] = (
     ("torque_cycles_per_min", "torque cycles ≥ 2 kN·m", 1.0, "1/min"),
     ("peak_bit_speed_rad_s", "peak bit speed", 1.0, "rad/s"),
 )
-AGENTS = ("PPO", "SAC", "generalist PPO")
+#: The rows that are trained agents (every algorithm of the suite, and the generalist); the others are classical drives.
+AGENTS = (*ALGO_CLASSES.values(), "generalist PPO")
 #: Below this steady ROP (1 m/h) a controller does not drill: it ranks last, whatever its severity.
 MIN_DRILLING_ROP_M_S = E_MIN_DRILLING_ROP_M_S
 
@@ -128,15 +130,22 @@ def _disjoint(a: list[float], b: list[float]) -> bool:
     return a[2] < b[1] or b[2] < a[1]
 
 
-def sentence(name: str, rows: list[dict[str, Any]]) -> str:
-    """Which controller wins on ``name`` and by how much, in one sentence."""
+def best_of(rows: list[dict[str, Any]]) -> tuple[dict[str, Any], dict[str, Any] | None]:
+    """(the best tuned baseline, the best agent or None) among a scenario's ``rows`` in the
+    leaderboard's order (:func:`rows_of`): the first classical row that is a tuned family's own
+    choice (not a drive at an agent's set-point), and the first agent. The one rule the
+    leaderboard's sentence, the README's table and ``--verify``'s sample use."""
     classical = [r for r in rows if not r["agent"] and " at PPO's set-point" not in r["controller"]]
     agents = [r for r in rows if r["agent"]]
-    best = classical[0]
+    return classical[0], (agents[0] if agents else None)
+
+
+def sentence(name: str, rows: list[dict[str, Any]]) -> str:
+    """Which controller wins on ``name`` and by how much, in one sentence."""
+    best, ag = best_of(rows)
     s = (f"**{name}**: {best['controller']} wins among the tuned baselines (severity {fmt_cell(best['severity_index'], 1)}, "
          f"ROP {best['mean_rop_m_s'][0] * 3600:.1f} m/h{'' if best['meets_rule'] else ', not meeting the rule'})")
-    if agents:
-        ag = agents[0]  # the rows are in the leaderboard's order
+    if ag is not None:
         if _disjoint(ag["severity_index"], best["severity_index"]):
             verdict = "lower" if ag["severity_index"][0] < best["severity_index"][0] else "higher"
             cmp = f"a {verdict} severity than it, with disjoint intervals"
@@ -560,13 +569,38 @@ def tuned_note(choice: dict[str, Any]) -> str:
     return " — at the edge of its grid (" + ", ".join(f"{k} {v:g}" for k, v in edges.items()) + ")"
 
 
-def provenance_sentence(p: dict[str, Any]) -> str:
-    """Where the figures come from, in one sentence."""
+def _hours(seconds: float) -> str:
+    return f"{seconds / 3600:.2f} h" if seconds >= 3600 else f"{seconds / 60:.1f} min" if seconds >= 60 else f"{seconds:.1f} s"
+
+
+def timing_clause(p: dict[str, Any]) -> str:
+    """What the suite cost, from the provenance's measured ``wall`` and ``task_seconds``
+    (:func:`stickslip.training.benchmark.timing`); empty when it records neither."""
+    parts = []
+    wall = p.get("wall")
+    if wall and wall.get("calls"):
+        n = len(wall["calls"])
+        parts.append(f"wall time {_hours(float(wall['seconds']))}" + (f" over {n} calls (resumed)" if n > 1 else ""))
+    ts = p.get("task_seconds") or {}
+    train = [r for r in ts.get("train", []) if r.get("train_seconds")]
+    if train:
+        rates = [r["steps_per_s"] for r in train if r.get("steps_per_s")]
+        parts.append(f"{len(train)} training runs, {_hours(sum(r['train_seconds'] for r in train))} of training in all"
+                     + (f" at {min(rates):.0f}–{max(rates):.0f} steps/s" if rates else ""))
+    for k, what in (("tune", "tuning"), ("evaluate", "evaluation")):
+        sec = [v for v in (ts.get(k) or {}).values() if v]
+        if sec:
+            parts.append(f"{_hours(sum(sec))} of {what}")
+    return ", ".join(parts)
+
+
+def provenance_sentence(p: dict[str, Any], page: str = "this page") -> str:
+    """Where the figures come from, in one sentence (``page``: what was written from the saved results)."""
     s = f"These figures were measured at commit `{p.get('measured_at', 'unknown')}`"
     if p.get("command"):
         s += f" by `{p['command']}`"
     if p.get("written_at"):
-        s += f"; this page was written from the saved results at commit `{p['written_at']}` (`{p.get('written_by', '')}`)"
+        s += f"; {page} was written from the saved results at commit `{p['written_at']}` (`{p.get('written_by', '')}`)"
     if p.get("machine"):
         m = p["machine"]
         s += f" on {m.get('cpu', '?')} ({m.get('logical_cpus', '?')} logical CPUs, the {m.get('simd', '?')} SIMD path)"
@@ -578,12 +612,38 @@ def provenance_sentence(p: dict[str, Any]) -> str:
         f = p["fingerprint"]
         s += (f" (source fingerprints: package `{(f.get('package') or '?')[:12]}`, core `{(f.get('core') or '?')[:12]}`"
               f"{', with uncommitted changes' if p.get('dirty') else ''}; `leaderboard.json` has them whole)")
+    if not any(p.get(k) for k in ("versions", "fingerprint", "machine")):
+        s += (". It records no versions, source fingerprints or machine: it was measured before the suite recorded "
+              "them, by older code than today's")
+    cost = timing_clause(p)
+    if cost:
+        s += f"; {cost} (measured)"
     fb = p.get("final_against_best")
     if fb and fb.get("recorded"):
         s += (f". Of its {fb['recorded']} training runs, {fb['final_worse_than_best']} ended with a final model worse than "
               f"their best validation checkpoint ({fb['final_collapsed']} by more than its spread over the validation "
               "episodes); every agent here is its best checkpoint")
     return s + ". Newer code may measure other numbers: run the suite again to measure it."
+
+
+def readme_results(doc: dict[str, Any]) -> str:
+    """The README's summary of a ``leaderboard.json`` document ``doc``: a provenance line, a table of
+    each scenario's best tuned baseline and best agent (:func:`best_of` over its ranked rows, as the
+    leaderboard's sentence chooses them) with their steady severity (IQM [95 % interval]) and ROP,
+    and the leaderboard's sentence per scenario. ``docs/hooks.py`` puts it between the README's
+    ``<!-- gen: suite-results -->`` lines."""
+    out = [provenance_sentence(doc.get("provenance") or {}, page="the leaderboard"), "",
+           "| scenario | best tuned baseline | its severity | ROP (m/h) | best agent | its severity | ROP (m/h) |",
+           "|---|---|---|---|---|---|---|"]
+    sentences = []
+    for name, sc in doc["scenarios"].items():
+        best, ag = best_of(sorted(sc["rows"], key=lambda r: r["rank"]))
+        cells = [name, best["controller"], fmt_cell(best["severity_index"], 1), f"{best['mean_rop_m_s'][0] * 3600:.1f}"]
+        cells += ([ag["controller"], fmt_cell(ag["severity_index"], 1), f"{ag['mean_rop_m_s'][0] * 3600:.1f}"]
+                  if ag is not None else ["–", "–", "–"])
+        out.append("| " + " | ".join(cells) + " |")
+        sentences.append(f"* {sc['sentence']}")
+    return "\n".join(out + [""] + sentences)
 
 
 def load_results(folder: Path) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, Any]]]:
