@@ -16,6 +16,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import stickslip
 from stickslip import evaluation as E
 from stickslip import metrics, scenarios
+from stickslip.training.report import _hours as report_hours
 from stickslip.vector import DrillStringVectorEnv, stick_slip_map
 
 from _helpers import ROOT
@@ -230,6 +231,17 @@ def test_a_tiny_suite_runs_end_to_end(tmp_path):
     # the leaderboard states what every controller sensed
     assert doc["scenarios"]["DeepWell"]["sensing"] == scenarios.sensing(scenarios.config("DeepWell"))
     assert "Sensing (every controller): shared sensors (drives, Z-Torque's estimate and agent)" in md
-    # a second call resumes: nothing is trained or evaluated again
+    # what it cost, measured: the call's wall time and every task's own time, each run's steps/s
+    wall, ts = doc["provenance"]["wall"], doc["provenance"]["task_seconds"]
+    [call] = wall["calls"]
+    assert call["finished"] and call["tasks_done"] == call["tasks"] == 2 + 5 + 2 and wall["seconds"] == call["wall_s"] > 0
+    assert set(ts["tune"]) == set(ts["evaluate"]) == {"RealisticSensing", "DeepWell"} and all(ts["tune"].values())
+    assert len(ts["train"]) == 5 and all(t["steps_per_s"] == t["num_timesteps"] / t["train_seconds"] > 0 for t in ts["train"])
+    assert sum(ts["tune"].values()) + sum(t["train_seconds"] for t in ts["train"]) < call["wall_s"] * 2  # 2 workers
+    assert f"wall time {report_hours(wall['seconds'])}" in md and "5 training runs" in md
+    # a second call resumes: nothing is trained or evaluated again, and its wall time adds to the first's
     r2 = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r2.returncode == 0 and "0 of 5 training runs to do" in r2.stdout + r2.stderr
+    wall2 = json.loads((out / "leaderboard.json").read_text())["provenance"]["wall"]
+    assert len(wall2["calls"]) == 2 and wall2["calls"][0] == call and wall2["calls"][1]["tasks"] == 0
+    assert wall2["seconds"] == call["wall_s"] + wall2["calls"][1]["wall_s"]
