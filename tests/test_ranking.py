@@ -255,6 +255,32 @@ def test_verify_reproduces_a_tiny_suite_and_names_a_changed_value(tiny_suite, tm
     assert "severity_index" in out and f"seed {victim['seeds'][1]}" in out
 
 
+def test_a_finished_suite_is_published_as_it_is_and_the_readme_block_quotes_it(tiny_suite, tmp_path):
+    from stickslip.training import report
+
+    docs = tmp_path / "benchmark"
+    report.publish(tiny_suite, docs)
+    assert (docs / "leaderboard.json").read_bytes() == (tiny_suite / "leaderboard.json").read_bytes()
+    assert (docs / "leaderboard.md").read_bytes() == (tiny_suite / "leaderboard.md").read_bytes()
+    assert (docs / "Paper_pareto.png").read_bytes() == (tiny_suite / "Paper_pareto.png").read_bytes()
+    ep = json.loads((docs / "suite" / "Paper_episodes.json").read_text())
+    saved = json.loads((tiny_suite / "Paper" / "results.json").read_text())
+    assert [c["metrics"] for c in ep["controllers"]] == [c["metrics"] for c in saved["controllers"]]
+    assert all("trace" not in c and "hardest" not in c for c in ep["controllers"])
+    # the published copy is what --verify and the README read
+    assert benchmark.main(["--verify", str(docs / "suite"), "--verify-episodes", "1"]) == 0
+    lb = json.loads((docs / "leaderboard.json").read_text())
+    block = report.readme_results(lb)
+    p = lb["provenance"]
+    assert block.startswith(f"These figures were measured at commit `{p['measured_at']}` by `{p['command']}`")
+    assert f"wall time {report._hours(p['wall']['seconds'])}" in block and "It records no versions" not in block
+    best, agent = report.best_of(lb["scenarios"]["Paper"]["rows"])
+    assert agent is None and f"| Paper | {best['controller']} | {fmt_cell(best['severity_index'], 1)} |" in block
+    assert best["controller"] == rows_of(saved)[0]["controller"]  # the leaderboard's first classical row
+    with pytest.raises(FileNotFoundError, match="no leaderboard.json"):
+        report.publish(tmp_path / "nothing", tmp_path / "d")
+
+
 def test_a_second_call_resumes_and_other_sources_redo_the_work(tiny_suite, tmp_path, monkeypatch, capsys):
     import shutil
 

@@ -665,6 +665,45 @@ def load_results(folder: Path) -> tuple[dict[str, dict[str, Any]], dict[str, dic
     return evals, tunings
 
 
+#: The files of a suite's ``--out`` that make its published leaderboard (besides the per-scenario plots).
+PUBLISHED = ("leaderboard.md", "leaderboard.json", "profiles.png")
+#: A scenario's plots that :func:`write_leaderboard` writes and the published leaderboard shows.
+PLOTS = ("pareto", "hardest", "map")
+
+
+def publish(results: Path, docs: Path) -> list[Path]:
+    """Copy a finished suite (the benchmark's ``--out`` folder ``results``, with its
+    ``leaderboard.json``) into the documentation folder ``docs`` (``docs/benchmark``): the
+    leaderboard and its plots as they are, and into ``docs/suite/`` each scenario's evaluation
+    without its traces (``<Scenario>_episodes.json``: the per-episode metrics that ``--verify``
+    and the model cards read) and its tuning (``<Scenario>_tuning.json``). Nothing is recomputed.
+    Returns the files written. FileNotFoundError if ``results`` holds no leaderboard or a scenario
+    of it has no saved evaluation."""
+    results, docs = Path(results), Path(docs)
+    lb = results / "leaderboard.json"
+    if not lb.is_file():
+        raise FileNotFoundError(f"{results} holds no leaderboard.json: the suite has not finished there")
+    names = list(json.loads(lb.read_text())["scenarios"])
+    written = []
+    suite = out_dir(docs / "suite")
+    for n in names:
+        ev, tu = results / n / "results.json", results / n / "tuning.json"
+        if not (ev.is_file() and tu.is_file()):
+            raise FileNotFoundError(f"{results}/{n} has no results.json and tuning.json: not the suite that wrote the leaderboard")
+        doc = json.loads(ev.read_text())
+        doc["controllers"] = [{k: v for k, v in c.items() if k not in ("trace", "hardest")} for c in doc["controllers"]]
+        for path, text in ((suite / f"{n}_episodes.json", json.dumps(doc)), (suite / f"{n}_tuning.json", tu.read_text())):
+            atomic_write_text(path, text)
+            written.append(path)
+    for f in [*PUBLISHED, *(f"{n}_{k}.png" for n in names for k in PLOTS)]:
+        if (results / f).is_file():
+            from stickslip._files import atomic_write_bytes
+
+            atomic_write_bytes(docs / f, (results / f).read_bytes())
+            written.append(docs / f)
+    return written
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m stickslip.training.report``: rewrite the leaderboard from saved results, without running anything."""
     import argparse
@@ -677,7 +716,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--measured-at", default=None,
                     help="the commit that measured the results (default: the provenance of the existing leaderboard.json)")
     ap.add_argument("--command", default=None, help="the command that measured them (default: as --measured-at)")
+    ap.add_argument("--publish", type=Path, default=None, metavar="SUITE",
+                    help="copy the finished suite in SUITE (the benchmark's --out) into --out as it is: its leaderboard, "
+                         "plots and per-episode metrics (--out/suite); nothing is recomputed")
     a = ap.parse_args(argv)
+    if a.publish is not None:
+        try:
+            files = publish(a.publish, a.out)
+        except FileNotFoundError as e:
+            ap.error(str(e))
+        print(f"published {a.publish} into {a.out}: {len(files)} files")
+        return 0
     try:
         evals, tunings = load_results(a.results)
     except FileNotFoundError as e:
