@@ -714,7 +714,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="the saved results: the benchmark's --out, or docs/benchmark/suite (the committed copy)")
     ap.add_argument("--out", type=Path, default=Path("docs/benchmark"))
     ap.add_argument("--measured-at", default=None,
-                    help="the commit that measured the results (default: the provenance of the existing leaderboard.json)")
+                    help="the commit that measured the results (default: the provenance of the results' leaderboard.json, else of --out's)")
     ap.add_argument("--command", default=None, help="the command that measured them (default: as --measured-at)")
     ap.add_argument("--publish", type=Path, default=None, metavar="SUITE",
                     help="copy the finished suite in SUITE (the benchmark's --out) into --out as it is: its leaderboard, "
@@ -733,8 +733,10 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(str(e))
     old: dict[str, Any] = {}
     shares: dict[str, float] = {}
-    if (a.out / "leaderboard.json").is_file():
-        before = json.loads((a.out / "leaderboard.json").read_text())
+    # the provenance and maps of the measurement: the results' own leaderboard (a suite's --out), else the one in --out
+    src = next((f for f in (a.results / "leaderboard.json", a.out / "leaderboard.json") if f.is_file()), None)
+    if src is not None:
+        before = json.loads(src.read_text())
         old = before.get("provenance") or {}
         # the maps were measured with the results: kept, not run again with today's code
         shares = {n: sc["fixed_map_stick_slip_share"] for n, sc in before.get("scenarios", {}).items()
