@@ -152,15 +152,15 @@ def _same(a: Any, b: Any) -> bool:
 
 def sample(evals: dict[str, dict[str, Any]], with_agents: bool = True) -> list[tuple[str, dict[str, Any]]]:
     """The rows :func:`verify` reruns by default: per scenario the best tuned baseline (the first
-    classical row of the leaderboard's order) and, with ``with_agents``, the first run of every agent."""
-    from stickslip.training.report import rows_of
+    classical row of the leaderboard's order, :func:`stickslip.training.report.best_of`) and, with ``with_agents``, the first run of every agent."""
+    from stickslip.training.report import best_of, rows_of
 
     out = []
     for name, ev in evals.items():
         agents = {c["name"] for c in ev["controllers"] if c.get("run")}  # an agent's row names its training run
-        rows = [r["controller"] for r in rows_of(ev)]
-        classical = [r for r in rows if r not in agents and " at PPO's set-point" not in r]
-        picks = classical[:1] + ([r for r in rows if r in agents] if with_agents else [])
+        ranked = rows_of(ev)
+        rows = [r["controller"] for r in ranked]
+        picks = [best_of(ranked)[0]["controller"]] + ([r for r in rows if r in agents] if with_agents else [])
         for p in picks:
             c = next(c for c in ev["controllers"] if c["name"] == p)
             out.append((name, c))
