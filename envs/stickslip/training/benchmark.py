@@ -73,6 +73,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import shutil
 import sys
 import tempfile
@@ -447,6 +448,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
+    t_call = time.perf_counter()  # this call's start (its wall time is recorded in --out/calls/)
+    call_stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()) + f"_{os.getpid()}"
     ap = argparse.ArgumentParser(prog="python -m stickslip.training.benchmark", description=__doc__.splitlines()[0])
     ap.add_argument("--suite", default="all", help="'all' or scenario names, comma-separated (e.g. DeepWell,Telemetry)")
     ap.add_argument("--seeds", type=int, default=5, help="training seeds per algorithm (default 5)")
@@ -524,8 +527,6 @@ def _main(argv: list[str] | None) -> int:
         ap.error(f"--config-overrides: {e}")
     fp = reproduce.fingerprint()
     suite_commit = reproduce.commit()["commit"]
-    t_call = time.perf_counter()
-    call_stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
     if a.seeds < 1 or a.episodes < 1 or a.validation < 1 or a.workers < 1:
         ap.error("--seeds, --episodes, --validation and --workers must be at least 1")
     serial = a.serial or (a.workers == 1 and a.address is None)
