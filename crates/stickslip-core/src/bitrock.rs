@@ -8,6 +8,8 @@
 //! `T` (N·m), with `u_next = w_free − g T` for the step, `w_free` the relative
 //! speed the bit would have after the step under zero bit torque.
 
+#[cfg(target_arch = "x86_64")]
+use crate::kernel::exp_neg_avx2;
 use crate::kernel::{exp_neg, sgn, sin_portable};
 use crate::{Error, Result};
 
@@ -268,5 +270,76 @@ pub fn bit_law(
                 (other + kin, u_kin, false)
             }
         }
+    }
+}
+
+/// The paper law ([`bit_law`] with [`StickLaw::Paper`]) on 8 lanes in AVX2 registers, two
+/// `__m256d` of 4 lanes: the same IEEE operations per lane in the same order as the scalar
+/// law (and [`exp_neg`] inside it), so the same bits. Both sides of the stick branch are
+/// computed and the lane's side is selected with a blend (the unselected side is discarded:
+/// its value never reaches the output). Writes the torque T, the bit's new velocity
+/// `ω − u_next` and the stick decision of every lane; `v_free` is the bit velocity under
+/// zero bit force, `u` the relative speed u_i (rad/s).
+///
+/// # Safety
+/// The CPU must have AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn paper_law_avx2(
+    fr: &Friction,
+    band: f64,
+    omega: f64,
+    g: f64,
+    wr: f64,
+    u: &[f64; 8],
+    v_free: &[f64; 8],
+    other: &[f64; 8],
+    torque: &mut [f64; 8],
+    vbit: &mut [f64; 8],
+    stuck: &mut [bool; 8],
+) {
+    use std::arch::x86_64::*;
+    let sign = _mm256_set1_pd(-0.0);
+    let (one, minus_one, zero) = (_mm256_set1_pd(1.0), _mm256_set1_pd(-1.0), _mm256_setzero_pd());
+    let (vomega, vband, vwr) = (_mm256_set1_pd(omega), _mm256_set1_pd(band), _mm256_set1_pd(wr));
+    let (mu_d, mu_cb, gamma) = (_mm256_set1_pd(fr.mu_d), _mm256_set1_pd(fr.mu_cb), _mm256_set1_pd(fr.gamma));
+    let t_stick = _mm256_set1_pd(wr * fr.mu1);
+    let minus_g = _mm256_set1_pd(-g);
+    let mut mask = 0i32;
+    for h in 0..2 {
+        let o = 4 * h;
+        // SAFETY: `o + 4 <= 8`: four doubles inside each array (unaligned loads and stores)
+        let (uu, vf, ot) = unsafe {
+            (
+                _mm256_loadu_pd(u.as_ptr().add(o)),
+                _mm256_loadu_pd(v_free.as_ptr().add(o)),
+                _mm256_loadu_pd(other.as_ptr().add(o)),
+            )
+        };
+        let w_free = _mm256_sub_pd(vomega, vf);
+        let au = _mm256_andnot_pd(sign, uu);
+        // mag = wr · μ2(u) = wr · mu_d.mul_add(exp_neg(gamma |u|), mu_cb)
+        let mag = _mm256_mul_pd(vwr, _mm256_fmadd_pd(mu_d, exp_neg_avx2(_mm256_mul_pd(gamma, au)), mu_cb));
+        let stick = _mm256_cmp_pd::<_CMP_LE_OQ>(au, vband);
+        // sgn(u): 1 above zero, −1 below, 0 at zero (and for NaN)
+        let sg = _mm256_or_pd(
+            _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(uu, zero), one),
+            _mm256_and_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(uu, zero), minus_one),
+        );
+        let t1 = _mm256_blendv_pd(_mm256_mul_pd(sg, mag), t_stick, stick);
+        let t = _mm256_add_pd(ot, t1);
+        let u_next = _mm256_fmadd_pd(minus_g, t, w_free);
+        let vb = _mm256_sub_pd(vomega, u_next);
+        // SAFETY: as for the loads
+        unsafe {
+            _mm256_storeu_pd(torque.as_mut_ptr().add(o), t);
+            _mm256_storeu_pd(vbit.as_mut_ptr().add(o), vb);
+        }
+        mask |= _mm256_movemask_pd(stick) << o;
+    }
+    for (k, s) in stuck.iter_mut().enumerate() {
+        *s = (mask >> k) & 1 != 0;
     }
 }

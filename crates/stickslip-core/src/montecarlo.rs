@@ -339,6 +339,7 @@ fn path_records(
 /// Run chunk `c` (samples `c·CHUNK ..`) block by block.
 #[inline(always)]
 fn run_chunk<const LANES: usize>(
+    simd: Simd,
     it: &Integrator,
     o: &McOptions,
     pl: &Plan,
@@ -378,7 +379,7 @@ fn run_chunk<const LANES: usize>(
                 }
             }
             let q = blk.bit_q();
-            let st = blk.advance(it);
+            let st = blk.advance_on(it, simd);
             let stuck = tracker.update(&q, &st.stuck, i as u64, active, |l, ent, step, qe| {
                 block_events[l].push((b0 + l) as u32, ent, step as f64 * pl.dt, qe)
             });
@@ -1084,11 +1085,11 @@ fn leaf(
     match lanes(simd) {
         8 => simd.run(
             #[inline(always)]
-            || run_chunk::<8>(it, o, pl, c, progress, cancel),
+            || run_chunk::<8>(simd, it, o, pl, c, progress, cancel),
         ),
         _ => simd.run(
             #[inline(always)]
-            || run_chunk::<16>(it, o, pl, c, progress, cancel),
+            || run_chunk::<16>(simd, it, o, pl, c, progress, cancel),
         ),
     }
 }

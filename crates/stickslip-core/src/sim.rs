@@ -34,10 +34,12 @@
 use std::sync::atomic::AtomicBool;
 
 pub use crate::axial::{AxialString, Hook};
+#[cfg(target_arch = "x86_64")]
+use crate::bitrock::paper_law_avx2;
 use crate::bitrock::{bit_law, cutting_torque, kinetic_torque, Friction};
 pub use crate::bitrock::{BitModel, BitRock, StickLaw};
 pub use crate::kernel::sample_rng;
-use crate::kernel::{LaneRng, LaneState};
+use crate::kernel::{LaneRng, LaneState, Simd};
 use crate::model::{white_noise_amplitude, DrillString, Frame, StringModel, Tridiag};
 pub use crate::rgd::DragBit;
 use crate::{cancelled, try_vec, try_with_capacity, Error, Result, CANCEL_CHECK_STEPS, NEVER};
@@ -323,9 +325,23 @@ impl<const L: usize> Block<L> {
         t0
     }
 
+    /// Whether [`Block::advance_on`] runs the law in explicit AVX2: 8 lanes, the AVX2 path, the paper law.
+    #[inline(always)]
+    fn law_avx2(simd: Simd, law: StickLaw) -> bool {
+        cfg!(target_arch = "x86_64") && L == 8 && simd == Simd::Avx2 && law == StickLaw::Paper
+    }
+
     /// Advance every lane by one time step.
     #[inline(always)]
     pub fn advance(&mut self, it: &Integrator) -> StepOut<L> {
+        self.advance_on(it, Simd::Scalar)
+    }
+
+    /// [`Block::advance`] inside code compiled for `simd` (see [`Simd::run`]): a block of 8
+    /// lanes on the AVX2 path runs the paper law in explicit AVX2 ([`paper_law_avx2`]); the
+    /// same bits as every other path.
+    #[inline(always)]
+    pub fn advance_on(&mut self, it: &Integrator, simd: Simd) -> StepOut<L> {
         let nb = it.n - 1;
         let t = self.step as f64 * it.dt;
         let t0 = cutting_torque(it.a, it.b, it.n_cut, it.omega * t);
@@ -364,6 +380,21 @@ impl<const L: usize> Block<L> {
             for k in 0..L {
                 torque[k] = f0[k];
                 vbit[k] = it.omega - (-g).mul_add(f0[k], it.omega - v_free[k]);
+            }
+        } else if Self::law_avx2(simd, it.law) {
+            #[cfg(target_arch = "x86_64")]
+            {
+                let lanes8 = |x: &[f64; L]| -> [f64; 8] { x.as_slice().try_into().expect("8 lanes") };
+                let (mut t8, mut vb8, mut st8) = ([0.0; 8], [0.0; 8], [false; 8]);
+                let (u8, vf8, o8) = (lanes8(&u), lanes8(&v_free), lanes8(&other));
+                // SAFETY: `law_avx2` holds only on the AVX2 path, which `Simd` makes only on a
+                // CPU with AVX2 and FMA
+                unsafe {
+                    paper_law_avx2(&it.fr, it.band, it.omega, g, it.wr, &u8, &vf8, &o8, &mut t8, &mut vb8, &mut st8)
+                };
+                torque.copy_from_slice(&t8);
+                vbit.copy_from_slice(&vb8);
+                stuck.copy_from_slice(&st8);
             }
         } else {
             for k in 0..L {

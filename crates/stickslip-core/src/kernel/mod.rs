@@ -32,6 +32,8 @@ mod simd;
 mod sweep;
 
 pub use normal::{normal_pair, standard_normal};
+#[cfg(target_arch = "x86_64")]
+pub use pmath::exp_neg_avx2;
 pub use pmath::{exp_neg, ln_portable, sgn, sin_portable};
 pub use rng::{sample_rng, stream_seed, LaneRng};
 pub use simd::{force_simd_on_this_thread, simd, Simd, SIMD_ENV};

@@ -13,6 +13,24 @@ pub fn sgn(x: f64) -> f64 {
     }
 }
 
+/// The Taylor coefficients 1/k! (k = 0..13) of [`exp_neg`].
+const EXP_C: [f64; 14] = [
+    1.0,
+    1.0,
+    1.0 / 2.0,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+    1.0 / 5040.0,
+    1.0 / 40320.0,
+    1.0 / 362880.0,
+    1.0 / 3628800.0,
+    1.0 / 39916800.0,
+    1.0 / 479001600.0,
+    1.0 / 6227020800.0,
+];
+
 /// `exp(-x)` for `x >= 0`, in plain IEEE arithmetic so that it vectorises and
 /// gives the same bits on every machine (unlike the platform's libm).
 /// Range reduction `exp(-x) = 2^k e^r`, `|r| ≤ ln2/2`, and a degree-13 Taylor
@@ -29,24 +47,8 @@ pub fn exp_neg(x: f64) -> f64 {
     let xc = if x >= 700.0 { -700.0 } else { -x };
     let kf = (xc * LOG2E).round_ties_even();
     let r = kf.mul_add(-LN2_LO, kf.mul_add(-LN2_HI, xc));
-    const C: [f64; 14] = [
-        1.0,
-        1.0,
-        1.0 / 2.0,
-        1.0 / 6.0,
-        1.0 / 24.0,
-        1.0 / 120.0,
-        1.0 / 720.0,
-        1.0 / 5040.0,
-        1.0 / 40320.0,
-        1.0 / 362880.0,
-        1.0 / 3628800.0,
-        1.0 / 39916800.0,
-        1.0 / 479001600.0,
-        1.0 / 6227020800.0,
-    ];
-    let mut p = C[13];
-    for c in C[..13].iter().rev() {
+    let mut p = EXP_C[13];
+    for c in EXP_C[..13].iter().rev() {
         p = p.mul_add(r, *c);
     }
     // 2^kf from the bits of 2^52 + 1023 + kf (kf ∈ [−1010, 0]): no float-to-integer conversion
@@ -57,6 +59,31 @@ pub fn exp_neg(x: f64) -> f64 {
     } else {
         y
     }
+}
+
+/// [`exp_neg`] on 4 lanes in an AVX2 register: the same operations in the same order
+/// (the two selects are blends), so the same bits per lane.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+#[allow(clippy::excessive_precision)]
+pub fn exp_neg_avx2(x: std::arch::x86_64::__m256d) -> std::arch::x86_64::__m256d {
+    use std::arch::x86_64::*;
+    const LOG2E: f64 = std::f64::consts::LOG2_E;
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    let big = _mm256_cmp_pd::<_CMP_GE_OQ>(x, _mm256_set1_pd(700.0));
+    let xc = _mm256_blendv_pd(_mm256_xor_pd(x, _mm256_set1_pd(-0.0)), _mm256_set1_pd(-700.0), big);
+    let kf =
+        _mm256_round_pd::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(_mm256_mul_pd(xc, _mm256_set1_pd(LOG2E)));
+    let r = _mm256_fmadd_pd(kf, _mm256_set1_pd(-LN2_LO), _mm256_fmadd_pd(kf, _mm256_set1_pd(-LN2_HI), xc));
+    let mut p = _mm256_set1_pd(EXP_C[13]);
+    for c in EXP_C[..13].iter().rev() {
+        p = _mm256_fmadd_pd(p, r, _mm256_set1_pd(*c));
+    }
+    let bits = _mm256_castpd_si256(_mm256_add_pd(kf, _mm256_set1_pd(1023.0 + 4_503_599_627_370_496.0)));
+    let scale = _mm256_castsi256_pd(_mm256_slli_epi64::<52>(bits));
+    _mm256_blendv_pd(_mm256_mul_pd(p, scale), _mm256_setzero_pd(), big)
 }
 
 /// `sin(x)` in plain IEEE arithmetic (vectorisable, the same bits on every
