@@ -343,3 +343,44 @@ pub unsafe fn paper_law_avx2(
         *s = (mask >> k) & 1 != 0;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX2 paper law gives the scalar law's bits lane by lane: speeds on both sides of
+    /// the band and at its edges, at zero, and the exp's cut-off beyond γ|u| = 700.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn paper_law_avx2_has_the_scalar_bits() {
+        if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
+            return;
+        }
+        let b = BitRock::paper();
+        let fr = b.friction();
+        let (band, omega, g, wr) = (b.stick_band_rad_s, 5.0, 1.7e-4, b.wob_n * b.bit_radius_m);
+        let mut us: Vec<f64> = (0..4001).map(|i| (i as f64 - 2000.0) * 1.3e-3).collect();
+        us.extend([0.0, -0.0, band, -band, band * (1.0 + f64::EPSILON), 1e4, -1e4, 1e300]);
+        while us.len() % 8 != 0 {
+            us.push(0.05);
+        }
+        for (c, u) in us.chunks_exact(8).enumerate() {
+            let u: [f64; 8] = u.try_into().unwrap();
+            let v_free: [f64; 8] = std::array::from_fn(|k| omega - u[k] + 1e-3 * (k as f64 - 3.5));
+            let other: [f64; 8] = std::array::from_fn(|k| 1.2e4 + 37.0 * (c * 8 + k) as f64);
+            let (mut t, mut vb, mut st) = ([0.0; 8], [0.0; 8], [false; 8]);
+            // SAFETY: the CPU has AVX2 and FMA (checked above)
+            unsafe { paper_law_avx2(&fr, band, omega, g, wr, &u, &v_free, &other, &mut t, &mut vb, &mut st) };
+            for k in 0..8 {
+                let (t1, u_next, st1) =
+                    bit_law(StickLaw::Paper, &fr, band, u[k], omega - v_free[k], g, other[k], wr, false);
+                assert_eq!(
+                    (t[k].to_bits(), vb[k].to_bits(), st[k]),
+                    ((t1.to_bits()), (omega - u_next).to_bits(), st1),
+                    "u = {}",
+                    u[k]
+                );
+            }
+        }
+    }
+}

@@ -237,4 +237,26 @@ mod tests {
         assert_eq!(exp_neg(800.0), 0.0);
         assert!(exp_neg(f64::NAN).is_nan());
     }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn exp_neg_avx2_has_the_scalar_bits() {
+        use std::arch::x86_64::*;
+        if !(is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")) {
+            return;
+        }
+        let mut xs: Vec<f64> = (0..400_000).map(|i| i as f64 * 2.0e-3).collect();
+        xs.extend([699.999_999, 700.0, 700.5, 1e300, f64::INFINITY, f64::NAN, -0.0, 1e-310, f64::MIN_POSITIVE]);
+        while xs.len() % 4 != 0 {
+            xs.push(0.25);
+        }
+        for x in xs.chunks_exact(4) {
+            let mut y = [0.0; 4];
+            // SAFETY: the CPU has AVX2 and FMA (checked above)
+            unsafe { _mm256_storeu_pd(y.as_mut_ptr(), exp_neg_avx2(_mm256_loadu_pd(x.as_ptr()))) };
+            for k in 0..4 {
+                assert_eq!(y[k].to_bits(), exp_neg(x[k]).to_bits(), "exp_neg_avx2({}) against exp_neg", x[k]);
+            }
+        }
+    }
 }
