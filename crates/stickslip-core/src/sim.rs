@@ -407,7 +407,15 @@ impl<const L: usize> Block<L> {
         }
         {
             let (q, v, y) = self.state.parts_mut();
-            it.string.sweep.back(q, v, y, vbit);
+            if cfg!(target_arch = "x86_64") && L == 16 && simd == Simd::Avx512 {
+                // SAFETY: `Simd::Avx512` is made only on a CPU with AVX-512F and FMA; L = 16
+                #[cfg(target_arch = "x86_64")]
+                unsafe {
+                    it.string.sweep.back_avx512(q, v, y, vbit)
+                };
+            } else {
+                it.string.sweep.back(q, v, y, vbit);
+            }
         }
         self.stuck = stuck;
         self.step += 1;

@@ -215,4 +215,53 @@ impl Sweep {
             xp = x;
         }
     }
+
+    /// [`Sweep::back`] for 16 lanes in explicit AVX-512: two `__m512d` chains (LLVM splits
+    /// the generic loop's 16 lanes into zmm + ymm + 2 × xmm pieces). The same operations per
+    /// lane in the same order, so the same bits.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F and FMA; `L` must be 16.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+    #[inline]
+    pub unsafe fn back_avx512<const L: usize>(
+        &self,
+        q: &mut [[f64; L]],
+        v: &mut [[f64; L]],
+        y: &[[f64; L]],
+        vbit: [f64; L],
+    ) {
+        use std::arch::x86_64::*;
+        assert!(L == 16);
+        let n = self.n;
+        let nb = n - 1;
+        let (rows, q, v, y) = (&self.rows[..n], &mut q[..n], &mut v[..n], &y[..n]);
+        let dt = _mm512_set1_pd(self.dt);
+        // SAFETY (every load and store below): rows of 16 doubles, read and written as two
+        // halves of 8 at offsets 0 and 8 (unaligned accesses)
+        unsafe {
+            let mut xp = [_mm512_loadu_pd(vbit.as_ptr()), _mm512_loadu_pd(vbit.as_ptr().add(8))];
+            for (h, x) in xp.iter().enumerate() {
+                let o = 8 * h;
+                _mm512_storeu_pd(v[nb].as_mut_ptr().add(o), *x);
+                let qb = _mm512_loadu_pd(q[nb].as_ptr().add(o));
+                _mm512_storeu_pd(q[nb].as_mut_ptr().add(o), _mm512_fmadd_pd(dt, *x, qb));
+            }
+            for j in (0..nb).rev() {
+                let c = &rows[j];
+                let (m_off, dinv) = (_mm512_set1_pd(-c.off_dinv), _mm512_set1_pd(c.dinv));
+                for (h, xh) in xp.iter_mut().enumerate() {
+                    let o = 8 * h;
+                    let yj = _mm512_loadu_pd(y[j].as_ptr().add(o));
+                    // (y_j − off_j x_{j+1})·dinv_j, as in `back`
+                    let x = _mm512_fmadd_pd(m_off, *xh, _mm512_mul_pd(yj, dinv));
+                    let qj = _mm512_loadu_pd(q[j].as_ptr().add(o));
+                    _mm512_storeu_pd(q[j].as_mut_ptr().add(o), _mm512_fmadd_pd(dt, x, qj));
+                    _mm512_storeu_pd(v[j].as_mut_ptr().add(o), x);
+                    *xh = x;
+                }
+            }
+        }
+    }
 }
