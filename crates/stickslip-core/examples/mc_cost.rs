@@ -7,6 +7,7 @@
 //! `mc_cost peak`: this core's FMA rate on the path (GFLOP/s of CPU time), the roofline's peak.
 use std::sync::atomic::{AtomicBool, AtomicUsize};
 use std::time::Instant;
+use stickslip_core::kernel::Simd;
 use stickslip_core::{monte_carlo, Block, Integrator, McOptions, Params};
 
 // the tests' helpers: the digest `tests/mc_digest.rs` keeps
@@ -43,15 +44,16 @@ fn peak_gflops<const W: usize, const C: usize>(iters: usize) -> f64 {
     (iters * C * W * 2) as f64 / el / 1e9
 }
 
-/// CPU ns per sample-step of `Block::advance` alone (the Monte Carlo's step without its tracker and records).
+/// CPU ns per sample-step of `Block::advance_on` alone on the path (the Monte Carlo's step without its
+/// tracker and records).
 #[inline(always)]
-fn advance_only<const L: usize>(it: &Integrator, samples: usize, steps: usize) -> f64 {
+fn advance_only<const L: usize>(simd: Simd, it: &Integrator, samples: usize, steps: usize) -> f64 {
     let c0 = cpu_seconds();
     let mut acc = 0.0;
     for b in 0..samples.div_ceil(L) {
         let mut blk = Block::<L>::from_rest(it, 2016, (b * L) as u64);
         for _ in 0..steps {
-            acc += blk.advance(it).u[0];
+            acc += blk.advance_on(it, simd).u[0];
         }
     }
     std::hint::black_box(acc);
@@ -65,7 +67,13 @@ fn main() {
         let lanes = stickslip_core::montecarlo::lanes(simd);
         let ns = simd.run(
             #[inline(always)]
-            || if lanes == 8 { advance_only::<8>(&it, 128, 10_001) } else { advance_only::<16>(&it, 128, 10_001) },
+            || {
+                if lanes == 8 {
+                    advance_only::<8>(simd, &it, 128, 10_001)
+                } else {
+                    advance_only::<16>(simd, &it, 128, 10_001)
+                }
+            },
         );
         println!("path {} lanes {lanes}: Block::advance alone {ns:.2} ns of CPU per sample-step", simd.name());
         return;
