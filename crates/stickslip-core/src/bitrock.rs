@@ -361,7 +361,7 @@ mod tests {
         let (band, omega, g, wr) = (b.stick_band_rad_s, 5.0, 1.7e-4, b.wob_n * b.bit_radius_m);
         let mut us: Vec<f64> = (0..4001).map(|i| (i as f64 - 2000.0) * 1.3e-3).collect();
         us.extend([0.0, -0.0, band, -band, band * (1.0 + f64::EPSILON), 1e4, -1e4, 1e300]);
-        while us.len() % 8 != 0 {
+        while !us.len().is_multiple_of(8) {
             us.push(0.05);
         }
         for (c, u) in us.chunks_exact(8).enumerate() {

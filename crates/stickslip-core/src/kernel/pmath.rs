@@ -63,6 +63,10 @@ pub fn exp_neg(x: f64) -> f64 {
 
 /// [`exp_neg`] on 4 lanes in an AVX2 register: the same operations in the same order
 /// (the two selects are blends), so the same bits per lane.
+///
+/// # Safety
+/// The CPU must have AVX2 and FMA (a safe `#[target_feature]` function: callers without
+/// those features call it in `unsafe`).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[inline]
@@ -247,7 +251,7 @@ mod tests {
         }
         let mut xs: Vec<f64> = (0..400_000).map(|i| i as f64 * 2.0e-3).collect();
         xs.extend([699.999_999, 700.0, 700.5, 1e300, f64::INFINITY, f64::NAN, -0.0, 1e-310, f64::MIN_POSITIVE]);
-        while xs.len() % 4 != 0 {
+        while !xs.len().is_multiple_of(4) {
             xs.push(0.25);
         }
         for x in xs.chunks_exact(4) {
