@@ -112,11 +112,7 @@ fn step_groups<const L: usize, const A: usize>(
                 *ak = *x;
             }
         }
-        let path = m.simd.for_lanes(L);
-        let r = path.run(
-            #[inline(always)]
-            || blk.interval(m, &a),
-        );
+        let r = blk.interval_on(m.simd.for_lanes(L), m, &a);
         match (0..L).find(|&k| envs[k] < actions.len() && !blk.healthy(k, &r[k])) {
             Some(k) => Err(unhealthy(envs[k])),
             None => Ok(r),
@@ -157,10 +153,7 @@ fn step_blocks<const L: usize, const A: usize>(
                 *ak = *x;
             }
         }
-        let r = path.run(
-            #[inline(always)]
-            || blk.interval(m, &a),
-        );
+        let r = blk.interval_on(path, m, &a);
         let active = o.len();
         o.copy_from_slice(&r[..active]);
         match (0..active).find(|&k| !blk.healthy(k, &r[k])) {
@@ -466,10 +459,7 @@ impl EnvBatch {
         match self {
             EnvBatch::One(m, b) => {
                 let blk = &mut b[0];
-                out[0] = m.simd.run(
-                    #[inline(always)]
-                    || blk.interval(m, &[actions[0]]),
-                )[0];
+                out[0] = blk.interval_on(m.simd, m, &[actions[0]])[0];
                 if !b[0].healthy(0, &out[0]) {
                     return Err(unhealthy(0));
                 }

@@ -4,6 +4,7 @@
 use std::sync::atomic::AtomicBool;
 
 use crate::bitrock::{bit_law, cutting_torque, Friction};
+use crate::kernel::Simd;
 use crate::{cancelled, Error, Result, CANCEL_CHECK_STEPS, NEVER};
 
 use super::action::{Action, ActionInterface};
@@ -148,24 +149,44 @@ impl<const L: usize> EnvBlock<L> {
         }
     }
 
-    /// One FE step of all lanes; accumulates into `acc`.
+    /// The start of an FE step, shared by both bit models: the surface's measurements (the top
+    /// speed and the pipe torque at the top) and the drive's torque on what its sensors read
+    /// (the held samples with the shared sensors). Returns `(omega_td, t_pipe, tm)`.
     #[inline(always)]
-    fn fe_step(&mut self, m: &EnvModel, acc: &mut Acc<L>, mode: DriveMode, gain: &[f64; L], z: &[f64; L]) {
-        let nb = m.n - 1;
+    pub(super) fn drive_step(&mut self, m: &EnvModel, mode: DriveMode, gain: &[f64; L]) -> [[f64; L]; 3] {
         let dt = m.sweep.dt;
-        // measurements at the step's start
         let omega_td = self.string.top_speed();
         let mut t_pipe = [0.0; L];
         for k in 0..L {
             t_pipe[k] = self.string.top_torque(m, k);
         }
-        // the drive's controller, on what its sensors read
         let tm = if m.sensors.shared {
             let (w, t) = self.sensed.read();
             self.drive.torque(&m.drive, mode, gain, &self.cmd.omega_set, &w, &t, Some(&self.sensed.est), dt)
         } else {
             self.drive.torque(&m.drive, mode, gain, &self.cmd.omega_set, &omega_td, &t_pipe, None, dt)
         };
+        [omega_td, t_pipe, tm]
+    }
+
+    /// The end of an FE step, shared by both bit models: the WOB lag, then (with the shared
+    /// sensors) the sensors' sample of the surface speed, the motor torque `tm` and the WOB the
+    /// surface reads (`surface_wob`; `None`: the lagged WOB, the paper bit's).
+    #[inline(always)]
+    pub(super) fn end_step(&mut self, m: &EnvModel, tm: &[f64; L], surface_wob: Option<&[f64; L]>) {
+        self.axial.lag(m, &self.cmd);
+        if m.sensors.shared {
+            let wob = surface_wob.unwrap_or(&self.axial.wob);
+            self.sensed.sample(m, &self.string, tm, wob, &mut self.sensors.rng, &self.sensors.scale);
+        }
+    }
+
+    /// One FE step of all lanes with the paper's bit; accumulates into `acc`.
+    #[inline(always)]
+    fn fe_step(&mut self, m: &EnvModel, acc: &mut Acc<L>, mode: DriveMode, gain: &[f64; L], z: &[f64; L]) {
+        let nb = m.n - 1;
+        let dt = m.sweep.dt;
+        let [omega_td, t_pipe, tm] = self.drive_step(m, mode, gain);
         // the bit torque besides friction, scaled by W/W_0
         let xi = self.noise.torque(m, z);
         let mut other = [0.0; L];
@@ -195,10 +216,7 @@ impl<const L: usize> EnvBlock<L> {
             m.sweep.back(q, v, y, vbit);
         }
         acc.add(&omega_td, &t_pipe, &tm, &vbit, &torque, &self.string.stuck, &self.axial.wob, dt, m);
-        self.axial.lag(m, &self.cmd);
-        if m.sensors.shared {
-            self.sensed.sample(m, &self.string, &tm, &self.axial.wob, &mut self.sensors.rng, &self.sensors.scale);
-        }
+        self.end_step(m, &tm, None);
     }
 
     /// One control interval of all lanes under the configured action interface; `actions`
@@ -207,6 +225,47 @@ impl<const L: usize> EnvBlock<L> {
     /// its reward).
     #[inline(always)]
     pub fn interval<const A: usize>(&mut self, m: &EnvModel, actions: &[[f64; A]; L]) -> [IntervalOut; L] {
+        if m.rgd.is_some() {
+            self.interval_of::<A, true>(m, actions)
+        } else {
+            self.interval_of::<A, false>(m, actions)
+        }
+    }
+
+    /// [`EnvBlock::interval`] compiled for the SIMD path `path` (see [`Simd::run`]), with the
+    /// paper bit's interval and the drag bit's as two functions of their own: the drag bit's
+    /// code (its delay buffer, the axial sweep) never shares a function with the paper bit's hot
+    /// loop, so that a change to one does not move the other's code generation (a change to the
+    /// drag bit's delay buffer alone once cost the paper bit's 16-lane AVX-512 block a third of
+    /// its speed at 256 envs; see docs/speed.md). The same operations either way: the same bits.
+    #[inline(always)]
+    pub fn interval_on<const A: usize>(
+        &mut self,
+        path: Simd,
+        m: &EnvModel,
+        actions: &[[f64; A]; L],
+    ) -> [IntervalOut; L] {
+        if m.rgd.is_some() {
+            path.run(
+                #[inline(always)]
+                || self.interval_of::<A, true>(m, actions),
+            )
+        } else {
+            path.run(
+                #[inline(always)]
+                || self.interval_of::<A, false>(m, actions),
+            )
+        }
+    }
+
+    /// [`EnvBlock::interval`] with the bit model fixed at compile time (`RGD`: the drag bit;
+    /// it must agree with `m.rgd`).
+    #[inline(always)]
+    fn interval_of<const A: usize, const RGD: bool>(
+        &mut self,
+        m: &EnvModel,
+        actions: &[[f64; A]; L],
+    ) -> [IntervalOut; L] {
         // formation changes due at the start of this interval of the episode
         for k in 0..L {
             self.formation.apply_due(k, self.episode.intervals[k]);
@@ -214,7 +273,7 @@ impl<const L: usize> EnvBlock<L> {
         let dim = m.cfg.action_interface.dim();
         let a: [Action; L] =
             std::array::from_fn(|k| std::array::from_fn(|j| if j < dim && j < A { actions[k][j] } else { 0.0 }));
-        let out = self.interval_with(m, &a, m.cfg.drive.mode, m.cfg.action_interface);
+        let out = self.interval_with::<RGD>(m, &a, m.cfg.drive.mode, m.cfg.action_interface);
         if self.history.kept() {
             let mut x = [0f32; OBS_ENTRIES_MAX];
             for (k, o) in out.iter().enumerate() {
@@ -227,7 +286,7 @@ impl<const L: usize> EnvBlock<L> {
     }
 
     #[inline(always)]
-    fn interval_with(
+    fn interval_with<const RGD: bool>(
         &mut self,
         m: &EnvModel,
         actions: &[Action; L],
@@ -257,7 +316,7 @@ impl<const L: usize> EnvBlock<L> {
             } else {
                 spare
             };
-            if m.rgd.is_some() {
+            if RGD {
                 self.fe_step_rgd(m, &mut acc, mode, &gain, &z);
             } else {
                 self.fe_step(m, &mut acc, mode, &gain, &z);
@@ -267,7 +326,9 @@ impl<const L: usize> EnvBlock<L> {
         if m.sensors.shared {
             self.sensed.end_interval();
         }
-        self.finish_rgd(m, &acc, &mut out);
+        if RGD {
+            self.finish_rgd(m, &acc, &mut out);
+        }
         let w = &m.cfg.reward;
         for k in 0..L {
             let o = &mut out[k];
@@ -383,10 +444,18 @@ pub fn warm_up_with(m: &EnvModel, r: &ResetSpec, cancel: &AtomicBool) -> Result<
         if i % every == 0 {
             cancelled(cancel)?;
         }
-        last = m.simd.run(
-            #[inline(always)]
-            || b.interval_with(m, &a, r.warmup_drive, ActionInterface::SetPoint),
-        )[0];
+        // the two bit models in functions of their own, as in `interval_on`
+        last = if m.rgd.is_some() {
+            m.simd.run(
+                #[inline(always)]
+                || b.interval_with::<true>(m, &a, r.warmup_drive, ActionInterface::SetPoint),
+            )[0]
+        } else {
+            m.simd.run(
+                #[inline(always)]
+                || b.interval_with::<false>(m, &a, r.warmup_drive, ActionInterface::SetPoint),
+            )[0]
+        };
     }
     if n_warm == 0 {
         // at rest: what the sensors read before anything moves

@@ -231,25 +231,21 @@ impl<const L: usize> EnvBlock<L> {
         gain: &[f64; L],
         z: &[f64; L],
     ) {
-        let (Some(r), Some(lanes)) = (m.rgd.as_ref(), self.rgd.as_mut()) else {
+        let Some(r) = m.rgd.as_ref() else {
             return;
         };
+        if self.rgd.is_none() {
+            return;
+        }
         let nb = m.n - 1;
         let na = r.sweep.n - 1;
         let dt = m.sweep.dt;
-        let omega_td = self.string.top_speed();
-        let mut t_pipe = [0.0; L];
-        for k in 0..L {
-            t_pipe[k] = self.string.top_torque(m, k);
-        }
-        // the drive's controller, on what its sensors read (the held samples with the shared sensors)
-        let tm = if m.sensors.shared {
-            let (w, t) = self.sensed.read();
-            self.drive.torque(&m.drive, mode, gain, &self.cmd.omega_set, &w, &t, Some(&self.sensed.est), dt)
-        } else {
-            self.drive.torque(&m.drive, mode, gain, &self.cmd.omega_set, &omega_td, &t_pipe, None, dt)
-        };
+        // the surface's measurements and the drive's torque, as with the paper's bit
+        let [omega_td, t_pipe, tm] = self.drive_step(m, mode, gain);
         let xi = self.noise.torque(m, z);
+        let Some(lanes) = self.rgd.as_mut() else {
+            return;
+        };
         // the depth of cut per blade from the bit's depth and angle now
         let mut dn = [0.0; L];
         for k in 0..L {
@@ -308,15 +304,9 @@ impl<const L: usize> EnvBlock<L> {
         for k in 0..L {
             acc.contact_losses[k] += lost[k];
         }
-        self.axial.lag(m, &self.cmd);
-        if m.sensors.shared {
-            // the WOB sensor reads the surface's WOB: the weight less the measured hook load
-            let mut wob_surface = [0.0; L];
-            for k in 0..L {
-                wob_surface[k] = r.weight_n - lanes.hook_load_n(r, k);
-            }
-            self.sensed.sample(m, &self.string, &tm, &wob_surface, &mut self.sensors.rng, &self.sensors.scale);
-        }
+        // the WOB sensor reads the surface's WOB: the weight less the measured hook load
+        let surface = m.sensors.shared.then(|| std::array::from_fn(|k| r.weight_n - lanes.hook_load_n(r, k)));
+        self.end_step(m, &tm, surface.as_ref());
     }
 
     /// What the interval reports with the drag bit: the surface's hook load and WOB, the bit's
