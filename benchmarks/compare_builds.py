@@ -1,7 +1,7 @@
 """Today's build against a baseline build of another commit, alternating runs on this machine.
 
     .venv/bin/python benchmarks/compare_builds.py [--baseline 8c6bc23] [--current HEAD|installed]
-        [--rounds 5] [--quick] [--out target/compare/report] [--figures mc,batch,single]
+        [--rounds 5] [--quick] [--out target/compare/report] [--figures mc,batch,single[,cpu]]
         [--baseline-rustflags "-C target-cpu=x86-64-v3"] [--simd avx2] [--baseline-simd same|none|PATH] [--build-only]
 
 The baseline (default 8c6bc23, the last ``target-cpu=native`` build) is exported with
@@ -29,7 +29,12 @@ The figures, each measured in every subprocess:
   (all cores; ``--quick``: 20 s);
 * ``batch``: the native vector env (``stickslip.vector.DrillStringVectorEnv``) at 1, 16, 64
   and 256 envs, env steps/s;
-* ``single``: one env through ``gymnasium.make``, env steps/s.
+* ``single``: one env through ``gymnasium.make``, env steps/s;
+* ``cpu``: the engine's CPU time per env step, ns: ``_native.EnvBatch.step`` into preallocated
+  buffers (the binding and the core, no Python layer) at 1, 16, 64 and 256 envs, on one
+  thread (its own subprocess with ``RAYON_NUM_THREADS=1``), timed with ``time.process_time``
+  (the best of three): CPU time moves far less with the machine's load than wall time, so this
+  compares the kernels' code on a shared machine (not the pool's wake-ups: ``batch`` has those).
 
 Rounds run the builds alternately (A B A B ..., the order swapped every other round, so
 neither build always runs first); every figure is printed per build as median and range
@@ -133,6 +138,26 @@ if "batch" in figures:
                 v.step(an)
         out["batch"][str(n)] = n * calls / min(timed(run) for _ in range(2))
         v.close()
+if "cpu" in figures:
+    from stickslip.vector import DrillStringVectorEnv
+    out["cpu"] = {}
+    for n in (1, 16, 64, 256):
+        v = DrillStringVectorEnv(n, config=cfg)
+        v.reset(seed=0)
+        b = v._b
+        raw = b.engine
+        a64 = np.ascontiguousarray(np.tile(act, (n, 1)), dtype=np.float64)
+        calls = max(10, (2_000 if quick else 20_000) // n)
+        for _ in range(10):
+            raw.step(a64, b.obs, b.reward, b.info, b.clipped)
+        def cpu():
+            t = time.process_time()
+            for _ in range(calls):
+                raw.step(a64, b.obs, b.reward, b.info, b.clipped)
+            return time.process_time() - t
+        out["cpu"][str(n)] = min(cpu() for _ in range(3)) / (calls * n) * 1e9
+        v.close()
+    out["api"]["cpu"] = "DrillStringVectorEnv(n)._b.engine.step(actions, obs, reward, info, clipped), RAYON_NUM_THREADS=1"
 if "single" in figures:
     env = gym.make(env_id, config=cfg, max_episode_steps=10**6)
     env.reset(seed=0)
@@ -244,7 +269,21 @@ def current_record() -> dict:
 
 
 def measure(rec: dict, python: str, quick: bool, figures: str, simd: str = "") -> dict:
+    """One subprocess of ``rec``'s build for ``figures``; ``cpu`` runs in a second one of its own (one rayon thread)."""
+    figs = figures.split(",")
+    rest = ",".join(f for f in figs if f != "cpu")
+    d = measure_one(rec, python, quick, rest, simd) if rest else {"api": {}}
+    if "cpu" in figs:
+        c = measure_one(rec, python, quick, "cpu", simd, {"RAYON_NUM_THREADS": "1"})
+        d["cpu"] = c["cpu"]
+        d["api"]["cpu"] = c["api"]["cpu"]
+        d.setdefault("simd", c["simd"])
+    return d
+
+
+def measure_one(rec: dict, python: str, quick: bool, figures: str, simd: str = "", extra: dict | None = None) -> dict:
     env = dict(os.environ)
+    env.update(extra or {})
     env.pop("STICKSLIP_SIMD", None)  # each build runs the path it selects, unless told
     if simd:
         env["STICKSLIP_SIMD"] = simd
@@ -306,6 +345,9 @@ def figure_rows(runs: dict[str, list[dict]], names: list[str]) -> list[dict]:
         specs.append((f"batch{n}", f"native vector env, {n} env{'s' if n > 1 else ''}", "env steps/s",
                       lambda r, n=n: r.get("batch", {}).get(str(n)), True))
     specs.append(("single", "single env (gymnasium.make)", "env steps/s", lambda r: r.get("single"), True))
+    for n in (1, 16, 64, 256):
+        specs.append((f"cpu{n}", f"engine CPU time per env step, {n} env{'s' if n > 1 else ''}, one thread", "ns",
+                      lambda r, n=n: r.get("cpu", {}).get(str(n)), False))
     dur = next((r["mc_duration_s"] for r in runs[a] if "mc_duration_s" in r), 200.0)
     for key, label, unit, get, higher in specs:
         va, vb = values(a, get), values(b, get)
@@ -328,7 +370,7 @@ def baseline_simd(simd: str, baseline: str) -> str:
 
 
 def fmt(v: float, unit: str) -> str:
-    return f"{v:.3f}" if unit == "s" else f"{v / 1000:.1f} k"
+    return f"{v:.3f}" if unit == "s" else f"{v:.0f}" if unit == "ns" else f"{v / 1000:.1f} k"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -337,7 +379,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--current", default="installed", help="'installed' (this venv's stickslip) or a ref to build")
     ap.add_argument("--rounds", type=int, default=5, help="rounds of A/B subprocess pairs (default 5)")
     ap.add_argument("--quick", action="store_true", help="20 s Monte Carlo, short env loops, 2 rounds unless --rounds")
-    ap.add_argument("--figures", default="mc,batch,single", help="comma-separated subset of mc,batch,single")
+    ap.add_argument("--figures", default="mc,batch,single", help="comma-separated subset of mc,batch,single,cpu")
     ap.add_argument("--cache", type=Path, default=ROOT / "target" / "compare", help="where builds live")
     ap.add_argument("--out", type=Path, default=None, help="where compare.json/compare.md go (default CACHE/report)")
     ap.add_argument("--python", default=sys.executable, help="the interpreter of the venv to use")
@@ -354,9 +396,9 @@ def main(argv: list[str] | None = None) -> int:
     if rounds < 1:
         ap.error(f"--rounds = {rounds} is invalid: must be >= 1")
     figs = [f for f in a.figures.split(",") if f]
-    bad = [f for f in figs if f not in ("mc", "batch", "single")]
+    bad = [f for f in figs if f not in ("mc", "batch", "single", "cpu")]
     if bad or not figs:
-        ap.error(f"--figures = {a.figures!r} is invalid: a comma-separated subset of mc,batch,single")
+        ap.error(f"--figures = {a.figures!r} is invalid: a comma-separated subset of mc,batch,single,cpu")
     out = a.out or a.cache / "report"
     cache = a.cache.resolve()
     cache.mkdir(parents=True, exist_ok=True)
@@ -401,7 +443,7 @@ def main(argv: list[str] | None = None) -> int:
         u = r["unit"]
         cell = lambda s, u=u: f"{fmt(s['median'], u)} ({fmt(s['min'], u)}–{fmt(s['max'], u)})"  # noqa: E731
         lines.append(f"| {r['label']} [{u}] | {cell(r['baseline'])} | {cell(r['today'])} | {r['speedup']:.2f}× |")
-    lines += ["", "today / baseline: the speed-up (a time ratio inverted for the Monte Carlo); > 1 means today is faster.",
+    lines += ["", "today / baseline: the speed-up (a time ratio inverted for the Monte Carlo and the CPU times); > 1 means today is faster.",
               "", "APIs used:"]
     for n in names:
         for k, v in api[n].items():
