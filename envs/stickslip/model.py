@@ -28,12 +28,15 @@ import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal, TypeVar, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import _native
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 __all__ = [
     "Section",
@@ -389,8 +392,17 @@ class Events:
         return Events(self.sample[m], self.entering[m], self.time_s[m], self.displacement_rad[m])
 
 
-def _events(d: dict) -> Events:
-    return Events(d["event_sample"], d["event_entering"], d["event_time_s"], d["event_displacement_rad"])
+_R = TypeVar("_R", bound="DataclassInstance")
+
+
+def _from_native(cls: type[_R], d: dict[str, Any], prefix: str = "", **given: Any) -> _R:
+    """A result dataclass from a native result dictionary: each field not ``given`` is the
+    entry of its own name (after ``prefix``), as the Rust core names it."""
+    return cls(**given, **{f.name: d[prefix + f.name] for f in dataclasses.fields(cls) if f.name not in given})
+
+
+def _events(d: dict[str, Any]) -> Events:
+    return _from_native(Events, d, "event_")
 
 
 @dataclass(frozen=True)
@@ -515,6 +527,10 @@ def _check_float(name: str, v: object, lo: float = 0.0) -> float:
 
 
 _SEED_MAX = 2**64 - 1
+#: The ranges of a density grid's fields that have a row (its bin counts), as the core checks them.
+_GRID_BOUNDS: dict[str, dict[str, Any]] = _native.FIELD_BOUNDS["PdfGrid"]
+#: ``record_every``'s range (the same row for ``simulate`` and ``monte_carlo``).
+_RECORD_EVERY = tuple(int(_native.FIELD_BOUNDS["simulate"]["record_every"][k]) for k in ("min", "max"))
 
 
 def simulate(
@@ -534,32 +550,12 @@ def simulate(
     """
     p = params if params is not None else Params()
     seed = _check_int("seed", seed, 0, _SEED_MAX)
-    record_every = _check_int("record_every", record_every, 1, 10**9)
+    record_every = _check_int("record_every", record_every, *_RECORD_EVERY)
     min_phase_s = _check_float("min_phase_s", min_phase_s)
     band = _check_float("paper_stick_band_rad_s", paper_stick_band_rad_s)
     d = _native.simulate(p, seed, record_every, min_phase_s, band)
-    return Trajectory(
-        t_s=d["t_s"],
-        bit_displacement_rad=d["bit_displacement_rad"],
-        bit_relative_velocity_rad_s=d["bit_relative_velocity_rad_s"],
-        stuck=d["stuck"],
-        bit_torque_nm=d["bit_torque_nm"],
-        surface_torque_nm=d["surface_torque_nm"],
-        events=_events(d),
-        params=p,
-        seed=seed,
-        axial=AxialTrack(
-            bit_depth_m=d["bit_depth_m"],
-            bit_axial_speed_m_s=d["bit_axial_speed_m_s"],
-            depth_of_cut_m=d["depth_of_cut_m"],
-            wob_n=d["wob_n"],
-            hook_load_n=d["hook_load_n"],
-            contact=d["contact"],
-            contact_loss_time_s=d["contact_loss_time_s"],
-        )
-        if p.bit_model == "rgd"
-        else None,
-    )
+    axial = _from_native(AxialTrack, d) if p.bit_model == "rgd" else None
+    return _from_native(Trajectory, d, events=_events(d), params=p, seed=seed, axial=axial)
 
 
 def monte_carlo(
@@ -638,7 +634,7 @@ def _mc_args(
     """The checked positional arguments of the native Monte Carlo functions (after ``params``)."""
     n_samples = _check_int("n_samples", n_samples, 1, int(MC_LIMITS["n_samples"]))
     seed = _check_int("seed", seed, 0, _SEED_MAX)
-    record_every = _check_int("record_every", record_every, 1, 10**9)
+    record_every = _check_int("record_every", record_every, *_RECORD_EVERY)
     if isinstance(snapshot_times_s, (str, bytes)) or not hasattr(snapshot_times_s, "__iter__"):
         raise TypeError(f"snapshot_times_s must be a sequence of times in s, got {snapshot_times_s!r}")
     snaps = [_check_float(f"snapshot_times_s[{i}]", t) for i, t in enumerate(snapshot_times_s)]
@@ -646,14 +642,15 @@ def _mc_args(
     if pdf_grid is not None:
         if not isinstance(pdf_grid, PdfGrid):
             raise TypeError(f"pdf_grid must be a stickslip.PdfGrid, got {pdf_grid!r}")
-        grid = (
-            _check_float("pdf_grid.q_min_rad", pdf_grid.q_min_rad, -math.inf),
-            _check_float("pdf_grid.q_max_rad", pdf_grid.q_max_rad, -math.inf),
-            _check_int("pdf_grid.n_q", pdf_grid.n_q, 1, int(MC_LIMITS["pdf_bins"])),
-            _check_float("pdf_grid.u_min_rad_s", pdf_grid.u_min_rad_s, -math.inf),
-            _check_float("pdf_grid.u_max_rad_s", pdf_grid.u_max_rad_s, -math.inf),
-            _check_int("pdf_grid.n_u", pdf_grid.n_u, 1, int(MC_LIMITS["pdf_bins"])),
-        )
+        # in the order of the fields: the bin counts in the ranges of their rows, the edges any finite value
+        checked: list[float] = []
+        for f in dataclasses.fields(PdfGrid):
+            name, v, b = f"pdf_grid.{f.name}", getattr(pdf_grid, f.name), _GRID_BOUNDS.get(f.name)
+            if b is None:
+                checked.append(_check_float(name, v, -math.inf))
+            else:
+                checked.append(_check_int(name, v, int(b["min"]), int(b["max"])))
+        grid = cast("tuple[float, float, int, float, float, int]", tuple(checked))
     window = None
     if path_window_s is not None:
         try:
@@ -669,28 +666,9 @@ def _mc_args(
 
 def _mc_result(d: dict[str, Any], p: Params, seed: int, pdf_grid: PdfGrid | None) -> MonteCarloResult:
     """The native result dictionary as a :class:`MonteCarloResult`."""
-    return MonteCarloResult(
-        n_samples=int(d["n_samples"]),
-        t_s=d["t_s"],
-        mean_displacement_rad=d["mean_displacement_rad"],
-        std_displacement_rad=d["std_displacement_rad"],
-        mean_relative_velocity_rad_s=d["mean_relative_velocity_rad_s"],
-        std_relative_velocity_rad_s=d["std_relative_velocity_rad_s"],
-        stuck_fraction=d["stuck_fraction"],
-        snapshot_t_s=d["snapshot_t_s"],
-        snapshot_displacement_rad=d["snapshot_displacement_rad"],
-        snapshot_relative_velocity_rad_s=d["snapshot_relative_velocity_rad_s"],
-        snapshot_stuck=d["snapshot_stuck"],
-        pdf_grid=pdf_grid,
-        pdf_slip=d.get("pdf_slip"),
-        pdf_stick=d.get("pdf_stick"),
-        events=_events(d),
-        path_t_s=d["path_t_s"],
-        path_displacement_rad=d["path_displacement_rad"],
-        path_relative_velocity_rad_s=d["path_relative_velocity_rad_s"],
-        params=p,
-        seed=seed,
-    )
+    # the densities only with a grid
+    return _from_native(MonteCarloResult, d, pdf_grid=pdf_grid, pdf_slip=d.get("pdf_slip"),
+                        pdf_stick=d.get("pdf_stick"), events=_events(d), params=p, seed=seed)
 
 
 def natural_frequencies(string: DrillString | None = None) -> Modes:
