@@ -152,3 +152,44 @@ def test_race_ablation_quick(tmp_path):
     assert (work / "runs" / "base_s0" / "ablation.json").stat().st_mtime_ns == stamp
     with pytest.raises(ValueError, match="markers"):
         ra.update_page(tmp_path / "out" / "tables.md.txt", "x")
+
+
+def test_learning_curves_quick(tmp_path):
+    """The learning curves' bookkeeping on tiny episodes and rollouts: a record per run from its own
+    run.json and validation log, a curve per algorithm, the suite's budget read from the config,
+    resuming without training again."""
+    import json
+    import re
+
+    import numpy as np
+
+    lc = load("learning_curves")
+    work, out = tmp_path / "work", tmp_path / "out"
+    args = ["--quick", "--work", str(work), "--out", str(out)]
+    assert lc.main(args) == 0
+    doc = json.loads((out / "runs.json").read_text())
+    assert [(r["algo"], r["seed"]) for r in doc["runs"]] == [("ppo", 0), ("ppo", 1), ("sac", 0), ("sac", 1)]
+    for r in doc["runs"]:
+        run = json.loads((work / "runs" / r["run"] / "run.json").read_text())
+        assert r["finished"] and r["torch_threads"] == 1 and re.fullmatch(r"[0-9a-f]{40}", r["commit"])
+        assert r["num_timesteps"] == run["num_timesteps"] >= doc["settings"]["steps"][r["algo"]]
+        assert r["steps_per_s"] == pytest.approx(r["num_timesteps"] / run["train_seconds"])
+        with np.load(work / "runs" / r["run"] / "eval" / "evaluations.npz") as z:
+            means = z["results"].mean(axis=1)
+            assert r["evaluations"] == len(z["timesteps"]) >= 2
+            assert r["best_mean_reward"] == pytest.approx(means.max())
+            assert r["best_at_timestep"] == z["timesteps"][int(np.argmax(means))]
+        assert r["final_mean_reward"] == pytest.approx(run["validation"]["final_mean_reward"])
+    for algo in ("ppo", "sac"):
+        (g,) = json.loads((out / f"{algo}.json").read_text()).values()
+        assert g["seeds"] == [0, 1] and (out / f"{algo}.png").stat().st_size > 0
+        c = doc["curves"][f"stickslip/RealisticSensing-v1 {algo}"]
+        # the suite's budget is the config's, far beyond the tiny runs: no value there
+        assert c["suite_steps"] >= 60_000 and c["mean_at_suite_steps"] is None
+        assert c["mean_at_end"] == pytest.approx(g["mean"][-1]) and c["best_mean"] == pytest.approx(max(g["mean"]))
+    summary = lc.budget_summary({"steps": [0, 10, 20, 30], "mean": [-4.0, -2.0, -1.0, 0.0]}, 10)
+    assert summary["mean_at_suite_steps"] == -2.0 and summary["share_of_rise_after_suite_steps"] == pytest.approx(0.5)
+    # a second call resumes: nothing is trained again
+    stamp = (work / "runs" / "ppo_s0" / "run.json").stat().st_mtime_ns
+    assert lc.main(args) == 0
+    assert (work / "runs" / "ppo_s0" / "run.json").stat().st_mtime_ns == stamp

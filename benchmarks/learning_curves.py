@@ -1,0 +1,286 @@
+"""Budgets from learning curves (issue 14.7): PPO and SAC over seeds on one scenario, validated as the suite validates.
+
+    python benchmarks/learning_curves.py [--env stickslip/RealisticSensing-v1] [--seeds 5] [--algos ppo,sac]
+        [--ppo-steps 2000000] [--sac-steps 150000] [--ppo-eval-freq 50000] [--sac-eval-freq 10000]
+        [--validation 16] [--workers 2] [--work out/curves] [--out docs/benchmark/curves] [--report-only]
+    python benchmarks/learning_curves.py --quick --work /tmp/lc --out /tmp/lc/out   # seconds (the pytest)
+
+Each run is :func:`stickslip.training.train.train` with the project's hyperparameters of
+``envs/stickslip/training/configs/<algo>.yaml`` (the suite's entry for ``--env``; only the number of
+steps is ``--ppo-steps`` / ``--sac-steps`` instead of the suite's ``n_timesteps``), on the native
+vector env, one torch thread, validated every ``--*-eval-freq`` env steps on the same
+``--validation`` validation episodes as the suite's training runs (the scenario's env configuration,
+seeds :func:`stickslip.evaluation.validation_seeds`, the deterministic policy's mean return: the
+figure that picks the suite's best checkpoint). The runs are `Ray <https://docs.ray.io>`_ tasks of
+one CPU each, submitted through :func:`stickslip.training.benchmark.run_ray` to a Ray started in this
+process with ``--workers`` CPUs (``--workers 1``: one after the other in this process, without Ray,
+:func:`~stickslip.training.benchmark.run_serial`), seed-major (every algorithm's seed 0 first). Unlike the suite's tasks, a run
+writes its folder ``--work/runs/<algo>_s<seed>`` itself as it goes (the validation log after every
+evaluation), so the local Ray (or a cluster on a shared file system) is required, and a run cut
+short still leaves its curve so far. A finished run with the same steps and evaluation frequency is
+not trained again (a second call resumes).
+
+Written to ``--out`` (small files only, no model): ``<algo>.png`` and ``<algo>.json`` per algorithm
+(:mod:`stickslip.training.curves`: the mean validation return over the seeds, shaded from the lowest
+to the highest run, where the mean flattens), and ``runs.json``: per run its commit, torch threads,
+steps, wall time, steps/s (validation included), whether it finished, its best validation return
+and step and its final model's return on the same episodes (and whether the final one collapsed,
+:func:`stickslip.training.train.final_against_best`); per algorithm the mean curve at the suite's
+budget (``n_timesteps`` of the config) against its end and its best. Prints progress, asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "envs" / "stickslip" / "training" / "configs"
+ALGOS = ("ppo", "sac")
+#: ``--quick``: tiny episodes (the bookkeeping in seconds, not a measurement).
+QUICK_ENV: dict[str, Any] = {"episode_s": 2.0, "metrics_start_s": 1.0, "warmup_s": 1.0}
+#: ``--quick``: tiny rollouts and replay.
+QUICK_HP: dict[str, dict[str, Any]] = {
+    "ppo": {"n_envs": 2, "n_steps": 16, "batch_size": 32, "n_epochs": 1},
+    "sac": {"n_envs": 2, "learning_starts": 16, "batch_size": 16, "buffer_size": 1000},
+}
+
+
+def curve_task(algo: str, env_id: str, seed: int, steps: int, eval_freq: int, n_val: int, config_yaml: str,
+               config_file: str, run_dir: str, env_kwargs: dict[str, Any], command: list[str],
+               commit: str) -> tuple[dict[str, Any], list[str]]:
+    """One training run, written to ``run_dir`` as it goes (a Ray task of one CPU, or called in this
+    process): returns (its record, :func:`run_record`; its log lines)."""
+    import tempfile
+
+    from stickslip.training.train import train
+
+    with tempfile.TemporaryDirectory(prefix="stickslip-curve-") as tmp:
+        cfg = Path(tmp) / f"{algo}.yaml"
+        cfg.write_text(config_yaml)
+        t0 = time.perf_counter()
+        train(algo, cfg, Path(run_dir), seed=seed, timesteps=steps, eval_freq=eval_freq, n_eval_episodes=n_val,
+              progress_bar=False, checkpoint_freq=10 * steps + 1, env_id=env_id, env_kwargs=env_kwargs,
+              torch_threads=1, command=command)
+        wall = time.perf_counter() - t0
+    path = Path(run_dir) / "run.json"
+    doc = json.loads(path.read_text())
+    doc["config_file"] = config_file
+    if commit:
+        doc["versions"]["git_commit"] = commit
+    doc["wall_seconds"] = wall  # train() called to return: model building and the final evaluation included
+    path.write_text(json.dumps(doc, indent=1, default=str))
+    rec = run_record(Path(run_dir))
+    return rec, [f"{algo} s{seed}: {rec['num_timesteps']} steps in {rec['train_seconds']:.0f} s "
+                 f"({rec['steps_per_s']:.0f} steps/s), best {rec['best_mean_reward']:.4g} at "
+                 f"{rec['best_at_timestep']}, final {rec['final_mean_reward']:.4g}"]
+
+
+def run_record(run_dir: Path) -> dict[str, Any]:
+    """What ``runs.json`` says of one run folder, finished or not (an unfinished run: its steps and
+    wall time so far from its validation log)."""
+    doc = json.loads((run_dir / "run.json").read_text())
+    val = doc.get("validation") or {}
+    rec: dict[str, Any] = {
+        "run": run_dir.name, "algo": doc["algo"], "seed": doc["seed"], "env_id": doc["env_id"],
+        "commit": doc.get("versions", {}).get("git_commit", ""), "torch_threads": doc.get("torch_threads"),
+        "timesteps": doc.get("timesteps"), "finished": "finished" in doc, "started": doc.get("started"),
+    }
+    ev = run_dir / "eval" / "evaluations.npz"
+    if ev.is_file():
+        with np.load(ev) as z:
+            steps = np.asarray(z["timesteps"], dtype=float)
+            means = np.asarray(z["results"], dtype=float).reshape(len(steps), -1).mean(axis=1)
+    else:
+        steps = means = np.zeros(0)
+    if rec["finished"]:
+        rec["num_timesteps"] = int(doc["num_timesteps"])
+        rec["train_seconds"] = float(doc["train_seconds"])
+        rec["wall_seconds"] = float(doc.get("wall_seconds", doc["train_seconds"]))
+    else:  # so far: the last evaluation's step, the time from the start to that evaluation's log
+        rec["num_timesteps"] = int(steps[-1]) if len(steps) else 0
+        t0 = time.mktime(time.strptime(doc["started"], "%Y-%m-%d %H:%M:%S"))
+        rec["train_seconds"] = float(ev.stat().st_mtime - t0) if ev.is_file() else 0.0
+        rec["wall_seconds"] = rec["train_seconds"]
+    rec["steps_per_s"] = rec["num_timesteps"] / max(rec["train_seconds"], 1e-9)
+    rec["evaluations"] = len(steps)
+    if len(steps):
+        b = int(np.argmax(means))
+        rec.update(best_mean_reward=float(means[b]), best_at_timestep=int(steps[b]), last_eval_mean_reward=float(means[-1]))
+    else:
+        rec.update(best_mean_reward=float("nan"), best_at_timestep=0, last_eval_mean_reward=float("nan"))
+    rec["final_mean_reward"] = float(val.get("final_mean_reward", float("nan")))
+    rec["final_worse_than_best"] = val.get("final_worse_than_best")
+    rec["final_collapsed"] = val.get("final_collapsed")
+    return rec
+
+
+def budget_summary(group: dict[str, Any], suite_steps: int) -> dict[str, Any]:
+    """Where a group's mean curve (:func:`stickslip.training.curves.group_curves`) is at the suite's
+    budget ``suite_steps`` against its end and its best: the values, and the share of the curve's rise
+    (its last value minus its lowest) still ahead at the suite's budget."""
+    x, y = np.asarray(group["steps"], dtype=float), np.asarray(group["mean"], dtype=float)
+    at = float(np.interp(suite_steps, x, y)) if len(x) and x[-1] >= suite_steps else None
+    rise = float(y[-1] - y.min()) if len(y) else 0.0
+    return {
+        "suite_steps": suite_steps, "mean_at_suite_steps": at, "mean_at_end": float(y[-1]) if len(y) else None,
+        "end_steps": float(x[-1]) if len(x) else None, "best_mean": float(y.max()) if len(y) else None,
+        "best_mean_at_step": float(x[int(np.argmax(y))]) if len(y) else None,
+        "flattens_at_step": group.get("flattens_at_step"),
+        "share_of_rise_after_suite_steps": (None if at is None or rise <= 0 else float((y[-1] - at) / rise)),
+    }
+
+
+def _json(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _json(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json(v) for v in x]
+    if isinstance(x, (float, np.floating)):
+        return float(x) if np.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+def report(work: Path, out: Path, env_id: str, algos: list[str], seeds: int, cfg_files: dict[str, Path],
+           settings: dict[str, Any]) -> dict[str, Any]:
+    """The curves and ``runs.json`` from whatever runs ``work`` holds (finished or not)."""
+    from stickslip._files import atomic_write_text, out_dir
+    from stickslip.training import curves
+    from stickslip.training.train import load_hyperparams
+
+    out_dir(out)
+    doc: dict[str, Any] = {"env_id": env_id, "settings": settings, "runs": [], "curves": {}}
+    for algo in algos:
+        dirs = [d for s in range(seeds) if (d := work / "runs" / f"{algo}_s{s}" / "eval" / "evaluations.npz").is_file()]
+        runs = [d.parent.parent for d in dirs]
+        doc["runs"] += [run_record(r) for r in runs]
+        if not runs:
+            continue
+        groups = curves.group_curves([curves.load_curve(r) for r in runs])
+        for g in groups.values():  # the run folders by name only: --work is a scratch folder
+            g["runs"] = [Path(r).name for r in g["runs"]]
+        curves.plot(groups, out / f"{algo}.png")
+        atomic_write_text(out / f"{algo}.json", json.dumps(_json(groups), indent=1))
+        suite = int(load_hyperparams(cfg_files[algo], env_id).get("n_timesteps", 0))
+        for name, g in groups.items():
+            doc["curves"][name] = budget_summary(g, suite)
+    recs = [r for r in doc["runs"] if r["finished"]]
+    doc["final_against_best"] = {
+        "finished_runs": len(recs), "final_worse_than_best": sum(bool(r["final_worse_than_best"]) for r in recs),
+        "final_collapsed": sum(bool(r["final_collapsed"]) for r in recs)}
+    atomic_write_text(out / "runs.json", json.dumps(_json(doc), indent=1))
+    return doc
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--env", default="stickslip/RealisticSensing-v1", help="registered env id with a config entry")
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--algos", default="ppo,sac")
+    ap.add_argument("--ppo-steps", type=int, default=2_000_000)
+    ap.add_argument("--sac-steps", type=int, default=150_000)
+    ap.add_argument("--ppo-eval-freq", type=int, default=50_000, help="env steps between PPO's validations")
+    ap.add_argument("--sac-eval-freq", type=int, default=10_000, help="env steps between SAC's validations")
+    ap.add_argument("--validation", type=int, default=16, help="validation episodes (the suite's runs: 16)")
+    ap.add_argument("--workers", type=int, default=2, help="CPUs of the local Ray (1: serially, no Ray)")
+    ap.add_argument("--work", type=Path, default=Path("out/curves"), help="the run folders (models included)")
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "benchmark" / "curves",
+                    help="plots and JSON (small files; default docs/benchmark/curves)")
+    ap.add_argument("--report-only", action="store_true", help="train nothing: the curves of the runs in --work")
+    ap.add_argument("--quick", action="store_true", help="tiny episodes and rollouts: the bookkeeping in seconds")
+    a = ap.parse_args(argv)
+    import yaml
+
+    from stickslip._files import out_dir
+    from stickslip.training import reproduce
+    from stickslip.training.benchmark import Output, Task, run_ray, run_serial
+    from stickslip.training.paths import portable
+    from stickslip.training.train import load_hyperparams
+
+    algos = [x for x in a.algos.split(",") if x]
+    if any(x not in ALGOS for x in algos) or not algos:
+        ap.error(f"--algos must be a comma-separated subset of {ALGOS}")
+    if min(a.seeds, a.ppo_steps, a.sac_steps, a.ppo_eval_freq, a.sac_eval_freq, a.validation, a.workers) < 1:
+        ap.error("--seeds, the steps, the evaluation frequencies, --validation and --workers must be at least 1")
+    steps = {"ppo": a.ppo_steps, "sac": a.sac_steps}
+    freq = {"ppo": a.ppo_eval_freq, "sac": a.sac_eval_freq}
+    env_kwargs: dict[str, Any] = {}
+    if a.quick:
+        steps, freq, env_kwargs = {"ppo": 96, "sac": 64}, {"ppo": 32, "sac": 16}, dict(QUICK_ENV)
+        a.seeds, a.validation, a.workers = min(a.seeds, 2), 2, 1
+    work = out_dir(a.work)
+    cfg_files = {algo: CONFIGS / f"{algo}.yaml" for algo in algos}
+    hps = {algo: load_hyperparams(cfg_files[algo], a.env) for algo in algos}
+    if a.quick:  # a copy of the entry with tiny rollouts
+        for algo in algos:
+            hps[algo] = {**hps[algo], **QUICK_HP[algo]}
+            cfg_files[algo] = work / f"quick_{algo}.yaml"
+            cfg_files[algo].write_text(yaml.safe_dump({a.env: hps[algo]}))
+    commit = reproduce.commit()["commit"]
+    command = ["python", "benchmarks/learning_curves.py", *(sys.argv[1:] if argv is None else argv)]
+    settings = {"steps": steps, "eval_freq": freq, "validation_episodes": a.validation, "seeds": a.seeds,
+                "workers": a.workers, "commit": commit, "command": command, "quick": a.quick,
+                "config_files": {k: portable(v) for k, v in cfg_files.items()}}
+
+    def log(msg: str) -> None:
+        print(time.strftime("%H:%M:%S ") + msg, flush=True)
+
+    def done(out: tuple[Any, Any]) -> None:
+        for m in out[1]:
+            log(m)
+
+    tasks = []
+    for algo in algos:
+        for s in range(a.seeds):
+            run = work / "runs" / f"{algo}_s{s}"
+            try:
+                rd = json.loads((run / "run.json").read_text())
+                if "finished" in rd and rd["timesteps"] == steps[algo] and rd["hyperparams"] == json.loads(
+                        json.dumps(hps[algo], default=str)):
+                    continue
+            except (OSError, ValueError, KeyError):
+                pass
+            tasks.append(Task(f"{algo}_s{s}", curve_task,
+                              (algo, a.env, s, steps[algo], freq[algo], a.validation, cfg_files[algo].read_text(),
+                               portable(cfg_files[algo]), str(run.resolve()), env_kwargs, command, commit), 1, done))
+    # seed-major (every algorithm's seed 0 first): a grid cut short still has both curves
+    tasks.sort(key=lambda t: (int(t.key.rsplit("_s", 1)[1]), t.key))
+    assert not any(isinstance(x, Output) for t in tasks for x in t.args)
+    if not a.report_only and tasks:
+        from tqdm.auto import tqdm
+
+        log(f"{len(tasks)} runs to train on {a.env}: {[t.key for t in tasks]}, "
+            f"{'serially' if a.workers == 1 else f'on a local Ray with {a.workers} CPUs'}")
+        bar = tqdm(total=len(tasks), unit="run", desc="curves", file=sys.stdout)
+        try:
+            if a.workers == 1:
+                run_serial(tasks, bar)
+            else:
+                import ray
+
+                ray.init(num_cpus=a.workers, include_dashboard=False)
+                try:
+                    run_ray(tasks, bar, log, 1)
+                finally:
+                    ray.shutdown()
+        finally:
+            bar.close()
+    doc = report(work, a.out, a.env, algos, a.seeds, cfg_files, settings)
+    for name, c in doc["curves"].items():
+        log(f"{name}: end {c['end_steps']:.0f} steps, mean {c['mean_at_end']:.4g}; at the suite's "
+            f"{c['suite_steps']} steps {c['mean_at_suite_steps']}; best {c['best_mean']:.4g} at "
+            f"{c['best_mean_at_step']:.0f}; flattens at {c['flattens_at_step']}")
+    log(f"written: {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
