@@ -14,7 +14,7 @@ seeds :func:`stickslip.evaluation.validation_seeds`, the deterministic policy's 
 figure that picks the suite's best checkpoint). The runs are `Ray <https://docs.ray.io>`_ tasks of
 one CPU each, submitted through :func:`stickslip.training.benchmark.run_ray` to a Ray started in this
 process with ``--workers`` CPUs (``--workers 1``: one after the other in this process, without Ray,
-:func:`~stickslip.training.benchmark.run_serial`), seed-major (every algorithm's seed 0 first). Unlike the suite's tasks, a run
+:func:`~stickslip.training.benchmark.run_serial`), seed-major (every algorithm's seed 0 first, SAC's before PPO's). Unlike the suite's tasks, a run
 writes its folder ``--work/runs/<algo>_s<seed>`` itself as it goes (the validation log after every
 evaluation), so the local Ray (or a cluster on a shared file system) is required, and a run cut
 short still leaves its curve so far. A finished run with the same steps and evaluation frequency is
@@ -251,8 +251,9 @@ def main(argv: list[str] | None = None) -> int:
             tasks.append(Task(f"{algo}_s{s}", curve_task,
                               (algo, a.env, s, steps[algo], freq[algo], a.validation, cfg_files[algo].read_text(),
                                portable(cfg_files[algo]), str(run.resolve()), env_kwargs, command, commit), 1, done))
-    # seed-major (every algorithm's seed 0 first): a grid cut short still has both curves
-    tasks.sort(key=lambda t: (int(t.key.rsplit("_s", 1)[1]), t.key))
+    # seed-major (every algorithm's seed 0 first: a grid cut short still has both curves), the longer
+    # runs (SAC's, at these budgets) first within a seed
+    tasks.sort(key=lambda t: (int(t.key.rsplit("_s", 1)[1]), t.key != f"sac_s{t.key.rsplit('_s', 1)[1]}"))
     assert not any(isinstance(x, Output) for t in tasks for x in t.args)
     if not a.report_only and tasks:
         from tqdm.auto import tqdm
