@@ -26,7 +26,11 @@ to the highest run, where the mean flattens), and ``runs.json``: per run its com
 steps, wall time, steps/s (validation included), whether it finished, its best validation return
 and step and its final model's return on the same episodes (and whether the final one collapsed,
 :func:`stickslip.training.train.final_against_best`); per algorithm the mean curve at the suite's
-budget (``n_timesteps`` of the config) against its end and its best. Prints progress, asserts nothing.
+budget (``n_timesteps`` of the config) against its end and its best. With ``--held-out N`` (default 20), each
+finished run's best checkpoint and final model are also evaluated on the first N held-out episodes of the
+scenario's ranking configuration, as the suite ranks (the steady severity index: whether the final model
+collapses where the leaderboard looks; :func:`held_out`, cached in the run folder). Prints progress, asserts
+nothing.
 """
 
 from __future__ import annotations
@@ -121,6 +125,41 @@ def run_record(run_dir: Path) -> dict[str, Any]:
     return rec
 
 
+def held_out(run_dir: Path, n_ep: int, quick: bool = False) -> dict[str, Any]:
+    """The run's best validation checkpoint (``best_model.zip``, what the suite evaluates) and its final model
+    (``model.zip``) on the first ``n_ep`` held-out episodes (:func:`stickslip.evaluation.eval_seeds`) of the
+    scenario's ranking configuration (:func:`stickslip.scenarios.ranking_config`, as the suite ranks; as the
+    agent sees it, :func:`stickslip.training.evaluate.agent_config`): per model the IQM of the steady severity
+    index, the mean stick fraction and ROP, and the per-episode severities. Cached in the run folder
+    (``held_out.json``, for the same ``n_ep``)."""
+    from stickslip import evaluation as E
+    from stickslip import scenarios
+    from stickslip._files import atomic_write_text
+    from stickslip.controllers import Controller
+    from stickslip.training.evaluate import agent_config, load_agent, run_config
+
+    cache = run_dir / "held_out.json"
+    if cache.is_file():
+        doc = json.loads(cache.read_text())
+        if doc.get("episodes") == n_ep:
+            return doc
+    run = json.loads((run_dir / "run.json").read_text())
+    cfg = scenarios.ranking_config(run["env_id"], **(QUICK_ENV if quick else {}))
+    doc: dict[str, Any] = {"episodes": n_ep, "seeds": E.eval_seeds(n_ep)}
+    t0 = time.perf_counter()
+    for key, f in (("best", "best_model.zip"), ("final", "model.zip")):
+        _, policy = load_agent(run_dir / f)
+        acfg = agent_config(cfg, run_config(run_dir / f))
+        r = E.evaluate([Controller(f"{run_dir.name} {key}", policy, acfg.drive.mode)], acfg, seeds=doc["seeds"])[0]
+        sev = [float(v) for v in r.metrics["severity_index"]]
+        doc[key] = {"severity_index_iqm": E.iqm_of(r.metrics["severity_index"]),
+                    "stick_fraction_mean": float(np.mean(r.metrics["stick_fraction"])),
+                    "rop_m_h_mean": float(np.mean(r.metrics["mean_rop_m_s"])) * 3600.0, "severity_index": sev}
+    doc["seconds"] = time.perf_counter() - t0
+    atomic_write_text(cache, json.dumps(_json(doc), indent=1))
+    return doc
+
+
 def budget_summary(group: dict[str, Any], suite_steps: int) -> dict[str, Any]:
     """Where a group's mean curve (:func:`stickslip.training.curves.group_curves`) is at the suite's
     budget ``suite_steps`` against its end and its best: the values, and the share of the curve's rise
@@ -137,6 +176,13 @@ def budget_summary(group: dict[str, Any], suite_steps: int) -> dict[str, Any]:
     }
 
 
+def _iqm(runs: list[list[float]]) -> list[float]:
+    """IQM over the runs' episodes with its two-level 95 % bootstrap interval (:func:`stickslip.evaluation.iqm`)."""
+    from stickslip import evaluation as E
+
+    return list(E.iqm([np.asarray(r, dtype=float) for r in runs]))
+
+
 def _json(x: Any) -> Any:
     if isinstance(x, dict):
         return {str(k): _json(v) for k, v in x.items()}
@@ -150,8 +196,9 @@ def _json(x: Any) -> Any:
 
 
 def report(work: Path, out: Path, env_id: str, algos: list[str], seeds: int, cfg_files: dict[str, Path],
-           settings: dict[str, Any]) -> dict[str, Any]:
-    """The curves and ``runs.json`` from whatever runs ``work`` holds (finished or not)."""
+           settings: dict[str, Any], n_held_out: int = 0) -> dict[str, Any]:
+    """The curves and ``runs.json`` from whatever runs ``work`` holds (finished or not); with ``n_held_out``,
+    every finished run's best and final models on that many held-out episodes (:func:`held_out`)."""
     from stickslip._files import atomic_write_text, out_dir
     from stickslip.training import curves
     from stickslip.training.train import load_hyperparams
@@ -161,7 +208,13 @@ def report(work: Path, out: Path, env_id: str, algos: list[str], seeds: int, cfg
     for algo in algos:
         dirs = [d for s in range(seeds) if (d := work / "runs" / f"{algo}_s{s}" / "eval" / "evaluations.npz").is_file()]
         runs = [d.parent.parent for d in dirs]
-        doc["runs"] += [run_record(r) for r in runs]
+        for r in runs:
+            rec = run_record(r)
+            if n_held_out and rec["finished"]:
+                rec["held_out"] = held_out(r, n_held_out, settings.get("quick", False))
+                print(f"{r.name}: held-out severity IQM best {rec['held_out']['best']['severity_index_iqm']:.4g}, "
+                      f"final {rec['held_out']['final']['severity_index_iqm']:.4g}", flush=True)
+            doc["runs"].append(rec)
         if not runs:
             continue
         groups = curves.group_curves([curves.load_curve(r) for r in runs])
@@ -176,6 +229,13 @@ def report(work: Path, out: Path, env_id: str, algos: list[str], seeds: int, cfg
     doc["final_against_best"] = {
         "finished_runs": len(recs), "final_worse_than_best": sum(bool(r["final_worse_than_best"]) for r in recs),
         "final_collapsed": sum(bool(r["final_collapsed"]) for r in recs)}
+    for algo in algos:  # the held-out severity of the best checkpoints and of the final models, per algorithm
+        ho = [r["held_out"] for r in recs if r["algo"] == algo and "held_out" in r]
+        if ho:
+            doc["final_against_best"][algo] = {
+                k: {"severity_index_iqm": _iqm([h[k]["severity_index"] for h in ho]),
+                    "stick_fraction_mean": float(np.mean([h[k]["stick_fraction_mean"] for h in ho]))}
+                for k in ("best", "final")}
     atomic_write_text(out / "runs.json", json.dumps(_json(doc), indent=1))
     return doc
 
@@ -194,6 +254,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--work", type=Path, default=Path("out/curves"), help="the run folders (models included)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "benchmark" / "curves",
                     help="plots and JSON (small files; default docs/benchmark/curves)")
+    ap.add_argument("--held-out", type=int, default=20,
+                    help="held-out episodes for each finished run's best and final models (0: none; default 20)")
     ap.add_argument("--report-only", action="store_true", help="train nothing: the curves of the runs in --work")
     ap.add_argument("--quick", action="store_true", help="tiny episodes and rollouts: the bookkeeping in seconds")
     a = ap.parse_args(argv)
@@ -210,12 +272,14 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--algos must be a comma-separated subset of {ALGOS}")
     if min(a.seeds, a.ppo_steps, a.sac_steps, a.ppo_eval_freq, a.sac_eval_freq, a.validation, a.workers) < 1:
         ap.error("--seeds, the steps, the evaluation frequencies, --validation and --workers must be at least 1")
+    if a.held_out < 0:
+        ap.error("--held-out must be at least 0")
     steps = {"ppo": a.ppo_steps, "sac": a.sac_steps}
     freq = {"ppo": a.ppo_eval_freq, "sac": a.sac_eval_freq}
     env_kwargs: dict[str, Any] = {}
     if a.quick:
         steps, freq, env_kwargs = {"ppo": 96, "sac": 64}, {"ppo": 32, "sac": 16}, dict(QUICK_ENV)
-        a.seeds, a.validation, a.workers = min(a.seeds, 2), 2, 1
+        a.seeds, a.validation, a.workers, a.held_out = min(a.seeds, 2), 2, 1, min(a.held_out, 2)
     work = out_dir(a.work)
     cfg_files = {algo: CONFIGS / f"{algo}.yaml" for algo in algos}
     hps = {algo: load_hyperparams(cfg_files[algo], a.env) for algo in algos}
@@ -274,7 +338,8 @@ def main(argv: list[str] | None = None) -> int:
                     ray.shutdown()
         finally:
             bar.close()
-    doc = report(work, a.out, a.env, algos, a.seeds, cfg_files, settings)
+    settings["held_out_episodes"] = a.held_out
+    doc = report(work, a.out, a.env, algos, a.seeds, cfg_files, settings, a.held_out)
     for name, c in doc["curves"].items():
         log(f"{name}: end {c['end_steps']:.0f} steps, mean {c['mean_at_end']:.4g}; at the suite's "
             f"{c['suite_steps']} steps {c['mean_at_suite_steps']}; best {c['best_mean']:.4g} at "

@@ -163,6 +163,8 @@ def test_learning_curves_quick(tmp_path):
 
     import numpy as np
 
+    from stickslip import evaluation as E
+
     lc = load("learning_curves")
     work, out = tmp_path / "work", tmp_path / "out"
     args = ["--quick", "--work", str(work), "--out", str(out)]
@@ -180,6 +182,14 @@ def test_learning_curves_quick(tmp_path):
             assert r["best_mean_reward"] == pytest.approx(means.max())
             assert r["best_at_timestep"] == z["timesteps"][int(np.argmax(means))]
         assert r["final_mean_reward"] == pytest.approx(run["validation"]["final_mean_reward"])
+        # the best checkpoint and the final model on the same held-out episodes, as the suite ranks
+        ho = r["held_out"]
+        assert ho["episodes"] == 2 and ho["seeds"] == E.eval_seeds(2)
+        for k in ("best", "final"):
+            assert len(ho[k]["severity_index"]) == 2
+            assert ho[k]["severity_index_iqm"] == pytest.approx(E.iqm_of(ho[k]["severity_index"]))
+    fab = doc["final_against_best"]
+    assert fab["finished_runs"] == 4 and set(fab["ppo"]) == {"best", "final"}
     for algo in ("ppo", "sac"):
         (g,) = json.loads((out / f"{algo}.json").read_text()).values()
         assert g["seeds"] == [0, 1] and (out / f"{algo}.png").stat().st_size > 0
