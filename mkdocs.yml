@@ -38,6 +38,7 @@ nav:
       - "Ranking and reproducing it": benchmark/ranking.md
       - "Generalisation (the old committed agents)": benchmark/generalisation/generalise.md
       - "The race's ablation": benchmark/ablation.md
+      - "Budgets from learning curves": benchmark/curves.md
       - "Earlier benchmark (DrillString-v0)": benchmark/report.md
   - Training and scale-out:
       - Training with other libraries: other-libraries.md

@@ -2,7 +2,8 @@
 
     python benchmarks/learning_curves.py [--env stickslip/RealisticSensing-v1] [--seeds 5] [--algos ppo,sac]
         [--ppo-steps 2000000] [--sac-steps 150000] [--ppo-eval-freq 50000] [--sac-eval-freq 10000]
-        [--validation 16] [--workers 2] [--work out/curves] [--out docs/benchmark/curves] [--report-only]
+        [--validation 16] [--workers 2] [--held-out 20] [--work out/curves] [--out docs/benchmark/curves]
+        [--page docs/benchmark/curves.md] [--report-only]
     python benchmarks/learning_curves.py --quick --work /tmp/lc --out /tmp/lc/out   # seconds (the pytest)
 
 Each run is :func:`stickslip.training.train.train` with the project's hyperparameters of
@@ -29,8 +30,9 @@ and step and its final model's return on the same episodes (and whether the fina
 budget (``n_timesteps`` of the config) against its end and its best. With ``--held-out N`` (default 20), each
 finished run's best checkpoint and final model are also evaluated on the first N held-out episodes of the
 scenario's ranking configuration, as the suite ranks (the steady severity index: whether the final model
-collapses where the leaderboard looks; :func:`held_out`, cached in the run folder). Prints progress, asserts
-nothing.
+collapses where the leaderboard looks; :func:`held_out`, cached in the run folder). ``--page`` writes the
+tables (:func:`tables`) between the page's ``<!-- curves:begin -->`` and ``<!-- curves:end -->`` markers.
+Prints progress, asserts nothing.
 """
 
 from __future__ import annotations
@@ -160,14 +162,61 @@ def held_out(run_dir: Path, n_ep: int, quick: bool = False) -> dict[str, Any]:
     return doc
 
 
+def best_so_far(group: dict[str, Any], runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The best validation return so far (what the best checkpoint a run keeps scores on the validation
+    episodes), per run on the group's steps (:func:`stickslip.training.curves.group_curves`; ``runs`` its
+    :func:`~stickslip.training.curves.load_curve` curves): the mean over the runs, the lowest and highest
+    run, and where the mean flattens (:func:`~stickslip.training.curves.flattens_at`: a running best
+    never falls, so the rule reads it as it is meant to)."""
+    from stickslip.training.curves import flattens_at
+
+    x = np.asarray(group["steps"], dtype=float)
+    ys = np.stack([np.interp(x, c["steps"], np.maximum.accumulate(c["mean"])) for c in runs])
+    m = ys.mean(axis=0)
+    return {"steps": x.tolist(), "mean": m.tolist(), "low": ys.min(axis=0).tolist(), "high": ys.max(axis=0).tolist(),
+            "flattens_at_step": flattens_at(x, m)}
+
+
+def plot_best_so_far(groups: dict[str, dict[str, Any]], path: Path) -> None:
+    """Each group's mean validation curve (solid, spread shaded) and its mean best-so-far (dashed, spread
+    shaded lighter), to the PNG ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from stickslip._files import save_figure
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for name, g in groups.items():
+        x, b = np.asarray(g["steps"]), g["best_so_far"]
+        (line,) = ax.plot(x, g["mean"], label=f"{name}: validation return ({len(g['runs'])} seeds)")
+        ax.fill_between(x, g["low"], g["high"], color=line.get_color(), alpha=0.15)
+        ax.plot(x, b["mean"], ls="--", color=line.get_color(), label=f"{name}: best so far (the kept checkpoint)")
+        ax.fill_between(x, b["low"], b["high"], color=line.get_color(), alpha=0.08, hatch="//")
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("mean validation return")
+    ax.set_title("Mean over seeds, shaded lowest to highest run; dashed: the best validation return so far", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=110)
+    plt.close(fig)
+
+
 def budget_summary(group: dict[str, Any], suite_steps: int) -> dict[str, Any]:
     """Where a group's mean curve (:func:`stickslip.training.curves.group_curves`) is at the suite's
     budget ``suite_steps`` against its end and its best: the values, and the share of the curve's rise
-    (its last value minus its lowest) still ahead at the suite's budget."""
+    (its last value minus its lowest) still ahead at the suite's budget; and the same of its mean best
+    so far (``best_so_far``, :func:`best_so_far`, if the group has it)."""
     x, y = np.asarray(group["steps"], dtype=float), np.asarray(group["mean"], dtype=float)
     at = float(np.interp(suite_steps, x, y)) if len(x) and x[-1] >= suite_steps else None
     rise = float(y[-1] - y.min()) if len(y) else 0.0
-    return {
+    extra: dict[str, Any] = {}
+    if "best_so_far" in group and len(x):
+        b = np.asarray(group["best_so_far"]["mean"], dtype=float)
+        extra = {"best_so_far_at_suite_steps": float(np.interp(suite_steps, x, b)) if x[-1] >= suite_steps else None,
+                 "best_so_far_at_end": float(b[-1]), "best_so_far_flattens_at_step": group["best_so_far"]["flattens_at_step"]}
+    return {**extra,
         "suite_steps": suite_steps, "mean_at_suite_steps": at, "mean_at_end": float(y[-1]) if len(y) else None,
         "end_steps": float(x[-1]) if len(x) else None, "best_mean": float(y.max()) if len(y) else None,
         "best_mean_at_step": float(x[int(np.argmax(y))]) if len(y) else None,
@@ -217,10 +266,13 @@ def report(work: Path, out: Path, env_id: str, algos: list[str], seeds: int, cfg
             doc["runs"].append(rec)
         if not runs:
             continue
-        groups = curves.group_curves([curves.load_curve(r) for r in runs])
+        loaded = [curves.load_curve(r) for r in runs]
+        groups = curves.group_curves(loaded)
         for g in groups.values():  # the run folders by name only: --work is a scratch folder
+            g["best_so_far"] = best_so_far(g, [c for c in loaded if c["run"] in g["runs"]])
             g["runs"] = [Path(r).name for r in g["runs"]]
         curves.plot(groups, out / f"{algo}.png")
+        plot_best_so_far(groups, out / f"{algo}_best_so_far.png")
         atomic_write_text(out / f"{algo}.json", json.dumps(_json(groups), indent=1))
         suite = int(load_hyperparams(cfg_files[algo], env_id).get("n_timesteps", 0))
         for name, g in groups.items():
@@ -240,6 +292,60 @@ def report(work: Path, out: Path, env_id: str, algos: list[str], seeds: int, cfg
     return doc
 
 
+def _f(x: Any, fmt: str = ".4g") -> str:
+    return "–" if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, fmt)
+
+
+def tables(doc: dict[str, Any]) -> str:
+    """The page's tables from ``runs.json``'s document: per algorithm where its mean curve is at the suite's
+    budget, its end and its best; per run its speed, its best and final validation return and, if evaluated,
+    the held-out severity of both models."""
+    lines = ["| curve (mean over seeds) | suite's budget (steps) | validation return at the suite's budget | at the end "
+             "(steps) | best (at step) | flattens at step | best so far at the suite's budget | best so far at the "
+             "end | best so far flattens at step |", "|---|---|---|---|---|---|---|---|---|"]
+    for name, c in doc["curves"].items():
+        lines.append(f"| {name} | {c['suite_steps']:,} | {_f(c['mean_at_suite_steps'], '.0f')} | "
+                     f"{_f(c['mean_at_end'], '.0f')} ({_f(c['end_steps'], ',.0f')}) | {_f(c['best_mean'], '.0f')} "
+                     f"({_f(c['best_mean_at_step'], ',.0f')}) | {_f(c['flattens_at_step'], ',.0f')} | "
+                     f"{_f(c.get('best_so_far_at_suite_steps'), '.0f')} | {_f(c.get('best_so_far_at_end'), '.0f')} | "
+                     f"{_f(c.get('best_so_far_flattens_at_step'), ',.0f')} |")
+    lines += ["", "| run | finished | steps | train wall (s) | steps/s | torch threads | best validation return (at step) "
+              "| final model's validation return | final collapsed | held-out SSI, best checkpoint | held-out SSI, "
+              "final model | commit |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in doc["runs"]:
+        ho = r.get("held_out") or {}
+        ssi = [_f((ho.get(k) or {}).get("severity_index_iqm"), ".3f") for k in ("best", "final")]
+        col = {True: "yes", False: "no", None: "–"}[r["final_collapsed"]]
+        lines.append(f"| {r['run']} | {'yes' if r['finished'] else 'no'} | {r['num_timesteps']:,} | "
+                     f"{r['train_seconds']:.0f} | {r['steps_per_s']:.0f} | {r['torch_threads']} | "
+                     f"{_f(r['best_mean_reward'], '.0f')} ({r['best_at_timestep']:,}) | "
+                     f"{_f(r['final_mean_reward'], '.0f')} | {col} | {ssi[0]} | {ssi[1]} | {r['commit'][:7]} |")
+    fab = doc["final_against_best"]
+    lines += ["", f"Final model worse than its best validation checkpoint on the validation episodes: "
+              f"{fab['final_worse_than_best']} of {fab['finished_runs']} finished runs; collapsed (worse by more "
+              f"than the best's spread over the episodes): {fab['final_collapsed']}."]
+    for algo in ALGOS:
+        if algo in fab:
+            b, f = fab[algo]["best"], fab[algo]["final"]
+            lines.append(f"Held-out steady severity index of {algo.upper()}'s runs (IQM over runs and episodes, 95 % "
+                         f"interval): best checkpoints {b['severity_index_iqm'][0]:.3f} [{b['severity_index_iqm'][1]:.3f}, "
+                         f"{b['severity_index_iqm'][2]:.3f}], stick fraction {b['stick_fraction_mean']:.3f}; final "
+                         f"models {f['severity_index_iqm'][0]:.3f} [{f['severity_index_iqm'][1]:.3f}, "
+                         f"{f['severity_index_iqm'][2]:.3f}], stick fraction {f['stick_fraction_mean']:.3f}.")
+    return "\n".join(lines) + "\n"
+
+
+def update_page(page: Path, text: str) -> None:
+    """Replace the part of ``page`` between ``<!-- curves:begin -->`` and ``<!-- curves:end -->``."""
+    import re
+
+    doc = page.read_text()
+    pat = re.compile(r"(<!-- curves:begin -->\n).*?(<!-- curves:end -->)", re.S)
+    if not pat.search(doc):
+        raise ValueError(f"{page} has no <!-- curves:begin --> ... <!-- curves:end --> markers")
+    page.write_text(pat.sub(lambda m: m.group(1) + text + m.group(2), doc))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--env", default="stickslip/RealisticSensing-v1", help="registered env id with a config entry")
@@ -257,6 +363,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--held-out", type=int, default=20,
                     help="held-out episodes for each finished run's best and final models (0: none; default 20)")
     ap.add_argument("--report-only", action="store_true", help="train nothing: the curves of the runs in --work")
+    ap.add_argument("--page", type=Path, default=None,
+                    help="write the tables between this page's <!-- curves:begin/end --> markers (docs/benchmark/curves.md)")
     ap.add_argument("--quick", action="store_true", help="tiny episodes and rollouts: the bookkeeping in seconds")
     a = ap.parse_args(argv)
     import yaml
@@ -344,7 +452,9 @@ def main(argv: list[str] | None = None) -> int:
         log(f"{name}: end {c['end_steps']:.0f} steps, mean {c['mean_at_end']:.4g}; at the suite's "
             f"{c['suite_steps']} steps {c['mean_at_suite_steps']}; best {c['best_mean']:.4g} at "
             f"{c['best_mean_at_step']:.0f}; flattens at {c['flattens_at_step']}")
-    log(f"written: {a.out}")
+    if a.page is not None:
+        update_page(a.page, tables(doc))
+    log(f"written: {a.out}" + (f" and {a.page}" if a.page is not None else ""))
     return 0
 
 

@@ -166,8 +166,9 @@ def test_learning_curves_quick(tmp_path):
     from stickslip import evaluation as E
 
     lc = load("learning_curves")
-    work, out = tmp_path / "work", tmp_path / "out"
-    args = ["--quick", "--work", str(work), "--out", str(out)]
+    work, out, page = tmp_path / "work", tmp_path / "out", tmp_path / "page.md"
+    page.write_text("before\n<!-- curves:begin -->\nOLD-TEXT\n<!-- curves:end -->\nafter\n")
+    args = ["--quick", "--work", str(work), "--out", str(out), "--page", str(page)]
     assert lc.main(args) == 0
     doc = json.loads((out / "runs.json").read_text())
     assert [(r["algo"], r["seed"]) for r in doc["runs"]] == [("ppo", 0), ("ppo", 1), ("sac", 0), ("sac", 1)]
@@ -197,6 +198,9 @@ def test_learning_curves_quick(tmp_path):
         # the suite's budget is the config's, far beyond the tiny runs: no value there
         assert c["suite_steps"] >= 60_000 and c["mean_at_suite_steps"] is None
         assert c["mean_at_end"] == pytest.approx(g["mean"][-1]) and c["best_mean"] == pytest.approx(max(g["mean"]))
+    text = page.read_text()
+    assert text.startswith("before\n<!-- curves:begin -->\n| curve") and text.endswith("<!-- curves:end -->\nafter\n")
+    assert "OLD-TEXT" not in text and "| ppo_s0 | yes | 96 |" in text and "| sac_s1 | yes |" in text
     summary = lc.budget_summary({"steps": [0, 10, 20, 30], "mean": [-4.0, -2.0, -1.0, 0.0]}, 10)
     assert summary["mean_at_suite_steps"] == -2.0 and summary["share_of_rise_after_suite_steps"] == pytest.approx(0.5)
     # a second call resumes: nothing is trained again
