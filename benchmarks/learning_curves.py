@@ -310,11 +310,18 @@ def tables(doc: dict[str, Any]) -> str:
                      f"{_f(c.get('best_so_far_at_suite_steps'), '.0f')} | {_f(c.get('best_so_far_at_end'), '.0f')} | "
                      f"{_f(c.get('best_so_far_flattens_at_step'), ',.0f')} |")
     lines += ["", "| run | finished | steps | train wall (s) | steps/s | torch threads | best validation return (at step) "
-              "| final model's validation return | final collapsed | held-out SSI, best checkpoint | held-out SSI, "
-              "final model | commit |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "| final model's validation return | final collapsed | held-out SSI, best checkpoint (IQM; mean; episodes > "
+              "0.1) | held-out SSI, final model (IQM; mean; episodes > 0.1) | commit |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in doc["runs"]:
         ho = r.get("held_out") or {}
-        ssi = [_f((ho.get(k) or {}).get("severity_index_iqm"), ".3f") for k in ("best", "final")]
+        from stickslip.evaluation import SUPPRESS_THRESHOLD as SUPPRESS  # above it, an episode stick-slips
+
+        ssi = []
+        for k in ("best", "final"):
+            h = ho.get(k)
+            ssi.append("–" if not h else f"{h['severity_index_iqm']:.3f}; {np.mean(h['severity_index']):.3f}; "
+                       f"{sum(v > SUPPRESS for v in h['severity_index'])} of {len(h['severity_index'])}")
         col = {True: "yes", False: "no", None: "–"}[r["final_collapsed"]]
         lines.append(f"| {r['run']} | {'yes' if r['finished'] else 'no'} | {r['num_timesteps']:,} | "
                      f"{r['train_seconds']:.0f} | {r['steps_per_s']:.0f} | {r['torch_threads']} | "
