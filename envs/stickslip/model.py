@@ -482,6 +482,15 @@ class MonteCarloResult:
     path_displacement_rad: NDArray[np.float64]
     """[sample, path time] (empty unless ``path_window_s`` was given)."""
     path_relative_velocity_rad_s: NDArray[np.float64]
+    rop_m_s: NDArray[np.float64]
+    """[sample] with ``bit_model="rgd"``: the ROP, the bit's mean axial advance rate over the run
+    ``(U(t_end) − U(0))/t_end``, m/s (empty with the paper's law, which has no axial motion)."""
+    mean_wob_n: NDArray[np.float64]
+    """[sample] with ``bit_model="rgd"``: the weight on bit averaged over every step, N."""
+    contact_loss_count: NDArray[np.uint64]
+    """[sample] with ``bit_model="rgd"``: how often the bit lost contact with the rock (bounce)."""
+    off_bottom_fraction: NDArray[np.float64]
+    """[sample] with ``bit_model="rgd"``: the share of the steps the bit spent off bottom."""
     params: Params
     seed: int
 

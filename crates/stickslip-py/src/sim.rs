@@ -323,6 +323,9 @@ fn mc_dict<'py>(py: Python<'py>, res: core::McResult, opts: &core::McOptions) ->
     }
     events_into(py, &d, res.events)?;
     set_arrays!(py, d, res: path_t_s, path_displacement_rad [n, npt], path_relative_velocity_rad_s [n, npt]);
+    // the axial side of each sample (bit_model = "rgd"; empty with the paper's law)
+    let axial = res.axial;
+    set_arrays!(py, d, axial: rop_m_s, mean_wob_n, contact_loss_count, off_bottom_fraction);
     Ok(d)
 }
 
