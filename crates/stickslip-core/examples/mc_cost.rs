@@ -1,13 +1,19 @@
 //! The paper Monte Carlo's cost per sample-step, for callgrind and for timing:
-//! `cargo run --release --example mc_cost -- [samples] [duration_s] [threads] [paper|karnopp] [noise] [record_every]`
-//! (defaults 64, 2 s, 1 thread, the paper's stick law, the paper's noise intensity, records every 5 steps).
+//! `cargo run --release --example mc_cost -- [samples] [duration_s] [threads] [paper|karnopp|rgd] [noise] [record_every]`
+//! (defaults 64, 2 s, 1 thread, the paper's stick law, the paper's noise intensity, records every 5 steps;
+//! `rgd`: the same `Params` with `bit_model = rgd`, the coupled string with the drag bit, `docs/rgd.md`).
 //! `STICKSLIP_SIMD` picks the path. Prints the wall and CPU time per sample-step and a
 //! digest of the result (every statistic's bits), so two builds can be compared bit for bit;
 //! under `valgrind --tool=callgrind` divide the instruction count by the printed sample-steps.
 //! `mc_cost peak`: this core's FMA rate on the path (GFLOP/s of CPU time), the roofline's peak.
 use std::sync::atomic::{AtomicBool, AtomicUsize};
 use std::time::Instant;
+use stickslip_core::kernel::Simd;
 use stickslip_core::{monte_carlo, Block, Integrator, McOptions, Params};
+
+// the tests' helpers: the digest `tests/mc_digest.rs` keeps
+#[path = "../tests/common/mod.rs"]
+mod common;
 
 /// CPU time of every thread of the process, s (Linux: `/proc/self/task/*/schedstat`, ns; NaN elsewhere).
 fn cpu_seconds() -> f64 {
@@ -39,15 +45,16 @@ fn peak_gflops<const W: usize, const C: usize>(iters: usize) -> f64 {
     (iters * C * W * 2) as f64 / el / 1e9
 }
 
-/// CPU ns per sample-step of `Block::advance` alone (the Monte Carlo's step without its tracker and records).
+/// CPU ns per sample-step of `Block::advance_on` alone on the path (the Monte Carlo's step without its
+/// tracker and records).
 #[inline(always)]
-fn advance_only<const L: usize>(it: &Integrator, samples: usize, steps: usize) -> f64 {
+fn advance_only<const L: usize>(simd: Simd, it: &Integrator, samples: usize, steps: usize) -> f64 {
     let c0 = cpu_seconds();
     let mut acc = 0.0;
     for b in 0..samples.div_ceil(L) {
         let mut blk = Block::<L>::from_rest(it, 2016, (b * L) as u64);
         for _ in 0..steps {
-            acc += blk.advance(it).u[0];
+            acc += blk.advance_on(it, simd).u[0];
         }
     }
     std::hint::black_box(acc);
@@ -61,7 +68,13 @@ fn main() {
         let lanes = stickslip_core::montecarlo::lanes(simd);
         let ns = simd.run(
             #[inline(always)]
-            || if lanes == 8 { advance_only::<8>(&it, 128, 10_001) } else { advance_only::<16>(&it, 128, 10_001) },
+            || {
+                if lanes == 8 {
+                    advance_only::<8>(simd, &it, 128, 10_001)
+                } else {
+                    advance_only::<16>(simd, &it, 128, 10_001)
+                }
+            },
         );
         println!("path {} lanes {lanes}: Block::advance alone {ns:.2} ns of CPU per sample-step", simd.name());
         return;
@@ -84,8 +97,10 @@ fn main() {
     let (samples, duration, threads) = (arg(1, 64.0) as usize, arg(2, 2.0), arg(3, 1.0) as usize);
     rayon::ThreadPoolBuilder::new().num_threads(threads).build_global().expect("the pool");
     let mut p = Params { duration_s: duration, ..Params::paper() };
-    if std::env::args().nth(4).as_deref() == Some("karnopp") {
-        p.bit.stick_law = stickslip_core::StickLaw::Karnopp;
+    match std::env::args().nth(4).as_deref() {
+        Some("karnopp") => p.bit.stick_law = stickslip_core::StickLaw::Karnopp,
+        Some("rgd") => p.bit_model = stickslip_core::BitModel::Rgd,
+        _ => {}
     }
     if let Some(s) = std::env::args().nth(5) {
         p.bit.noise_intensity = s.parse().expect("the noise intensity");
@@ -97,30 +112,12 @@ fn main() {
     let r = monte_carlo(&p, &o, &done, &cancel).expect("the Monte Carlo");
     let (wall, cpu) = (t.elapsed().as_secs_f64(), cpu_seconds() - c);
     let sample_steps = samples as f64 * (p.n_steps() + 1) as f64;
-    // FNV-1a over the bits of every statistic and event
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |x: u64| {
-        for b in x.to_le_bytes() {
-            h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
-        }
-    };
-    for v in [
-        &r.mean_displacement_rad,
-        &r.std_displacement_rad,
-        &r.mean_relative_velocity_rad_s,
-        &r.std_relative_velocity_rad_s,
-        &r.stuck_fraction,
-        &r.events.time_s,
-        &r.events.displacement_rad,
-    ] {
-        v.iter().for_each(|x| eat(x.to_bits()));
-    }
-    r.events.sample.iter().for_each(|&s| eat(s as u64));
-    r.events.entering.iter().for_each(|&e| eat(e as u64));
+    let h = common::mc_digest(&r);
     println!(
-        "path {} samples {samples} duration {duration} s threads {threads}: {sample_steps:.0} sample-steps, \
+        "path {} model {:?} samples {samples} duration {duration} s threads {threads}: {sample_steps:.0} sample-steps, \
          wall {:.2} ns, cpu {:.2} ns per sample-step, digest {h:016x}",
         stickslip_core::kernel::simd().map(|s| s.name()).unwrap_or("?"),
+        p.bit_model,
         wall / sample_steps * 1e9,
         cpu / sample_steps * 1e9,
     );
