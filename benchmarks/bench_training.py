@@ -92,7 +92,7 @@ def timed(key, f):
 
 
 vec.step_wait = timed("env", vec.step_wait)
-vec._b.step = timed("native", vec._b.step)
+vec._b.step_checked = timed("native", vec._b.step_checked)  # the adapter's Rust batch step (step_wait calls it)
 if algo == "ppo":
     model.policy.forward = timed("policy", model.policy.forward)
 else:
