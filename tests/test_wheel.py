@@ -29,6 +29,15 @@ ROOT = Path(__file__).resolve().parents[1]
 #: `fma` of compiler_builtins' libm (picked at run time between FMA, FMA4 and software)
 DISPATCHED = ("with_avx2", "with_avx512", "kernel_target_", "pack_avx", "fma_with_fma")
 
+
+def _target_feature_fns() -> set[str]:
+    """The names of the core's `#[target_feature]` functions (explicit-SIMD code such as
+    `paper_law_avx2`), read from its sources: the compiler lets only code already compiled for
+    those features call them, so they too run only after the CPU check."""
+    pat = re.compile(r"#\[target_feature\([^)]*\)\]\s*(?:#\[[^\]]*\]\s*)*(?:pub(?:\([^)]*\))?\s+)?(?:unsafe\s+)?fn\s+(\w+)")
+    return {m.group(1) for f in (ROOT / "crates" / "stickslip-core" / "src").rglob("*.rs")
+            for m in pat.finditer(f.read_text())}
+
 #: instructions beyond the x86-64 baseline (SSE2) we look for outside DISPATCHED, besides every
 #: VEX/EVEX-encoded one (mnemonic `v…`), AVX-512 mask registers and ymm/zmm operands. `tzcnt` is not
 #: here: LLVM emits `rep bsf` (same bytes) for a non-zero operand, which a baseline CPU runs as `bsf`.
@@ -204,6 +213,8 @@ def _check_baseline_only(objdump: str, so: Path) -> None:
     offending: dict[str, set[str]] = {}
     dispatched_seen: set[str] = set()
     fn = ""
+    tf_fns = _target_feature_fns()
+    assert {"paper_law_avx2", "back_avx512"} <= tf_fns, tf_fns  # the scan finds them
     for line in dis.splitlines():
         h = header.match(line)
         if h:
@@ -219,7 +230,7 @@ def _check_baseline_only(objdump: str, so: Path) -> None:
                   or wide.search(operands) is not None)
         if not beyond:
             continue
-        if any(d in fn for d in DISPATCHED):
+        if any(d in fn for d in DISPATCHED) or re.sub(r"::h[0-9a-f]{16}$", "", fn).rsplit("::", 1)[-1] in tf_fns:
             dispatched_seen.add(fn)
         else:
             offending.setdefault(fn, set()).add(mnemonic)
